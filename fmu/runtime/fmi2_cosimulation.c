@@ -1,0 +1,540 @@
+/* FMI 2.0 Co-Simulation interface over a generated model kernel and the solver.
+   Every call checks the instance state and its arguments and logs through the callback
+   before it returns fmi2Error. There is no global state: all data lives in the instance. */
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+#include "model_kernel.h"
+#include "solver.h"
+
+#ifndef MODEL_GUID
+#error "MODEL_GUID must be defined by the build"
+#endif
+
+typedef enum { STATE_INSTANTIATED, STATE_INITIALIZATION, STATE_STEP, STATE_TERMINATED, STATE_ERROR } InstanceState;
+
+typedef struct {
+    fmi2CallbackFunctions callbacks;
+    char *name;
+    int logging_on;
+    InstanceState state;
+    Solver solver;
+    unsigned char *kind_of;   /* variable kind by value reference */
+    int outputs_valid;        /* algebraics agree with the current inputs and parameters */
+    double stop_time;
+} Instance;
+
+typedef struct {
+    unsigned int magic;
+    int ny, np;
+    InstanceState state;
+    double time, h;
+    int outputs_valid;
+} StateHeader;
+
+#define STATE_MAGIC 0x44435431u /* "DCT1" */
+
+static void log_message(Instance *m, fmi2Status status, const char *category, const char *format, ...)
+{
+    if (!m || !m->callbacks.logger) return;
+    if (status == fmi2OK && !m->logging_on) return;
+    char buffer[1024];
+    va_list args;
+    va_start(args, format);
+    vsnprintf(buffer, sizeof buffer, format, args);
+    va_end(args);
+    m->callbacks.logger(m->callbacks.componentEnvironment, m->name, status, category, "%s", buffer);
+}
+
+static fmi2Status fail(Instance *m, const char *function, const char *what)
+{
+    log_message(m, fmi2Error, "logStatusError", "%s: %s", function, what);
+    m->state = STATE_ERROR;
+    return fmi2Error;
+}
+
+/* Argument errors that leave the instance usable. */
+static fmi2Status reject(Instance *m, const char *function, const char *what)
+{
+    log_message(m, fmi2Error, "logStatusError", "%s: %s", function, what);
+    return fmi2Error;
+}
+
+static int check_instance(Instance *m, const char *function, unsigned allowed)
+{
+    if (!m) return 0;
+    if (!(allowed & (1u << m->state))) {
+        log_message(m, fmi2Error, "logStatusError", "%s: not allowed in the current state (%d)", function, (int)m->state);
+        return 0;
+    }
+    return 1;
+}
+
+#define IN(state) (1u << (state))
+#define ANY_LIVE (IN(STATE_INSTANTIATED) | IN(STATE_INITIALIZATION) | IN(STATE_STEP) | IN(STATE_TERMINATED))
+
+static void load_start_values(Instance *m)
+{
+    Solver *s = &m->solver;
+    memset(s->y, 0, (size_t)s->ny * sizeof(double));
+    memset(s->p, 0, (size_t)s->np * sizeof(double));
+    memset(s->slope, 0, (size_t)s->ny * sizeof(double));
+    for (int v = 0; v < MODEL_NVARIABLES; ++v) {
+        const ModelVariable *var = &MODEL_VARIABLES[v];
+        (var->column == COLUMN_Y ? s->y : s->p)[var->index] = var->start;
+    }
+    model_update_parameters(s->p);
+    s->time = 0.0;
+    s->h = 0.0;
+    s->steps = s->rejected = s->jacobians = s->evaluations = 0;
+    solver_touch(s, 1);
+    m->outputs_valid = 0;
+}
+
+/* Parameters within their declared min/max, and finite. */
+static int parameters_valid(Instance *m, const char *function)
+{
+    const Solver *s = &m->solver;
+    for (int v = 0; v < MODEL_NVARIABLES; ++v) {
+        const ModelVariable *var = &MODEL_VARIABLES[v];
+        if (var->column != COLUMN_P || var->kind == KIND_INPUT) continue;
+        double value = s->p[var->index];
+        if (!isfinite(value)) {
+            log_message(m, fmi2Error, "logStatusError", "%s: parameter '%s' is not finite", function, var->name);
+            return 0;
+        }
+        if ((var->has_min && value < var->min) || (var->has_max && value > var->max)) {
+            log_message(m, fmi2Error, "logStatusError", "%s: parameter '%s' = %g is outside [%g, %g]", function,
+                        var->name, value, var->has_min ? var->min : -INFINITY, var->has_max ? var->max : INFINITY);
+            return 0;
+        }
+    }
+    return 1;
+}
+
+static int refresh_outputs(Instance *m, const char *function)
+{
+    if (m->outputs_valid) return 1;
+    Solver *s = &m->solver;
+    s->message[0] = '\0';
+    if (solver_project(s, s->time, s->y) != 0) {
+        fail(m, function, s->message);
+        return 0;
+    }
+    m->outputs_valid = 1;
+    return 1;
+}
+
+/* ---- common functions ---- */
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories, const fmi2String categories[])
+{
+    Instance *m = (Instance *)c;
+    (void)nCategories; (void)categories;
+    if (!check_instance(m, "fmi2SetDebugLogging", ANY_LIVE | IN(STATE_ERROR))) return fmi2Error;
+    m->logging_on = loggingOn ? 1 : 0;
+    return fmi2OK;
+}
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
+                              fmi2Boolean visible, fmi2Boolean loggingOn)
+{
+    (void)fmuResourceLocation; (void)visible;
+    if (!functions || !functions->logger) return NULL;
+    const char *name = instanceName ? instanceName : "";
+    if (fmuType != fmi2CoSimulation) {
+        functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError",
+                          "fmi2Instantiate: this FMU supports Co-Simulation only");
+        return NULL;
+    }
+    if (!fmuGUID || strcmp(fmuGUID, MODEL_GUID) != 0) {
+        functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError",
+                          "fmi2Instantiate: GUID '%s' does not match the model's '%s'", fmuGUID ? fmuGUID : "(null)", MODEL_GUID);
+        return NULL;
+    }
+    Instance *m = calloc(1, sizeof(Instance));
+    if (!m) return NULL;
+    m->callbacks = *functions;
+    m->name = malloc(strlen(name) + 1);
+    m->kind_of = calloc((size_t)(MODEL_NY + MODEL_NP), 1);
+    if (!m->name || !m->kind_of || solver_init(&m->solver, MODEL_NY, MODEL_NP, MODEL_NX) != 0) {
+        functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError", "fmi2Instantiate: out of memory");
+        free(m->name); free(m->kind_of); free(m);
+        return NULL;
+    }
+    strcpy(m->name, name);
+    memset(m->kind_of, KIND_LOCAL, (size_t)(MODEL_NY + MODEL_NP));
+    for (int v = 0; v < MODEL_NVARIABLES; ++v) {
+        const ModelVariable *var = &MODEL_VARIABLES[v];
+        m->kind_of[(var->column == COLUMN_Y ? 0 : MODEL_NY) + var->index] = (unsigned char)var->kind;
+    }
+    m->logging_on = loggingOn ? 1 : 0;
+    m->state = STATE_INSTANTIATED;
+    load_start_values(m);
+    log_message(m, fmi2OK, "logAll", "instantiated %s: %d states, %d algebraic slots, %d blocks",
+                MODEL_NAME, MODEL_NX, MODEL_NY - MODEL_NX, MODEL_NBLOCKS);
+    return m;
+}
+
+void fmi2FreeInstance(fmi2Component c)
+{
+    Instance *m = (Instance *)c;
+    if (!m) return;
+    solver_free(&m->solver);
+    free(m->kind_of);
+    free(m->name);
+    free(m);
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+                               fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+{
+    Instance *m = (Instance *)c;
+    if (!check_instance(m, "fmi2SetupExperiment", IN(STATE_INSTANTIATED))) return fmi2Error;
+    if (toleranceDefined) {
+        if (!(tolerance > 0.0) || !isfinite(tolerance)) return reject(m, "fmi2SetupExperiment", "tolerance must be positive");
+        m->solver.rtol = tolerance;
+        m->solver.atol = tolerance;
+    }
+    if (!isfinite(startTime)) return reject(m, "fmi2SetupExperiment", "start time is not finite");
+    m->solver.time = startTime;
+    m->stop_time = stopTimeDefined ? stopTime : INFINITY;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c)
+{
+    Instance *m = (Instance *)c;
+    if (!check_instance(m, "fmi2EnterInitializationMode", IN(STATE_INSTANTIATED))) return fmi2Error;
+    m->state = STATE_INITIALIZATION;
+    return fmi2OK;
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component c)
+{
+    Instance *m = (Instance *)c;
+    if (!check_instance(m, "fmi2ExitInitializationMode", IN(STATE_INITIALIZATION))) return fmi2Error;
+    model_update_parameters(m->solver.p);
+    if (!parameters_valid(m, "fmi2ExitInitializationMode")) {
+        m->state = STATE_ERROR;
+        return fmi2Error;
+    }
+    solver_touch(&m->solver, 1);
+    m->outputs_valid = 0;
+    if (!refresh_outputs(m, "fmi2ExitInitializationMode")) return fmi2Error;
+    m->state = STATE_STEP;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Terminate(fmi2Component c)
+{
+    Instance *m = (Instance *)c;
+    if (!check_instance(m, "fmi2Terminate", IN(STATE_STEP))) return fmi2Error;
+    m->state = STATE_TERMINATED;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Reset(fmi2Component c)
+{
+    Instance *m = (Instance *)c;
+    if (!check_instance(m, "fmi2Reset", ANY_LIVE | IN(STATE_ERROR))) return fmi2Error;
+    double rtol = m->solver.rtol, atol = m->solver.atol;
+    load_start_values(m);
+    m->solver.rtol = rtol;
+    m->solver.atol = atol;
+    m->state = STATE_INSTANTIATED;
+    return fmi2OK;
+}
+
+/* ---- values ---- */
+
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
+{
+    Instance *m = (Instance *)c;
+    if (!check_instance(m, "fmi2GetReal", ANY_LIVE | IN(STATE_ERROR))) return fmi2Error;
+    if (nvr > 0 && (!vr || !value)) return reject(m, "fmi2GetReal", "null argument");
+    if (m->state == STATE_STEP || m->state == STATE_INITIALIZATION) {
+        if (!refresh_outputs(m, "fmi2GetReal")) return fmi2Error;
+    }
+    const Solver *s = &m->solver;
+    for (size_t i = 0; i < nvr; ++i) {
+        if (vr[i] < (fmi2ValueReference)MODEL_NY) value[i] = s->y[vr[i]];
+        else if (vr[i] < (fmi2ValueReference)(MODEL_NY + MODEL_NP)) value[i] = s->p[vr[i] - MODEL_NY];
+        else {
+            log_message(m, fmi2Error, "logStatusError", "fmi2GetReal: unknown value reference %u", vr[i]);
+            return fmi2Error;
+        }
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
+{
+    Instance *m = (Instance *)c;
+    if (!check_instance(m, "fmi2SetReal", IN(STATE_INSTANTIATED) | IN(STATE_INITIALIZATION) | IN(STATE_STEP))) return fmi2Error;
+    if (nvr > 0 && (!vr || !value)) return reject(m, "fmi2SetReal", "null argument");
+    Solver *s = &m->solver;
+    int parameters_changed = 0;
+    /* check everything first so that a rejected call changes nothing */
+    for (size_t i = 0; i < nvr; ++i) {
+        if (vr[i] >= (fmi2ValueReference)(MODEL_NY + MODEL_NP)) {
+            log_message(m, fmi2Error, "logStatusError", "fmi2SetReal: unknown value reference %u", vr[i]);
+            return fmi2Error;
+        }
+        int kind = m->kind_of[vr[i]];
+        int settable = kind == KIND_INPUT || kind == KIND_PARAMETER
+            || (kind == KIND_STATE && m->state != STATE_STEP);
+        if (!settable) {
+            log_message(m, fmi2Error, "logStatusError", "fmi2SetReal: value reference %u cannot be set in this state", vr[i]);
+            return fmi2Error;
+        }
+        if (!isfinite(value[i])) {
+            log_message(m, fmi2Error, "logStatusError", "fmi2SetReal: value for reference %u is not finite (%g)", vr[i], value[i]);
+            return fmi2Error;
+        }
+    }
+    for (size_t i = 0; i < nvr; ++i) {
+        if (vr[i] < (fmi2ValueReference)MODEL_NY) s->y[vr[i]] = value[i];
+        else s->p[vr[i] - MODEL_NY] = value[i];
+        if (m->kind_of[vr[i]] == KIND_PARAMETER) parameters_changed = 1;
+    }
+    if (parameters_changed) {
+        model_update_parameters(s->p);
+        if (m->state == STATE_STEP && !parameters_valid(m, "fmi2SetReal")) {
+            m->state = STATE_ERROR;
+            return fmi2Error;
+        }
+    }
+    solver_touch(s, parameters_changed);
+    m->outputs_valid = 0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
+{
+    (void)vr; (void)value;
+    return nvr == 0 ? fmi2OK : reject((Instance *)c, "fmi2GetInteger", "the model has no Integer variables");
+}
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
+{
+    (void)vr; (void)value;
+    return nvr == 0 ? fmi2OK : reject((Instance *)c, "fmi2GetBoolean", "the model has no Boolean variables");
+}
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
+{
+    (void)vr; (void)value;
+    return nvr == 0 ? fmi2OK : reject((Instance *)c, "fmi2GetString", "the model has no String variables");
+}
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
+{
+    (void)vr; (void)value;
+    return nvr == 0 ? fmi2OK : reject((Instance *)c, "fmi2SetInteger", "the model has no Integer variables");
+}
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
+{
+    (void)vr; (void)value;
+    return nvr == 0 ? fmi2OK : reject((Instance *)c, "fmi2SetBoolean", "the model has no Boolean variables");
+}
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
+{
+    (void)vr; (void)value;
+    return nvr == 0 ? fmi2OK : reject((Instance *)c, "fmi2SetString", "the model has no String variables");
+}
+
+/* ---- FMU state ---- */
+
+static size_t state_size(void)
+{
+    return sizeof(StateHeader) + (size_t)(MODEL_NY + MODEL_NP) * sizeof(double);
+}
+
+static void state_write(const Instance *m, unsigned char *buffer)
+{
+    StateHeader header = {STATE_MAGIC, MODEL_NY, MODEL_NP, m->state, m->solver.time, m->solver.h, m->outputs_valid};
+    memcpy(buffer, &header, sizeof header);
+    memcpy(buffer + sizeof header, m->solver.y, (size_t)MODEL_NY * sizeof(double));
+    memcpy(buffer + sizeof header + (size_t)MODEL_NY * sizeof(double), m->solver.p, (size_t)MODEL_NP * sizeof(double));
+}
+
+static int state_read(Instance *m, const unsigned char *buffer, size_t size)
+{
+    StateHeader header;
+    if (size != state_size()) return 0;
+    memcpy(&header, buffer, sizeof header);
+    if (header.magic != STATE_MAGIC || header.ny != MODEL_NY || header.np != MODEL_NP) return 0;
+    memcpy(m->solver.y, buffer + sizeof header, (size_t)MODEL_NY * sizeof(double));
+    memcpy(m->solver.p, buffer + sizeof header + (size_t)MODEL_NY * sizeof(double), (size_t)MODEL_NP * sizeof(double));
+    m->state = header.state;
+    m->solver.time = header.time;
+    m->solver.h = header.h;
+    m->outputs_valid = header.outputs_valid;
+    solver_touch(&m->solver, 1);
+    return 1;
+}
+
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+{
+    Instance *m = (Instance *)c;
+    if (!check_instance(m, "fmi2GetFMUstate", ANY_LIVE)) return fmi2Error;
+    if (!FMUstate) return reject(m, "fmi2GetFMUstate", "null argument");
+    unsigned char *buffer = *FMUstate ? (unsigned char *)*FMUstate : malloc(state_size());
+    if (!buffer) return reject(m, "fmi2GetFMUstate", "out of memory");
+    state_write(m, buffer);
+    *FMUstate = buffer;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate)
+{
+    Instance *m = (Instance *)c;
+    if (!check_instance(m, "fmi2SetFMUstate", ANY_LIVE | IN(STATE_ERROR))) return fmi2Error;
+    if (!FMUstate || !state_read(m, (const unsigned char *)FMUstate, state_size()))
+        return reject(m, "fmi2SetFMUstate", "invalid FMU state");
+    return fmi2OK;
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
+{
+    (void)c;
+    if (FMUstate && *FMUstate) { free(*FMUstate); *FMUstate = NULL; }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
+{
+    Instance *m = (Instance *)c;
+    if (!check_instance(m, "fmi2SerializedFMUstateSize", ANY_LIVE)) return fmi2Error;
+    if (!FMUstate || !size) return reject(m, "fmi2SerializedFMUstateSize", "null argument");
+    *size = state_size();
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size)
+{
+    Instance *m = (Instance *)c;
+    if (!check_instance(m, "fmi2SerializeFMUstate", ANY_LIVE)) return fmi2Error;
+    if (!FMUstate || !serializedState || size < state_size()) return reject(m, "fmi2SerializeFMUstate", "buffer too small or null");
+    memcpy(serializedState, FMUstate, state_size());
+    return fmi2OK;
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size, fmi2FMUstate *FMUstate)
+{
+    Instance *m = (Instance *)c;
+    if (!check_instance(m, "fmi2DeSerializeFMUstate", ANY_LIVE)) return fmi2Error;
+    if (!serializedState || !FMUstate || size != state_size()) return reject(m, "fmi2DeSerializeFMUstate", "size does not match this model");
+    StateHeader header;
+    memcpy(&header, serializedState, sizeof header);
+    if (header.magic != STATE_MAGIC || header.ny != MODEL_NY || header.np != MODEL_NP)
+        return reject(m, "fmi2DeSerializeFMUstate", "serialized state is not from this model");
+    unsigned char *buffer = *FMUstate ? (unsigned char *)*FMUstate : malloc(size);
+    if (!buffer) return reject(m, "fmi2DeSerializeFMUstate", "out of memory");
+    memcpy(buffer, serializedState, size);
+    *FMUstate = buffer;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
+                                        const fmi2ValueReference vKnown_ref[], size_t nKnown, const fmi2Real dvKnown[], fmi2Real dvUnknown[])
+{
+    (void)vUnknown_ref; (void)nUnknown; (void)vKnown_ref; (void)nKnown; (void)dvKnown; (void)dvUnknown;
+    return reject((Instance *)c, "fmi2GetDirectionalDerivative", "not provided by this FMU");
+}
+
+/* ---- Co-Simulation ---- */
+
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer order[], const fmi2Real value[])
+{
+    (void)vr; (void)nvr; (void)order; (void)value;
+    return reject((Instance *)c, "fmi2SetRealInputDerivatives", "input derivatives are not supported (inputs are held constant over a step)");
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer order[], fmi2Real value[])
+{
+    (void)vr; (void)nvr; (void)order; (void)value;
+    return reject((Instance *)c, "fmi2GetRealOutputDerivatives", "output derivatives are not provided");
+}
+
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
+{
+    Instance *m = (Instance *)c;
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (!check_instance(m, "fmi2DoStep", IN(STATE_STEP))) return fmi2Error;
+    Solver *s = &m->solver;
+    if (!(communicationStepSize > 0.0) || !isfinite(communicationStepSize))
+        return reject(m, "fmi2DoStep", "communication step size must be positive and finite");
+    if (fabs(currentCommunicationPoint - s->time) > 1e-9 * fmax(1.0, fabs(s->time))) {
+        char what[160];
+        snprintf(what, sizeof what, "communication point %.17g does not match the model time %.17g", currentCommunicationPoint, s->time);
+        return reject(m, "fmi2DoStep", what);
+    }
+    s->message[0] = '\0';
+    s->time = currentCommunicationPoint;
+    if (solver_advance(s, currentCommunicationPoint + communicationStepSize) != 0) {
+        char what[600];
+        snprintf(what, sizeof what, "integration failed: %s", s->message[0] ? s->message : "unknown reason");
+        return fail(m, "fmi2DoStep", what);
+    }
+    m->outputs_valid = 1;
+    return fmi2OK;
+}
+
+fmi2Status fmi2CancelStep(fmi2Component c)
+{
+    return reject((Instance *)c, "fmi2CancelStep", "steps are synchronous and cannot be cancelled");
+}
+
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value)
+{
+    (void)s; (void)value;
+    return reject((Instance *)c, "fmi2GetStatus", "no asynchronous status");
+}
+
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
+{
+    Instance *m = (Instance *)c;
+    if (!m || !value) return fmi2Error;
+    if (s == fmi2LastSuccessfulTime) { *value = m->solver.time; return fmi2OK; }
+    return reject(m, "fmi2GetRealStatus", "unsupported status kind");
+}
+
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)
+{
+    (void)s; (void)value;
+    return reject((Instance *)c, "fmi2GetIntegerStatus", "no integer status");
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value)
+{
+    Instance *m = (Instance *)c;
+    if (!m || !value) return fmi2Error;
+    if (s == fmi2Terminated) { *value = fmi2False; return fmi2OK; }
+    return reject(m, "fmi2GetBooleanStatus", "unsupported status kind");
+}
+
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value)
+{
+    (void)s; (void)value;
+    return reject((Instance *)c, "fmi2GetStringStatus", "no string status");
+}
+
+/* ---- Model Exchange entry points: not supported, present so the library links for any importer ---- */
+
+fmi2Status fmi2EnterEventMode(fmi2Component c) { return reject((Instance *)c, "fmi2EnterEventMode", "Model Exchange is not supported"); }
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) { (void)info; return reject((Instance *)c, "fmi2NewDiscreteStates", "Model Exchange is not supported"); }
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { return reject((Instance *)c, "fmi2EnterContinuousTimeMode", "Model Exchange is not supported"); }
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean a, fmi2Boolean *b, fmi2Boolean *d) { (void)a; (void)b; (void)d; return reject((Instance *)c, "fmi2CompletedIntegratorStep", "Model Exchange is not supported"); }
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real t) { (void)t; return reject((Instance *)c, "fmi2SetTime", "Model Exchange is not supported"); }
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) { (void)x; (void)nx; return reject((Instance *)c, "fmi2SetContinuousStates", "Model Exchange is not supported"); }
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx) { (void)dx; (void)nx; return reject((Instance *)c, "fmi2GetDerivatives", "Model Exchange is not supported"); }
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t ni) { (void)z; (void)ni; return reject((Instance *)c, "fmi2GetEventIndicators", "Model Exchange is not supported"); }
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) { (void)x; (void)nx; return reject((Instance *)c, "fmi2GetContinuousStates", "Model Exchange is not supported"); }
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) { (void)x; (void)nx; return reject((Instance *)c, "fmi2GetNominalsOfContinuousStates", "Model Exchange is not supported"); }

@@ -1,0 +1,29 @@
+/* Interface between a generated model kernel and the model-independent runtime. */
+#ifndef MODEL_KERNEL_H
+#define MODEL_KERNEL_H
+
+enum { COLUMN_Y = 0, COLUMN_P = 1 };
+enum { KIND_PARAMETER, KIND_CALCULATED_PARAMETER, KIND_INPUT, KIND_STATE, KIND_OUTPUT, KIND_LOCAL };
+
+typedef struct {
+    const char *name;
+    int column;      /* COLUMN_Y or COLUMN_P */
+    int index;       /* slot in that column */
+    int kind;        /* KIND_* */
+    double start;    /* start (or binding) value */
+    int has_min;
+    double min;
+    int has_max;
+    double max;
+} ModelVariable;
+
+extern const char *const MODEL_NAME;
+extern const int MODEL_NY, MODEL_NP, MODEL_NX, MODEL_NVARIABLES, MODEL_NBLOCKS;
+extern const ModelVariable MODEL_VARIABLES[];
+extern const int MODEL_BLOCK_START[], MODEL_BLOCK_SIZE[], MODEL_BLOCK_ROWS[], MODEL_BLOCK_UNKNOWNS[];
+
+void model_derivatives(double time, const double *y, const double *p, double *out);
+double model_residual(int row, double time, const double *y, const double *p);
+void model_update_parameters(double *p);
+
+#endif

@@ -1,0 +1,38 @@
+/* Model-independent integrator for the generated kernels: BLT projection of the algebraic
+   variables and a two-stage L-stable Rosenbrock (ROS2) method with error control. */
+#ifndef SOLVER_H
+#define SOLVER_H
+
+#include <stddef.h>
+
+/* Relative and absolute tolerance when the importer gives none (fmi2SetupExperiment). */
+#define SOLVER_DEFAULT_TOLERANCE 1e-4
+
+typedef struct {
+    int ny, np, nx;
+    double *y;            /* accepted point: states Y[0..nx) and algebraics */
+    double *p;            /* parameters and inputs */
+    double time;
+    double h;             /* last accepted internal step, reused as the next guess */
+    double rtol, atol;
+    double h_max;         /* 0: no limit besides the communication step */
+    /* workspace */
+    double *y_work, *dx0, *dx1, *k1, *k2, *x_new, *x_stage, *jac, *lu, *slope;
+    int *pivot;
+    int jac_valid, jac_age, derivative_valid;
+    /* counters (exposed for benchmarks and tests) */
+    long steps, rejected, jacobians, evaluations;
+    char message[512];
+} Solver;
+
+int solver_init(Solver *s, int ny, int np, int nx);
+void solver_free(Solver *s);
+/* Solve the algebraic blocks of y for the given states in y[0..nx). Returns 0 on success. */
+int solver_project(Solver *s, double time, double *y);
+/* Integrate the accepted point from s->time to t_end. Returns 0 on success. */
+int solver_advance(Solver *s, double t_end);
+/* Invalidate the cached derivative after inputs or states change, and the Jacobian too
+   when parameters changed. */
+void solver_touch(Solver *s, int parameters_changed);
+
+#endif

@@ -1,0 +1,25 @@
+within DCT.Interfaces;
+partial model PartialFriction "Event-free bristle (LuGre-type) friction between two flanges"
+  extends PartialTwoFlanges;
+  parameter Units.Angle phi_breakaway(min=1e-9) = 1e-3 "Slip angle over which the bristles take up the full capacity";
+  parameter Units.Time t_damping(min=0) = 1e-3 "Bristle damping time constant while stuck";
+  Units.Torque tau_capacity "Friction torque capacity in use (>= 0), set by the extending class";
+  Units.AngularVelocity slip_speed "Slip speed flange_a - flange_b";
+  Units.AngularVelocity w_stick "Part of the slip speed taken up by the bristles";
+  Real bristle(start=0) "Normalised bristle deflection: |.| < 1 while stuck, +-1 while slipping";
+  Units.Torque tau "Torque transmitted from flange_a to flange_b";
+  Units.Power loss_power "Power dissipated by friction";
+  Units.Energy stored_energy "Elastic energy held by the bristles";
+equation
+  slip_speed = flange_a.w - flange_b.w;
+  // LuGre bristle law normalised by the capacity: elastic (true stiction, stiffness
+  // tau_capacity/phi_breakaway) while stuck, the full capacity (kinetic friction) while
+  // slipping; continuous, so no events, and exactly zero torque at zero capacity.
+  w_stick = slip_speed - noEvent(abs(slip_speed))*bristle;
+  phi_breakaway*der(bristle) = w_stick;
+  tau = tau_capacity*(bristle + t_damping*w_stick/phi_breakaway);
+  flange_a.tau = tau;
+  flange_b.tau = -tau;
+  loss_power = tau*slip_speed - tau_capacity*bristle*w_stick;
+  stored_energy = 0.5*tau_capacity*phi_breakaway*bristle*bristle;
+end PartialFriction;

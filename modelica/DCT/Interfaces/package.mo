@@ -1,0 +1,3 @@
+within DCT;
+package Interfaces "Connectors and partial base classes"
+end Interfaces;

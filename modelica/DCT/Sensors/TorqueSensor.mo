@@ -1,0 +1,9 @@
+within DCT.Sensors;
+model TorqueSensor "Ideal torque sensor: torque passed from flange_a to flange_b"
+  extends Interfaces.PartialTwoFlanges;
+  output Units.Torque tau "Measured torque";
+equation
+  flange_a.w = flange_b.w;
+  flange_a.tau + flange_b.tau = 0;
+  tau = flange_a.tau;
+end TorqueSensor;

@@ -1,0 +1,3 @@
+within DCT;
+package Sensors "Ideal sensors"
+end Sensors;

@@ -1,0 +1,7 @@
+within DCT.Sources;
+model Torque "External torque acting on a flange (positive accelerates it)"
+  Interfaces.Flange flange "Flange the torque acts on";
+  input Units.Torque tau "Applied torque";
+equation
+  flange.tau = -tau;
+end Torque;

@@ -1,0 +1,3 @@
+within DCT;
+package Sources "Torque sources: engine, external torque"
+end Sources;

@@ -1,0 +1,21 @@
+within DCT;
+package Units "SI unit types used by the library"
+  type Angle = Real(final quantity="Angle", final unit="rad") "Angle";
+  type AngularVelocity = Real(final quantity="AngularVelocity", final unit="rad/s") "Angular velocity";
+  type AngularAcceleration = Real(final quantity="AngularAcceleration", final unit="rad/s2") "Angular acceleration";
+  type Torque = Real(final quantity="Torque", final unit="N.m") "Torque";
+  type Inertia = Real(final quantity="MomentOfInertia", final unit="kg.m2", min=0) "Moment of inertia";
+  type RotationalSpringConstant = Real(final quantity="RotationalSpringConstant", final unit="N.m/rad", min=0) "Rotational stiffness";
+  type RotationalDampingConstant = Real(final quantity="RotationalDampingConstant", final unit="N.m.s/rad", min=0) "Rotational damping";
+  type Power = Real(final quantity="Power", final unit="W") "Power";
+  type Energy = Real(final quantity="Energy", final unit="J") "Energy";
+  type Mass = Real(final quantity="Mass", final unit="kg", min=0) "Mass";
+  type Length = Real(final quantity="Length", final unit="m") "Length";
+  type Area = Real(final quantity="Area", final unit="m2", min=0) "Area";
+  type Velocity = Real(final quantity="Velocity", final unit="m/s") "Velocity";
+  type Acceleration = Real(final quantity="Acceleration", final unit="m/s2") "Acceleration";
+  type Density = Real(final quantity="Density", final unit="kg/m3", min=0) "Density";
+  type TorquePerSpeed = Real(final unit="N.m.s/rad", min=0) "Torque per angular velocity";
+  type Ratio = Real(final unit="1") "Dimensionless ratio";
+  type Time = Real(final quantity="Time", final unit="s") "Time";
+end Units;

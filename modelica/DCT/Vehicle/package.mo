@@ -1,0 +1,3 @@
+within DCT;
+package Vehicle "Vehicle body and road load"
+end Vehicle;

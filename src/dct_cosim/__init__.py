@@ -1,0 +1,6 @@
+"""dct-cosim: dual clutch transmission co-simulation with an acausal Modelica plant FMU."""
+
+from dct_cosim.build import BuildError, build_fmu
+
+__all__ = ["BuildError", "build_fmu"]
+__version__ = "0.1.0"

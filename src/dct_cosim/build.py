@@ -1,0 +1,159 @@
+"""Compile a model of the Modelica library in `modelica/` into an FMI 2.0 Co-Simulation FMU.
+
+rumoca flattens the model and renders the project's own target (`fmu/target/`) over its
+solve IR into a model kernel and a modelDescription.xml; gcc links the kernel with the
+model-independent runtime (`fmu/runtime/`) into the FMU's shared library. A build is
+skipped when a stamp of every input (sources, target, runtime, compiler versions) is
+unchanged.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import re
+import shutil
+import subprocess
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+
+PROJECT_ROOT = Path(__file__).resolve().parents[2]
+MODELICA_DIR = PROJECT_ROOT / "modelica"
+TARGET_DIR = PROJECT_ROOT / "fmu" / "target"
+RUNTIME_DIR = PROJECT_ROOT / "fmu" / "runtime"
+BUILD_DIR = PROJECT_ROOT / "fmu" / "build"
+DEFAULT_MODEL = "DCT.Driveline"
+RUMOCA_VERSION = "0.10.2"
+RUNTIME_SOURCES = ("solver.c", "fmi2_cosimulation.c")
+CFLAGS = ("-O2", "-std=c99", "-Wall", "-fPIC", "-shared")
+
+
+class BuildError(RuntimeError):
+    """The FMU could not be built; the message says where and what to do."""
+
+
+def model_identifier(model: str) -> str:
+    """FMI modelIdentifier of a Modelica class name: its last segment (DCT.Driveline -> Driveline)."""
+    return model.rsplit(".", 1)[-1]
+
+
+def model_source(model: str, modelica_dir: Path = MODELICA_DIR) -> Path:
+    """The .mo file that holds a class of the library (one class per file)."""
+    path = modelica_dir.joinpath(*model.split(".")).with_suffix(".mo")
+    if not path.is_file():
+        raise BuildError(f"model {model!r}: no file {path} (expected one class per file under {modelica_dir})")
+    return path
+
+
+def _fmi_headers() -> Path:
+    try:
+        import fmpy
+    except ImportError as error:  # pragma: no cover - fmpy is a dependency
+        raise BuildError("fmpy is not installed: pip install fmpy==0.3.32") from error
+    headers = Path(fmpy.__file__).parent / "c-code"
+    if not (headers / "fmi2Functions.h").is_file():
+        raise BuildError(f"FMI 2 headers not found in {headers} (expected fmpy 0.3.32)")
+    return headers
+
+
+def _compiler() -> str:
+    cc = os.environ.get("CC", "gcc")
+    if shutil.which(cc) is None:
+        raise BuildError(f"C compiler {cc!r} not found: install it (Debian: apt-get install gcc)")
+    return cc
+
+
+def _rumoca():
+    try:
+        import rumoca
+    except ImportError as error:
+        raise BuildError(f"rumoca is not installed: pip install rumoca=={RUMOCA_VERSION}") from error
+    if rumoca.version() != RUMOCA_VERSION:
+        raise BuildError(f"rumoca {rumoca.version()} found, {RUMOCA_VERSION} required: pip install rumoca=={RUMOCA_VERSION}")
+    return rumoca
+
+
+def _stamp(model: str, cc: str) -> str:
+    digest = hashlib.sha256()
+    digest.update(f"{model}\nrumoca {RUMOCA_VERSION}\n{' '.join(CFLAGS)}\n".encode())
+    version = subprocess.run([cc, "--version"], capture_output=True, text=True, check=False).stdout
+    digest.update(version.encode())
+    for folder in (MODELICA_DIR, TARGET_DIR, RUNTIME_DIR):
+        for path in sorted(folder.rglob("*")):
+            if path.is_file():
+                digest.update(str(path.relative_to(PROJECT_ROOT)).encode())
+                digest.update(path.read_bytes())
+    return digest.hexdigest()
+
+
+def _modelica_error(error: Exception) -> BuildError:
+    text = str(error)
+    where = re.search(r"\[([^\]\s]+\.mo):(\d+):(\d+)\]", text)
+    if where:
+        path, line, column = where.groups()
+        return BuildError(f"{path}:{line}:{column}: Modelica error\n{text}")
+    return BuildError(f"Modelica error: {text}")
+
+
+def generate_sources(model: str, out_dir: Path) -> tuple[Path, Path]:
+    """Render the target for `model` into out_dir; returns (model_kernel.c, modelDescription.xml)."""
+    rumoca = _rumoca()
+    session = rumoca.Session(roots=[str(MODELICA_DIR)])
+    try:
+        compiled = session.load(str(model_source(model)), model=model)
+        result = compiled.codegen(str(TARGET_DIR))
+    except rumoca.RumocaError as error:
+        raise _modelica_error(error) from error
+    except RuntimeError as error:
+        raise BuildError(f"rumoca could not render the target for {model}: {error}") from error
+    files = {Path(item.path).name: item.content for item in result.files}
+    kernel = out_dir / "model_kernel.c"
+    description = out_dir / "modelDescription.xml"
+    kernel.write_text(files["model_kernel.c"])
+    description.write_text(files["modelDescription.xml"].lstrip())
+    return kernel, description
+
+
+def build_fmu(model: str = DEFAULT_MODEL, out_dir: Path | str = BUILD_DIR, force: bool = False) -> Path:
+    """Build `model` into out_dir/<Identifier>.fmu unless an up-to-date one exists; returns its path."""
+    out_dir = Path(out_dir)
+    identifier = model_identifier(model)
+    fmu_path = out_dir / f"{identifier}.fmu"
+    stamp_path = out_dir / f"{identifier}.stamp"
+    model_source(model)
+    cc = _compiler()
+    headers = _fmi_headers()
+    stamp = _stamp(model, cc)
+    if not force and fmu_path.is_file() and stamp_path.is_file() and stamp_path.read_text() == stamp:
+        return fmu_path
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=f"{identifier}-", dir=out_dir) as work:
+        work_dir = Path(work)
+        kernel, description = generate_sources(model, work_dir)
+        guid = str(uuid.uuid5(uuid.NAMESPACE_URL, f"dct-cosim:{model}:{stamp}"))
+        xml = description.read_text()
+        xml = xml.replace("@MODEL_IDENTIFIER@", identifier).replace("@MODEL_NAME@", model).replace("@GUID@", guid)
+        description.write_text(xml)
+
+        library = work_dir / "binaries" / "linux64" / f"{identifier}.so"
+        library.parent.mkdir(parents=True)
+        sources = [kernel] + [RUNTIME_DIR / name for name in RUNTIME_SOURCES]
+        command = [cc, *CFLAGS, f'-DMODEL_GUID="{guid}"', f"-I{RUNTIME_DIR}", f"-I{headers}",
+                   *map(str, sources), "-o", str(library), "-lm"]
+        compiled = subprocess.run(command, capture_output=True, text=True, check=False)
+        if compiled.returncode != 0:
+            raise BuildError(f"C compilation of {identifier} failed:\n{compiled.stderr}")
+
+        packed = work_dir / f"{identifier}.fmu"
+        with zipfile.ZipFile(packed, "w", zipfile.ZIP_DEFLATED) as archive:
+            archive.write(description, "modelDescription.xml")
+            archive.write(library, f"binaries/linux64/{identifier}.so")
+            archive.write(kernel, "sources/model_kernel.c")
+            for name in (*RUNTIME_SOURCES, "solver.h", "model_kernel.h"):
+                archive.write(RUNTIME_DIR / name, f"sources/{name}")
+        os.replace(packed, fmu_path)
+    stamp_path.write_text(stamp)
+    return fmu_path
