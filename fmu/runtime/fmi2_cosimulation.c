@@ -77,6 +77,16 @@ static int check_instance(Instance *m, const char *function, unsigned allowed)
 #define IN(state) (1u << (state))
 #define ANY_LIVE (IN(STATE_INSTANTIATED) | IN(STATE_INITIALIZATION) | IN(STATE_STEP) | IN(STATE_TERMINATED))
 
+/* Name of the variable behind a value reference, for messages. */
+static const char *variable_name(fmi2ValueReference vr)
+{
+    for (int v = 0; v < MODEL_NVARIABLES; ++v) {
+        const ModelVariable *var = &MODEL_VARIABLES[v];
+        if ((fmi2ValueReference)((var->column == COLUMN_Y ? 0 : MODEL_NY) + var->index) == vr) return var->name;
+    }
+    return "?";
+}
+
 static void load_start_values(Instance *m)
 {
     Solver *s = &m->solver;
@@ -293,11 +303,11 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
         int settable = kind == KIND_INPUT || kind == KIND_PARAMETER
             || (kind == KIND_STATE && m->state != STATE_STEP);
         if (!settable) {
-            log_message(m, fmi2Error, "logStatusError", "fmi2SetReal: value reference %u cannot be set in this state", vr[i]);
+            log_message(m, fmi2Error, "logStatusError", "fmi2SetReal: '%s' (value reference %u) cannot be set in this state", variable_name(vr[i]), vr[i]);
             return fmi2Error;
         }
         if (!isfinite(value[i])) {
-            log_message(m, fmi2Error, "logStatusError", "fmi2SetReal: value for reference %u is not finite (%g)", vr[i], value[i]);
+            log_message(m, fmi2Error, "logStatusError", "fmi2SetReal: value for '%s' is not finite (%g)", variable_name(vr[i]), value[i]);
             return fmi2Error;
         }
     }

@@ -15,6 +15,7 @@ typedef struct {
     double min;
     int has_max;
     double max;
+    double nominal;  /* magnitude scale: absolute tolerance = tolerance * nominal */
 } ModelVariable;
 
 extern const char *const MODEL_NAME;

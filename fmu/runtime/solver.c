@@ -11,7 +11,8 @@
 #define MAX_BLOCK 64
 #define MAX_SUBSTEPS 1000000
 #define JACOBIAN_MAX_AGE 50
-#define ROS2_GAMMA 1.7071067811865475 /* 1 + 1/sqrt(2): L-stable */
+#define NEWTON_STAGE_ITER 8
+#define NEWTON_STAGE_TOL 0.03
 
 int solver_init(Solver *s, int ny, int np, int nx)
 {
@@ -27,12 +28,19 @@ int solver_init(Solver *s, int ny, int np, int nx)
     s->k2 = calloc((size_t)nx + 1, sizeof(double));
     s->x_new = calloc((size_t)nx + 1, sizeof(double));
     s->x_stage = calloc((size_t)nx + 1, sizeof(double));
+    s->err = calloc((size_t)nx + 1, sizeof(double));
     s->jac = calloc((size_t)nx * nx + 1, sizeof(double));
     s->lu = calloc((size_t)nx * nx + 1, sizeof(double));
     s->slope = calloc((size_t)ny, sizeof(double));
     s->pivot = calloc((size_t)nx + 1, sizeof(int));
+    s->nominal = calloc((size_t)nx + 1, sizeof(double));
+    for (int i = 0; i < nx; ++i) s->nominal[i] = 1.0;
+    for (int v = 0; v < MODEL_NVARIABLES && s->nominal; ++v) {
+        const ModelVariable *var = &MODEL_VARIABLES[v];
+        if (var->column == COLUMN_Y && var->index < nx && var->nominal > 0.0) s->nominal[var->index] = var->nominal;
+    }
     if (!s->y || !s->p || !s->y_work || !s->dx0 || !s->dx1 || !s->k1 || !s->k2 || !s->x_new
-        || !s->x_stage || !s->jac || !s->lu || !s->slope || !s->pivot) {
+        || !s->x_stage || !s->err || !s->jac || !s->lu || !s->slope || !s->pivot || !s->nominal) {
         solver_free(s);
         return -1;
     }
@@ -42,8 +50,8 @@ int solver_init(Solver *s, int ny, int np, int nx)
 void solver_free(Solver *s)
 {
     free(s->y); free(s->p); free(s->y_work); free(s->dx0); free(s->dx1); free(s->k1);
-    free(s->k2); free(s->x_new); free(s->x_stage); free(s->jac); free(s->lu); free(s->slope);
-    free(s->pivot);
+    free(s->k2); free(s->x_new); free(s->x_stage); free(s->err); free(s->jac); free(s->lu); free(s->slope);
+    free(s->pivot); free(s->nominal);
     memset(s, 0, sizeof(*s));
 }
 
@@ -101,46 +109,57 @@ static double perturbation(double v)
     return 1.4901161193847656e-08 * (fabs(v) > 1.0 ? fabs(v) : 1.0);
 }
 
-/* One scalar block: chord iterations with a cached slope, refreshed by a finite difference
-   whenever the chord does not contract (slopes change across noEvent branches). */
+/* One scalar block: secant iterations started from the slope cached at the last solve.
+   A cached slope can be stale (noEvent branches, nonlinear rows), so convergence is only
+   accepted on a step taken with a slope measured at this solve: a secant through the last
+   two iterates, or a finite difference when the iterates are too close for one. Linear
+   rows converge in two residual evaluations. */
 static int solve_scalar(Solver *s, double time, double *y, int row, int unknown)
 {
     const double *p = s->p;
     double z = y[unknown];
     double r = model_residual(row, time, y, p);
     double slope = s->slope[unknown];
-    int fresh = 0;
+    int measured = 0;
     for (int iter = 0; iter < NEWTON_MAX_ITER; ++iter) {
         if (!isfinite(r)) {
             snprintf(s->message, sizeof s->message, "residual of algebraic row %d is not finite at t=%g", row, time);
             return -1;
         }
-        if (slope == 0.0 || (!fresh && iter > 2)) {
+        if (r == 0.0 && measured) break;
+        if (slope == 0.0 || !isfinite(slope)) {
             double dz = perturbation(z);
             y[unknown] = z + dz;
             double r1 = model_residual(row, time, y, p);
             y[unknown] = z;
             slope = (r1 - r) / dz;
-            fresh = 1;
+            measured = 1;
             if (slope == 0.0 || !isfinite(slope)) {
                 snprintf(s->message, sizeof s->message, "algebraic row %d is singular in its unknown (Y slot %d) at t=%g", row, unknown, time);
                 return -1;
             }
         }
         double step = -r / slope;
-        z += step;
-        y[unknown] = z;
-        if (fabs(step) <= 1e-12 * (1.0 + fabs(z))) {
+        double z_new = z + step;
+        if (measured && fabs(step) <= 1e-12 * (1.0 + fabs(z_new))) {
+            y[unknown] = z_new;
             s->slope[unknown] = slope;
             return 0;
         }
-        r = model_residual(row, time, y, p);
-        /* an exact (linear) row is solved: the next correction is at round-off level */
-        if (fabs(r / slope) <= 1e-12 * (1.0 + fabs(z))) {
-            y[unknown] = z - r / slope;
-            s->slope[unknown] = slope;
-            return 0;
+        y[unknown] = z_new;
+        double r_new = model_residual(row, time, y, p);
+        if (fabs(step) > 1e-9 * (1.0 + fabs(z))) {
+            slope = (r_new - r) / step; /* secant: exact for a linear row */
+            measured = 1;
+        } else {
+            slope = 0.0; /* too close for a secant: measure by finite difference next */
         }
+        z = z_new;
+        r = r_new;
+    }
+    if (r == 0.0) {
+        s->slope[unknown] = slope;
+        return 0;
     }
     snprintf(s->message, sizeof s->message, "algebraic row %d (Y slot %d) did not converge at t=%g", row, unknown, time);
     return -1;
@@ -237,16 +256,62 @@ static int jacobian(Solver *s, double time)
     return 0;
 }
 
-static double error_norm(const Solver *s, const double *x0, const double *x1, const double *err)
+static double scaled_norm(const Solver *s, const double *ref, const double *v)
 {
     double sum = 0.0;
     for (int i = 0; i < s->nx; ++i) {
-        double scale = s->atol + s->rtol * fmax(fabs(x0[i]), fabs(x1[i]));
-        double e = err[i] / scale;
+        double e = v[i] / (s->atol * s->nominal[i] + s->rtol * fabs(ref[i]));
         sum += e * e;
     }
     return s->nx > 0 ? sqrt(sum / s->nx) : 0.0;
 }
+
+/* Factor M = I - d h J for the stage Newton iterations. */
+static int factor_iteration_matrix(Solver *s, double dh)
+{
+    int nx = s->nx;
+    for (int i = 0; i < nx * nx; ++i) s->lu[i] = -dh * s->jac[i];
+    for (int i = 0; i < nx; ++i) s->lu[i * nx + i] += 1.0;
+    return lu_factor(s->lu, s->pivot, nx);
+}
+
+/* Solve the implicit stage Y = base + dh f(Y) by simplified Newton from the guess in Y.
+   On success f(Y) is left in k. Returns 0, or -1 when the iteration does not converge. */
+static int solve_stage(Solver *s, double time, const double *base, double dh, double *Y, double *k, double *delta)
+{
+    int nx = s->nx;
+    double previous = 0.0;
+    for (int iter = 0; iter < NEWTON_STAGE_ITER; ++iter) {
+        if (evaluate(s, time, Y, k) != 0) return -1;
+        for (int i = 0; i < nx; ++i) delta[i] = base[i] + dh * k[i] - Y[i];
+        lu_solve(s->lu, s->pivot, nx, delta);
+        for (int i = 0; i < nx; ++i) Y[i] += delta[i];
+        double size = scaled_norm(s, Y, delta);
+        if (!isfinite(size)) return -1;
+        /* an increment far below the tolerance is converged whatever its rate (round-off) */
+        if (size <= 0.01 * NEWTON_STAGE_TOL) break;
+        if (iter > 0) {
+            /* the first rates after a poor guess can be large; only divergence stops early */
+            double rate = size / previous;
+            if (rate >= 2.0) return -1;
+            if (rate < 1.0 && rate / (1.0 - rate) * size <= NEWTON_STAGE_TOL) break;
+        }
+        if (iter == NEWTON_STAGE_ITER - 1) return -1;
+        previous = size;
+    }
+    return evaluate(s, time, Y, k);
+}
+
+/* TR-BDF2 (Bank et al.; Hosea & Shampine 1996) as an ESDIRK: a trapezoidal stage to
+   t + gamma h, then a BDF2 stage to t + h. L-stable, stiffly accurate, second order, with
+   an embedded third-order solution for the error estimate. The stages are solved by
+   simplified Newton, which keeps the strongly nonlinear stiff friction well conditioned. */
+#define TRBDF2_GAMMA 0.58578643762690485 /* 2 - sqrt(2) */
+#define TRBDF2_D 0.29289321881345243     /* gamma / 2 */
+#define TRBDF2_W 0.35355339059327376     /* sqrt(2) / 4 */
+#define TRBDF2_E1 0.13807118745769835    /* (4 w - 1) / 3: b - b_hat */
+#define TRBDF2_E2 (-0.33333333333333333)
+#define TRBDF2_E3 0.19526214587563495    /* 2 d / 3 */
 
 int solver_advance(Solver *s, double t_end)
 {
@@ -260,8 +325,8 @@ int solver_advance(Solver *s, double t_end)
         memcpy(s->y, s->y_work, (size_t)s->ny * sizeof(double));
         s->derivative_valid = 1;
     }
-    /* ROS2 is a W-method: an old Jacobian costs step size, never order. It is refreshed
-       after a rejected step, after a parameter change and when it is JACOBIAN_MAX_AGE steps old. */
+    double *k1 = s->dx0, *k2 = s->k1, *k3 = s->k2, *Y2 = s->x_stage, *Y3 = s->x_new;
+    double *base = s->dx1, *delta = s->err;
     double h = s->h > 0.0 ? s->h : fmin(1e-4, t_end - s->time);
     if (s->h_max > 0.0 && h > s->h_max) h = s->h_max;
     double factored_h = -1.0;
@@ -280,51 +345,53 @@ int solver_advance(Solver *s, double t_end)
             factored_h = -1.0;
         }
         if (h != factored_h) {
-            for (int i = 0; i < nx * nx; ++i) s->lu[i] = -ROS2_GAMMA * h * s->jac[i];
-            for (int i = 0; i < nx; ++i) s->lu[i * nx + i] += 1.0;
-            if (lu_factor(s->lu, s->pivot, nx) != 0) {
+            if (factor_iteration_matrix(s, TRBDF2_D * h) != 0) {
                 snprintf(s->message, sizeof s->message, "singular iteration matrix at t=%g (h=%g)", s->time, h);
                 return -1;
             }
             factored_h = h;
         }
         const double *x0 = s->y;
-        memcpy(s->k1, s->dx0, (size_t)nx * sizeof(double));
-        lu_solve(s->lu, s->pivot, nx, s->k1);
-        for (int i = 0; i < nx; ++i) s->x_stage[i] = x0[i] + h * s->k1[i];
-        int ok = evaluate(s, s->time + h, s->x_stage, s->dx1) == 0;
+        /* trapezoidal stage: Y2 = x0 + d h (k1 + f(Y2)) */
+        for (int i = 0; i < nx; ++i) {
+            base[i] = x0[i] + TRBDF2_D * h * k1[i];
+            Y2[i] = x0[i] + TRBDF2_GAMMA * h * k1[i];
+        }
+        int ok = solve_stage(s, s->time + TRBDF2_GAMMA * h, base, TRBDF2_D * h, Y2, k2, delta) == 0;
+        /* BDF2 stage: Y3 = x0 + w h (k1 + k2) + d h f(Y3) */
+        if (ok) {
+            for (int i = 0; i < nx; ++i) {
+                base[i] = x0[i] + TRBDF2_W * h * (k1[i] + k2[i]);
+                Y3[i] = x0[i] + h * (k1[i] + (k2[i] - k1[i]) / (2.0 * TRBDF2_GAMMA));
+            }
+            ok = solve_stage(s, s->time + h, base, TRBDF2_D * h, Y3, k3, delta) == 0;
+        }
         double err = INFINITY;
         if (ok) {
-            for (int i = 0; i < nx; ++i) s->k2[i] = s->dx1[i] - 2.0 * s->k1[i];
-            lu_solve(s->lu, s->pivot, nx, s->k2);
-            for (int i = 0; i < nx; ++i) {
-                s->x_new[i] = x0[i] + h * (1.5 * s->k1[i] + 0.5 * s->k2[i]);
-                s->x_stage[i] = 0.5 * h * (s->k1[i] + s->k2[i]);
-            }
-            /* the embedded first-order solution is not L-stable: filter the estimate through
-               (I - gamma h J)^-1 so that stiff components at equilibrium do not reject steps */
-            lu_solve(s->lu, s->pivot, nx, s->x_stage);
-            err = error_norm(s, x0, s->x_new, s->x_stage);
-            /* the accepted point must project and derive cleanly: it seeds the next step */
-            if (err <= 1.0 && evaluate(s, s->time + h, s->x_new, s->dx1) != 0) err = INFINITY;
+            for (int i = 0; i < nx; ++i) delta[i] = h * (TRBDF2_E1 * k1[i] + TRBDF2_E2 * k2[i] + TRBDF2_E3 * k3[i]);
+            /* filter through (I - d h J)^-1 so that stiff components do not reject steps */
+            lu_solve(s->lu, s->pivot, nx, delta);
+            err = scaled_norm(s, Y3, delta);
         }
         if (err <= 1.0) {
             s->time = last ? t_end : s->time + h;
+            /* solve_stage left the projected algebraics of Y3 in y_work and f(Y3) in k3 */
             memcpy(s->y, s->y_work, (size_t)s->ny * sizeof(double));
-            memcpy(s->dx0, s->dx1, (size_t)nx * sizeof(double));
+            memcpy(k1, k3, (size_t)nx * sizeof(double));
             s->steps++;
             s->jac_age++;
-            double grow = err > 0.0 ? 0.9 / sqrt(err) : 4.0;
-            h *= fmin(just_rejected ? 1.0 : 4.0, fmax(0.2, grow));
+            /* third-order local error: step factor err^(-1/3) */
+            double grow = err > 0.0 ? 0.8 * pow(err, -1.0 / 3.0) : 2.0;
+            h *= fmin(just_rejected ? 1.0 : 2.0, fmax(0.2, grow));
             just_rejected = 0;
             /* a last step clamped to the communication point must not shrink the next guess */
             if (!last || s->h <= 0.0 || h < s->h) s->h = h;
         } else {
             s->rejected++;
             just_rejected = 1;
-            double shrink = isfinite(err) ? 0.9 / sqrt(err) : 0.25;
+            double shrink = isfinite(err) ? 0.9 * pow(err, -1.0 / 3.0) : 0.25;
             h *= fmin(0.5, fmax(0.1, shrink));
-            s->jac_valid = 0;
+            if (!ok || s->jac_age > 0) s->jac_valid = 0;
             if (h < 1e-14 * fmax(1.0, fabs(s->time))) {
                 if (s->message[0] == '\0') snprintf(s->message, sizeof s->message, "step size underflow at t=%g", s->time);
                 return -1;

@@ -1,5 +1,5 @@
 /* Model-independent integrator for the generated kernels: BLT projection of the algebraic
-   variables and a two-stage L-stable Rosenbrock (ROS2) method with error control. */
+   variables and the L-stable TR-BDF2 method with error control. */
 #ifndef SOLVER_H
 #define SOLVER_H
 
@@ -14,10 +14,11 @@ typedef struct {
     double *p;            /* parameters and inputs */
     double time;
     double h;             /* last accepted internal step, reused as the next guess */
-    double rtol, atol;
+    double rtol, atol;    /* state i: error scale atol * nominal[i] + rtol * |x_i| */
+    double *nominal;      /* per state, 1 unless the model says otherwise */
     double h_max;         /* 0: no limit besides the communication step */
     /* workspace */
-    double *y_work, *dx0, *dx1, *k1, *k2, *x_new, *x_stage, *jac, *lu, *slope;
+    double *y_work, *dx0, *dx1, *k1, *k2, *x_new, *x_stage, *err, *jac, *lu, *slope;
     int *pivot;
     int jac_valid, jac_age, derivative_valid;
     /* counters (exposed for benchmarks and tests) */

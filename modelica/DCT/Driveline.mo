@@ -31,7 +31,7 @@ model Driveline "Dry dual clutch transmission driveline after Liu et al. (2009),
 
   Sources.Engine engine(J=Ie) "Engine with torque map and idle governor";
   Components.SpringDamper inputShaft(c=ki, d=ci) "Input shaft spring-damper (ki, ci)";
-  Components.Inertia clutchInput(J=I1) "Clutch input side (I1)";
+  Components.Inertia clutchInput(J=I1, w(start=engine.w_idle)) "Clutch input side (I1), turning with the idling engine";
   Components.Clutch clutch1 "CL1, drives the solid shaft";
   Components.Clutch clutch2 "CL2, drives the hollow shaft";
   Components.Inertia solidShaft(J=I3) "Solid input shaft with odd gears (I3)";

@@ -75,15 +75,15 @@ def _rumoca():
     return rumoca
 
 
-def _stamp(model: str, cc: str) -> str:
+def _stamp(model: str, cc: str, modelica_dir: Path) -> str:
     digest = hashlib.sha256()
     digest.update(f"{model}\nrumoca {RUMOCA_VERSION}\n{' '.join(CFLAGS)}\n".encode())
     version = subprocess.run([cc, "--version"], capture_output=True, text=True, check=False).stdout
     digest.update(version.encode())
-    for folder in (MODELICA_DIR, TARGET_DIR, RUNTIME_DIR):
+    for folder in (modelica_dir, TARGET_DIR, RUNTIME_DIR):
         for path in sorted(folder.rglob("*")):
             if path.is_file():
-                digest.update(str(path.relative_to(PROJECT_ROOT)).encode())
+                digest.update(str(path.relative_to(folder)).encode())
                 digest.update(path.read_bytes())
     return digest.hexdigest()
 
@@ -97,12 +97,12 @@ def _modelica_error(error: Exception) -> BuildError:
     return BuildError(f"Modelica error: {text}")
 
 
-def generate_sources(model: str, out_dir: Path) -> tuple[Path, Path]:
+def generate_sources(model: str, out_dir: Path, modelica_dir: Path = MODELICA_DIR) -> tuple[Path, Path]:
     """Render the target for `model` into out_dir; returns (model_kernel.c, modelDescription.xml)."""
     rumoca = _rumoca()
-    session = rumoca.Session(roots=[str(MODELICA_DIR)])
+    session = rumoca.Session(roots=[str(modelica_dir)])
     try:
-        compiled = session.load(str(model_source(model)), model=model)
+        compiled = session.load(str(model_source(model, modelica_dir)), model=model)
         result = compiled.codegen(str(TARGET_DIR))
     except rumoca.RumocaError as error:
         raise _modelica_error(error) from error
@@ -116,23 +116,25 @@ def generate_sources(model: str, out_dir: Path) -> tuple[Path, Path]:
     return kernel, description
 
 
-def build_fmu(model: str = DEFAULT_MODEL, out_dir: Path | str = BUILD_DIR, force: bool = False) -> Path:
+def build_fmu(model: str = DEFAULT_MODEL, out_dir: Path | str = BUILD_DIR, force: bool = False,
+              modelica_dir: Path | str = MODELICA_DIR) -> Path:
     """Build `model` into out_dir/<Identifier>.fmu unless an up-to-date one exists; returns its path."""
     out_dir = Path(out_dir)
+    modelica_dir = Path(modelica_dir)
     identifier = model_identifier(model)
     fmu_path = out_dir / f"{identifier}.fmu"
     stamp_path = out_dir / f"{identifier}.stamp"
-    model_source(model)
+    model_source(model, modelica_dir)
     cc = _compiler()
     headers = _fmi_headers()
-    stamp = _stamp(model, cc)
+    stamp = _stamp(model, cc, modelica_dir)
     if not force and fmu_path.is_file() and stamp_path.is_file() and stamp_path.read_text() == stamp:
         return fmu_path
 
     out_dir.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=f"{identifier}-", dir=out_dir) as work:
         work_dir = Path(work)
-        kernel, description = generate_sources(model, work_dir)
+        kernel, description = generate_sources(model, work_dir, modelica_dir)
         guid = str(uuid.uuid5(uuid.NAMESPACE_URL, f"dct-cosim:{model}:{stamp}"))
         xml = description.read_text()
         xml = xml.replace("@MODEL_IDENTIFIER@", identifier).replace("@MODEL_NAME@", model).replace("@GUID@", guid)

@@ -1,12 +1,12 @@
 within DCT.Interfaces;
 partial model PartialCompliant "Compliant connection that carries its own relative angle"
   extends PartialTwoFlanges;
-  Units.Angle phi_rel(start=0) "Relative twist flange_b - flange_a";
-  Units.AngularVelocity w_rel "Relative speed flange_b - flange_a";
+  Units.Angle phi_rel(start=0, nominal=1e-4) "Relative twist flange_a - flange_b (as in Eqs. (6) and (7))";
+  Units.AngularVelocity w_rel "Relative speed flange_a - flange_b";
   Units.Torque tau "Torque transmitted from flange_a to flange_b";
 equation
-  w_rel = flange_b.w - flange_a.w;
+  w_rel = flange_a.w - flange_b.w;
   der(phi_rel) = w_rel;
-  flange_b.tau = tau;
-  flange_a.tau = -tau;
+  flange_a.tau = tau;
+  flange_b.tau = -tau;
 end PartialCompliant;

@@ -3,10 +3,12 @@ partial model PartialFriction "Event-free bristle (LuGre-type) friction between 
   extends PartialTwoFlanges;
   parameter Units.Angle phi_breakaway(min=1e-9) = 1e-3 "Slip angle over which the bristles take up the full capacity";
   parameter Units.Time t_damping(min=0) = 1e-3 "Bristle damping time constant while stuck";
+  parameter Units.AngularVelocity w_damping(min=1e-9) = 1 "Slip speed above which the bristle damping fades out";
+  parameter Units.AngularVelocity w_smooth(min=1e-12) = 1e-3 "Slip speed below which |slip| is rounded off (keeps the Jacobian continuous)";
   Units.Torque tau_capacity "Friction torque capacity in use (>= 0), set by the extending class";
   Units.AngularVelocity slip_speed "Slip speed flange_a - flange_b";
   Units.AngularVelocity w_stick "Part of the slip speed taken up by the bristles";
-  Real bristle(start=0) "Normalised bristle deflection: |.| < 1 while stuck, +-1 while slipping";
+  Real bristle(start=0, nominal=1e-3) "Normalised bristle deflection: |.| < 1 while stuck, +-1 while slipping";
   Units.Torque tau "Torque transmitted from flange_a to flange_b";
   Units.Power loss_power "Power dissipated by friction";
   Units.Energy stored_energy "Elastic energy held by the bristles";
@@ -15,9 +17,10 @@ equation
   // LuGre bristle law normalised by the capacity: elastic (true stiction, stiffness
   // tau_capacity/phi_breakaway) while stuck, the full capacity (kinetic friction) while
   // slipping; continuous, so no events, and exactly zero torque at zero capacity.
-  w_stick = slip_speed - noEvent(abs(slip_speed))*bristle;
+  w_stick = slip_speed - slip_speed*slip_speed/sqrt(slip_speed*slip_speed + w_smooth*w_smooth)*bristle;
   phi_breakaway*der(bristle) = w_stick;
-  tau = tau_capacity*(bristle + t_damping*w_stick/phi_breakaway);
+  // The damping acts only near stiction, so that engagement does not kick beyond the capacity.
+  tau = tau_capacity*(bristle + t_damping*w_stick/phi_breakaway*w_damping^2/(w_damping^2 + slip_speed^2));
   flange_a.tau = tau;
   flange_b.tau = -tau;
   loss_power = tau*slip_speed - tau_capacity*bristle*w_stick;

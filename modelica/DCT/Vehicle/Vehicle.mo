@@ -10,7 +10,7 @@ model Vehicle "Vehicle longitudinal dynamics on the wheel axis with rolling, aer
   parameter Units.Area area(min=0) = 2.12 "Frontal area";
   parameter Units.Density rho_air(min=0) = 1.2 "Air density";
   parameter Units.Acceleration g_n = 9.80665 "Gravitational acceleration";
-  parameter Units.Velocity v_roll(min=0) = 0.01 "Speed scale over which rolling resistance builds up";
+  parameter Units.Velocity v_roll(min=1e-6) = 0.1 "Speed scale over which rolling resistance builds up";
   input Real grade "Road grade, rise over run (0.08 is 8 %)";
   Units.AngularVelocity w(start=0) "Wheel angular velocity";
   Units.Velocity v "Vehicle speed";

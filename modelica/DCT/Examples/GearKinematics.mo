@@ -1,0 +1,17 @@
+within DCT.Examples;
+model GearKinematics "Torque through an ideal gear into an inertia: speed ratio and torque ratio"
+  input Units.Torque tau_in(start=10) "Torque applied to the gear input";
+  Sources.Torque source "Input torque";
+  Components.IdealGear gear(ratio=3.5) "Gear pair";
+  Components.Inertia load(J=2, w(start=0)) "Load inertia";
+  output Units.AngularVelocity input_speed "Gear input speed";
+  output Units.AngularVelocity output_speed "Gear output speed";
+  output Units.Torque output_torque "Torque delivered by the gear";
+equation
+  source.tau = tau_in;
+  connect(source.flange, gear.flange_a);
+  connect(gear.flange_b, load.flange_a);
+  input_speed = gear.flange_a.w;
+  output_speed = load.w;
+  output_torque = -gear.flange_b.tau;
+end GearKinematics;

@@ -1,0 +1,159 @@
+"""The driveline FMU as a plant: one fmpy FMU2Slave instance, value references resolved once.
+
+Each communication step sets all inputs in one fmi2SetReal call and reads all outputs in
+one fmi2GetReal call, through ctypes buffers allocated once. The instance is reused across
+runs through fmi2Reset.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import shutil
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    fmi2Real,
+    fmi2ValueReference,
+)
+
+_STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
+
+
+class PlantError(RuntimeError):
+    """An FMI call failed; the message carries what the FMU logged."""
+
+
+class FmuPlant:
+    """A co-simulation plant over an FMI 2.0 Co-Simulation FMU."""
+
+    def __init__(self, fmu_path: str | Path, inputs: Sequence[str], outputs: Sequence[str],
+                 instance_name: str = "plant", tolerance: float | None = None) -> None:
+        self.fmu_path = Path(fmu_path)
+        self.model_description = read_model_description(str(self.fmu_path))
+        self.variables = {v.name: v for v in self.model_description.modelVariables}
+        self.inputs = list(inputs)
+        self.outputs = list(outputs)
+        self.tolerance = tolerance
+        self.messages: list[str] = []
+        for name in (*self.inputs, *self.outputs):
+            if name not in self.variables:
+                raise PlantError(f"{self.fmu_path.name}: no variable named {name!r}")
+        for name in self.inputs:
+            if self.variables[name].causality != "input":
+                raise PlantError(f"{self.fmu_path.name}: {name!r} is not an input")
+        self._input_refs = (fmi2ValueReference * len(self.inputs))(*self._refs(self.inputs))
+        self._output_refs = (fmi2ValueReference * len(self.outputs))(*self._refs(self.outputs))
+        self._input_values = (fmi2Real * len(self.inputs))()
+        self._output_values = (fmi2Real * len(self.outputs))()
+        self._unzip_dir = extract(str(self.fmu_path))
+        self._callbacks = self._make_callbacks()
+        self._fmu = FMU2Slave(guid=self.model_description.guid, unzipDirectory=self._unzip_dir,
+                              modelIdentifier=self.model_description.coSimulation.modelIdentifier,
+                              instanceName=instance_name)
+        self._fmu.instantiate(callbacks=self._callbacks, loggingOn=False)
+        self._initialized = False
+        self.time = 0.0
+
+    def _refs(self, names: Sequence[str]) -> list[int]:
+        return [self.variables[name].valueReference for name in names]
+
+    def _make_callbacks(self) -> fmi2CallbackFunctions:
+        def logger(env, instance, status, category, message):
+            self.messages.append(f"[{_STATUS[status] if 0 <= status < 6 else status}] {message.decode(errors='replace')}")
+
+        from fmpy.fmi1 import calloc, free  # the allocators fmpy itself hands to FMUs
+
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(ctypes.byref(callbacks))
+        except Exception:  # pragma: no cover - the proxy only formats printf arguments
+            pass
+        self._logger = logger  # keep the Python callable alive
+        return callbacks
+
+    def _error(self, what: str, error: Exception) -> PlantError:
+        detail = self.messages[-1] if self.messages else str(error)
+        return PlantError(f"{what} at t={self.time:.6f} s: {detail}")
+
+    def start(self, parameters: Mapping[str, float] | None = None, start_time: float = 0.0,
+              start_inputs: Mapping[str, float] | None = None) -> np.ndarray:
+        """(Re)initialise the instance with parameter values; returns the initial outputs."""
+        parameters = dict(parameters or {})
+        for name in parameters:
+            variable = self.variables.get(name)
+            if variable is None or variable.causality != "parameter":
+                raise PlantError(f"{self.fmu_path.name}: {name!r} is not a tunable parameter")
+        self.messages.clear()
+        self.time = start_time
+        try:
+            if self._initialized:
+                self._fmu.reset()
+            self._fmu.setupExperiment(tolerance=self.tolerance, startTime=start_time)
+            self._fmu.enterInitializationMode()
+            values = {**parameters, **dict(start_inputs or {})}
+            if values:
+                self._fmu.setReal(self._refs(list(values)), list(values.values()))
+            self._fmu.exitInitializationMode()
+        except FMICallException as error:
+            raise self._error("initialisation failed", error) from error
+        self._initialized = True
+        self.time = start_time
+        return self.read()
+
+    def read(self) -> np.ndarray:
+        """Current values of the outputs."""
+        try:
+            self._fmu.fmi2GetReal(self._fmu.component, self._output_refs, len(self.outputs), self._output_values)
+        except FMICallException as error:
+            raise self._error("fmi2GetReal failed", error) from error
+        return np.frombuffer(self._output_values, dtype=np.float64).copy()
+
+    def step(self, inputs: Sequence[float] | np.ndarray, step_size: float) -> np.ndarray:
+        """Apply the inputs (in the order given at construction), advance one step, return the outputs."""
+        values = self._input_values
+        for i, value in enumerate(inputs):
+            values[i] = value
+        fmu = self._fmu
+        try:
+            fmu.fmi2SetReal(fmu.component, self._input_refs, len(self.inputs), values)
+            fmu.fmi2DoStep(fmu.component, self.time, step_size, 1)
+        except FMICallException as error:
+            raise self._error("step failed", error) from error
+        self.time += step_size
+        return self.read()
+
+    def get(self, names: Sequence[str]) -> list[float]:
+        """Values of any variables by name (slow path: for parameters and diagnostics)."""
+        return self._fmu.getReal(self._refs(names))
+
+    def close(self) -> None:
+        """Free the instance and remove the extracted FMU."""
+        if self._fmu is not None:
+            try:
+                if self._initialized:
+                    self._fmu.terminate()
+            except FMICallException:
+                pass
+            self._fmu.freeInstance()
+            self._fmu = None
+            shutil.rmtree(self._unzip_dir, ignore_errors=True)
+
+    def __enter__(self) -> FmuPlant:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,39 @@
+"""Shared fixtures: FMUs built once per test session by the real pipeline."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dct_cosim.build import build_fmu
+
+DRIVELINE_INPUTS = ["throttle", "clutch1_capacity", "clutch2_capacity", "gear_odd", "gear_even", "grade"]
+
+
+@pytest.fixture(scope="session")
+def fmu():
+    """fmu(model) -> path of the FMU of a Modelica class, built on first use."""
+    cache: dict[str, Path] = {}
+
+    def get(model: str = "DCT.Driveline") -> Path:
+        if model not in cache:
+            cache[model] = build_fmu(model)
+        return cache[model]
+
+    return get
+
+
+def launch_and_shift_inputs(step: float = 1e-3, stop: float = 5.0) -> tuple[np.ndarray, np.ndarray]:
+    """An open-loop launch in 1st, preselection of 2nd and a 1-2 clutch swap: (time, inputs)."""
+    time = np.arange(0.0, stop, step)
+    throttle = np.where(time < 0.2, 0.0, 0.35)
+    ramp_up = np.clip((time - 0.3) / 1.0, 0.0, 1.0)
+    swap = np.clip((time - 3.0) / 0.3, 0.0, 1.0)
+    clutch1 = 120.0 * ramp_up * (1.0 - swap)
+    clutch2 = 150.0 * swap
+    gear_odd = np.ones_like(time)
+    gear_even = np.where(time < 1.0, 0.0, 2.0)
+    grade = np.zeros_like(time)
+    return time, np.column_stack([throttle, clutch1, clutch2, gear_odd, gear_even, grade])
