@@ -71,7 +71,8 @@ def _rumoca():
     except ImportError as error:
         raise BuildError(f"rumoca is not installed: pip install rumoca=={RUMOCA_VERSION}") from error
     if rumoca.version() != RUMOCA_VERSION:
-        raise BuildError(f"rumoca {rumoca.version()} found, {RUMOCA_VERSION} required: pip install rumoca=={RUMOCA_VERSION}")
+        raise BuildError(f"rumoca {rumoca.version()} found, {RUMOCA_VERSION} required: "
+                         f"pip install rumoca=={RUMOCA_VERSION}")
     return rumoca
 
 

@@ -68,7 +68,8 @@ class FmuPlant:
 
     def _make_callbacks(self) -> fmi2CallbackFunctions:
         def logger(env, instance, status, category, message):
-            self.messages.append(f"[{_STATUS[status] if 0 <= status < 6 else status}] {message.decode(errors='replace')}")
+            label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+            self.messages.append(f"[{label}] {message.decode(errors='replace')}")
 
         from fmpy.fmi1 import calloc, free  # the allocators fmpy itself hands to FMUs
 
