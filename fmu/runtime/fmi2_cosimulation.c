@@ -28,12 +28,14 @@ typedef struct {
     double stop_time;
 } Instance;
 
+/* An FMU state holds everything a step depends on, the solver's Jacobian and cached
+   slopes included, so that a restored state continues bit for bit as the original. */
 typedef struct {
     unsigned int magic;
-    int ny, np;
+    int ny, np, nx;
     InstanceState state;
     double time, h;
-    int outputs_valid;
+    int outputs_valid, jac_valid, jac_age, derivative_valid;
 } StateHeader;
 
 #define STATE_MAGIC 0x44435431u /* "DCT1" */
@@ -363,30 +365,61 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 
 static size_t state_size(void)
 {
-    return sizeof(StateHeader) + (size_t)(MODEL_NY + MODEL_NP) * sizeof(double);
+    return sizeof(StateHeader)
+        + (size_t)(2 * MODEL_NY + MODEL_NP + MODEL_NX + MODEL_NX * MODEL_NX) * sizeof(double);
+}
+
+static unsigned char *put(unsigned char *at, const double *from, int n)
+{
+    memcpy(at, from, (size_t)n * sizeof(double));
+    return at + (size_t)n * sizeof(double);
+}
+
+static const unsigned char *get(const unsigned char *at, double *to, int n)
+{
+    memcpy(to, at, (size_t)n * sizeof(double));
+    return at + (size_t)n * sizeof(double);
 }
 
 static void state_write(const Instance *m, unsigned char *buffer)
 {
-    StateHeader header = {STATE_MAGIC, MODEL_NY, MODEL_NP, m->state, m->solver.time, m->solver.h, m->outputs_valid};
+    const Solver *s = &m->solver;
+    StateHeader header = {STATE_MAGIC, MODEL_NY, MODEL_NP, MODEL_NX, m->state, s->time, s->h,
+                          m->outputs_valid, s->jac_valid, s->jac_age, s->derivative_valid};
     memcpy(buffer, &header, sizeof header);
-    memcpy(buffer + sizeof header, m->solver.y, (size_t)MODEL_NY * sizeof(double));
-    memcpy(buffer + sizeof header + (size_t)MODEL_NY * sizeof(double), m->solver.p, (size_t)MODEL_NP * sizeof(double));
+    unsigned char *at = buffer + sizeof header;
+    at = put(at, s->y, MODEL_NY);
+    at = put(at, s->p, MODEL_NP);
+    at = put(at, s->slope, MODEL_NY);
+    at = put(at, s->dx0, MODEL_NX);
+    put(at, s->jac, MODEL_NX * MODEL_NX);
+}
+
+static int header_valid(const StateHeader *header)
+{
+    return header->magic == STATE_MAGIC && header->ny == MODEL_NY && header->np == MODEL_NP && header->nx == MODEL_NX;
 }
 
 static int state_read(Instance *m, const unsigned char *buffer, size_t size)
 {
     StateHeader header;
+    Solver *s = &m->solver;
     if (size != state_size()) return 0;
     memcpy(&header, buffer, sizeof header);
-    if (header.magic != STATE_MAGIC || header.ny != MODEL_NY || header.np != MODEL_NP) return 0;
-    memcpy(m->solver.y, buffer + sizeof header, (size_t)MODEL_NY * sizeof(double));
-    memcpy(m->solver.p, buffer + sizeof header + (size_t)MODEL_NY * sizeof(double), (size_t)MODEL_NP * sizeof(double));
+    if (!header_valid(&header)) return 0;
+    const unsigned char *at = buffer + sizeof header;
+    at = get(at, s->y, MODEL_NY);
+    at = get(at, s->p, MODEL_NP);
+    at = get(at, s->slope, MODEL_NY);
+    at = get(at, s->dx0, MODEL_NX);
+    get(at, s->jac, MODEL_NX * MODEL_NX);
     m->state = header.state;
-    m->solver.time = header.time;
-    m->solver.h = header.h;
+    s->time = header.time;
+    s->h = header.h;
     m->outputs_valid = header.outputs_valid;
-    solver_touch(&m->solver, 1);
+    s->jac_valid = header.jac_valid;
+    s->jac_age = header.jac_age;
+    s->derivative_valid = header.derivative_valid;
     return 1;
 }
 
@@ -443,8 +476,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     if (!serializedState || !FMUstate || size != state_size()) return reject(m, "fmi2DeSerializeFMUstate", "size does not match this model");
     StateHeader header;
     memcpy(&header, serializedState, sizeof header);
-    if (header.magic != STATE_MAGIC || header.ny != MODEL_NY || header.np != MODEL_NP)
-        return reject(m, "fmi2DeSerializeFMUstate", "serialized state is not from this model");
+    if (!header_valid(&header)) return reject(m, "fmi2DeSerializeFMUstate", "serialized state is not from this model");
     unsigned char *buffer = *FMUstate ? (unsigned char *)*FMUstate : malloc(size);
     if (!buffer) return reject(m, "fmi2DeSerializeFMUstate", "out of memory");
     memcpy(buffer, serializedState, size);

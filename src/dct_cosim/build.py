@@ -89,12 +89,20 @@ def _stamp(model: str, cc: str, modelica_dir: Path) -> str:
     return digest.hexdigest()
 
 
-def _modelica_error(error: Exception) -> BuildError:
+def _modelica_error(error: Exception, modelica_dir: Path) -> BuildError:
+    """A BuildError that names the file and line: from the message, or by checking each file."""
     text = str(error)
     where = re.search(r"\[([^\]\s]+\.mo):(\d+):(\d+)\]", text)
     if where:
         path, line, column = where.groups()
         return BuildError(f"{path}:{line}:{column}: Modelica error\n{text}")
+    rumoca = _rumoca()
+    for path in sorted(modelica_dir.rglob("*.mo")):
+        for diagnostic in rumoca.validate(str(path)):
+            if diagnostic.level == "error" and diagnostic.line is not None:
+                where = re.search(r"\[[^\]\s]+\.mo:(\d+):(\d+)\]", diagnostic.message)
+                line, column = where.groups() if where else (diagnostic.line, diagnostic.column)
+                return BuildError(f"{path}:{line}:{column}: Modelica error\n{diagnostic.message}")
     return BuildError(f"Modelica error: {text}")
 
 
@@ -106,7 +114,7 @@ def generate_sources(model: str, out_dir: Path, modelica_dir: Path = MODELICA_DI
         compiled = session.load(str(model_source(model, modelica_dir)), model=model)
         result = compiled.codegen(str(TARGET_DIR))
     except rumoca.RumocaError as error:
-        raise _modelica_error(error) from error
+        raise _modelica_error(error, modelica_dir) from error
     except RuntimeError as error:
         raise BuildError(f"rumoca could not render the target for {model}: {error}") from error
     files = {Path(item.path).name: item.content for item in result.files}

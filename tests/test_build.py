@@ -1,0 +1,57 @@
+"""The build command: rebuild only on change, clear messages for Modelica errors and missing tools."""
+
+from __future__ import annotations
+
+import shutil
+
+import pytest
+
+from dct_cosim.build import MODELICA_DIR, BuildError, build_fmu
+from dct_cosim.cli import main
+
+
+def test_second_build_is_skipped(tmp_path):
+    first = build_fmu("DCT.Examples.GearKinematics", out_dir=tmp_path)
+    mtime = first.stat().st_mtime_ns
+    second = build_fmu("DCT.Examples.GearKinematics", out_dir=tmp_path)
+    assert second == first and second.stat().st_mtime_ns == mtime
+
+
+def test_a_changed_source_rebuilds(tmp_path):
+    library = tmp_path / "modelica"
+    shutil.copytree(MODELICA_DIR, library)
+    out = tmp_path / "build"
+    first = build_fmu("DCT.Examples.GearKinematics", out_dir=out, modelica_dir=library)
+    mtime = first.stat().st_mtime_ns
+    source = library / "DCT" / "Examples" / "GearKinematics.mo"
+    source.write_text(source.read_text().replace("ratio=3.5", "ratio=4.0"))
+    second = build_fmu("DCT.Examples.GearKinematics", out_dir=out, modelica_dir=library)
+    assert second.stat().st_mtime_ns != mtime
+
+
+def test_modelica_error_names_file_and_line(tmp_path):
+    library = tmp_path / "modelica"
+    shutil.copytree(MODELICA_DIR, library)
+    source = library / "DCT" / "Examples" / "GearKinematics.mo"
+    lines = source.read_text().splitlines()
+    broken = next(i for i, line in enumerate(lines) if "source.tau = tau_in;" in line)
+    lines[broken] = "  source.tau = tau_in +;"
+    source.write_text("\n".join(lines) + "\n")
+    with pytest.raises(BuildError, match=rf"GearKinematics\.mo:{broken + 1}:\d+: Modelica error"):
+        build_fmu("DCT.Examples.GearKinematics", out_dir=tmp_path / "build", modelica_dir=library)
+
+
+def test_unknown_model_is_reported(tmp_path):
+    with pytest.raises(BuildError, match="no file"):
+        build_fmu("DCT.Examples.NoSuchModel", out_dir=tmp_path)
+
+
+def test_missing_compiler_says_what_to_install(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("CC", "no-such-cc")
+    assert main(["build", "DCT.Examples.GearKinematics", "--force"]) == 2
+    assert "apt-get install gcc" in capsys.readouterr().err
+
+
+def test_cli_prints_the_fmu_path(capsys):
+    assert main(["build", "DCT.Examples.GearKinematics"]) == 0
+    assert capsys.readouterr().out.strip().endswith("GearKinematics.fmu")

@@ -1,0 +1,133 @@
+"""The Driveline FMU as other FMI tools see it: validation, fmpy defaults, Ecos, state, instances, errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import DRIVELINE_INPUTS, launch_and_shift_inputs
+from fmpy import read_model_description, simulate_fmu
+from fmpy.validation import validate_fmu
+
+from dct_cosim.plant import FmuPlant, PlantError
+
+OUTPUTS = ["engine_speed", "clutch_input_speed", "solid_shaft_speed", "hollow_shaft_speed", "output_shaft_speed",
+           "vehicle_speed", "clutch1_torque", "clutch2_torque", "output_shaft_torque", "input_shaft_torque"]
+
+
+def test_model_description_is_valid(fmu):
+    assert validate_fmu(str(fmu())) == []
+
+
+def test_model_description_has_units_causality_and_outputs(fmu):
+    description = read_model_description(str(fmu()))
+    variables = {v.name: v for v in description.modelVariables}
+    assert {v.name for v in description.modelVariables if v.causality == "input"} == set(DRIVELINE_INPUTS)
+    assert variables["engine_speed"].unit == "rad/s"
+    assert variables["output_shaft_torque"].unit == "N.m"
+    assert variables["vehicle.m"].causality == "parameter" and variables["vehicle.m"].variability == "tunable"
+    assert float(variables["i1"].start) == pytest.approx(3.917)
+    assert variables["gear1.ratio"].causality == "calculatedParameter"
+    outputs = [unknown.variable.name for unknown in description.outputs]
+    for name in OUTPUTS + ["engine_work", "stored_energy", "clutch1_slip_speed", "vehicle_acceleration"]:
+        assert name in outputs
+
+
+def test_simulate_fmu_runs_with_its_defaults(fmu):
+    result = simulate_fmu(str(fmu()))
+    assert result["time"][-1] == pytest.approx(10.0)
+    # engine idles with the clutches open: the idle governor holds it near 800 rpm
+    assert np.all(np.abs(result["engine_speed"][result["time"] > 1.0] - 83.78) < 3.0)
+
+
+def _run_fmpy(path, time, inputs):
+    with FmuPlant(path, DRIVELINE_INPUTS, OUTPUTS) as plant:
+        plant.start()
+        return np.array([plant.step(row, time[1] - time[0]) for row in inputs])
+
+
+def test_ecos_gives_the_same_outputs_as_fmpy(fmu):
+    ecospy = pytest.importorskip("ecospy")
+    time, inputs = launch_and_shift_inputs(stop=2.0)
+    reference = _run_fmpy(fmu(), time, inputs)
+
+    structure = ecospy.EcosSimulationStructure()
+    structure.add_model("plant", str(fmu()))
+    simulation = ecospy.EcosSimulation(structure=structure, step_size=time[1] - time[0])
+    simulation.init()
+    ecos = np.empty_like(reference)
+    for k, row in enumerate(inputs):
+        for name, value in zip(DRIVELINE_INPUTS, row, strict=True):
+            simulation.set_real(f"plant::{name}", float(value))
+        simulation.step(1)
+        ecos[k] = [simulation.get_real(f"plant::{name}") for name in OUTPUTS]
+    simulation.terminate()
+    scale = np.maximum(np.max(np.abs(reference), axis=0), 1e-12)
+    assert np.max(np.abs(ecos - reference) / scale) <= 1e-9
+    assert reference[-1, OUTPUTS.index("vehicle_speed")] > 1.0  # the sequence really drove the car
+
+
+def test_get_and_set_state_reproduce_a_step_exactly(fmu):
+    time, inputs = launch_and_shift_inputs(stop=1.2)
+    with FmuPlant(fmu(), DRIVELINE_INPUTS, OUTPUTS) as plant:
+        plant.start()
+        for row in inputs[:1000]:
+            plant.step(row, 1e-3)
+        fmu2 = plant._fmu
+        saved_time = plant.time
+        saved = fmu2.getFMUstate()
+        serialized = fmu2.serializeFMUstate(saved)
+        first = [plant.step(row, 1e-3) for row in inputs[1000:1100]]
+        fmu2.setFMUstate(saved)
+        plant.time = saved_time
+        again = [plant.step(row, 1e-3) for row in inputs[1000:1100]]
+        restored = fmu2.deSerializeFMUstate(serialized)
+        fmu2.setFMUstate(restored)
+        plant.time = saved_time
+        from_bytes = [plant.step(row, 1e-3) for row in inputs[1000:1100]]
+        fmu2.freeFMUstate(saved)
+        fmu2.freeFMUstate(restored)
+    assert np.array_equal(np.array(first), np.array(again))
+    assert np.array_equal(np.array(first), np.array(from_bytes))
+
+
+def test_two_instances_stepped_alternately_match_each_alone(fmu):
+    time, inputs = launch_and_shift_inputs(stop=1.5)
+    other_inputs = inputs.copy()
+    other_inputs[:, 0] = 0.6  # a different throttle for the second instance
+    alone_a = _run_fmpy(fmu(), time, inputs)
+    alone_b = _run_fmpy(fmu(), time, other_inputs)
+    with FmuPlant(fmu(), DRIVELINE_INPUTS, OUTPUTS, instance_name="a") as a, \
+            FmuPlant(fmu(), DRIVELINE_INPUTS, OUTPUTS, instance_name="b") as b:
+        a.start()
+        b.start()
+        both_a, both_b = [], []
+        for row_a, row_b in zip(inputs, other_inputs, strict=True):
+            both_a.append(a.step(row_a, 1e-3))
+            both_b.append(b.step(row_b, 1e-3))
+    assert np.array_equal(np.array(both_a), alone_a)
+    assert np.array_equal(np.array(both_b), alone_b)
+    assert not np.array_equal(alone_a, alone_b)
+
+
+def test_reset_reproduces_a_fresh_run(fmu):
+    time, inputs = launch_and_shift_inputs(stop=0.8)
+    with FmuPlant(fmu(), DRIVELINE_INPUTS, OUTPUTS) as plant:
+        plant.start()
+        first = np.array([plant.step(row, 1e-3) for row in inputs])
+        plant.start()  # fmi2Reset and a new initialisation
+        second = np.array([plant.step(row, 1e-3) for row in inputs])
+    assert np.array_equal(first, second)
+
+
+def test_negative_inertia_is_an_fmi_error_with_a_message(fmu):
+    with FmuPlant(fmu(), DRIVELINE_INPUTS, OUTPUTS) as plant:
+        with pytest.raises(PlantError, match=r"parameter 'Ie' = -0.2 is outside \[0, inf\]"):
+            plant.start({"Ie": -0.2})
+
+
+def test_nan_input_is_an_fmi_error_with_a_message(fmu):
+    with FmuPlant(fmu(), DRIVELINE_INPUTS, OUTPUTS) as plant:
+        plant.start()
+        plant.step([0.3, 0, 0, 1, 0, 0], 1e-3)
+        with pytest.raises(PlantError, match="value for 'throttle' is not finite"):
+            plant.step([float("nan"), 0, 0, 1, 0, 0], 1e-3)
