@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from dct_cosim.build import DEFAULT_MODEL, BuildError, build_fmu
+from dct_cosim.plant import PlantError
+from dct_cosim.scenario import DEFAULT_SCENARIO, ScenarioError
 
 
 def _build(args: argparse.Namespace) -> int:
@@ -14,17 +17,68 @@ def _build(args: argparse.Namespace) -> int:
     return 0
 
 
+def _summary(metrics: dict) -> str:
+    lines = [f"scenario {metrics['scenario']}: {metrics['status']}"
+             + (f" ({metrics['error']})" if metrics["error"] else ""),
+             f"  simulated {metrics['simulated_s']:.3f} s in {metrics['wall_s']:.2f} s wall"]
+    if metrics.get("lock_time_s") is not None:
+        lines.append(f"  launch: CL1 locked at {metrics['lock_time_s']:.3f} s")
+    for shift in metrics["shifts"]:
+        state = "" if shift["completed"] else " (not completed)"
+        lines.append(f"  shift {shift['from_gear']}-{shift['to_gear']} at {shift['start_s']:.3f} s: "
+                     f"torque phase {_s(shift['torque_phase_s'])}, inertia phase {_s(shift['inertia_phase_s'])}, "
+                     f"total {_s(shift['duration_s'])}, flare {shift['engine_flare_rpm']:.0f} rpm{state}")
+    if "creep" in metrics:
+        creep = metrics["creep"]
+        lines.append(f"  creep: {creep['mean_speed_kmh']:.2f} km/h (target {creep['target_kmh']:.1f}), "
+                     f"max error {creep['max_abs_speed_error_kmh']:.2f} km/h")
+    lines.append(f"  clutch energy CL1 {metrics['clutch1_energy_J'] / 1e3:.2f} kJ, "
+                 f"CL2 {metrics['clutch2_energy_J'] / 1e3:.2f} kJ; peak jerk {metrics['peak_jerk_mps3']:.1f} m/s3; "
+                 f"min engine speed {metrics['min_engine_speed_rpm']:.0f} rpm")
+    return "\n".join(lines)
+
+
+def _s(value: float | None) -> str:
+    return "-" if value is None else f"{value:.3f} s"
+
+
+def _run(args: argparse.Namespace) -> int:
+    from dct_cosim.master import run
+    from dct_cosim.metrics import compute_metrics
+    from dct_cosim.results import write_results
+    from dct_cosim.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    out = Path(args.out) if args.out else Path("results") / scenario.name
+    result = run(scenario, progress=None if not args.quiet else False)
+    metrics = compute_metrics(result)
+    write_results(result, out, metrics, plots=not args.no_plots)
+    print(_summary(metrics))
+    print(f"  results in {out}")
+    if result.status != "ok":
+        print(f"dct-cosim: run failed: {result.error} (results up to t = {result.time[-1]:.3f} s kept)",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="dct-cosim", description=__doc__)
+    parser = argparse.ArgumentParser(prog="dct-cosim", description="Dual clutch transmission co-simulation")
     commands = parser.add_subparsers(dest="command", required=True)
     build = commands.add_parser("build", help="compile the Modelica model into an FMI 2.0 Co-Simulation FMU")
     build.add_argument("model", nargs="?", default=DEFAULT_MODEL, help="Modelica class (default: %(default)s)")
     build.add_argument("--force", action="store_true", help="rebuild even when nothing changed")
     build.set_defaults(handler=_build)
+    run = commands.add_parser("run", help="run a scenario (default: the paper's 1-2 upshift)")
+    run.add_argument("scenario", nargs="?", default=str(DEFAULT_SCENARIO), help="scenario TOML file")
+    run.add_argument("--out", help="result folder (default: results/<scenario name>)")
+    run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.set_defaults(handler=_run)
     args = parser.parse_args(argv)
     try:
         return args.handler(args)
-    except BuildError as error:
+    except (BuildError, ScenarioError, PlantError) as error:
         print(f"dct-cosim: {error}", file=sys.stderr)
         return 2
 

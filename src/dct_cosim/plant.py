@@ -91,13 +91,18 @@ class FmuPlant:
         return PlantError(f"{what} at t={self.time:.6f} s: {detail}")
 
     def start(self, parameters: Mapping[str, float] | None = None, start_time: float = 0.0,
-              start_inputs: Mapping[str, float] | None = None) -> np.ndarray:
-        """(Re)initialise the instance with parameter values; returns the initial outputs."""
+              start_inputs: Mapping[str, float] | None = None,
+              start_states: Mapping[str, float] | None = None) -> np.ndarray:
+        """(Re)initialise the instance with parameter, input and state start values; returns the outputs."""
         parameters = dict(parameters or {})
         for name in parameters:
             variable = self.variables.get(name)
             if variable is None or variable.causality != "parameter":
                 raise PlantError(f"{self.fmu_path.name}: {name!r} is not a tunable parameter")
+        for name in start_states or {}:
+            variable = self.variables.get(name)
+            if variable is None or variable.initial != "exact" or variable.causality not in ("local", "output"):
+                raise PlantError(f"{self.fmu_path.name}: {name!r} is not a state with a settable start value")
         self.messages.clear()
         self.time = start_time
         try:
@@ -105,7 +110,7 @@ class FmuPlant:
                 self._fmu.reset()
             self._fmu.setupExperiment(tolerance=self.tolerance, startTime=start_time)
             self._fmu.enterInitializationMode()
-            values = {**parameters, **dict(start_inputs or {})}
+            values = {**parameters, **dict(start_inputs or {}), **dict(start_states or {})}
             if values:
                 self._fmu.setReal(self._refs(list(values)), list(values.values()))
             self._fmu.exitInitializationMode()

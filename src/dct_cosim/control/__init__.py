@@ -1,0 +1,1 @@
+"""Transmission control: PID, calibration tables, launch/creep/shift logic, driver."""

@@ -1,0 +1,150 @@
+"""The co-simulation master: the plant FMU stepped at a fixed communication step, with the
+driver and the transmission controller acting between steps."""
+
+from __future__ import annotations
+
+import sys
+import time as clock
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from dct_cosim.build import build_fmu
+from dct_cosim.control.driver import Driver
+from dct_cosim.control.tables import Table1D
+from dct_cosim.control.tcu import KMH, TransmissionController, shaft_of
+from dct_cosim.plant import FmuPlant, PlantError
+from dct_cosim.scenario import Scenario
+
+INPUTS = ["throttle", "clutch1_capacity", "clutch2_capacity", "gear_odd", "gear_even", "grade"]
+OUTPUTS = [
+    "engine_speed", "engine_torque", "clutch_input_speed", "solid_shaft_speed", "hollow_shaft_speed",
+    "transfer1_speed", "transfer2_speed", "output_shaft_speed", "wheel_speed", "vehicle_speed",
+    "vehicle_acceleration", "input_shaft_torque", "output_shaft_torque", "clutch1_torque", "clutch2_torque",
+    "clutch1_slip_speed", "clutch2_slip_speed", "sync_odd_slip_speed", "sync_even_slip_speed",
+    "engine_work", "clutch1_loss", "clutch2_loss", "sync_loss", "damper_loss", "road_loss", "stored_energy",
+]
+
+
+class Signals:
+    """The plant outputs of the last step, by name (what the TCU measures)."""
+
+    __slots__ = tuple(OUTPUTS)
+
+    def load(self, values) -> None:
+        for name, value in zip(OUTPUTS, values, strict=True):
+            setattr(self, name, float(value))
+
+
+@dataclass
+class RunResult:
+    """Everything a run produced, complete or up to the point where it failed."""
+
+    scenario: Scenario
+    time: np.ndarray            # output sample times, from 0 (initial values) to the last step
+    outputs: np.ndarray         # len(time) x len(OUTPUTS)
+    inputs: np.ndarray          # inputs applied from time[k] to time[k+1]; last row repeats
+    units: dict[str, str]
+    shifts: list[dict]
+    lock_time_s: float | None
+    status: str = "ok"
+    error: str | None = None
+    wall_s: float = 0.0
+    extra: dict = field(default_factory=dict)
+
+    def signal(self, name: str) -> np.ndarray:
+        if name in OUTPUTS:
+            return self.outputs[:, OUTPUTS.index(name)]
+        return self.inputs[:, INPUTS.index(name)]
+
+
+def start_states(scenario: Scenario) -> dict[str, float]:
+    """Consistent speeds for a scenario that starts moving in a gear (locked, half shafts untwisted)."""
+    if scenario.start_speed_kmh <= 0.0:
+        return {}
+    cal = scenario.calibration
+    gear = scenario.start_gear
+    wheel = scenario.start_speed_kmh * KMH / cal.tire_radius
+    engine = wheel * cal.overall_ratio(gear)
+    states = {"vehicle.w": wheel, "outputShaft.w": wheel, "engine.w": engine, "clutchInput.w": engine,
+              f"sync{gear}.dog": 1.0}
+    states["solidShaft.w" if shaft_of(gear) == "odd" else "hollowShaft.w"] = engine
+    return states
+
+
+class Progress:
+    """A one-line progress bar on stderr for long runs."""
+
+    def __init__(self, total: int, enabled: bool) -> None:
+        self.total, self.enabled, self.next = total, enabled, 0
+
+    def update(self, done: int, t: float) -> None:
+        if not self.enabled or done < self.next:
+            return
+        self.next = done + max(self.total // 50, 1)
+        width = 30
+        filled = int(width * done / self.total)
+        sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {100 * done / self.total:5.1f} %  t = {t:7.3f} s")
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        if self.enabled:
+            sys.stderr.write("\n")
+
+
+def make_plant(fmu_path: Path | str | None = None, tolerance: float | None = None) -> FmuPlant:
+    """A Driveline plant with the master's inputs and outputs (builds the FMU if needed)."""
+    return FmuPlant(fmu_path or build_fmu(), INPUTS, OUTPUTS, tolerance=tolerance)
+
+
+def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None = None) -> RunResult:
+    """Run a scenario; a failure (FMU error, divergence) ends the run but keeps what was computed."""
+    own_plant = plant is None
+    plant = plant or make_plant()
+    steps = int(round(scenario.duration_s / scenario.step_s))
+    dt = scenario.step_s
+    outputs = np.full((steps + 1, len(OUTPUTS)), np.nan)
+    inputs = np.full((steps + 1, len(INPUTS)), np.nan)
+    driver = Driver(scenario.throttle)
+    grade_times, grade_values = zip(*scenario.grade, strict=True)
+    grade = Table1D(grade_times, grade_values, name="road.grade")
+    start_phase = "drive" if scenario.start_speed_kmh > 0 else None
+    tcu = TransmissionController(scenario.calibration, dt, mode=scenario.mode, forced_shifts=scenario.forced_shifts,
+                                 schedule=scenario.schedule, start_gear=scenario.start_gear, start_phase=start_phase)
+    bar = Progress(steps, sys.stderr.isatty() if progress is None else progress)
+    signals = Signals()
+    status, error, done = "ok", None, 0
+    wall = clock.perf_counter()
+    try:
+        first = plant.start(scenario.parameters, start_inputs={"gear_odd": tcu.commands.gear_odd,
+                                                               "gear_even": tcu.commands.gear_even},
+                            start_states=start_states(scenario))
+        outputs[0] = first
+        signals.load(first)
+        for k in range(steps):
+            t = k * dt
+            throttle = driver.update(t)
+            command = tcu.update(t, signals, throttle)
+            row = (throttle, command.clutch1, command.clutch2, command.gear_odd, command.gear_even, grade(t))
+            inputs[k] = row
+            plant.time = t
+            values = plant.step(row, dt)
+            outputs[k + 1] = values
+            signals.load(values)
+            done = k + 1
+            if not np.isfinite(values).all():
+                raise PlantError(f"non-finite plant outputs at t={t + dt:.6f} s")
+            bar.update(done, t + dt)
+    except PlantError as failure:
+        status, error = "failed", str(failure)
+    finally:
+        bar.close()
+        wall = clock.perf_counter() - wall
+        units = {name: plant.variables[name].unit or "1" for name in OUTPUTS + INPUTS}
+        if own_plant:
+            plant.close()
+    inputs[done] = inputs[done - 1] if done > 0 else inputs[done]
+    time = np.arange(done + 1) * dt
+    return RunResult(scenario, time, outputs[:done + 1], inputs[:done + 1], units, tcu.records(),
+                     tcu.lock_time_s, status, error, wall)

@@ -1,0 +1,337 @@
+"""Scenario, vehicle and calibration files (TOML), validated up front.
+
+Every problem is reported as one ScenarioError that names the file, the key, what was
+expected and what was found. Paths inside a file are relative to that file.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from dct_cosim.control.tables import Table1D
+from dct_cosim.control.tcu import Calibration
+
+SCENARIO_DIR = Path(__file__).resolve().parents[2] / "scenarios"
+DEFAULT_SCENARIO = SCENARIO_DIR / "upshift_1_2.toml"
+
+
+class ScenarioError(ValueError):
+    """A scenario, vehicle or calibration file is malformed."""
+
+
+def _describe(value: Any) -> str:
+    if isinstance(value, dict):
+        return "a table"
+    if isinstance(value, list):
+        return f"a list of {len(value)}"
+    return f"{type(value).__name__} {value!r}"
+
+
+class _Table:
+    """A TOML table being read: remembers the file and the dotted path for messages."""
+
+    def __init__(self, data: dict, path: Path, prefix: str = "") -> None:
+        self.data, self.path, self.prefix = data, path, prefix
+        self.used: set[str] = set()
+
+    def key(self, name: str) -> str:
+        return f"{self.prefix}{name}"
+
+    def error(self, name: str, expected: str, found: Any = None, missing: bool = False) -> ScenarioError:
+        if missing:
+            return ScenarioError(f"{self.path}: key '{self.key(name)}': expected {expected}, found nothing (missing)")
+        return ScenarioError(f"{self.path}: key '{self.key(name)}': expected {expected}, found {_describe(found)}")
+
+    def get(self, name: str, kind: str, default: Any = ..., check: Callable[[Any], bool] | None = None,
+            expected: str | None = None) -> Any:
+        self.used.add(name)
+        if name not in self.data:
+            if default is ...:
+                raise self.error(name, expected or kind, missing=True)
+            return default
+        value = self.data[name]
+        expectation = expected or kind
+        if kind == "number":
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise self.error(name, expectation, value)
+            value = float(value)
+        elif kind == "integer":
+            if isinstance(value, bool) or not isinstance(value, int):
+                raise self.error(name, expectation, value)
+        elif kind == "string":
+            if not isinstance(value, str):
+                raise self.error(name, expectation, value)
+        elif kind == "boolean":
+            if not isinstance(value, bool):
+                raise self.error(name, expectation, value)
+        elif kind == "table":
+            if not isinstance(value, dict):
+                raise self.error(name, expectation, value)
+            return _Table(value, self.path, f"{self.key(name)}.")
+        elif kind == "numbers":
+            if not isinstance(value, list) or not value or not all(
+                    isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value):
+                raise self.error(name, expectation, value)
+            value = [float(v) for v in value]
+        elif kind == "pairs":
+            if not isinstance(value, list) or not value or not all(
+                    isinstance(p, list) and len(p) == 2 and all(
+                        isinstance(v, (int, float)) and not isinstance(v, bool) for v in p) for p in value):
+                raise self.error(name, expectation, value)
+            value = [(float(a), float(b)) for a, b in value]
+            if any(b[0] <= a[0] for a, b in zip(value, value[1:], strict=False)):
+                raise self.error(name, f"{expectation} with strictly increasing times", value)
+        else:  # pragma: no cover - programming error
+            raise AssertionError(kind)
+        if check is not None and not check(value):
+            raise self.error(name, expectation, value)
+        return value
+
+    def file(self, name: str) -> Path:
+        relative = self.get(name, "string", expected="a path to a TOML file")
+        target = (self.path.parent / relative).resolve()
+        if not target.is_file():
+            raise ScenarioError(f"{self.path}: key '{self.key(name)}': expected an existing file, "
+                                f"found '{relative}' ({target} does not exist)")
+        return target
+
+    def finish(self) -> None:
+        unknown = sorted(set(self.data) - self.used)
+        if unknown:
+            raise ScenarioError(f"{self.path}: unknown key '{self.key(unknown[0])}' "
+                                f"(expected one of: {', '.join(sorted(self.used))})")
+
+
+def _read_toml(path: Path) -> dict:
+    if not path.is_file():
+        raise ScenarioError(f"{path}: file not found")
+    try:
+        with path.open("rb") as handle:
+            return tomllib.load(handle)
+    except tomllib.TOMLDecodeError as error:
+        raise ScenarioError(f"{path}: not valid TOML: {error}") from error
+
+
+def _in(low: float, high: float) -> Callable[[float], bool]:
+    return lambda v: low <= v <= high
+
+
+def _positive(v: float) -> bool:
+    return v > 0
+
+
+@dataclass
+class Vehicle:
+    """Plant data: FMU parameter values by name, and what the TCU needs to know of them."""
+
+    path: Path
+    parameters: dict[str, float]
+    description: str = ""
+
+    def __getitem__(self, name: str) -> float:
+        return self.parameters[name]
+
+
+def load_vehicle(path: Path | str) -> Vehicle:
+    """Read a vehicle data file: [vehicle] name/description and [plant] FMU parameters."""
+    path = Path(path).resolve()
+    root = _Table(_read_toml(path), path)
+    meta = root.get("vehicle", "table")
+    description = meta.get("description", "string", default="")
+    meta.get("name", "string")
+    meta.finish()
+    plant = root.get("plant", "table", expected="a table of FMU parameter values")
+    parameters = {name: plant.get(name, "number", expected="a number") for name in plant.data}
+    plant.finish()
+    root.finish()
+    for required in ("i1", "i2", "i3", "i4", "i5", "i6", "iR", "ia1", "ia2", "vehicle.r_tire"):
+        if required not in parameters:
+            raise plant.error(required, "a number", missing=True)
+    return Vehicle(path, parameters, description)
+
+
+def _gear_table(table: _Table, name: str, throttle: list[float]) -> dict[int, Table1D]:
+    sub = table.get(name, "table")
+    result = {}
+    for key in sub.data:
+        if not key.isdigit() or not 1 <= int(key) <= 6:
+            raise sub.error(key, "a gear number 1..6 as key", key)
+        values = sub.get(key, "numbers", check=lambda v: len(v) == len(throttle),
+                         expected=f"{len(throttle)} speeds in km/h (one per schedule throttle)")
+        result[int(key)] = Table1D(throttle, values, name=f"{name}.{key}")
+    sub.finish()
+    return result
+
+
+def _curve(table: _Table, name: str) -> Table1D:
+    pairs = table.get(name, "pairs", expected="a list of [time_s, value] pairs")
+    times, values = zip(*pairs, strict=True)
+    return Table1D(times, values, name=name)
+
+
+def load_calibration(path: Path | str, vehicle: Vehicle) -> Calibration:
+    """Read a calibration file (PID gains, tables, schedule) for a vehicle."""
+    path = Path(path).resolve()
+    root = _Table(_read_toml(path), path)
+    clutch = root.get("clutch", "table")
+    launch = root.get("launch", "table")
+    creep = root.get("creep", "table")
+    sync = root.get("synchronizer", "table")
+    up = root.get("upshift", "table")
+    down = root.get("downshift", "table")
+    schedule = root.get("schedule", "table")
+
+    def gains(table: _Table, name: str) -> dict:
+        sub = table.get(name, "table")
+        result = {k: sub.get(k, "number") for k in ("kp", "ki", "kd")}
+        result["derivative_filter_s"] = sub.get("derivative_filter_s", "number", default=0.01, check=_positive)
+        sub.finish()
+        return result
+
+    throttle = schedule.get("throttle", "numbers", check=lambda v: all(0 <= x <= 1 for x in v)
+                            and all(b > a for a, b in zip(v, v[1:], strict=False)),
+                            expected="increasing throttle values in 0..1")
+    gear_ratios = {1: vehicle["i1"], 2: vehicle["i2"], 3: vehicle["i3"], 4: vehicle["i4"], 5: vehicle["i5"],
+                   6: vehicle["i6"], -1: -vehicle["iR"]}
+    final_drive = {g: vehicle["ia2"] if g in (3, 4) else vehicle["ia1"] for g in gear_ratios}
+    calibration = Calibration(
+        gear_ratios=gear_ratios,
+        final_drive=final_drive,
+        tire_radius=vehicle["vehicle.r_tire"],
+        clutch_max=clutch.get("max_capacity_Nm", "number", check=_positive),
+        clamp_margin=clutch.get("clamp_margin", "number", check=_in(1.0, 5.0)),
+        clamp_offset=clutch.get("clamp_offset_Nm", "number", check=_in(0.0, 1000.0)),
+        clamp_rate=clutch.get("clamp_rate_Nm_per_s", "number", check=_positive),
+        lock_slip=clutch.get("lock_slip_rad_s", "number", check=_positive),
+        lock_hold_s=clutch.get("lock_hold_s", "number", check=_in(0.0, 1.0)),
+        slip_detect=clutch.get("slip_detect_rad_s", "number", check=_positive),
+        launch_pid=gains(launch, "pid"),
+        launch_max=launch.get("max_capacity_Nm", "number", check=_positive),
+        creep_pid=gains(creep, "pid"),
+        creep_max=creep.get("max_capacity_Nm", "number", check=_positive),
+        creep_speed_kmh=creep.get("target_speed_kmh", "number", check=_in(0.5, 20.0)),
+        sync_settle_s=sync.get("settle_s", "number", check=_in(0.0, 2.0)),
+        sync_slip=sync.get("slip_rad_s", "number", check=_positive),
+        up_torque_time=Table1D([0.0, 1.0], [0.0, 1.0]),
+        up_off_torque=_curve(up, "off_going_torque_ratio"),
+        up_on_torque=_curve(up, "on_coming_torque_ratio"),
+        up_torque_timeout_s=up.get("torque_phase_timeout_s", "number", check=_positive),
+        up_off_release_s=up.get("off_going_release_s", "number", check=_positive),
+        up_inertia_time_s=up.get("inertia_phase_design_s", "number", check=_positive),
+        up_on_feed_forward=up.get("on_coming_feed_forward_ratio", "number", check=_in(0.0, 5.0)),
+        up_inertia_feed_forward=up.get("inertia_feed_forward_kgm2", "number", check=_in(0.0, 5.0),
+                                       expected="the engine-side inertia in kg.m2 (0..5)"),
+        up_pull_through=up.get("ratio_pull_through", "number", check=_in(0.0, 0.2),
+                               expected="a fraction of the new ratio, 0..0.2"),
+        up_pid=gains(up, "ratio_pid"),
+        down_off_torque=_curve(down, "off_going_torque_ratio"),
+        down_on_torque=_curve(down, "on_coming_torque_ratio"),
+        down_trigger_ratio=down.get("torque_phase_trigger_ratio", "number", check=_in(0.9, 1.2)),
+        down_inertia_timeout_s=down.get("inertia_phase_timeout_s", "number", check=_positive),
+        down_off_release_s=down.get("off_going_release_s", "number", check=_positive),
+        schedule_throttle=throttle,
+        upshift_kmh=_gear_table(schedule, "upshift_kmh", throttle),
+        downshift_kmh=_gear_table(schedule, "downshift_kmh", throttle),
+        min_gear_time_s=schedule.get("min_gear_time_s", "number", check=_in(0.0, 10.0)),
+    )
+    for table in (clutch, launch, creep, sync, up, down, schedule, root):
+        table.finish()
+    return calibration
+
+
+@dataclass
+class Scenario:
+    """A validated scenario with its vehicle and calibration."""
+
+    path: Path
+    name: str
+    description: str
+    vehicle: Vehicle
+    calibration: Calibration
+    calibration_path: Path
+    duration_s: float
+    step_s: float
+    mode: str
+    schedule: bool
+    throttle: list[tuple[float, float]]
+    grade: list[tuple[float, float]]
+    extra_mass_kg: float
+    start_gear: int
+    start_speed_kmh: float
+    forced_shifts: list[tuple[float, int]] = field(default_factory=list)
+    plant_overrides: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def parameters(self) -> dict[str, float]:
+        """FMU parameter values for this run: vehicle data, then scenario overrides."""
+        values = dict(self.vehicle.parameters)
+        values["vehicle.m_extra"] = self.extra_mass_kg
+        values.update(self.plant_overrides)
+        return values
+
+
+def load_scenario(path: Path | str = DEFAULT_SCENARIO) -> Scenario:
+    """Read and validate a scenario file, its vehicle and its calibration."""
+    path = Path(path).resolve()
+    root = _Table(_read_toml(path), path)
+    name = root.get("name", "string")
+    description = root.get("description", "string", default="")
+    vehicle_path = root.file("vehicle")
+    calibration_path = root.file("calibration")
+    duration = root.get("duration_s", "number", check=_in(1e-3, 3600.0), expected="a duration in s (0, 3600]")
+    step = root.get("step_s", "number", default=1e-3, check=_in(1e-5, 0.1), expected="a step in s [1e-5, 0.1]")
+    mode = root.get("mode", "string", default="drive", check=lambda v: v in ("drive", "creep"),
+                    expected="'drive' or 'creep'")
+    schedule = root.get("schedule", "boolean", default=True)
+    driver = root.get("driver", "table")
+    throttle = driver.get("throttle", "pairs", expected="a list of [time_s, throttle] pairs")
+    for t, value in throttle:
+        if not 0.0 <= value <= 1.0:
+            raise driver.error("throttle", "throttle values in 0..1", value)
+    driver.finish()
+    road = root.get("road", "table", default=None)
+    grade = [(0.0, 0.0)]
+    extra_mass = 0.0
+    if road is not None:
+        grade = road.get("grade", "pairs", default=grade, expected="a list of [time_s, grade] pairs")
+        for t, value in grade:
+            if not -0.5 <= value <= 0.5:
+                raise road.error("grade", "grades (rise over run) in -0.5..0.5", value)
+        extra_mass = road.get("extra_mass_kg", "number", default=0.0, check=_in(0.0, 5000.0),
+                              expected="an extra mass in kg, 0..5000")
+        road.finish()
+    start = root.get("start", "table", default=None)
+    start_gear, start_speed = 1, 0.0
+    if start is not None:
+        start_gear = start.get("gear", "integer", default=1, check=lambda v: 1 <= v <= 6, expected="a gear 1..6")
+        start_speed = start.get("vehicle_speed_kmh", "number", default=0.0, check=_in(0.0, 250.0),
+                                expected="a speed in km/h, 0..250")
+        start.finish()
+    shifts = []
+    if "shift" in root.data:
+        root.used.add("shift")
+        entries = root.data["shift"]
+        if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
+            raise root.error("shift", "an array of tables [[shift]]", entries)
+        for index, entry in enumerate(entries):
+            item = _Table(entry, path, f"shift[{index}].")
+            time_s = item.get("time_s", "number", check=_in(0.0, duration), expected=f"a time in 0..{duration} s")
+            to_gear = item.get("to_gear", "integer", check=lambda v: 1 <= v <= 6, expected="a gear 1..6")
+            item.finish()
+            shifts.append((time_s, to_gear))
+    plant = root.get("plant", "table", default=None)
+    overrides = {}
+    if plant is not None:
+        overrides = {key: plant.get(key, "number") for key in plant.data}
+        plant.finish()
+    root.finish()
+
+    vehicle = load_vehicle(vehicle_path)
+    calibration = load_calibration(calibration_path, vehicle)
+    return Scenario(path, name, description, vehicle, calibration, calibration_path, duration, step, mode,
+                    schedule, throttle, grade, extra_mass, start_gear, start_speed, shifts, overrides)
