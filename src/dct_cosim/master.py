@@ -17,6 +17,8 @@ from dct_cosim.control.tcu import KMH, TransmissionController, shaft_of
 from dct_cosim.plant import FmuPlant, PlantError
 from dct_cosim.scenario import Scenario
 
+STALL_SPEED = 300 * 3.141592653589793 / 30  # rad/s: below this the engine has stalled
+
 INPUTS = ["throttle", "clutch1_capacity", "clutch2_capacity", "gear_odd", "gear_even", "grade"]
 OUTPUTS = [
     "engine_speed", "engine_torque", "clutch_input_speed", "solid_shaft_speed", "hollow_shaft_speed",
@@ -135,6 +137,9 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
             done = k + 1
             if not np.isfinite(values).all():
                 raise PlantError(f"non-finite plant outputs at t={t + dt:.6f} s")
+            if signals.engine_speed < STALL_SPEED:
+                raise PlantError(f"engine stalled at t={t + dt:.3f} s "
+                                 f"({signals.engine_speed * 30 / np.pi:.0f} rpm < {STALL_SPEED * 30 / np.pi:.0f} rpm)")
             bar.update(done, t + dt)
     except PlantError as failure:
         status, error = "failed", str(failure)

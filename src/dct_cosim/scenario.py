@@ -215,6 +215,7 @@ def load_calibration(path: Path | str, vehicle: Vehicle) -> Calibration:
         creep_pid=gains(creep, "pid"),
         creep_max=creep.get("max_capacity_Nm", "number", check=_positive),
         creep_speed_kmh=creep.get("target_speed_kmh", "number", check=_in(0.5, 20.0)),
+        creep_ramp_s=creep.get("target_ramp_s", "number", check=_positive),
         sync_settle_s=sync.get("settle_s", "number", check=_in(0.0, 2.0)),
         sync_slip=sync.get("slip_rad_s", "number", check=_positive),
         up_torque_time=Table1D([0.0, 1.0], [0.0, 1.0]),

@@ -101,6 +101,7 @@ class Calibration:
     creep_pid: dict
     creep_max: float
     creep_speed_kmh: float
+    creep_ramp_s: float
     # synchronizers
     sync_settle_s: float
     sync_slip: float
@@ -244,7 +245,9 @@ class TransmissionController:
         engine_torque = m.engine_torque
 
         if phase == "creep":
-            error = cal.creep_speed_kmh * KMH - m.vehicle_speed
+            # the target speed ramps up from rest, so the car approaches it from below
+            target = cal.creep_speed_kmh * KMH * min(1.0, t / cal.creep_ramp_s)
+            error = target - m.vehicle_speed
             self.capacity[on_shaft] = self.creep_pid.update(error)
             self.capacity[other] = 0.0
 

@@ -1,0 +1,111 @@
+"""Malformed scenario, vehicle and calibration files: one clear error naming file, key, expectation."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import pytest
+
+from dct_cosim.scenario import SCENARIO_DIR, ScenarioError, load_scenario
+
+VEHICLE = SCENARIO_DIR / "vehicles" / "focus.toml"
+CALIBRATION = SCENARIO_DIR / "calibration" / "focus.toml"
+
+GOOD = f'''
+name = "t"
+vehicle = "{VEHICLE}"
+calibration = "{CALIBRATION}"
+duration_s = 1.0
+[driver]
+throttle = [[0.0, 0.2]]
+'''
+
+
+def write(tmp_path: Path, text: str, name: str = "scenario.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def expect_error(path: Path, *fragments: str) -> str:
+    with pytest.raises(ScenarioError) as caught:
+        load_scenario(path)
+    message = str(caught.value)
+    for fragment in fragments:
+        assert fragment in message, message
+    return message
+
+
+def test_the_good_base_loads(tmp_path):
+    scenario = load_scenario(write(tmp_path, GOOD))
+    assert scenario.duration_s == 1.0 and scenario.throttle == [(0.0, 0.2)]
+
+
+def test_bundled_scenarios_all_load():
+    for path in SCENARIO_DIR.glob("*.toml"):
+        load_scenario(path)
+
+
+def test_unknown_key(tmp_path):
+    path = write(tmp_path, "durration = 3\n" + GOOD)
+    expect_error(path, str(path), "unknown key 'durration'", "expected one of")
+
+
+def test_unknown_nested_key(tmp_path):
+    path = write(tmp_path, GOOD.replace("[driver]", "[driver]\nbrake = 1.0"))
+    expect_error(path, "unknown key 'driver.brake'")
+
+
+def test_wrong_type(tmp_path):
+    path = write(tmp_path, GOOD.replace("duration_s = 1.0", 'duration_s = "long"'))
+    expect_error(path, "key 'duration_s'", "expected a duration in s", "found str 'long'")
+
+
+def test_value_out_of_range(tmp_path):
+    path = write(tmp_path, GOOD.replace("[[0.0, 0.2]]", "[[0.0, 1.7]]"))
+    expect_error(path, "key 'driver.throttle'", "throttle values in 0..1", "1.7")
+
+
+def test_times_must_increase(tmp_path):
+    path = write(tmp_path, GOOD.replace("[[0.0, 0.2]]", "[[1.0, 0.2], [0.5, 0.3]]"))
+    expect_error(path, "key 'driver.throttle'", "strictly increasing times")
+
+
+def test_missing_key(tmp_path):
+    path = write(tmp_path, GOOD.replace("duration_s = 1.0\n", ""))
+    expect_error(path, "key 'duration_s'", "found nothing (missing)")
+
+
+def test_missing_vehicle_file(tmp_path):
+    path = write(tmp_path, GOOD.replace(str(VEHICLE), "vehicles/nowhere.toml"))
+    expect_error(path, "key 'vehicle'", "expected an existing file", "nowhere.toml")
+
+
+def test_missing_scenario_file(tmp_path):
+    expect_error(tmp_path / "absent.toml", "absent.toml", "file not found")
+
+
+def test_invalid_toml(tmp_path):
+    path = write(tmp_path, GOOD + "[driver\n")
+    expect_error(path, str(path), "not valid TOML")
+
+
+def test_shift_entries_are_checked(tmp_path):
+    path = write(tmp_path, GOOD + "[[shift]]\ntime_s = 0.5\nto_gear = 9\n")
+    expect_error(path, "key 'shift[0].to_gear'", "a gear 1..6", "9")
+
+
+def test_errors_in_the_calibration_name_the_calibration_file(tmp_path):
+    calibration = tmp_path / "calibration.toml"
+    calibration.write_text(CALIBRATION.read_text().replace("kp = 0.1", "kp = [0.1]", 1))
+    path = write(tmp_path, GOOD.replace(str(CALIBRATION), str(calibration)))
+    message = expect_error(path, str(calibration), "key 'launch.pid.kp'", "expected number", "a list of 1")
+    assert re.search(r"calibration\.toml", message)
+
+
+def test_errors_in_the_vehicle_name_the_vehicle_file(tmp_path):
+    vehicle = tmp_path / "vehicle.toml"
+    vehicle.write_text(VEHICLE.read_text().replace('"vehicle.m" = 1400.0', '"vehicle.m" = "heavy"'))
+    path = write(tmp_path, GOOD.replace(str(VEHICLE), str(vehicle)))
+    expect_error(path, str(vehicle), "key 'plant.vehicle.m'", "expected a number", "found str 'heavy'")
