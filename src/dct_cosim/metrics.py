@@ -48,7 +48,6 @@ def compute_metrics(result: RunResult) -> dict:
     output_torque = result.signal("output_shaft_torque")
     acceleration = result.signal("vehicle_acceleration")
     speed = result.signal("vehicle_speed")
-    last = result.outputs[-1]
     shifts = result.shifts
     metrics = {
         "scenario": scenario.name,

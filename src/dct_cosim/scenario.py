@@ -7,11 +7,12 @@ expected and what was found. Paths inside a file are relative to that file.
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+import tomllib
 
 from dct_cosim.control.tables import Table1D
 from dct_cosim.control.tcu import Calibration
@@ -291,7 +292,7 @@ def load_scenario(path: Path | str = DEFAULT_SCENARIO) -> Scenario:
     schedule = root.get("schedule", "boolean", default=True)
     driver = root.get("driver", "table")
     throttle = driver.get("throttle", "pairs", expected="a list of [time_s, throttle] pairs")
-    for t, value in throttle:
+    for _time, value in throttle:
         if not 0.0 <= value <= 1.0:
             raise driver.error("throttle", "throttle values in 0..1", value)
     driver.finish()
@@ -300,7 +301,7 @@ def load_scenario(path: Path | str = DEFAULT_SCENARIO) -> Scenario:
     extra_mass = 0.0
     if road is not None:
         grade = road.get("grade", "pairs", default=grade, expected="a list of [time_s, grade] pairs")
-        for t, value in grade:
+        for _time, value in grade:
             if not -0.5 <= value <= 0.5:
                 raise road.error("grade", "grades (rise over run) in -0.5..0.5", value)
         extra_mass = road.get("extra_mass_kg", "number", default=0.0, check=_in(0.0, 5000.0),
