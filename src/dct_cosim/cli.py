@@ -49,8 +49,13 @@ def _run(args: argparse.Namespace) -> int:
     from dct_cosim.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
-    out = Path(args.out) if args.out else Path("results") / scenario.name
-    result = run(scenario, progress=None if not args.quiet else False)
+    out = Path(args.out) if args.out else Path("results") / (scenario.name + ("" if args.plant == "fmu" else "_reference"))
+    plant = None
+    if args.plant == "reference":
+        from dct_cosim.reference import ReferencePlant
+
+        plant = ReferencePlant(scenario.vehicle.parameters)
+    result = run(scenario, plant=plant, progress=None if not args.quiet else False)
     metrics = compute_metrics(result)
     write_results(result, out, metrics, plots=not args.no_plots)
     print(_summary(metrics))
@@ -60,6 +65,24 @@ def _run(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return 1
     return 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    import json
+
+    import tomllib
+
+    from dct_cosim.compare import compare, load_trace, write_comparison
+
+    first = load_trace(args.first)
+    second = load_trace(args.second, args.map)
+    bands = tomllib.loads(Path(args.tolerance).read_text()) if args.tolerance else None
+    signals = args.signals.split(",") if args.signals else None
+    report = compare(first, second, signals, bands)
+    if args.out:
+        write_comparison(first, second, report, args.out)
+    print(json.dumps(report, indent=2))
+    return 0 if report["passed"] else 1
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -74,11 +97,21 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--out", help="result folder (default: results/<scenario name>)")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--plant", choices=("fmu", "reference"), default="fmu",
+                     help="the Modelica FMU (default) or the paper's equations in Python")
     run.set_defaults(handler=_run)
+    compare = commands.add_parser("compare", help="compare two result folders, or a result and a measured CSV")
+    compare.add_argument("first", help="result folder, .npz or .csv (the reference side)")
+    compare.add_argument("second", help="result folder, .npz or .csv")
+    compare.add_argument("--map", help="TOML column mapping for a foreign CSV as the second side")
+    compare.add_argument("--signals", help="comma-separated signals (default: the main speeds)")
+    compare.add_argument("--tolerance", help="TOML of bands per signal: [engine_speed] rms = 0.02, max = 0.05")
+    compare.add_argument("--out", help="folder for comparison.json and comparison.png")
+    compare.set_defaults(handler=_compare)
     args = parser.parse_args(argv)
     try:
         return args.handler(args)
-    except (BuildError, ScenarioError, PlantError) as error:
+    except (BuildError, ScenarioError, PlantError, ValueError, OSError) as error:
         print(f"dct-cosim: {error}", file=sys.stderr)
         return 2
 

@@ -19,8 +19,9 @@ equation
   // slipping; continuous, so no events, and exactly zero torque at zero capacity.
   w_stick = slip_speed - slip_speed*slip_speed/sqrt(slip_speed*slip_speed + w_smooth*w_smooth)*bristle;
   phi_breakaway*der(bristle) = w_stick;
-  // The damping acts only near stiction, so that engagement does not kick beyond the capacity.
-  tau = tau_capacity*(bristle + t_damping*w_stick/phi_breakaway*w_damping^2/(w_damping^2 + slip_speed^2));
+  // The damping acts only near stiction, and the torque never exceeds the capacity: a dry
+  // clutch cannot transmit more than P*C*mu, however fast the bristles move.
+  tau = tau_capacity*noEvent(max(-1, min(1, bristle + t_damping*w_stick/phi_breakaway*w_damping^2/(w_damping^2 + slip_speed^2))));
   flange_a.tau = tau;
   flange_b.tau = -tau;
   loss_power = tau*slip_speed - tau_capacity*bristle*w_stick;
