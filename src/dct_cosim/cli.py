@@ -49,7 +49,8 @@ def _run(args: argparse.Namespace) -> int:
     from dct_cosim.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
-    out = Path(args.out) if args.out else Path("results") / (scenario.name + ("" if args.plant == "fmu" else "_reference"))
+    default_name = scenario.name + ("" if args.plant == "fmu" else "_reference")
+    out = Path(args.out) if args.out else Path("results") / default_name
     plant = None
     if args.plant == "reference":
         from dct_cosim.reference import ReferencePlant

@@ -87,7 +87,8 @@ def compare(first: Trace, second: Trace, signals: list[str] | None = None,
     passed = True
     for name in signals:
         if name not in first.signals or name not in second.signals:
-            raise CompareError(f"signal {name!r} is missing from {first.label if name not in first.signals else second.label}")
+            side = first.label if name not in first.signals else second.label
+            raise CompareError(f"signal {name!r} is missing from {side}")
         a = first.signals[name][window]
         b = np.interp(time, second.time, second.signals[name])
         error = b - a

@@ -41,7 +41,8 @@ SLIPPING, ENGAGED = 0, 1
 ODD, EVEN = 0, 1
 
 # state vector layout
-TWIST_IN, W_E, W_1, W_ODD, W_EVEN, W_6, TWIST_OUT, W_W, E_ENGINE, E_CL1, E_CL2, E_DAMPER, E_ROAD, HEIGHT, E_SYNC = range(15)
+(TWIST_IN, W_E, W_1, W_ODD, W_EVEN, W_6, TWIST_OUT, W_W,
+ E_ENGINE, E_CL1, E_CL2, E_DAMPER, E_ROAD, HEIGHT, E_SYNC) = range(15)
 N_STATES = 15
 
 UNITS = {
@@ -190,7 +191,8 @@ class ReferencePlant:
         sync_slip = [shaft_speed[s] / self.gear_ratio[self.gear[s]] - self._final_drive(self.gear[s]) * w6
                      if self.gear[s] is not None else 0.0 for s in (ODD, EVEN)]
         dx[E_SYNC] = sum(t_sync[s] * sync_slip[s] for s in (ODD, EVEN))
-        return dx, {"sync_slip": sync_slip, "te": te, "t_in": t_in, "t_out": t_out, "t_cl": t_cl, "cap": cap, "accel": dx[W_W] * self.r}
+        return dx, {"sync_slip": sync_slip, "te": te, "t_in": t_in, "t_out": t_out, "t_cl": t_cl, "cap": cap,
+                    "accel": dx[W_W] * self.r}
 
     # -- phase switching -------------------------------------------------------------------------
     def _final_drive(self, gear: int) -> float:
