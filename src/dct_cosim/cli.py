@@ -70,7 +70,6 @@ def _run(args: argparse.Namespace) -> int:
 
 def _compare(args: argparse.Namespace) -> int:
     import json
-
     import tomllib
 
     from dct_cosim.compare import compare, load_trace, write_comparison

@@ -17,11 +17,11 @@ first side's signal; a signal passes when both normalised errors are within its 
 from __future__ import annotations
 
 import json
+import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import tomllib
 
 from dct_cosim.results import write_atomic
 

@@ -130,7 +130,8 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
             command = tcu.update(t, signals, throttle)
             row = (throttle, command.clutch1, command.clutch2, command.gear_odd, command.gear_even, grade(t))
             inputs[k] = row
-            plant.time = t
+            # the plant keeps its own clock (t += dt), as other importers do, so that a replay of
+            # the recorded inputs in another tool reproduces the run to round-off
             values = plant.step(row, dt)
             outputs[k + 1] = values
             signals.load(values)

@@ -7,12 +7,11 @@ expected and what was found. Paths inside a file are relative to that file.
 from __future__ import annotations
 
 import math
+import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
-
-import tomllib
 
 from dct_cosim.control.tables import Table1D
 from dct_cosim.control.tcu import Calibration

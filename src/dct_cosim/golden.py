@@ -1,0 +1,65 @@
+"""Golden traces for regression, in the FMI cross-check layout.
+
+For each case, `tests/golden/` holds `<case>_in.csv` (the FMU inputs a closed-loop run
+applied, one row per communication step), `<case>_ref.csv` (FMU outputs of that run) and
+`tolerances.toml` (bands per signal, fractions of the signal's range). The regression test
+replays the inputs open loop into the FMU with fmpy's `simulate_fmu` and compares.
+
+Regenerate on purpose, after a deliberate change of the model or its integrator:
+
+    python -m dct_cosim.golden --update
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from dct_cosim.master import INPUTS, run
+from dct_cosim.results import write_atomic
+from dct_cosim.scenario import SCENARIO_DIR, load_scenario
+
+GOLDEN_DIR = Path(__file__).resolve().parents[2] / "tests" / "golden"
+CASES = ("upshift_1_2", "downshift_5_4")
+SIGNALS = ["engine_speed", "clutch_input_speed", "solid_shaft_speed", "hollow_shaft_speed", "output_shaft_speed",
+           "vehicle_speed", "clutch1_torque", "clutch2_torque", "output_shaft_torque"]
+REFERENCE_EVERY = 10  # reference rows every 10 communication steps
+
+
+def _csv(header: list[str], table: np.ndarray, fmt: str = "%.12g") -> bytes:
+    lines = [",".join(header)] + [",".join(fmt % v for v in row) for row in table]
+    return ("\n".join(lines) + "\n").encode()
+
+
+def update(cases: tuple[str, ...] = CASES, folder: Path = GOLDEN_DIR) -> list[Path]:
+    """Run each case closed loop and write its input and reference files."""
+    written = []
+    for case in cases:
+        result = run(load_scenario(SCENARIO_DIR / f"{case}.toml"), progress=False)
+        if result.status != "ok":
+            raise RuntimeError(f"{case}: {result.error}")
+        inputs = np.column_stack([result.time, result.inputs])
+        write_atomic(folder / f"{case}_in.csv", _csv(["time"] + INPUTS, inputs, "%.17g"))
+        rows = slice(0, None, REFERENCE_EVERY)
+        reference = np.column_stack([result.time[rows]] + [result.signal(s)[rows] for s in SIGNALS])
+        write_atomic(folder / f"{case}_ref.csv", _csv(["time"] + SIGNALS, reference))
+        written += [folder / f"{case}_in.csv", folder / f"{case}_ref.csv"]
+    return written
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--update", action="store_true", help="rewrite the golden traces from the current model")
+    args = parser.parse_args(argv)
+    if not args.update:
+        parser.print_help()
+        return 2
+    for path in update():
+        print(path)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

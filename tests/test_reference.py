@@ -1,0 +1,95 @@
+"""The FMU against the independent reference plant (the paper's equations), golden traces, Ecos replay."""
+
+from __future__ import annotations
+
+import tomllib
+
+import numpy as np
+import pytest
+from fmpy import read_csv, simulate_fmu
+
+from dct_cosim.compare import Trace, compare
+from dct_cosim.golden import CASES, GOLDEN_DIR, SIGNALS
+from dct_cosim.master import INPUTS, OUTPUTS, make_plant, run, start_states
+from dct_cosim.metrics import compute_metrics
+from dct_cosim.reference import ReferencePlant
+from dct_cosim.scenario import SCENARIO_DIR, load_scenario
+
+PAPER_SCENARIOS = ["launch", "creep", "uphill_tow_launch", "upshift_1_2", "downshift_5_4"]
+SPEEDS = ["engine_speed", "clutch_input_speed", "output_shaft_speed", "wheel_speed", "vehicle_speed"]
+
+
+@pytest.fixture(scope="module")
+def fmu_plant(fmu):
+    with make_plant(fmu()) as plant:
+        yield plant
+
+
+def _trace(result) -> Trace:
+    return Trace(result.scenario.name, result.time, {name: result.signal(name) for name in OUTPUTS})
+
+
+@pytest.mark.parametrize("name", PAPER_SCENARIOS)
+def test_fmu_agrees_with_the_reference_model(name, fmu_plant):
+    scenario = load_scenario(SCENARIO_DIR / f"{name}.toml")
+    fmu_run = run(scenario, plant=fmu_plant, progress=False)
+    reference_run = run(scenario, plant=ReferencePlant(scenario.vehicle.parameters), progress=False)
+    assert fmu_run.status == reference_run.status == "ok"
+    report = compare(_trace(fmu_run), _trace(reference_run), SPEEDS)  # rms <= 2 %, max <= 5 % of range
+    assert report["passed"], {k: (v["rms_normalised"], v["max_normalised"]) for k, v in report["signals"].items()}
+    fmu_metrics, reference_metrics = compute_metrics(fmu_run), compute_metrics(reference_run)
+    assert len(fmu_metrics["shifts"]) == len(reference_metrics["shifts"])
+    for a, b in zip(fmu_metrics["shifts"], reference_metrics["shifts"], strict=True):
+        for key in ("start_s", "torque_phase_s", "inertia_phase_s", "duration_s"):
+            assert abs(a[key] - b[key]) <= 0.020, (key, a[key], b[key])
+    total = fmu_metrics["clutch1_energy_J"] + fmu_metrics["clutch2_energy_J"]
+    for key in ("clutch1_energy_J", "clutch2_energy_J"):
+        # within 5 %; a clutch that takes almost no energy in the run is held to 2 % of the run's total
+        allowed = max(0.05 * fmu_metrics[key], 0.02 * total)
+        difference = abs(fmu_metrics[key] - reference_metrics[key])
+        assert difference <= allowed, (key, fmu_metrics[key], reference_metrics[key])
+
+
+def test_reference_plant_conserves_energy_in_a_launch_and_shift():
+    scenario = load_scenario(SCENARIO_DIR / "upshift_1_2.toml")
+    result = run(scenario, plant=ReferencePlant(scenario.vehicle.parameters), progress=False)
+    assert abs(compute_metrics(result)["energy_J"]["imbalance_ratio"]) < 1e-3
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_golden_traces_replayed_in_simulate_fmu(case, fmu):
+    inputs = read_csv(str(GOLDEN_DIR / f"{case}_in.csv"))
+    reference = read_csv(str(GOLDEN_DIR / f"{case}_ref.csv"))
+    tolerances = tomllib.loads((GOLDEN_DIR / "tolerances.toml").read_text())
+    step = float(inputs["time"][1] - inputs["time"][0])
+    start = {name: float(inputs[name][0]) for name in ("gear_odd", "gear_even")}
+    scenario = load_scenario(SCENARIO_DIR / f"{case}.toml")
+    start.update(start_states(scenario))
+    result = simulate_fmu(str(fmu()), start_values=start, input=inputs, output=SIGNALS, step_size=step,
+                          output_interval=step, stop_time=float(inputs["time"][-1]))
+    for name in SIGNALS:
+        replay = np.interp(reference["time"], result["time"], result[name])
+        scale = np.ptp(reference[name]) or 1.0
+        band = tolerances["signals"].get(name, tolerances["default"])
+        assert np.max(np.abs(replay - reference[name])) <= band * scale, name
+
+
+def test_recorded_inputs_replayed_in_ecos_reproduce_the_run(fmu, fmu_plant):
+    ecospy = pytest.importorskip("ecospy")
+    scenario = load_scenario(SCENARIO_DIR / "upshift_1_2.toml")
+    recorded = run(scenario, plant=fmu_plant, progress=False)
+    structure = ecospy.EcosSimulationStructure()
+    structure.add_model("plant", str(fmu()))
+    simulation = ecospy.EcosSimulation(structure=structure, step_size=scenario.step_s)
+    simulation.init()
+    names = ["engine_speed", "clutch_input_speed", "hollow_shaft_speed", "vehicle_speed", "clutch2_torque"]
+    replayed = np.empty((len(recorded.time) - 1, len(names)))
+    for k, row in enumerate(recorded.inputs[:-1]):
+        for name, value in zip(INPUTS, row, strict=True):
+            simulation.set_real(f"plant::{name}", float(value))
+        simulation.step(1)
+        replayed[k] = [simulation.get_real(f"plant::{name}") for name in names]
+    simulation.terminate()
+    original = np.column_stack([recorded.signal(name)[1:] for name in names])
+    scale = np.maximum(np.max(np.abs(original), axis=0), 1e-12)
+    assert np.max(np.abs(replayed - original) / scale) <= 1e-9
