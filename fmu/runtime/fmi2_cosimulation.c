@@ -29,7 +29,7 @@ typedef struct {
 } Instance;
 
 /* An FMU state holds everything a step depends on, the solver's Jacobian and cached
-   slopes included, so that a restored state continues bit for bit as the original. */
+   derivative included, so that a restored state continues bit for bit as the original. */
 typedef struct {
     unsigned int magic;
     int ny, np, nx;
@@ -94,7 +94,6 @@ static void load_start_values(Instance *m)
     Solver *s = &m->solver;
     memset(s->y, 0, (size_t)s->ny * sizeof(double));
     memset(s->p, 0, (size_t)s->np * sizeof(double));
-    memset(s->slope, 0, (size_t)s->ny * sizeof(double));
     for (int v = 0; v < MODEL_NVARIABLES; ++v) {
         const ModelVariable *var = &MODEL_VARIABLES[v];
         (var->column == COLUMN_Y ? s->y : s->p)[var->index] = var->start;
@@ -366,7 +365,7 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 static size_t state_size(void)
 {
     return sizeof(StateHeader)
-        + (size_t)(2 * MODEL_NY + MODEL_NP + MODEL_NX + MODEL_NX * MODEL_NX) * sizeof(double);
+        + (size_t)(MODEL_NY + MODEL_NP + MODEL_NX + MODEL_NX * MODEL_NX) * sizeof(double);
 }
 
 static unsigned char *put(unsigned char *at, const double *from, int n)
@@ -390,7 +389,6 @@ static void state_write(const Instance *m, unsigned char *buffer)
     unsigned char *at = buffer + sizeof header;
     at = put(at, s->y, MODEL_NY);
     at = put(at, s->p, MODEL_NP);
-    at = put(at, s->slope, MODEL_NY);
     at = put(at, s->dx0, MODEL_NX);
     put(at, s->jac, MODEL_NX * MODEL_NX);
 }
@@ -410,7 +408,6 @@ static int state_read(Instance *m, const unsigned char *buffer, size_t size)
     const unsigned char *at = buffer + sizeof header;
     at = get(at, s->y, MODEL_NY);
     at = get(at, s->p, MODEL_NP);
-    at = get(at, s->slope, MODEL_NY);
     at = get(at, s->dx0, MODEL_NX);
     get(at, s->jac, MODEL_NX * MODEL_NX);
     m->state = header.state;

@@ -25,6 +25,13 @@ extern const int MODEL_BLOCK_START[], MODEL_BLOCK_SIZE[], MODEL_BLOCK_ROWS[], MO
 
 void model_derivatives(double time, const double *y, const double *p, double *out);
 double model_residual(int row, double time, const double *y, const double *p);
+/* Residual of a singleton-block row and its derivative with respect to the block's unknown. */
+double model_residual_slope(int row, double time, const double *y, const double *p, double *slope);
+/* 1 when the row is affine in its block's unknown (one Newton step solves it exactly). */
+int model_row_affine(int row);
+/* Solve the leading affine singleton blocks inline; 0 when all blocks are done, otherwise
+   1 + the index of the first block left to the general block-by-block solver. */
+int model_project_affine(double time, double *y, const double *p);
 void model_update_parameters(double *p);
 
 #endif

@@ -11,6 +11,7 @@
 #define MAX_BLOCK 64
 #define MAX_SUBSTEPS 1000000
 #define JACOBIAN_MAX_AGE 50
+#define STRETCH 1.25
 #define NEWTON_STAGE_ITER 8
 #define NEWTON_STAGE_TOL 0.03
 
@@ -31,7 +32,6 @@ int solver_init(Solver *s, int ny, int np, int nx)
     s->err = calloc((size_t)nx + 1, sizeof(double));
     s->jac = calloc((size_t)nx * nx + 1, sizeof(double));
     s->lu = calloc((size_t)nx * nx + 1, sizeof(double));
-    s->slope = calloc((size_t)ny, sizeof(double));
     s->pivot = calloc((size_t)nx + 1, sizeof(int));
     s->nominal = calloc((size_t)nx + 1, sizeof(double));
     for (int i = 0; i < nx; ++i) s->nominal[i] = 1.0;
@@ -40,7 +40,7 @@ int solver_init(Solver *s, int ny, int np, int nx)
         if (var->column == COLUMN_Y && var->index < nx && var->nominal > 0.0) s->nominal[var->index] = var->nominal;
     }
     if (!s->y || !s->p || !s->y_work || !s->dx0 || !s->dx1 || !s->k1 || !s->k2 || !s->x_new
-        || !s->x_stage || !s->err || !s->jac || !s->lu || !s->slope || !s->pivot || !s->nominal) {
+        || !s->x_stage || !s->err || !s->jac || !s->lu || !s->pivot || !s->nominal) {
         solver_free(s);
         return -1;
     }
@@ -50,7 +50,7 @@ int solver_init(Solver *s, int ny, int np, int nx)
 void solver_free(Solver *s)
 {
     free(s->y); free(s->p); free(s->y_work); free(s->dx0); free(s->dx1); free(s->k1);
-    free(s->k2); free(s->x_new); free(s->x_stage); free(s->err); free(s->jac); free(s->lu); free(s->slope);
+    free(s->k2); free(s->x_new); free(s->x_stage); free(s->err); free(s->jac); free(s->lu);
     free(s->pivot); free(s->nominal);
     memset(s, 0, sizeof(*s));
 }
@@ -109,57 +109,28 @@ static double perturbation(double v)
     return 1.4901161193847656e-08 * (fabs(v) > 1.0 ? fabs(v) : 1.0);
 }
 
-/* One scalar block: secant iterations started from the slope cached at the last solve.
-   A cached slope can be stale (noEvent branches, nonlinear rows), so convergence is only
-   accepted on a step taken with a slope measured at this solve: a secant through the last
-   two iterates, or a finite difference when the iterates are too close for one. Linear
-   rows converge in two residual evaluations. */
+/* One scalar block: Newton with the exact derivative the kernel provides (forward mode).
+   A row affine in its unknown, which BLT sorting makes the common case, is solved by one
+   step; other rows iterate until the correction is at round-off level. */
 static int solve_scalar(Solver *s, double time, double *y, int row, int unknown)
 {
     const double *p = s->p;
-    double z = y[unknown];
-    double r = model_residual(row, time, y, p);
-    double slope = s->slope[unknown];
-    int measured = 0;
+    int affine = model_row_affine(row);
     for (int iter = 0; iter < NEWTON_MAX_ITER; ++iter) {
-        if (!isfinite(r)) {
+        double slope;
+        double r = model_residual_slope(row, time, y, p, &slope);
+        if (!isfinite(r) || !isfinite(slope)) {
             snprintf(s->message, sizeof s->message, "residual of algebraic row %d is not finite at t=%g", row, time);
             return -1;
         }
-        if (r == 0.0 && measured) break;
-        if (slope == 0.0 || !isfinite(slope)) {
-            double dz = perturbation(z);
-            y[unknown] = z + dz;
-            double r1 = model_residual(row, time, y, p);
-            y[unknown] = z;
-            slope = (r1 - r) / dz;
-            measured = 1;
-            if (slope == 0.0 || !isfinite(slope)) {
-                snprintf(s->message, sizeof s->message, "algebraic row %d is singular in its unknown (Y slot %d) at t=%g", row, unknown, time);
-                return -1;
-            }
+        if (slope == 0.0) {
+            if (r == 0.0) return 0;
+            snprintf(s->message, sizeof s->message, "algebraic row %d is singular in its unknown (Y slot %d) at t=%g", row, unknown, time);
+            return -1;
         }
         double step = -r / slope;
-        double z_new = z + step;
-        if (measured && fabs(step) <= 1e-12 * (1.0 + fabs(z_new))) {
-            y[unknown] = z_new;
-            s->slope[unknown] = slope;
-            return 0;
-        }
-        y[unknown] = z_new;
-        double r_new = model_residual(row, time, y, p);
-        if (fabs(step) > 1e-9 * (1.0 + fabs(z))) {
-            slope = (r_new - r) / step; /* secant: exact for a linear row */
-            measured = 1;
-        } else {
-            slope = 0.0; /* too close for a secant: measure by finite difference next */
-        }
-        z = z_new;
-        r = r_new;
-    }
-    if (r == 0.0) {
-        s->slope[unknown] = slope;
-        return 0;
+        y[unknown] += step;
+        if (affine || fabs(step) <= 1e-12 * (1.0 + fabs(y[unknown]))) return 0;
     }
     snprintf(s->message, sizeof s->message, "algebraic row %d (Y slot %d) did not converge at t=%g", row, unknown, time);
     return -1;
@@ -208,7 +179,9 @@ static int solve_block(Solver *s, double time, double *y, const int *rows, const
 
 int solver_project(Solver *s, double time, double *y)
 {
-    for (int b = 0; b < MODEL_NBLOCKS; ++b) {
+    int first = model_project_affine(time, y, s->p);
+    if (first == 0) return 0;
+    for (int b = first - 1; b < MODEL_NBLOCKS; ++b) {
         int start = MODEL_BLOCK_START[b], size = MODEL_BLOCK_SIZE[b];
         int status = size == 1
             ? solve_scalar(s, time, y, MODEL_BLOCK_ROWS[start], MODEL_BLOCK_UNKNOWNS[start])
@@ -338,7 +311,14 @@ int solver_advance(Solver *s, double t_end)
         }
         double remaining = t_end - s->time;
         int last = 0;
-        if (h >= remaining * (1.0 - 1e-12)) { h = remaining; last = 1; }
+        /* land on the communication point: stretch the step by up to a quarter rather than
+           leave a sliver, otherwise split what is left into equal steps */
+        if (h * STRETCH >= remaining * (1.0 - 1e-12)) {
+            h = remaining;
+            last = 1;
+        } else {
+            h = remaining / ceil(remaining / h);
+        }
         if (!s->jac_valid || s->jac_age >= JACOBIAN_MAX_AGE) {
             if (jacobian(s, s->time) != 0) return -1;
             s->jac_age = 0;

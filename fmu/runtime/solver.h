@@ -18,7 +18,7 @@ typedef struct {
     double *nominal;      /* per state, 1 unless the model says otherwise */
     double h_max;         /* 0: no limit besides the communication step */
     /* workspace */
-    double *y_work, *dx0, *dx1, *k1, *k2, *x_new, *x_stage, *err, *jac, *lu, *slope;
+    double *y_work, *dx0, *dx1, *k1, *k2, *x_new, *x_stage, *err, *jac, *lu;
     int *pivot;
     int jac_valid, jac_age, derivative_valid;
     /* counters (exposed for benchmarks and tests) */
