@@ -85,6 +85,36 @@ def _compare(args: argparse.Namespace) -> int:
     return 0 if report["passed"] else 1
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    from dct_cosim.sweep import load_sweep, read_table, run_sweep
+
+    sweep = load_sweep(args.sweep)
+    out = Path(args.out) if args.out else Path("results") / f"sweep_{sweep.path.stem}"
+    scheduler = args.scheduler
+    table = run_sweep(sweep, out, workers=args.workers, scheduler=scheduler, resume=args.resume, progress=None)
+    rows = read_table(table)
+    failed = sum(row["status"] != "ok" for row in rows)
+    print(f"sweep {sweep.path.name}: {len(rows)} of {len(sweep.runs)} runs in {table} ({failed} failed)")
+    return 0
+
+
+def _calibrate(args: argparse.Namespace) -> int:
+    from dct_cosim.calibrate import calibrate, load_problem
+
+    problem = load_problem(args.problem)
+    report = calibrate(problem, workers=args.workers, scheduler=args.scheduler)
+    before, after = report["before"], report["after"]
+    print(f"calibration {problem.path.name}: objective {before['objective']:.4f} -> {after['objective']:.4f} "
+          f"in {report['evaluations']} runs")
+    for name, a, b in zip(report["parameters"], before["values"], after["values"], strict=True):
+        print(f"  {name}: {a:.4g} -> {b:.4g}")
+    for metric in ("shift_duration_s", "peak_jerk_mps3", "clutch_energy_J", "engine_flare_rpm",
+                   "torque_phase_min_output_torque_ratio"):
+        print(f"  {metric}: {before['metrics'][metric]:.4g} -> {after['metrics'][metric]:.4g}")
+    print(f"  new calibration: {report['calibration_written']}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="dct-cosim", description="Dual clutch transmission co-simulation")
     commands = parser.add_subparsers(dest="command", required=True)
@@ -108,10 +138,22 @@ def main(argv: list[str] | None = None) -> int:
     compare.add_argument("--tolerance", help="TOML of bands per signal: [engine_speed] rms = 0.02, max = 0.05")
     compare.add_argument("--out", help="folder for comparison.json and comparison.png")
     compare.set_defaults(handler=_compare)
+    sweep = commands.add_parser("sweep", help="run a sweep of calibration/vehicle parameters")
+    sweep.add_argument("sweep", help="sweep TOML file")
+    sweep.add_argument("--out", help="result folder (default: results/sweep_<name>)")
+    sweep.add_argument("--workers", type=int, default=None, help="local worker processes (default 1)")
+    sweep.add_argument("--scheduler", help="address of a Dask scheduler (tcp://host:8786) instead of local workers")
+    sweep.add_argument("--resume", action="store_true", help="continue a sweep whose table exists")
+    sweep.set_defaults(handler=_sweep)
+    calibrate = commands.add_parser("calibrate", help="optimise calibration values for a weighted objective")
+    calibrate.add_argument("problem", help="calibration problem TOML file")
+    calibrate.add_argument("--workers", type=int, default=None, help="local worker processes (default 1)")
+    calibrate.add_argument("--scheduler", help="address of a Dask scheduler instead of local workers")
+    calibrate.set_defaults(handler=_calibrate)
     args = parser.parse_args(argv)
     try:
         return args.handler(args)
-    except (BuildError, ScenarioError, PlantError, ValueError, OSError) as error:
+    except (BuildError, ScenarioError, PlantError, ValueError, OSError) as error:  # SweepError is a ValueError
         print(f"dct-cosim: {error}", file=sys.stderr)
         return 2
 

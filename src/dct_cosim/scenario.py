@@ -7,6 +7,7 @@ expected and what was found. Paths inside a file are relative to that file.
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -107,14 +108,47 @@ class _Table:
                                 f"(expected one of: {', '.join(sorted(self.used))})")
 
 
-def _read_toml(path: Path) -> dict:
+def _read_toml(path: Path, overrides: dict[str, Any] | None = None) -> dict:
     if not path.is_file():
         raise ScenarioError(f"{path}: file not found")
     try:
         with path.open("rb") as handle:
-            return tomllib.load(handle)
+            data = tomllib.load(handle)
     except tomllib.TOMLDecodeError as error:
         raise ScenarioError(f"{path}: not valid TOML: {error}") from error
+    for key, value in (overrides or {}).items():
+        set_path(data, key, value, path)
+    return data
+
+
+_PATH_PART = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
+
+
+def split_path(key: str) -> list[str | int]:
+    """'upshift.off_going_torque_ratio[2][0]' -> ['upshift', 'off_going_torque_ratio', 2, 0]."""
+    parts: list[str | int] = []
+    for name, index in _PATH_PART.findall(key):
+        parts.append(int(index) if index else name)
+    return parts
+
+
+def set_path(data: dict, key: str, value: Any, path: Path) -> None:
+    """Replace an existing value in a TOML document by its dotted path (for sweeps)."""
+    parts = split_path(key)
+    node: Any = data
+    for depth, part in enumerate(parts):
+        last = depth == len(parts) - 1
+        exists = (isinstance(node, dict) and isinstance(part, str) and part in node) or (
+            isinstance(node, list) and isinstance(part, int) and part < len(node))
+        if not exists:
+            raise ScenarioError(f"{path}: no value at '{key}' to vary (stopped at {part!r})")
+        if last:
+            old = node[part]
+            if isinstance(old, (dict, list)) or isinstance(old, bool) != isinstance(value, bool):
+                raise ScenarioError(f"{path}: '{key}' holds {_describe(old)}, cannot set it to {value!r}")
+            node[part] = value
+        else:
+            node = node[part]
 
 
 def _in(low: float, high: float) -> Callable[[float], bool]:
@@ -137,10 +171,13 @@ class Vehicle:
         return self.parameters[name]
 
 
-def load_vehicle(path: Path | str) -> Vehicle:
+def load_vehicle(path: Path | str, overrides: dict[str, Any] | None = None) -> Vehicle:
     """Read a vehicle data file: [vehicle] name/description and [plant] FMU parameters."""
     path = Path(path).resolve()
-    root = _Table(_read_toml(path), path)
+    data = _read_toml(path)
+    for key, value in (overrides or {}).items():
+        _vehicle_override(data, key, value, path)
+    root = _Table(data, path)
     meta = root.get("vehicle", "table")
     description = meta.get("description", "string", default="")
     meta.get("name", "string")
@@ -153,6 +190,16 @@ def load_vehicle(path: Path | str) -> Vehicle:
         if required not in parameters:
             raise plant.error(required, "a number", missing=True)
     return Vehicle(path, parameters, description)
+
+
+def _vehicle_override(data: dict, key: str, value: Any, path: Path) -> None:
+    """Vehicle overrides name FMU parameters, whose names hold dots: 'plant.vehicle.m'."""
+    table, _, name = key.partition(".")
+    if table != "plant" or name not in data.get("plant", {}):
+        raise ScenarioError(f"{path}: no value at '{key}' to vary (expected plant.<FMU parameter>)")
+    if not isinstance(value, (int, float)) or isinstance(value, bool):
+        raise ScenarioError(f"{path}: '{key}' is a number, cannot set it to {value!r}")
+    data["plant"][name] = value
 
 
 def _gear_table(table: _Table, name: str, throttle: list[float]) -> dict[int, Table1D]:
@@ -174,10 +221,10 @@ def _curve(table: _Table, name: str) -> Table1D:
     return Table1D(times, values, name=name)
 
 
-def load_calibration(path: Path | str, vehicle: Vehicle) -> Calibration:
+def load_calibration(path: Path | str, vehicle: Vehicle, overrides: dict[str, Any] | None = None) -> Calibration:
     """Read a calibration file (PID gains, tables, schedule) for a vehicle."""
     path = Path(path).resolve()
-    root = _Table(_read_toml(path), path)
+    root = _Table(_read_toml(path, overrides), path)
     clutch = root.get("clutch", "table")
     launch = root.get("launch", "table")
     creep = root.get("creep", "table")
@@ -276,10 +323,28 @@ class Scenario:
         return values
 
 
-def load_scenario(path: Path | str = DEFAULT_SCENARIO) -> Scenario:
-    """Read and validate a scenario file, its vehicle and its calibration."""
+def split_overrides(overrides: dict[str, Any] | None) -> dict[str, dict[str, Any]]:
+    """{'calibration.launch.pid.kp': 0.2, ...} -> {'calibration': {'launch.pid.kp': 0.2}, ...}."""
+    result: dict[str, dict[str, Any]] = {"scenario": {}, "vehicle": {}, "calibration": {}}
+    for key, value in (overrides or {}).items():
+        target, _, rest = key.partition(".")
+        if target not in result or not rest:
+            raise ScenarioError(f"parameter '{key}': expected a path starting with scenario., vehicle. or "
+                                f"calibration. (e.g. calibration.launch.pid.kp)")
+        result[target][rest] = value
+    return result
+
+
+def load_scenario(path: Path | str = DEFAULT_SCENARIO, overrides: dict[str, Any] | None = None) -> Scenario:
+    """Read and validate a scenario file, its vehicle and its calibration.
+
+    `overrides` replaces values by dotted path before validation, e.g.
+    {'calibration.upshift.inertia_phase_design_s': 0.7, 'vehicle.plant.vehicle.m': 1500.0,
+    'scenario.road.extra_mass_kg': 200.0, 'calibration.upshift.on_coming_torque_ratio[1][0]': 0.3}.
+    """
     path = Path(path).resolve()
-    root = _Table(_read_toml(path), path)
+    parts = split_overrides(overrides)
+    root = _Table(_read_toml(path, parts["scenario"]), path)
     name = root.get("name", "string")
     description = root.get("description", "string", default="")
     vehicle_path = root.file("vehicle")
@@ -332,7 +397,7 @@ def load_scenario(path: Path | str = DEFAULT_SCENARIO) -> Scenario:
         plant.finish()
     root.finish()
 
-    vehicle = load_vehicle(vehicle_path)
-    calibration = load_calibration(calibration_path, vehicle)
+    vehicle = load_vehicle(vehicle_path, parts["vehicle"])
+    calibration = load_calibration(calibration_path, vehicle, parts["calibration"])
     return Scenario(path, name, description, vehicle, calibration, calibration_path, duration, step, mode,
                     schedule, throttle, grade, extra_mass, start_gear, start_speed, shifts, overrides)

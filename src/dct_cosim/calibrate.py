@@ -1,0 +1,202 @@
+"""Calibration by optimisation: tune chosen calibration values of a scenario for a weighted
+objective under limits, with SciPy's differential evolution, its evaluations run in
+parallel through the sweep executor (local processes or Dask).
+
+A calibration file (TOML):
+
+    base = "../upshift_1_2_short.toml"      # scenario whose calibration is tuned
+    output = "focus_tuned.toml"            # new calibration file, next to the base calibration
+    seed = 1
+    max_generations = 6
+    population = 5                         # members per tuned value
+    [parameters]                           # calibration paths, bounds
+    "upshift.off_going_torque_ratio[2][0]" = { min = 0.2, max = 0.8 }
+    "upshift.inertia_phase_design_s" = { min = 0.35, max = 1.0 }
+    [objective]                            # weights of the metrics (all minimised)
+    shift_duration_s = 1.0
+    peak_jerk_mps3 = 0.02
+    clutch_energy_J = 0.0001
+    engine_flare_rpm = 0.002
+    [limits]
+    min_torque_phase_output_ratio = 0.2    # no tie-up
+    min_engine_speed_rpm = 600             # no stall
+    min_shift_duration_s = 0.8             # the paper's shift window
+    max_shift_duration_s = 1.3
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from dct_cosim.results import write_atomic
+from dct_cosim.scenario import ScenarioError, load_scenario, set_path, split_path
+from dct_cosim.sweep import Executor, SweepError
+
+PENALTY = 100.0
+
+
+@dataclass
+class CalibrationProblem:
+    path: Path
+    base: Path
+    output: Path
+    names: list[str]
+    bounds: list[tuple[float, float]]
+    weights: dict[str, float]
+    limits: dict[str, float]
+    seed: int
+    max_generations: int
+    population: int
+
+
+def load_problem(path: Path | str) -> CalibrationProblem:
+    path = Path(path).resolve()
+    if not path.is_file():
+        raise SweepError(f"{path}: file not found")
+    data = tomllib.loads(path.read_text())
+    allowed = {"base", "output", "seed", "max_generations", "population", "parameters", "objective", "limits"}
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise SweepError(f"{path}: unknown key '{unknown[0]}' (expected one of {', '.join(sorted(allowed))})")
+    base = data.get("base")
+    if not isinstance(base, str) or not (path.parent / base).is_file():
+        raise SweepError(f"{path}: key 'base': expected an existing scenario file, found {base!r}")
+    base_path = (path.parent / base).resolve()
+    scenario = load_scenario(base_path)
+    output = data.get("output")
+    if not isinstance(output, str) or not output.endswith(".toml"):
+        raise SweepError(f"{path}: key 'output': expected the name of the new calibration file (.toml), "
+                         f"found {output!r}")
+    output_path = (scenario.calibration_path.parent / output).resolve()
+    if output_path == scenario.calibration_path:
+        raise SweepError(f"{path}: key 'output': must not be the calibration being tuned ({output_path})")
+    parameters = data.get("parameters") or {}
+    if not parameters:
+        raise SweepError(f"{path}: key 'parameters': expected calibration values to tune")
+    names, bounds = [], []
+    for name, spec in parameters.items():
+        low, high = (spec or {}).get("min"), (spec or {}).get("max")
+        if not all(isinstance(v, (int, float)) for v in (low, high)) or not low < high:
+            raise SweepError(f"{path}: key 'parameters.{name}': expected numbers min < max, found {spec!r}")
+        try:
+            load_scenario(base_path, {f"calibration.{name}": float(low)})
+            load_scenario(base_path, {f"calibration.{name}": float(high)})
+        except ScenarioError as error:
+            raise SweepError(f"{path}: key 'parameters.{name}': {error}") from error
+        names.append(name)
+        bounds.append((float(low), float(high)))
+    weights = data.get("objective") or {}
+    from dct_cosim.sweep import METRICS
+
+    for metric, weight in weights.items():
+        if metric not in METRICS or not isinstance(weight, (int, float)):
+            raise SweepError(f"{path}: key 'objective.{metric}': expected a weight for one of {METRICS}")
+    limits = data.get("limits") or {}
+    for limit in limits:
+        if limit not in ("min_torque_phase_output_ratio", "min_engine_speed_rpm", "max_shift_duration_s",
+                         "min_shift_duration_s"):
+            raise SweepError(f"{path}: key 'limits.{limit}': unknown limit")
+    return CalibrationProblem(path, base_path, output_path, names, bounds, {k: float(v) for k, v in weights.items()},
+                              {k: float(v) for k, v in limits.items()}, int(data.get("seed", 0)),
+                              int(data.get("max_generations", 6)), int(data.get("population", 5)))
+
+
+def objective(problem: CalibrationProblem, row: dict[str, Any]) -> float:
+    """Weighted metrics plus a penalty for each limit broken (or a failed run)."""
+    if row["status"] != "ok" or not row.get("completed", 0.0) == 1.0:
+        return PENALTY * 10
+    value = sum(weight * row[metric] for metric, weight in problem.weights.items())
+    limits = problem.limits
+    ratio = row["torque_phase_min_output_torque_ratio"]
+    if "min_torque_phase_output_ratio" in limits and math.isfinite(ratio):
+        value += PENALTY * max(0.0, limits["min_torque_phase_output_ratio"] - ratio)
+    if "min_engine_speed_rpm" in limits:
+        value += PENALTY * max(0.0, limits["min_engine_speed_rpm"] - row["min_engine_speed_rpm"]) / 100
+    if "max_shift_duration_s" in limits:
+        value += PENALTY * max(0.0, row["shift_duration_s"] - limits["max_shift_duration_s"])
+    if "min_shift_duration_s" in limits:
+        value += PENALTY * max(0.0, limits["min_shift_duration_s"] - row["shift_duration_s"])
+    return float(value) if math.isfinite(value) else PENALTY * 10
+
+
+def _overrides(problem: CalibrationProblem, x: np.ndarray) -> dict[str, float]:
+    return {f"calibration.{name}": float(v) for name, v in zip(problem.names, x, strict=True)}
+
+
+def dump_toml(data: dict, prefix: str = "") -> str:
+    """A small TOML writer for calibration data: tables, numbers, strings and nested lists."""
+    def value(v: Any) -> str:
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, (int, float)):
+            return repr(v)
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, list):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+    lines = [f"{json.dumps(k) if not k.replace('_', '').isalnum() else k} = {value(v)}"
+             for k, v in data.items() if not isinstance(v, dict)]
+    text = "\n".join(lines) + ("\n" if lines else "")
+    for key, sub in data.items():
+        if isinstance(sub, dict):
+            name = f"{prefix}{key}"
+            text += f"\n[{name}]\n" + dump_toml(sub, f"{name}.")
+    return text
+
+
+def calibrate(problem: CalibrationProblem, workers: int | None = None, scheduler: Any = None) -> dict:
+    """Optimise; write the new calibration and a report; return the report."""
+    from scipy.optimize import differential_evolution
+
+    scenario = load_scenario(problem.base)
+    start = []
+    for name in problem.names:
+        node: Any = tomllib.loads(scenario.calibration_path.read_text())
+        for part in split_path(name):
+            node = node[part]
+        start.append(float(node))
+    history: list[dict] = []
+    with Executor(workers, scheduler) as executor:
+        def evaluate_many(function, population):
+            members = [np.asarray(x, dtype=float) for x in population]
+            rows = executor.map(str(problem.base), [_overrides(problem, x) for x in members])
+            values = [objective(problem, row) for row in rows]
+            history.extend({"x": x.tolist(), "objective": v} for x, v in zip(members, values, strict=True))
+            return values
+
+        before_row = executor.map(str(problem.base), [_overrides(problem, np.array(start))])[0]
+        low, high = np.array(problem.bounds).T
+        margin = 1e-9 * (high - low)
+        x0 = np.clip(start, low + margin, high - margin)  # a start outside the bounds enters at the edge
+        result = differential_evolution(lambda x: 0.0, problem.bounds, x0=x0, seed=problem.seed,
+                                        maxiter=problem.max_generations, popsize=problem.population,
+                                        polish=False, updating="deferred", workers=evaluate_many, tol=1e-6)
+        best = min(history, key=lambda h: h["objective"])
+        after_row = executor.map(str(problem.base), [_overrides(problem, np.array(best["x"]))])[0]
+
+    calibration = tomllib.loads(scenario.calibration_path.read_text())
+    for name, v in zip(problem.names, best["x"], strict=True):
+        set_path(calibration, name, float(v), scenario.calibration_path)
+    header = (f"# Generated by `dct-cosim calibrate {problem.path.name}` from {scenario.calibration_path.name}\n"
+              f"# objective {objective(problem, before_row):.4f} -> {objective(problem, after_row):.4f}\n")
+    write_atomic(problem.output, (header + dump_toml(calibration)).encode())
+    report = {
+        "calibration_written": str(problem.output),
+        "parameters": problem.names,
+        "before": {"values": start, "objective": objective(problem, before_row), "metrics": before_row},
+        "after": {"values": best["x"], "objective": objective(problem, after_row), "metrics": after_row},
+        "evaluations": len(history) + 2,
+        "generations": int(result.nit),
+    }
+    write_atomic(problem.output.with_suffix(".report.json"),
+                 (json.dumps(report, indent=2, default=float) + "\n").encode())
+    return report

@@ -1,0 +1,134 @@
+"""Sweeps on a Dask cluster and local processes, resume after a kill, up-front validation, calibration."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from dct_cosim.calibrate import calibrate, load_problem
+from dct_cosim.scenario import SCENARIO_DIR, load_scenario
+from dct_cosim.sweep import SweepError, evaluate, load_sweep, read_table, run_sweep
+
+GRID = SCENARIO_DIR / "sweeps" / "upshift_ramps.toml"
+
+
+def _rows_by_run(table: Path) -> dict[int, dict]:
+    return {int(row["run"]): {k: v for k, v in row.items() if k != "wall_s"} for row in read_table(table)}
+
+
+def test_dask_sweep_equals_the_runs_done_one_by_one(tmp_path, fmu):
+    fmu()
+    distributed = pytest.importorskip("dask.distributed")
+    sweep = load_sweep(GRID)
+    assert len(sweep.runs) == 16
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
+    with cluster, distributed.Client(cluster) as client:
+        table = run_sweep(sweep, tmp_path / "dask", scheduler=client, progress=False)
+    rows = _rows_by_run(table)
+    assert sorted(rows) == list(range(16))
+    for index, values in enumerate(sweep.runs):
+        alone = evaluate(str(sweep.base), values)
+        row = rows[index]
+        assert row["status"] == alone["status"] == "ok"
+        for metric, value in alone.items():
+            if metric in ("status", "error", "wall_s"):
+                continue
+            assert row[metric] == repr(value), metric  # exactly the same numbers
+    assert (tmp_path / "dask" / "sweep_front.png").stat().st_size > 0
+    assert (tmp_path / "dask" / "sweep_metrics.png").stat().st_size > 0
+
+
+def test_killed_sweep_resumes_with_every_run_exactly_once(tmp_path, fmu):
+    fmu()
+    out = tmp_path / "killed"
+    command = [sys.executable, "-m", "dct_cosim.cli", "sweep", str(GRID), "--out", str(out), "--workers", "1"]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    table = out / "sweep.csv"
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        if table.exists() and len(table.read_text().splitlines()) >= 5:  # header and 4 runs
+            break
+        time.sleep(0.05)
+    os.kill(process.pid, signal.SIGKILL)
+    process.wait()
+    partial = _rows_by_run(table)
+    assert 4 <= len(partial) < 16
+    with pytest.raises(SweepError, match="--resume"):
+        run_sweep(load_sweep(GRID), out, progress=False)
+    run_sweep(load_sweep(GRID), out, resume=True, progress=False)
+    runs = [int(row["run"]) for row in read_table(table)]
+    assert sorted(runs) == list(range(16))  # each exactly once
+    final = _rows_by_run(table)
+    for index, row in partial.items():
+        assert final[index] == row  # what finished before the kill was kept, not redone
+
+
+@pytest.mark.parametrize("text, message", [
+    ('base = "../upshift_1_2_short.toml"\n[parameters]\n"calibration.upshift.no_such_key" = { values = [1.0] }\n',
+     "no value at 'upshift.no_such_key'"),
+    ('base = "../upshift_1_2_short.toml"\ndesign = "random"\nruns = 4\n'
+     '[parameters]\n"calibration.launch.pid.kp" = { min = 0.5, max = 0.1 }\n', "expected numbers min < max"),
+    ('base = "../upshift_1_2_short.toml"\n[parameters]\n"calibration.upshift.inertia_phase_design_s" = '
+     '{ values = [0.5, -1.0] }\n', "run 1"),
+    ('base = "../nowhere.toml"\n[parameters]\n"calibration.launch.pid.kp" = { values = [0.1] }\n',
+     "expected an existing scenario file"),
+    ('base = "../upshift_1_2_short.toml"\n[parameters]\n"launch.pid.kp" = { values = [0.1] }\n',
+     "expected a path starting with scenario., vehicle. or calibration."),
+])
+def test_malformed_sweep_fails_before_any_run(text, message, tmp_path):
+    path = SCENARIO_DIR / "sweeps" / f"_tmp_{os.getpid()}_{abs(hash(text))}.toml"
+    path.write_text(text)
+    try:
+        with pytest.raises(SweepError, match=message.replace("[", r"\[").replace(".", r"\.")):
+            sweep = load_sweep(path)
+            run_sweep(sweep, tmp_path / "out", progress=False)
+        assert not (tmp_path / "out" / "sweep.csv").exists()
+    finally:
+        path.unlink()
+
+
+def test_calibration_improves_a_poor_upshift_and_meets_the_criteria(tmp_path, fmu):
+    fmu()
+    calibration = (SCENARIO_DIR / "calibration" / "focus.toml").read_text()
+    poor = (calibration
+            .replace("off_going_torque_ratio = [[0.0, 1.15], [0.05, 1.0], [0.40, 0.0]]",
+                     "off_going_torque_ratio = [[0.0, 1.15], [0.05, 1.0], [0.80, 0.0]]")
+            .replace("on_coming_torque_ratio = [[0.0, 0.0], [0.40, 1.0]]",
+                     "on_coming_torque_ratio = [[0.0, 0.0], [0.10, 1.0]]")
+            .replace("inertia_phase_design_s = 0.65", "inertia_phase_design_s = 1.2"))
+    assert poor != calibration
+    (tmp_path / "poor.toml").write_text(poor)
+    base = (SCENARIO_DIR / "upshift_1_2_short.toml").read_text()
+    base = base.replace('vehicle = "vehicles/focus.toml"', f'vehicle = "{SCENARIO_DIR / "vehicles" / "focus.toml"}"')
+    base = base.replace('calibration = "calibration/focus.toml"', 'calibration = "poor.toml"')
+    (tmp_path / "base.toml").write_text(base)
+    problem_text = (SCENARIO_DIR / "tuning" / "upshift_1_2.toml").read_text()
+    problem_text = problem_text.replace('base = "../upshift_1_2_short.toml"', 'base = "base.toml"')
+    problem_text = problem_text.replace("max_generations = 6", "max_generations = 4").replace("population = 4",
+                                                                                              "population = 3")
+    (tmp_path / "tune.toml").write_text(problem_text)
+    report = calibrate(load_problem(tmp_path / "tune.toml"), workers=2)
+    before, after = report["before"], report["after"]
+    assert after["objective"] < before["objective"]
+    poor_metrics = before["metrics"]
+    assert (poor_metrics["completed"] != 1.0 or poor_metrics["torque_phase_min_output_torque_ratio"] < 0.2
+            or not poor_metrics["shift_duration_s"] <= 1.3)  # the start really is poor
+    metrics = after["metrics"]
+    assert 0.8 <= metrics["shift_duration_s"] <= 1.3
+    assert metrics["torque_phase_min_output_torque_ratio"] > 0.2
+    assert metrics["engine_flare_rpm"] < 100
+    assert (tmp_path / "poor.toml").read_text() == poor  # the input calibration is never overwritten
+    tuned = load_scenario(tmp_path / "base.toml")
+    written = Path(report["calibration_written"])
+    assert written == tmp_path / "focus_tuned.toml" and written.exists()
+    tuned_text = (tmp_path / "base.toml").read_text().replace('calibration = "poor.toml"',
+                                                                 'calibration = "focus_tuned.toml"')
+    (tmp_path / "tuned.toml").write_text(tuned_text)
+    assert load_scenario(tmp_path / "tuned.toml").calibration.up_inertia_time_s == pytest.approx(
+        after["values"][2]) and tuned.calibration.up_inertia_time_s == 1.2
