@@ -1,0 +1,171 @@
+"""Speed benchmark: the 1-2 upshift on the FMU plant against the alternatives, accuracy, batch throughput.
+
+    python benchmarks/run.py            # full run, human-readable
+    python benchmarks/run.py --json     # machine output
+    python benchmarks/run.py --quick    # one repeat and a small batch (CI keeps it working)
+
+Figures are medians over repeats in one process. Timings are not asserted anywhere.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import resource
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+from dct_cosim.master import INPUTS, make_plant, run  # noqa: E402
+from dct_cosim.reference import ReferencePlant  # noqa: E402
+from dct_cosim.scenario import SCENARIO_DIR, load_scenario  # noqa: E402
+from dct_cosim.sweep import Executor  # noqa: E402
+
+SPEEDS = ["engine_speed", "clutch_input_speed", "solid_shaft_speed", "hollow_shaft_speed", "output_shaft_speed",
+          "wheel_speed"]
+
+
+class TimedPlant:
+    """Wraps a plant and adds up the time spent inside its step (the FMU calls)."""
+
+    def __init__(self, plant) -> None:
+        self.plant = plant
+        self.step_time = 0.0
+
+    def __getattr__(self, name):
+        return getattr(self.plant, name)
+
+    def step(self, inputs, step_size):
+        start = time.perf_counter()
+        values = self.plant.step(inputs, step_size)
+        self.step_time += time.perf_counter() - start
+        return values
+
+
+def median_run(scenario, plant, repeats: int) -> tuple[float, float, object]:
+    walls, shares, result = [], [], None
+    for _ in range(repeats):
+        timed = TimedPlant(plant)
+        start = time.perf_counter()
+        result = run(scenario, plant=timed, progress=False)
+        wall = time.perf_counter() - start
+        walls.append(wall)
+        shares.append(timed.step_time / wall)
+    return statistics.median(walls), statistics.median(shares), result
+
+
+def replay(plant, inputs: np.ndarray, step: float) -> np.ndarray:
+    """Open-loop replay of recorded inputs; returns the speeds at every step."""
+    index = [plant.outputs.index(name) for name in SPEEDS]
+    plant.start(start_inputs={"gear_odd": inputs[0, 3], "gear_even": inputs[0, 4]})
+    return np.array([plant.step(row, step)[index] for row in inputs[:-1]])
+
+
+def batch(runs: int, workers: int) -> float:
+    """Runs per second for `runs` short upshifts with varied calibration (plants reused per worker)."""
+    base = str(SCENARIO_DIR / "upshift_1_2_short.toml")
+    rng = np.random.default_rng(3)
+    values = [{"calibration.upshift.inertia_phase_design_s": float(a), "calibration.upshift.ratio_pid.kp": float(b)}
+              for a, b in zip(rng.uniform(0.45, 0.85, runs), rng.uniform(20, 70, runs), strict=True)]
+    with Executor(workers=workers) as executor:
+        executor.map(base, values[: max(workers, 1)])  # warm the workers (FMU loaded once per worker)
+        start = time.perf_counter()
+        rows = executor.map(base, values)
+        wall = time.perf_counter() - start
+    failed = sum(row["status"] != "ok" for row in rows)
+    if failed:
+        raise RuntimeError(f"{failed} batch runs failed")
+    return runs / wall
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--json", action="store_true", help="print JSON only")
+    parser.add_argument("--quick", action="store_true", help="one repeat, accuracy over 3 s, a batch of 8 (for CI)")
+    args = parser.parse_args()
+    repeats = 1 if args.quick else 5
+    batch_runs = 8 if args.quick else 64
+
+    scenario = load_scenario(SCENARIO_DIR / "upshift_1_2.toml")
+    with make_plant() as plant:
+        run(scenario, plant=plant, progress=False)  # warm up
+        wall, fmu_share, result = median_run(scenario, plant, repeats)
+        # accuracy over the whole run, or over the launch (first 3 s) in quick mode
+        inputs = result.inputs[:3001] if args.quick else result.inputs
+        loose = replay(plant, inputs, scenario.step_s)
+    with make_plant(tolerance=1e-8) as tight_plant:
+        tight = replay(tight_plant, inputs, scenario.step_s)
+    max_speed_error = float(np.max(np.abs(loose - tight)))
+
+    reference = ReferencePlant(scenario.vehicle.parameters)
+    reference_wall, _, reference_result = median_run(scenario, reference, 1 if args.quick else 3)
+    fine = ReferencePlant(scenario.vehicle.parameters, substeps=32)
+    reference_error = float(np.max(np.abs(replay(reference, inputs, scenario.step_s)
+                                          - replay(fine, inputs, scenario.step_s))))
+
+    from fmpy import simulate_fmu
+
+    from dct_cosim.build import build_fmu
+
+    table = np.zeros(len(result.time), dtype=[("time", float)] + [(name, float) for name in INPUTS])
+    table["time"] = result.time
+    for i, name in enumerate(INPUTS):
+        table[name] = result.inputs[:, i]
+    start = time.perf_counter()
+    simulate_fmu(str(build_fmu()), input=table, step_size=scenario.step_s, output_interval=scenario.step_s,
+                 stop_time=scenario.duration_s, output=SPEEDS)
+    simulate_wall = time.perf_counter() - start
+
+    rate_1 = batch(batch_runs, 1)
+    rate_2 = batch(batch_runs, 2)
+    peak = max(resource.getrusage(who).ru_maxrss for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
+
+    figures = {
+        "upshift_wall_s": wall,
+        "realtime_factor": scenario.duration_s / wall,
+        "fmu_share": fmu_share,
+        "ratio_vs_reference": reference_wall / wall,
+        "ratio_vs_simulate_fmu": simulate_wall / wall,
+        "max_speed_error_rad_s": max_speed_error,
+        "batch_runs_per_s_1proc": rate_1,
+        "batch_runs_per_s_2proc": rate_2,
+        "peak_rss_mb": peak / 1024,
+        "detail": {
+            "machine": f"{platform.machine()}, {platform.python_implementation()} {platform.python_version()}",
+            "repeats": repeats,
+            "reference_wall_s": reference_wall,
+            "reference_max_speed_error_rad_s": reference_error,
+            "simulate_fmu_wall_s": simulate_wall,
+            "batch_runs": batch_runs,
+            "batch_scaling": rate_2 / rate_1,
+            "fmu_time_s": wall * fmu_share,
+            "python_time_s": wall * (1 - fmu_share),
+        },
+    }
+    if args.json:
+        print(json.dumps(figures, indent=2))
+    else:
+        detail = figures["detail"]
+        print(f"1-2 upshift, 10 s simulated at a 1 ms step ({detail['machine']}, median of {repeats}):")
+        print(f"  wall {wall:.3f} s = {figures['realtime_factor']:.0f} x real time; FMU calls {100 * fmu_share:.0f} %, "
+              f"Python (controller, logging) {100 * (1 - fmu_share):.0f} %")
+        print(f"  reference plant (numpy RK4): {reference_wall:.3f} s, {figures['ratio_vs_reference']:.1f} x slower; "
+              f"its max speed error {reference_error:.2e} rad/s")
+        print(f"  fmpy simulate_fmu replaying the inputs: {simulate_wall:.3f} s, "
+              f"{figures['ratio_vs_simulate_fmu']:.1f} x the co-simulation")
+        print(f"  FMU max speed error against tolerance 1e-8: {max_speed_error:.2e} rad/s")
+        print(f"  batch of {batch_runs}: {rate_1:.1f} runs/s on 1 process, {rate_2:.1f} on 2 "
+              f"(scaling {detail['batch_scaling']:.2f})")
+        print(f"  peak memory {figures['peak_rss_mb']:.0f} MB")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

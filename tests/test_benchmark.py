@@ -1,0 +1,22 @@
+"""The benchmark script keeps working (quick mode); its timings are not asserted."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+KEYS = {"upshift_wall_s", "realtime_factor", "fmu_share", "ratio_vs_reference", "ratio_vs_simulate_fmu",
+        "max_speed_error_rad_s", "batch_runs_per_s_1proc", "batch_runs_per_s_2proc", "peak_rss_mb"}
+
+
+def test_benchmark_quick_mode_reports_every_figure(fmu):
+    fmu()
+    script = Path(__file__).resolve().parents[1] / "benchmarks" / "run.py"
+    output = subprocess.run([sys.executable, str(script), "--quick", "--json"], capture_output=True, text=True,
+                            check=True, timeout=600).stdout
+    figures = json.loads(output)
+    assert KEYS <= set(figures)
+    assert all(isinstance(figures[key], float) and figures[key] > 0 for key in KEYS)
+    assert figures["max_speed_error_rad_s"] < 0.5  # accuracy is a correctness property, not a timing
