@@ -281,8 +281,10 @@ class TransmissionController:
             self.capacity[on] = reference * cal.up_on_torque(tau)
             self.shift.torque_phase_min_output_torque = min(self.shift.torque_phase_min_output_torque,
                                                             m.output_shaft_torque)
+            # the torque phase ends when the off-going clutch slips or, unloaded, has been released
             slipping = abs(self._slip(m, off)) > cal.slip_detect
-            if slipping or tau > cal.up_torque_timeout_s:
+            released = tau >= cal.up_off_torque.end and self.capacity[off] <= 0.0
+            if slipping or released or tau > cal.up_torque_timeout_s:
                 self._enter("upshift_inertia", t)
                 self.shift.inertia_start_s = t
                 self.off_capacity_at_phase = self.capacity[off]
