@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dct_cosim.results import write_atomic
+from dct_cosim.results import figure_png, write_atomic
 
 DEFAULT_SIGNALS = ["engine_speed", "clutch_input_speed", "output_shaft_speed", "wheel_speed", "vehicle_speed"]
 DEFAULT_BAND = {"rms": 0.02, "max": 0.05}  # fractions of the signal's range
@@ -111,8 +111,6 @@ def compare(first: Trace, second: Trace, signals: list[str] | None = None,
 
 def plot_overlay(first: Trace, second: Trace, report: dict) -> bytes:
     """One panel per compared signal, both sides overlaid."""
-    import io
-
     import matplotlib
 
     matplotlib.use("Agg")
@@ -130,10 +128,7 @@ def plot_overlay(first: Trace, second: Trace, report: dict) -> bytes:
         axis.legend(fontsize=8)
     axes[-1, 0].set_xlabel("time [s]")
     figure.tight_layout()
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format="png", dpi=100)
-    plt.close(figure)
-    return buffer.getvalue()
+    return figure_png(figure)
 
 
 def write_comparison(first: Trace, second: Trace, report: dict, out_dir: Path | str) -> None:

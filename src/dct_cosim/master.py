@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import sys
 import time as clock
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -53,7 +53,6 @@ class RunResult:
     status: str = "ok"
     error: str | None = None
     wall_s: float = 0.0
-    extra: dict = field(default_factory=dict)
 
     def signal(self, name: str) -> np.ndarray:
         if name in OUTPUTS:

@@ -142,10 +142,6 @@ class FmuPlant:
         self.time += step_size
         return self.read()
 
-    def get(self, names: Sequence[str]) -> list[float]:
-        """Values of any variables by name (slow path: for parameters and diagnostics)."""
-        return self._fmu.getReal(self._refs(names))
-
     def close(self) -> None:
         """Free the instance and remove the extracted FMU."""
         if self._fmu is not None:

@@ -76,6 +76,16 @@ def write_results(result: RunResult, out_dir: Path | str, metrics: dict, plots: 
     return written
 
 
+def figure_png(figure, dpi: int = 100) -> bytes:
+    """A matplotlib figure as PNG bytes (for write_atomic); the figure is closed."""
+    import matplotlib.pyplot as plt
+
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=dpi)
+    plt.close(figure)
+    return buffer.getvalue()
+
+
 def _json_default(value):
     if isinstance(value, (np.floating, np.integer)):
         return value.item()
@@ -114,7 +124,4 @@ def plot_overview(result: RunResult) -> bytes:
     title = result.scenario.name + ("" if result.status == "ok" else f" (FAILED: {result.error})")
     axes[0].set_title(title, fontsize=10)
     figure.tight_layout()
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format="png", dpi=110)
-    plt.close(figure)
-    return buffer.getvalue()
+    return figure_png(figure, dpi=110)

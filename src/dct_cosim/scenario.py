@@ -265,7 +265,6 @@ def load_calibration(path: Path | str, vehicle: Vehicle, overrides: dict[str, An
         creep_ramp_s=creep.get("target_ramp_s", "number", check=_positive),
         sync_settle_s=sync.get("settle_s", "number", check=_in(0.0, 2.0)),
         sync_slip=sync.get("slip_rad_s", "number", check=_positive),
-        up_torque_time=Table1D([0.0, 1.0], [0.0, 1.0]),
         up_off_torque=_curve(up, "off_going_torque_ratio"),
         up_on_torque=_curve(up, "on_coming_torque_ratio"),
         up_torque_timeout_s=up.get("torque_phase_timeout_s", "number", check=_positive),

@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from dct_cosim.results import write_atomic
+from dct_cosim.results import figure_png, write_atomic
 from dct_cosim.scenario import ScenarioError, load_scenario
 
 METRICS = ["completed", "shift_duration_s", "torque_phase_s", "inertia_phase_s", "peak_jerk_mps3", "vdv",
@@ -326,10 +326,7 @@ def write_summary_plots(sweep: Sweep, table: Path, out: Path) -> None:
             axis.tick_params(labelsize=7)
             axis.grid(True, lw=0.3)
     figure.tight_layout()
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format="png", dpi=90)
-    plt.close(figure)
-    write_atomic(out / "sweep_metrics.png", buffer.getvalue())
+    write_atomic(out / "sweep_metrics.png", figure_png(figure, dpi=90))
 
     trade = np.array([[float(r["shift_duration_s"]), float(r["peak_jerk_mps3"]), float(r["clutch_energy_J"])]
                       for r in rows])
@@ -345,9 +342,6 @@ def write_summary_plots(sweep: Sweep, table: Path, out: Path) -> None:
         axis.legend(fontsize=8)
         axis.grid(True, lw=0.3)
         figure.tight_layout()
-        buffer = io.BytesIO()
-        figure.savefig(buffer, format="png", dpi=100)
-        plt.close(figure)
-        write_atomic(out / "sweep_front.png", buffer.getvalue())
+        write_atomic(out / "sweep_front.png", figure_png(figure))
 
 

@@ -12,7 +12,7 @@ hollow shaft behind CL2.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from dct_cosim.control.pid import PID
 from dct_cosim.control.tables import Table1D
@@ -106,7 +106,6 @@ class Calibration:
     sync_settle_s: float
     sync_slip: float
     # upshift
-    up_torque_time: Table1D
     up_off_torque: Table1D
     up_on_torque: Table1D
     up_torque_timeout_s: float
@@ -128,7 +127,6 @@ class Calibration:
     downshift_kmh: dict[int, Table1D]
     min_gear_time_s: float
     top_gear: int = 6
-    extra: dict = field(default_factory=dict)
 
     def overall_ratio(self, gear: int) -> float:
         """Engine-side speed over output-shaft speed in `gear`."""

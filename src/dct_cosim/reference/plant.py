@@ -188,13 +188,17 @@ class ReferencePlant:
         dx[E_DAMPER] = self.ci * (we - w1) ** 2 + self.co * (w6 - ww) ** 2
         dx[E_ROAD] = road_power
         dx[HEIGHT] = ww * self.r * grade / math.sqrt(1.0 + grade * grade)
-        sync_slip = [shaft_speed[s] / self.gear_ratio[self.gear[s]] - self._final_drive(self.gear[s]) * w6
-                     if self.gear[s] is not None else 0.0 for s in (ODD, EVEN)]
+        sync_slip = self._sync_slips(x)
         dx[E_SYNC] = sum(t_sync[s] * sync_slip[s] for s in (ODD, EVEN))
         return dx, {"sync_slip": sync_slip, "te": te, "t_in": t_in, "t_out": t_out, "t_cl": t_cl, "cap": cap,
                     "accel": dx[W_W] * self.r}
 
     # -- phase switching -------------------------------------------------------------------------
+    def _sync_slips(self, x: np.ndarray) -> list[float]:
+        """Slip of the synchronizer selected on each shaft (gear side minus transfer shaft)."""
+        return [x[W_ODD + s] / self.gear_ratio[g] - self._final_drive(g) * x[W_6] if g is not None else 0.0
+                for s, g in enumerate(self.gear)]
+
     def _final_drive(self, gear: int) -> float:
         return self.ia2 if gear in (3, 4) else self.ia1
 
@@ -233,24 +237,29 @@ class ReferencePlant:
         self.x = self._merged(w6, None)
         self.sync_loss_jumps += before - self.kinetic_energy()
 
-    def _update_status(self, u: Sequence[float], previous_slip: list[float]) -> None:
+    def _release_overloaded(self, u: Sequence[float]) -> None:
+        """An engaged clutch breaks away when holding it takes more than its capacity."""
+        _, extra = self._derivatives(self.x, u)
+        for s in (ODD, EVEN):
+            if self.status[s] == ENGAGED and (abs(extra["t_cl"][s]) > extra["cap"][s] * (1.0 + 1e-9)
+                                              or self.gear[s] is None):
+                self.status[s] = SLIPPING
+
+    def _engage_where_slip_crossed_zero(self, u: Sequence[float], previous_slip: list[float]) -> None:
+        """A slipping clutch whose slip reached zero engages if its capacity can hold it."""
         x = self.x
-        _, extra = self._derivatives(x, u)
+        cap = (max(u[1], 0.0), max(u[2], 0.0))
         for s in (ODD, EVEN):
             slip = x[W_1] - x[W_ODD + s]
-            cap = extra["cap"][s]
-            if self.status[s] == ENGAGED:
-                if abs(extra["t_cl"][s]) > cap * (1.0 + 1e-9) or self.gear[s] is None:
-                    self.status[s] = SLIPPING                      # breaks away: torque above capacity
-            elif (cap > 0.0 and self.gear[s] is not None and self.in_gear[s]
-                  and (slip == 0.0 or slip * previous_slip[s] < 0.0) and not any(st == ENGAGED for st in self.status)):
-                # slip reached zero: engage, joining I1 to the shaft with momentum kept
+            if (self.status[s] == SLIPPING and cap[s] > 0.0 and self.gear[s] is not None and self.in_gear[s]
+                    and (slip == 0.0 or slip * previous_slip[s] < 0.0) and ENGAGED not in self.status):
+                # join I1 to the shaft, momentum kept
                 r = self.ratio[self.gear[s]]
                 j6 = self._output_inertia()
                 w6 = (j6 * x[W_6] + self.I1 * r * x[W_1]) / (j6 + self.I1 * r * r)
                 self.status[s] = ENGAGED
                 _, trial = self._derivatives(self._merged(w6, r), u)
-                if abs(trial["t_cl"][s]) <= cap:
+                if abs(trial["t_cl"][s]) <= cap[s]:
                     self.x = self._merged(w6, r)
                 else:
                     self.status[s] = SLIPPING
@@ -310,16 +319,17 @@ class ReferencePlant:
         self._select_gears(u)
         h = step_size / self.substeps
         for _ in range(self.substeps):
-            before = [self.x[W_1] - self.x[W_ODD], self.x[W_1] - self.x[W_EVEN]]
-            sync_before = self._derivatives(self.x, u)[1]["sync_slip"]
-            self._update_status(u, [before[0] if before[0] != 0 else 1e-300, before[1] if before[1] != 0 else 1e-300])
+            slip_before = [self.x[W_1] - self.x[W_ODD], self.x[W_1] - self.x[W_EVEN]]
+            sync_before = self._sync_slips(self.x)
+            self._release_overloaded(u)
             x = self.x
             k1, _ = self._derivatives(x, u)
             k2, _ = self._derivatives(x + 0.5 * h * k1, u)
             k3, _ = self._derivatives(x + 0.5 * h * k2, u)
             k4, _ = self._derivatives(x + h * k3, u)
             self.x = x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
-            self._update_status(u, before)
+            self._release_overloaded(u)
+            self._engage_where_slip_crossed_zero(u, slip_before)
             for s in (ODD, EVEN):
                 self._check_synchronized(s, sync_before[s])
             if not np.all(np.isfinite(self.x)):
