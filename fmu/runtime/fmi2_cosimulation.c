@@ -257,10 +257,9 @@ fmi2Status fmi2Reset(fmi2Component c)
 {
     Instance *m = (Instance *)c;
     if (!check_instance(m, "fmi2Reset", ANY_LIVE | IN(STATE_ERROR))) return fmi2Error;
-    double rtol = m->solver.rtol, atol = m->solver.atol;
+    /* back to the state right after fmi2Instantiate: start values, default tolerance */
     load_start_values(m);
-    m->solver.rtol = rtol;
-    m->solver.atol = atol;
+    m->solver.rtol = m->solver.atol = SOLVER_DEFAULT_TOLERANCE;
     m->state = STATE_INSTANTIATED;
     return fmi2OK;
 }
