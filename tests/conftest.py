@@ -1,4 +1,4 @@
-"""Shared fixtures: FMUs built once per test session by the real pipeline."""
+"""Shared fixtures: FMUs built once per pytest run by the real pipeline."""
 
 from __future__ import annotations
 

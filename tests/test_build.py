@@ -55,3 +55,9 @@ def test_missing_compiler_says_what_to_install(tmp_path, monkeypatch, capsys):
 def test_cli_prints_the_fmu_path(capsys):
     assert main(["build", "DCT.Examples.GearKinematics"]) == 0
     assert capsys.readouterr().out.strip().endswith("GearKinematics.fmu")
+
+
+def test_build_is_reproducible(tmp_path):
+    first = build_fmu("DCT.Examples.GearKinematics", out_dir=tmp_path / "a", force=True).read_bytes()
+    second = build_fmu("DCT.Examples.GearKinematics", out_dir=tmp_path / "b", force=True).read_bytes()
+    assert first == second

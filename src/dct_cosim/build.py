@@ -159,12 +159,17 @@ def build_fmu(model: str = DEFAULT_MODEL, out_dir: Path | str = BUILD_DIR, force
             raise BuildError(f"C compilation of {identifier} failed:\n{compiled.stderr}")
 
         packed = work_dir / f"{identifier}.fmu"
-        with zipfile.ZipFile(packed, "w", zipfile.ZIP_DEFLATED) as archive:
-            archive.write(description, "modelDescription.xml")
-            archive.write(library, f"binaries/linux64/{identifier}.so")
-            archive.write(kernel, "sources/model_kernel.c")
-            for name in (*RUNTIME_SOURCES, "solver.h", "model_kernel.h"):
-                archive.write(RUNTIME_DIR / name, f"sources/{name}")
+        members = [(description, "modelDescription.xml"), (library, f"binaries/linux64/{identifier}.so"),
+                   (kernel, "sources/model_kernel.c")]
+        runtime = (*RUNTIME_SOURCES, "solver.h", "model_kernel.h")
+        members += [(RUNTIME_DIR / name, f"sources/{name}") for name in runtime]
+        with zipfile.ZipFile(packed, "w") as archive:
+            for source, name in members:
+                # fixed dates and modes: the same sources give the same FMU, byte for byte
+                info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
+                info.compress_type = zipfile.ZIP_DEFLATED
+                info.external_attr = (0o755 if name.endswith(".so") else 0o644) << 16
+                archive.writestr(info, source.read_bytes())
         os.replace(packed, fmu_path)
     stamp_path.write_text(stamp)
     return fmu_path
