@@ -93,3 +93,26 @@ def test_recorded_inputs_replayed_in_ecos_reproduce_the_run(fmu, fmu_plant):
     original = np.column_stack([recorded.signal(name)[1:] for name in names])
     scale = np.maximum(np.max(np.abs(original), axis=0), 1e-12)
     assert np.max(np.abs(replayed - original) / scale) <= 1e-9
+
+
+def test_compare_reads_a_measured_log_through_a_column_mapping(tmp_path, fmu_plant):
+    from dct_cosim.compare import load_trace
+
+    scenario = load_scenario(SCENARIO_DIR / "launch.toml")
+    result = run(scenario, plant=fmu_plant, progress=False)
+    model = _trace(result)
+    rpm = 30 / np.pi
+    # a "test-vehicle log": its own column names and units, sampled at 10 ms
+    rows = slice(0, None, 10)
+    log = np.column_stack([result.time[rows], result.signal("engine_speed")[rows] * rpm,
+                           result.signal("vehicle_speed")[rows] * 3.6])
+    (tmp_path / "log.csv").write_text("t_s,EngSpd_rpm,VehSpd_kmh\n" + "\n".join(",".join(f"{v:.9g}" for v in r)
+                                                                              for r in log) + "\n")
+    (tmp_path / "map.toml").write_text(f'time = "t_s"\n[columns]\n'
+                                       f'engine_speed = {{ column = "EngSpd_rpm", scale = {1 / rpm!r} }}\n'
+                                       f'vehicle_speed = {{ column = "VehSpd_kmh", scale = {1 / 3.6!r} }}\n')
+    measured = load_trace(tmp_path / "log.csv", tmp_path / "map.toml")
+    report = compare(model, measured, ["engine_speed", "vehicle_speed"])
+    assert report["passed"] and report["signals"]["engine_speed"]["max_normalised"] < 0.01
+    shifted = Trace("late", measured.time + 0.3, measured.signals)  # a log 0.3 s late does not pass
+    assert not compare(model, shifted, ["engine_speed", "vehicle_speed"])["passed"]
