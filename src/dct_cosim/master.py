@@ -3,6 +3,7 @@ driver and the transmission controller acting between steps."""
 
 from __future__ import annotations
 
+import math
 import sys
 import time as clock
 from dataclasses import dataclass
@@ -32,11 +33,14 @@ OUTPUTS = [
 class Signals:
     """The plant outputs of the last step, by name (what the TCU measures)."""
 
-    __slots__ = tuple(OUTPUTS)
+    __slots__ = ("values",)
 
-    def load(self, values) -> None:
-        for name, value in zip(OUTPUTS, values, strict=True):
-            setattr(self, name, float(value))
+    def load(self, values: np.ndarray) -> None:
+        self.values = values.tolist()
+
+
+for _index, _name in enumerate(OUTPUTS):  # one read-only attribute per output: signals.engine_speed
+    setattr(Signals, _name, property(lambda self, i=_index: self.values[i]))
 
 
 @dataclass
@@ -135,7 +139,7 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
             outputs[k + 1] = values
             signals.load(values)
             done = k + 1
-            if not np.isfinite(values).all():
+            if not math.isfinite(sum(signals.values)):
                 raise PlantError(f"non-finite plant outputs at t={t + dt:.6f} s")
             if signals.engine_speed < STALL_SPEED:
                 raise PlantError(f"engine stalled at t={t + dt:.3f} s "
