@@ -33,6 +33,9 @@ int solver_init(Solver *s, int ny, int np, int nx)
     s->jac = calloc((size_t)nx * nx + 1, sizeof(double));
     s->lu = calloc((size_t)nx * nx + 1, sizeof(double));
     s->pivot = calloc((size_t)nx + 1, sizeof(int));
+    s->coupled = calloc((size_t)nx + 1, sizeof(int));
+    s->decoupled = calloc((size_t)nx + 1, sizeof(int));
+    s->x_scratch = calloc((size_t)nx + 1, sizeof(double));
     s->nominal = calloc((size_t)nx + 1, sizeof(double));
     for (int i = 0; i < nx; ++i) s->nominal[i] = 1.0;
     for (int v = 0; v < MODEL_NVARIABLES && s->nominal; ++v) {
@@ -40,7 +43,8 @@ int solver_init(Solver *s, int ny, int np, int nx)
         if (var->column == COLUMN_Y && var->index < nx && var->nominal > 0.0) s->nominal[var->index] = var->nominal;
     }
     if (!s->y || !s->p || !s->y_work || !s->dx0 || !s->dx1 || !s->k1 || !s->k2 || !s->x_new
-        || !s->x_stage || !s->err || !s->jac || !s->lu || !s->pivot || !s->nominal) {
+        || !s->x_stage || !s->err || !s->jac || !s->lu || !s->pivot || !s->nominal
+        || !s->coupled || !s->decoupled || !s->x_scratch) {
         solver_free(s);
         return -1;
     }
@@ -51,7 +55,7 @@ void solver_free(Solver *s)
 {
     free(s->y); free(s->p); free(s->y_work); free(s->dx0); free(s->dx1); free(s->k1);
     free(s->k2); free(s->x_new); free(s->x_stage); free(s->err); free(s->jac); free(s->lu);
-    free(s->pivot); free(s->nominal);
+    free(s->pivot); free(s->nominal); free(s->coupled); free(s->decoupled); free(s->x_scratch);
     memset(s, 0, sizeof(*s));
 }
 
@@ -239,13 +243,52 @@ static double scaled_norm(const Solver *s, const double *ref, const double *v)
     return s->nx > 0 ? sqrt(sum / s->nx) : 0.0;
 }
 
-/* Factor M = I - d h J for the stage Newton iterations. */
+/* Factor M = I - d h J for the stage Newton iterations. A state no other state depends on
+   (a zero column of J off the diagonal: energy integrals, the bristles of an open element)
+   is left out of the LU and solved afterwards by substitution; this keeps the dense
+   factorization to the states that really couple. */
 static int factor_iteration_matrix(Solver *s, double dh)
 {
-    int nx = s->nx;
-    for (int i = 0; i < nx * nx; ++i) s->lu[i] = -dh * s->jac[i];
-    for (int i = 0; i < nx; ++i) s->lu[i * nx + i] += 1.0;
-    return lu_factor(s->lu, s->pivot, nx);
+    int nx = s->nx, nc = 0, nq = 0;
+    for (int j = 0; j < nx; ++j) {
+        int coupled = 0;
+        for (int i = 0; i < nx && !coupled; ++i) coupled = i != j && s->jac[i * nx + j] != 0.0;
+        if (coupled) s->coupled[nc++] = j;
+        else s->decoupled[nq++] = j;
+    }
+    s->n_coupled = nc;
+    s->n_decoupled = nq;
+    s->factored_dh = dh;
+    for (int a = 0; a < nc; ++a) {
+        for (int b = 0; b < nc; ++b) {
+            int i = s->coupled[a], j = s->coupled[b];
+            s->lu[a * nc + b] = (i == j ? 1.0 : 0.0) - dh * s->jac[i * nx + j];
+        }
+    }
+    for (int q = 0; q < nq; ++q) {
+        int j = s->decoupled[q];
+        if (1.0 - dh * s->jac[j * nx + j] == 0.0) return -1;
+    }
+    return lu_factor(s->lu, s->pivot, nc);
+}
+
+/* b <- M^-1 b with the factorization above. */
+static void iteration_solve(Solver *s, double *b)
+{
+    int nx = s->nx, nc = s->n_coupled;
+    double *reduced = s->x_scratch;
+    for (int a = 0; a < nc; ++a) reduced[a] = b[s->coupled[a]];
+    lu_solve(s->lu, s->pivot, nc, reduced);
+    for (int a = 0; a < nc; ++a) b[s->coupled[a]] = reduced[a];
+    /* a decoupled state's row: (1 - dh J_jj) x_j - dh sum_k J_jk x_k = b_j over coupled k */
+    double dh = s->factored_dh;
+    for (int q = 0; q < s->n_decoupled; ++q) {
+        int j = s->decoupled[q];
+        double sum = b[j];
+        const double *row = &s->jac[j * nx];
+        for (int a = 0; a < nc; ++a) sum += dh * row[s->coupled[a]] * b[s->coupled[a]];
+        b[j] = sum / (1.0 - dh * row[j]);
+    }
 }
 
 /* Solve the implicit stage Y = base + dh f(Y) by simplified Newton from the guess in Y.
@@ -257,7 +300,7 @@ static int solve_stage(Solver *s, double time, const double *base, double dh, do
     for (int iter = 0; iter < NEWTON_STAGE_ITER; ++iter) {
         if (evaluate(s, time, Y, k) != 0) return -1;
         for (int i = 0; i < nx; ++i) delta[i] = base[i] + dh * k[i] - Y[i];
-        lu_solve(s->lu, s->pivot, nx, delta);
+        iteration_solve(s, delta);
         for (int i = 0; i < nx; ++i) Y[i] += delta[i];
         double size = scaled_norm(s, Y, delta);
         if (!isfinite(size)) return -1;
@@ -350,7 +393,7 @@ int solver_advance(Solver *s, double t_end)
         if (ok) {
             for (int i = 0; i < nx; ++i) delta[i] = h * (TRBDF2_E1 * k1[i] + TRBDF2_E2 * k2[i] + TRBDF2_E3 * k3[i]);
             /* filter through (I - d h J)^-1 so that stiff components do not reject steps */
-            lu_solve(s->lu, s->pivot, nx, delta);
+            iteration_solve(s, delta);
             err = scaled_norm(s, Y3, delta);
         }
         if (err <= 1.0) {

@@ -20,6 +20,10 @@ typedef struct {
     /* workspace */
     double *y_work, *dx0, *dx1, *k1, *k2, *x_new, *x_stage, *err, *jac, *lu;
     int *pivot;
+    int *coupled, *decoupled;  /* states in the LU, and states solved by substitution */
+    int n_coupled, n_decoupled;
+    double factored_dh;
+    double *x_scratch;
     int jac_valid, jac_age, derivative_valid;
     /* counters (exposed for benchmarks and tests) */
     long steps, rejected, jacobians, evaluations;
