@@ -60,6 +60,12 @@ class FmuPlant:
                               modelIdentifier=self.model_description.coSimulation.modelIdentifier,
                               instanceName=instance_name)
         self._fmu.instantiate(callbacks=self._callbacks, loggingOn=False)
+        # the raw C functions for the per-step calls: fmpy's Python wrapper costs more than
+        # the FMU's own work at a 1 ms step; their status is checked here instead
+        functions = self._fmu._functions
+        self._set_real = functions["fmi2SetReal"]
+        self._get_real = functions["fmi2GetReal"]
+        self._do_step = functions["fmi2DoStep"]
         self._initialized = False
         self.time = 0.0
 
@@ -120,12 +126,14 @@ class FmuPlant:
         self.time = start_time
         return self.read()
 
+    def _check(self, status: int, what: str) -> None:
+        if status > 1:  # worse than fmi2Warning
+            raise self._error(what, FMICallException(function=what, status=status))
+
     def read(self) -> np.ndarray:
         """Current values of the outputs."""
-        try:
-            self._fmu.fmi2GetReal(self._fmu.component, self._output_refs, len(self.outputs), self._output_values)
-        except FMICallException as error:
-            raise self._error("fmi2GetReal failed", error) from error
+        self._check(self._get_real(self._fmu.component, self._output_refs, len(self.outputs), self._output_values),
+                    "fmi2GetReal failed")
         return np.frombuffer(self._output_values, dtype=np.float64).copy()
 
     def step(self, inputs: Sequence[float] | np.ndarray, step_size: float) -> np.ndarray:
@@ -133,12 +141,9 @@ class FmuPlant:
         values = self._input_values
         for i, value in enumerate(inputs):
             values[i] = value
-        fmu = self._fmu
-        try:
-            fmu.fmi2SetReal(fmu.component, self._input_refs, len(self.inputs), values)
-            fmu.fmi2DoStep(fmu.component, self.time, step_size, 1)
-        except FMICallException as error:
-            raise self._error("step failed", error) from error
+        component = self._fmu.component
+        self._check(self._set_real(component, self._input_refs, len(self.inputs), values), "fmi2SetReal failed")
+        self._check(self._do_step(component, self.time, step_size, 1), "step failed")
         self.time += step_size
         return self.read()
 
