@@ -388,13 +388,23 @@ def load_scenario(path: Path | str = DEFAULT_SCENARIO, overrides: dict[str, Any]
             time_s = item.get("time_s", "number", check=_in(0.0, duration), expected=f"a time in 0..{duration} s")
             to_gear = item.get("to_gear", "integer", check=lambda v: 1 <= v <= 6, expected="a gear 1..6")
             item.finish()
+            previous_gear = shifts[-1][1] if shifts else None
+            previous_time = shifts[-1][0] if shifts else -1.0
+            if time_s <= previous_time:
+                raise item.error("time_s", f"a time after the previous shift's {previous_time} s", time_s)
             shifts.append((time_s, to_gear))
+            if previous_gear is not None and abs(to_gear - previous_gear) != 1:
+                raise item.error("to_gear", f"a neighbour of gear {previous_gear} (a DCT shifts between its "
+                                 "two shafts, one gear at a time)", to_gear)
     plant = root.get("plant", "table", default=None)
     overrides = {}
     if plant is not None:
         overrides = {key: plant.get(key, "number") for key in plant.data}
         plant.finish()
     root.finish()
+    if shifts and abs(shifts[0][1] - start_gear) != 1:
+        raise ScenarioError(f"{path}: key 'shift[0].to_gear': expected a neighbour of the start gear {start_gear} "
+                            f"(a DCT shifts between its two shafts, one gear at a time), found {shifts[0][1]}")
 
     vehicle = load_vehicle(vehicle_path, parts["vehicle"])
     calibration = load_calibration(calibration_path, vehicle, parts["calibration"])
