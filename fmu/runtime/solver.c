@@ -411,10 +411,12 @@ int solver_advance(Solver *s, double t_end)
             if (!last || s->h <= 0.0 || h < s->h) s->h = h;
         } else {
             s->rejected++;
-            just_rejected = 1;
+            just_rejected++;
             double shrink = isfinite(err) ? 0.9 * pow(err, -1.0 / 3.0) : 0.25;
             h *= fmin(0.5, fmax(0.1, shrink));
-            if (!ok || s->jac_age > 0) s->jac_valid = 0;
+            /* a truncation-error rejection says nothing against the Jacobian; a failed Newton
+               iteration, or a second rejection in a row, asks for a fresh one */
+            if ((!ok || just_rejected > 1) && s->jac_age > 0) s->jac_valid = 0;
             if (h < 1e-14 * fmax(1.0, fabs(s->time))) {
                 if (s->message[0] == '\0') snprintf(s->message, sizeof s->message, "step size underflow at t=%g", s->time);
                 return -1;
