@@ -110,7 +110,7 @@ def load_problem(path: Path | str) -> CalibrationProblem:
 
 def objective(problem: CalibrationProblem, row: dict[str, Any]) -> float:
     """Weighted metrics plus a penalty for each limit broken (or a failed run)."""
-    if row["status"] != "ok" or not row.get("completed", 0.0) == 1.0:
+    if row["status"] != "ok" or row.get("completed", 0.0) != 1.0:
         return PENALTY * 10
     value = sum(weight * row[metric] for metric, weight in problem.weights.items())
     limits = problem.limits
