@@ -145,7 +145,6 @@ class TransmissionController:
                  start_gear: int = 1, start_phase: str | None = None) -> None:
         self.cal = calibration
         self.step = step
-        self.mode = mode
         self.forced_shifts = sorted(forced_shifts or [])
         self.use_schedule = schedule
         self.gear = start_gear
@@ -180,6 +179,10 @@ class TransmissionController:
 
     def _slip(self, m, shaft: str) -> float:
         return m.clutch1_slip_speed if shaft == "odd" else m.clutch2_slip_speed
+
+    def _speed_ratio(self, m) -> float:
+        """Actual overall ratio, clutch input side over output shaft (i_actual of Eq. 36)."""
+        return m.clutch_input_speed / max(m.output_shaft_speed, 1e-3)
 
     def _sync_slip(self, m, shaft: str) -> float:
         return m.sync_odd_slip_speed if shaft == "odd" else m.sync_even_slip_speed
@@ -241,6 +244,8 @@ class TransmissionController:
         on_shaft = shaft_of(self.gear)
         other = "even" if on_shaft == "odd" else "odd"
         engine_torque = m.engine_torque
+        reference = max(engine_torque, 1.0)  # the torque the shift tables are ratios of
+        tau = t - self.phase_start
 
         if phase == "creep":
             # the target speed ramps up from rest, so the car approaches it from below
@@ -263,18 +268,16 @@ class TransmissionController:
             self._ramp(on_shaft, self._clamp_capacity(engine_torque))
             self.capacity[other] = 0.0
             target = self._desired_gear(t, m, throttle)
-            if target != self.gear and shaft_of(target) == other and self.preselected[other] == target:
-                if self._synchronized(m, other, t):
-                    self._start_shift(t, m, target)
-            elif target == self.gear:
+            if target == self.gear:
                 self._preselect(other, self._next_gear_to_preselect(m, throttle), t)
-            if target != self.gear and self.preselected[other] != target:
-                self._preselect(other, target, t)
+            elif shaft_of(target) == other:
+                if self.preselected[other] != target:
+                    self._preselect(other, target, t)
+                elif self._synchronized(m, other, t):
+                    self._start_shift(t, m, target)
 
         elif phase == "upshift_torque":
-            tau = t - self.phase_start
             off, on = self._clutches()
-            reference = max(engine_torque, 1.0)
             self.capacity[off] = reference * cal.up_off_torque(tau)
             self.capacity[on] = reference * cal.up_on_torque(tau)
             self.shift.torque_phase_min_output_torque = min(self.shift.torque_phase_min_output_torque,
@@ -286,11 +289,10 @@ class TransmissionController:
                 self._enter("upshift_inertia", t)
                 self.shift.inertia_start_s = t
                 self.off_capacity_at_phase = self.capacity[off]
-                self.target_ratio_from = m.clutch_input_speed / max(m.output_shaft_speed, 1e-3)
+                self.target_ratio_from = self._speed_ratio(m)
                 self.shift_pid.reset(integral=0.0)
 
         elif phase == "upshift_inertia":
-            tau = t - self.phase_start
             off, on = self._clutches()
             self.capacity[off] = self.off_capacity_at_phase * max(0.0, 1.0 - tau / cal.up_off_release_s)
             # Eq. (36): on-coming by PID on the speed ratio against a designed ratio change
@@ -301,8 +303,7 @@ class TransmissionController:
             designed = self.target_ratio_from + span * 0.5 * (1 - math.cos(math.pi * progress))
             designed_rate = (span * 0.5 * math.pi / cal.up_inertia_time_s * math.sin(math.pi * progress)
                              if progress < 1.0 else 0.0)
-            actual = m.clutch_input_speed / max(m.output_shaft_speed, 1e-3)
-            reference = max(engine_torque, 1.0)
+            actual = self._speed_ratio(m)
             # feed-forward: engine torque plus the torque that decelerates the engine-side inertia
             # along the designed ratio; the PID corrects what the model misses.
             inertia_torque = -cal.up_inertia_feed_forward * designed_rate * m.output_shaft_speed
@@ -314,9 +315,7 @@ class TransmissionController:
                 self._finish_shift(t)
 
         elif phase == "downshift_inertia":
-            tau = t - self.phase_start
             off, on = self._clutches()
-            reference = max(engine_torque, 1.0)
             self.capacity[off] = reference * cal.down_off_torque(tau)
             self.capacity[on] = 0.0
             self._track_flare(m, on)
@@ -327,9 +326,7 @@ class TransmissionController:
                 self.off_capacity_at_phase = self.capacity[off]
 
         elif phase == "downshift_torque":
-            tau = t - self.phase_start
             off, on = self._clutches()
-            reference = max(engine_torque, 1.0)
             self.capacity[off] = self.off_capacity_at_phase * max(0.0, 1.0 - tau / cal.down_off_release_s)
             self.capacity[on] = reference * cal.down_on_torque(tau)
             self._track_flare(m, on)
