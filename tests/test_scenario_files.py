@@ -116,3 +116,30 @@ def test_errors_in_the_vehicle_name_the_vehicle_file(tmp_path):
     vehicle.write_text(VEHICLE.read_text().replace('"vehicle.m" = 1400.0', '"vehicle.m" = "heavy"'))
     path = write(tmp_path, GOOD.replace(str(VEHICLE), str(vehicle)))
     expect_error(path, str(vehicle), "key 'plant.vehicle.m'", "expected a number", "found str 'heavy'")
+
+
+def test_array_parameters_in_the_vehicle_file_become_indexed_fmu_parameters(tmp_path):
+    scenario = load_scenario(write(tmp_path, GOOD))
+    parameters = scenario.vehicle.parameters
+    assert parameters["engine.fullLoad.knots[1]"] == 83.78 and parameters["engine.fullLoad.values[5]"] == 185.0
+    assert "engine.fullLoad.values[9]" not in parameters
+    vehicle = tmp_path / "vehicle.toml"
+    vehicle.write_text(VEHICLE.read_text() + '"engine.map" = [[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]]\n')
+    matrix = load_scenario(write(tmp_path, GOOD.replace(str(VEHICLE), str(vehicle)))).vehicle.parameters
+    assert matrix["engine.map[3,2]"] == 6.0 and matrix["engine.map[1,2]"] == 2.0
+
+
+def test_a_ragged_matrix_in_the_vehicle_file_is_an_error(tmp_path):
+    vehicle = tmp_path / "vehicle.toml"
+    vehicle.write_text(VEHICLE.read_text() + '"engine.map" = [[1.0, 2.0], [3.0]]\n')
+    path = write(tmp_path, GOOD.replace(str(VEHICLE), str(vehicle)))
+    expect_error(path, str(vehicle), "key 'plant.engine.map'", "equal-length lists of numbers")
+
+
+def test_an_array_element_can_be_overridden_by_its_fmu_name(tmp_path):
+    from dct_cosim.scenario import load_vehicle
+
+    vehicle = load_vehicle(VEHICLE, {"plant.engine.fullLoad.values[5]": 190.0})
+    assert vehicle["engine.fullLoad.values[5]"] == 190.0
+    with pytest.raises(ScenarioError, match=r"no value at 'plant.engine.fullLoad.values\[9\]'"):
+        load_vehicle(VEHICLE, {"plant.engine.fullLoad.values[9]": 190.0})

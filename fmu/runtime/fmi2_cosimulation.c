@@ -24,6 +24,7 @@ typedef struct {
     InstanceState state;
     Solver solver;
     unsigned char *kind_of;   /* variable kind by value reference */
+    unsigned char *type_of;   /* value type (TYPE_*) by value reference */
     int outputs_valid;        /* algebraics agree with the current inputs and parameters */
     double stop_time;
 } Instance;
@@ -176,16 +177,19 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     m->callbacks = *functions;
     m->name = malloc(strlen(name) + 1);
     m->kind_of = calloc((size_t)(MODEL_NY + MODEL_NP), 1);
-    if (!m->name || !m->kind_of || solver_init(&m->solver, MODEL_NY, MODEL_NP, MODEL_NX) != 0) {
+    m->type_of = calloc((size_t)(MODEL_NY + MODEL_NP), 1);
+    if (!m->name || !m->kind_of || !m->type_of || solver_init(&m->solver, MODEL_NY, MODEL_NP, MODEL_NX) != 0) {
         functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError", "fmi2Instantiate: out of memory");
-        free(m->name); free(m->kind_of); free(m);
+        free(m->name); free(m->kind_of); free(m->type_of); free(m);
         return NULL;
     }
     strcpy(m->name, name);
     memset(m->kind_of, KIND_LOCAL, (size_t)(MODEL_NY + MODEL_NP));
     for (int v = 0; v < MODEL_NVARIABLES; ++v) {
         const ModelVariable *var = &MODEL_VARIABLES[v];
-        m->kind_of[(var->column == COLUMN_Y ? 0 : MODEL_NY) + var->index] = (unsigned char)var->kind;
+        int vr = (var->column == COLUMN_Y ? 0 : MODEL_NY) + var->index;
+        m->kind_of[vr] = (unsigned char)var->kind;
+        m->type_of[vr] = (unsigned char)var->type;
     }
     m->logging_on = loggingOn ? 1 : 0;
     m->state = STATE_INSTANTIATED;
@@ -201,6 +205,7 @@ void fmi2FreeInstance(fmi2Component c)
     if (!m) return;
     solver_free(&m->solver);
     free(m->kind_of);
+    free(m->type_of);
     free(m->name);
     free(m);
 }
@@ -266,59 +271,80 @@ fmi2Status fmi2Reset(fmi2Component c)
 
 /* ---- values ---- */
 
-fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
+static const char *const TYPE_NAME[] = {"Real", "Integer", "Boolean"};
+
+/* One reader for the three value types: every value is held as a double. */
+static fmi2Status get_values(Instance *m, const char *function, int type, const fmi2ValueReference vr[], size_t nvr,
+                             fmi2Real reals[], fmi2Integer integers[], fmi2Boolean booleans[])
 {
-    Instance *m = (Instance *)c;
-    if (!check_instance(m, "fmi2GetReal", ANY_LIVE | IN(STATE_ERROR))) return fmi2Error;
-    if (nvr > 0 && (!vr || !value)) return reject(m, "fmi2GetReal", "null argument");
+    if (!check_instance(m, function, ANY_LIVE | IN(STATE_ERROR))) return fmi2Error;
+    if (nvr > 0 && (!vr || !(reals || integers || booleans))) return reject(m, function, "null argument");
+    for (size_t i = 0; i < nvr; ++i) {
+        if (vr[i] >= (fmi2ValueReference)(MODEL_NY + MODEL_NP)) {
+            log_message(m, fmi2Error, "logStatusError", "%s: unknown value reference %u", function, vr[i]);
+            return fmi2Error;
+        }
+        if (m->type_of[vr[i]] != type) {
+            log_message(m, fmi2Error, "logStatusError", "%s: '%s' (value reference %u) is a %s variable", function,
+                        variable_name(vr[i]), vr[i], TYPE_NAME[m->type_of[vr[i]]]);
+            return fmi2Error;
+        }
+    }
     if (m->state == STATE_STEP || m->state == STATE_INITIALIZATION) {
-        if (!refresh_outputs(m, "fmi2GetReal")) return fmi2Error;
+        if (!refresh_outputs(m, function)) return fmi2Error;
     }
     const Solver *s = &m->solver;
     for (size_t i = 0; i < nvr; ++i) {
-        if (vr[i] < (fmi2ValueReference)MODEL_NY) value[i] = s->y[vr[i]];
-        else if (vr[i] < (fmi2ValueReference)(MODEL_NY + MODEL_NP)) value[i] = s->p[vr[i] - MODEL_NY];
-        else {
-            log_message(m, fmi2Error, "logStatusError", "fmi2GetReal: unknown value reference %u", vr[i]);
-            return fmi2Error;
-        }
+        double value = vr[i] < (fmi2ValueReference)MODEL_NY ? s->y[vr[i]] : s->p[vr[i] - MODEL_NY];
+        if (type == TYPE_REAL) reals[i] = value;
+        else if (type == TYPE_INTEGER) integers[i] = (fmi2Integer)lround(value);
+        else booleans[i] = value != 0.0 ? fmi2True : fmi2False;
     }
     return fmi2OK;
 }
 
-fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
+/* One writer for the three value types. Everything is checked first, so that a rejected
+   call changes nothing. */
+static fmi2Status set_values(Instance *m, const char *function, int type, const fmi2ValueReference vr[], size_t nvr,
+                             const fmi2Real reals[], const fmi2Integer integers[], const fmi2Boolean booleans[])
 {
-    Instance *m = (Instance *)c;
-    if (!check_instance(m, "fmi2SetReal", IN(STATE_INSTANTIATED) | IN(STATE_INITIALIZATION) | IN(STATE_STEP))) return fmi2Error;
-    if (nvr > 0 && (!vr || !value)) return reject(m, "fmi2SetReal", "null argument");
+    if (!check_instance(m, function, IN(STATE_INSTANTIATED) | IN(STATE_INITIALIZATION) | IN(STATE_STEP))) return fmi2Error;
+    if (nvr > 0 && (!vr || !(reals || integers || booleans))) return reject(m, function, "null argument");
     Solver *s = &m->solver;
     int parameters_changed = 0;
-    /* check everything first so that a rejected call changes nothing */
     for (size_t i = 0; i < nvr; ++i) {
         if (vr[i] >= (fmi2ValueReference)(MODEL_NY + MODEL_NP)) {
-            log_message(m, fmi2Error, "logStatusError", "fmi2SetReal: unknown value reference %u", vr[i]);
+            log_message(m, fmi2Error, "logStatusError", "%s: unknown value reference %u", function, vr[i]);
+            return fmi2Error;
+        }
+        if (m->type_of[vr[i]] != type) {
+            log_message(m, fmi2Error, "logStatusError", "%s: '%s' (value reference %u) is a %s variable", function,
+                        variable_name(vr[i]), vr[i], TYPE_NAME[m->type_of[vr[i]]]);
             return fmi2Error;
         }
         int kind = m->kind_of[vr[i]];
-        int settable = kind == KIND_INPUT || kind == KIND_PARAMETER
+        /* Integer and Boolean parameters may size arrays: they are fixed after initialization */
+        int settable = kind == KIND_INPUT
+            || (kind == KIND_PARAMETER && (type == TYPE_REAL || m->state != STATE_STEP))
             || (kind == KIND_STATE && m->state != STATE_STEP);
         if (!settable) {
-            log_message(m, fmi2Error, "logStatusError", "fmi2SetReal: '%s' (value reference %u) cannot be set in this state", variable_name(vr[i]), vr[i]);
+            log_message(m, fmi2Error, "logStatusError", "%s: '%s' (value reference %u) cannot be set in this state", function, variable_name(vr[i]), vr[i]);
             return fmi2Error;
         }
-        if (!isfinite(value[i])) {
-            log_message(m, fmi2Error, "logStatusError", "fmi2SetReal: value for '%s' is not finite (%g)", variable_name(vr[i]), value[i]);
+        if (type == TYPE_REAL && !isfinite(reals[i])) {
+            log_message(m, fmi2Error, "logStatusError", "%s: value for '%s' is not finite (%g)", function, variable_name(vr[i]), reals[i]);
             return fmi2Error;
         }
     }
     for (size_t i = 0; i < nvr; ++i) {
-        if (vr[i] < (fmi2ValueReference)MODEL_NY) s->y[vr[i]] = value[i];
-        else s->p[vr[i] - MODEL_NY] = value[i];
+        double value = type == TYPE_REAL ? reals[i] : type == TYPE_INTEGER ? (double)integers[i] : (booleans[i] ? 1.0 : 0.0);
+        if (vr[i] < (fmi2ValueReference)MODEL_NY) s->y[vr[i]] = value;
+        else s->p[vr[i] - MODEL_NY] = value;
         if (m->kind_of[vr[i]] == KIND_PARAMETER) parameters_changed = 1;
     }
     if (parameters_changed) {
         model_update_parameters(s->p);
-        if (m->state == STATE_STEP && !parameters_valid(m, "fmi2SetReal")) {
+        if (m->state == STATE_STEP && !parameters_valid(m, function)) {
             m->state = STATE_ERROR;
             return fmi2Error;
         }
@@ -328,30 +354,40 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     return fmi2OK;
 }
 
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
+{
+    return get_values((Instance *)c, "fmi2GetReal", TYPE_REAL, vr, nvr, value, NULL, NULL);
+}
+
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
 {
-    (void)vr; (void)value;
-    return nvr == 0 ? fmi2OK : reject((Instance *)c, "fmi2GetInteger", "the model has no Integer variables");
+    return get_values((Instance *)c, "fmi2GetInteger", TYPE_INTEGER, vr, nvr, NULL, value, NULL);
 }
+
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
 {
-    (void)vr; (void)value;
-    return nvr == 0 ? fmi2OK : reject((Instance *)c, "fmi2GetBoolean", "the model has no Boolean variables");
+    return get_values((Instance *)c, "fmi2GetBoolean", TYPE_BOOLEAN, vr, nvr, NULL, NULL, value);
 }
+
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
+{
+    return set_values((Instance *)c, "fmi2SetReal", TYPE_REAL, vr, nvr, value, NULL, NULL);
+}
+
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
+{
+    return set_values((Instance *)c, "fmi2SetInteger", TYPE_INTEGER, vr, nvr, NULL, value, NULL);
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
+{
+    return set_values((Instance *)c, "fmi2SetBoolean", TYPE_BOOLEAN, vr, nvr, NULL, NULL, value);
+}
+
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
 {
     (void)vr; (void)value;
     return nvr == 0 ? fmi2OK : reject((Instance *)c, "fmi2GetString", "the model has no String variables");
-}
-fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
-{
-    (void)vr; (void)value;
-    return nvr == 0 ? fmi2OK : reject((Instance *)c, "fmi2SetInteger", "the model has no Integer variables");
-}
-fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
-{
-    (void)vr; (void)value;
-    return nvr == 0 ? fmi2OK : reject((Instance *)c, "fmi2SetBoolean", "the model has no Boolean variables");
 }
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
 {

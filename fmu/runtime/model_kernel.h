@@ -4,12 +4,15 @@
 
 enum { COLUMN_Y = 0, COLUMN_P = 1 };
 enum { KIND_PARAMETER, KIND_CALCULATED_PARAMETER, KIND_INPUT, KIND_STATE, KIND_OUTPUT, KIND_LOCAL };
+/* Value type of a variable in the FMI; every value is held as a double in Y or P. */
+enum { TYPE_REAL, TYPE_INTEGER, TYPE_BOOLEAN };
 
 typedef struct {
     const char *name;
     int column;      /* COLUMN_Y or COLUMN_P */
     int index;       /* slot in that column */
     int kind;        /* KIND_* */
+    int type;        /* TYPE_* */
     double start;    /* start (or binding) value */
     int has_min;
     double min;

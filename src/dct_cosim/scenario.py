@@ -33,6 +33,10 @@ def _describe(value: Any) -> str:
     return f"{type(value).__name__} {value!r}"
 
 
+def _finite_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
 class _Table:
     """A TOML table being read: remembers the file and the dotted path for messages."""
 
@@ -58,7 +62,7 @@ class _Table:
         value = self.data[name]
         expectation = expected or kind
         if kind == "number":
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            if not _finite_number(value):
                 raise self.error(name, expectation, value)
             value = float(value)
         elif kind == "integer":
@@ -75,8 +79,7 @@ class _Table:
                 raise self.error(name, expectation, value)
             return _Table(value, self.path, f"{self.key(name)}.")
         elif kind == "numbers":
-            if not isinstance(value, list) or not value or not all(
-                    isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value):
+            if not isinstance(value, list) or not value or not all(_finite_number(v) for v in value):
                 raise self.error(name, expectation, value)
             value = [float(v) for v in value]
         elif kind == "pairs":
@@ -174,32 +177,51 @@ class Vehicle:
 def load_vehicle(path: Path | str, overrides: dict[str, Any] | None = None) -> Vehicle:
     """Read a vehicle data file: [vehicle] name/description and [plant] FMU parameters."""
     path = Path(path).resolve()
-    data = _read_toml(path)
-    for key, value in (overrides or {}).items():
-        _vehicle_override(data, key, value, path)
-    root = _Table(data, path)
+    root = _Table(_read_toml(path), path)
     meta = root.get("vehicle", "table")
     description = meta.get("description", "string", default="")
     meta.get("name", "string")
     meta.finish()
     plant = root.get("plant", "table", expected="a table of FMU parameter values")
-    parameters = {name: plant.get(name, "number", expected="a number") for name in plant.data}
+    parameters: dict[str, float] = {}
+    for name in plant.data:
+        parameters.update(_plant_values(plant, name))
     plant.finish()
     root.finish()
+    for key, value in (overrides or {}).items():
+        _vehicle_override(parameters, key, value, path)
     for required in ("i1", "i2", "i3", "i4", "i5", "i6", "iR", "ia1", "ia2", "vehicle.r_tire"):
         if required not in parameters:
             raise plant.error(required, "a number", missing=True)
     return Vehicle(path, parameters, description)
 
 
-def _vehicle_override(data: dict, key: str, value: Any, path: Path) -> None:
-    """Vehicle overrides name FMU parameters, whose names hold dots: 'plant.vehicle.m'."""
+def _plant_values(plant: _Table, name: str) -> dict[str, float]:
+    """One [plant] entry as FMU parameter values: a number, or an array parameter given as a
+    list ('engine.fullLoad.knots' -> 'engine.fullLoad.knots[1]', ...) or a matrix as a list
+    of rows ('engine.map.values[i,j]'), with Modelica's 1-based indices."""
+    value = plant.data[name]
+    expected = "a number, a list of numbers (array) or a list of equal-length lists of numbers (matrix)"
+    if not isinstance(value, list):
+        return {name: plant.get(name, "number", expected=expected)}
+    if value and all(isinstance(row, list) for row in value):
+        plant.used.add(name)
+        if len({len(row) for row in value}) != 1 or not all(_finite_number(v) for row in value for v in row):
+            raise plant.error(name, expected, value)
+        return {f"{name}[{i},{j}]": float(v) for i, row in enumerate(value, 1) for j, v in enumerate(row, 1)}
+    values = plant.get(name, "numbers", expected=expected)
+    return {f"{name}[{i}]": v for i, v in enumerate(values, 1)}
+
+
+def _vehicle_override(parameters: dict[str, float], key: str, value: Any, path: Path) -> None:
+    """Vehicle overrides name FMU parameters, whose names hold dots and indices:
+    'plant.vehicle.m', 'plant.engine.fullLoad.values[5]'."""
     table, _, name = key.partition(".")
-    if table != "plant" or name not in data.get("plant", {}):
+    if table != "plant" or name not in parameters:
         raise ScenarioError(f"{path}: no value at '{key}' to vary (expected plant.<FMU parameter>)")
     if not isinstance(value, (int, float)) or isinstance(value, bool):
         raise ScenarioError(f"{path}: '{key}' is a number, cannot set it to {value!r}")
-    data["plant"][name] = value
+    parameters[name] = float(value)
 
 
 def _gear_table(table: _Table, name: str, throttle: list[float]) -> dict[int, Table1D]:

@@ -63,6 +63,16 @@ class _Variable:
     unit: str
 
 
+def _array(parameters: Mapping[str, float], name: str) -> list[float]:
+    """The values of an array parameter held as scalars 'name[1]', 'name[2]', ..."""
+    values = []
+    while f"{name}[{len(values) + 1}]" in parameters:
+        values.append(parameters[f"{name}[{len(values) + 1}]"])
+    if not values:
+        raise PlantError(f"reference plant: no values for the array parameter {name!r}")
+    return values
+
+
 class ReferencePlant:
     """Same interface as FmuPlant (start, step, read, close, variables, time)."""
 
@@ -96,8 +106,8 @@ class ReferencePlant:
         self.f_roll, self.c_d, self.area = p["vehicle.f_roll"], p["vehicle.c_d"], p["vehicle.area"]
         self.rho, self.g = get("vehicle.rho_air", 1.2), get("vehicle.g_n", 9.80665)
         self.v_roll = get("vehicle.v_roll", 0.1)
-        self.map_w = [p[f"engine.w_{k}"] for k in range(1, 9)]
-        self.map_t = [p[f"engine.T_{k}"] for k in range(1, 9)]
+        self.map_w = _array(p, "engine.fullLoad.knots")
+        self.map_t = _array(p, "engine.fullLoad.values")
         self.drag0, self.drag_slope = p["engine.T_drag_0"], p["engine.T_drag_slope"]
         self.w_idle, self.k_idle, self.t_idle_max = p["engine.w_idle"], p["engine.k_idle"], p["engine.T_idle_max"]
         names = {1: "sync1", 2: "sync2", 3: "sync3", 4: "sync4", 5: "sync5", 6: "sync6", -1: "syncR"}
