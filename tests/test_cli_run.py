@@ -31,7 +31,7 @@ def test_default_run_writes_every_result(tmp_path, capsys, fmu):
     assert np.array_equal(binary["engine_speed"], csv[:, 1])  # full precision in both
     inputs = read_csv(str(tmp_path / "inputs.csv"))
     assert inputs.dtype.names == ("time", "throttle", "clutch1_capacity", "clutch2_capacity", "gear_odd",
-                                  "gear_even", "grade")
+                                  "gear_even", "grade", "brake_torque", "engine_torque_max", "engine_torque_min")
     assert len(inputs) == len(binary["time"])
 
 

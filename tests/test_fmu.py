@@ -8,6 +8,7 @@ from conftest import DRIVELINE_INPUTS, launch_and_shift_inputs
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
+from dct_cosim.master import INPUTS
 from dct_cosim.plant import FmuPlant, PlantError
 
 OUTPUTS = ["engine_speed", "clutch_input_speed", "solid_shaft_speed", "hollow_shaft_speed", "output_shaft_speed",
@@ -21,7 +22,10 @@ def test_model_description_is_valid(fmu):
 def test_model_description_has_units_causality_and_outputs(fmu):
     description = read_model_description(str(fmu()))
     variables = {v.name: v for v in description.modelVariables}
-    assert {v.name for v in description.modelVariables if v.causality == "input"} == set(DRIVELINE_INPUTS)
+    assert {v.name for v in description.modelVariables if v.causality == "input"} == set(INPUTS)
+    # gear selections are discrete: an interpolating importer never passes through neutral
+    assert variables["gear_odd"].type == "Integer" and variables["gear_odd"].variability == "discrete"
+    assert float(variables["throttle"].min) == 0.0 and float(variables["throttle"].max) == 1.0
     assert variables["engine_speed"].unit == "rad/s"
     assert variables["output_shaft_torque"].unit == "N.m"
     assert variables["vehicle.m"].causality == "parameter" and variables["vehicle.m"].variability == "tunable"
@@ -57,7 +61,10 @@ def test_ecos_gives_the_same_outputs_as_fmpy(fmu):
     ecos = np.empty_like(reference)
     for k, row in enumerate(inputs):
         for name, value in zip(DRIVELINE_INPUTS, row, strict=True):
-            simulation.set_real(f"plant::{name}", float(value))
+            if name.startswith("gear_"):
+                simulation.set_integer(f"plant::{name}", int(value))
+            else:
+                simulation.set_real(f"plant::{name}", float(value))
         simulation.step(1)
         ecos[k] = [simulation.get_real(f"plant::{name}") for name in OUTPUTS]
     simulation.terminate()
@@ -121,7 +128,7 @@ def test_reset_reproduces_a_fresh_run(fmu):
 
 def test_negative_inertia_is_an_fmi_error_with_a_message(fmu):
     with FmuPlant(fmu(), DRIVELINE_INPUTS, OUTPUTS) as plant:
-        with pytest.raises(PlantError, match=r"parameter 'Ie' = -0.2 is outside \[0, inf\]"):
+        with pytest.raises(PlantError, match=r"parameter 'Ie' = -0.2 is outside \[1e-09, inf\]"):
             plant.start({"Ie": -0.2})
 
 

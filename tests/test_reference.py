@@ -29,9 +29,17 @@ def _trace(result) -> Trace:
     return Trace(result.scenario.name, result.time, {name: result.signal(name) for name in OUTPUTS})
 
 
+def _constant_friction(scenario) -> None:
+    """The paper's clutch torque P*C*mu has a constant mu: the FMU's mu(T, slip) table made flat."""
+    for name in scenario.vehicle.parameters:
+        if ".friction.values[" in name:
+            scenario.plant_overrides[name] = scenario.vehicle.parameters[name.split(".")[0] + ".mu_ref"]
+
+
 @pytest.mark.parametrize("name", PAPER_SCENARIOS)
 def test_fmu_agrees_with_the_reference_model(name, fmu_plant):
     scenario = load_scenario(SCENARIO_DIR / f"{name}.toml")
+    _constant_friction(scenario)
     fmu_run = run(scenario, plant=fmu_plant, progress=False)
     reference_run = run(scenario, plant=ReferencePlant(scenario.vehicle.parameters), progress=False)
     assert fmu_run.status == reference_run.status == "ok"
@@ -86,7 +94,10 @@ def test_recorded_inputs_replayed_in_ecos_reproduce_the_run(fmu, fmu_plant):
     replayed = np.empty((len(recorded.time) - 1, len(names)))
     for k, row in enumerate(recorded.inputs[:-1]):
         for name, value in zip(INPUTS, row, strict=True):
-            simulation.set_real(f"plant::{name}", float(value))
+            if name.startswith("gear_"):
+                simulation.set_integer(f"plant::{name}", int(value))
+            else:
+                simulation.set_real(f"plant::{name}", float(value))
         simulation.step(1)
         replayed[k] = [simulation.get_real(f"plant::{name}") for name in names]
     simulation.terminate()

@@ -53,8 +53,8 @@ def test_unknown_key(tmp_path):
 
 
 def test_unknown_nested_key(tmp_path):
-    path = write(tmp_path, GOOD.replace("[driver]", "[driver]\nbrake = 1.0"))
-    expect_error(path, "unknown key 'driver.brake'")
+    path = write(tmp_path, GOOD.replace("[driver]", "[driver]\nclutch = 1.0"))
+    expect_error(path, "unknown key 'driver.clutch'")
 
 
 def test_wrong_type(tmp_path):

@@ -25,6 +25,8 @@ typedef struct {
     Solver solver;
     unsigned char *kind_of;   /* variable kind by value reference */
     unsigned char *type_of;   /* value type (TYPE_*) by value reference */
+    int *variable_of;         /* row of MODEL_VARIABLES by value reference, -1 if none */
+    double *warned_value;     /* per input check: the value last warned about (NAN: none) */
     int outputs_valid;        /* algebraics agree with the current inputs and parameters */
     double stop_time;
 } Instance;
@@ -105,6 +107,7 @@ static void load_start_values(Instance *m)
     s->steps = s->rejected = s->jacobians = s->evaluations = 0;
     solver_touch(s, 1);
     m->outputs_valid = 0;
+    for (int k = 0; k < MODEL_NINPUT_CHECKS; ++k) m->warned_value[k] = NAN;
 }
 
 /* Parameters within their declared min/max, and finite. */
@@ -178,18 +181,23 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     m->name = malloc(strlen(name) + 1);
     m->kind_of = calloc((size_t)(MODEL_NY + MODEL_NP), 1);
     m->type_of = calloc((size_t)(MODEL_NY + MODEL_NP), 1);
-    if (!m->name || !m->kind_of || !m->type_of || solver_init(&m->solver, MODEL_NY, MODEL_NP, MODEL_NX) != 0) {
+    m->variable_of = malloc((size_t)(MODEL_NY + MODEL_NP) * sizeof(int));
+    m->warned_value = malloc((size_t)(MODEL_NINPUT_CHECKS + 1) * sizeof(double));
+    if (!m->name || !m->kind_of || !m->type_of || !m->variable_of || !m->warned_value
+        || solver_init(&m->solver, MODEL_NY, MODEL_NP, MODEL_NX) != 0) {
         functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError", "fmi2Instantiate: out of memory");
-        free(m->name); free(m->kind_of); free(m->type_of); free(m);
+        free(m->name); free(m->kind_of); free(m->type_of); free(m->variable_of); free(m->warned_value); free(m);
         return NULL;
     }
     strcpy(m->name, name);
     memset(m->kind_of, KIND_LOCAL, (size_t)(MODEL_NY + MODEL_NP));
+    for (int vr = 0; vr < MODEL_NY + MODEL_NP; ++vr) m->variable_of[vr] = -1;
     for (int v = 0; v < MODEL_NVARIABLES; ++v) {
         const ModelVariable *var = &MODEL_VARIABLES[v];
         int vr = (var->column == COLUMN_Y ? 0 : MODEL_NY) + var->index;
         m->kind_of[vr] = (unsigned char)var->kind;
         m->type_of[vr] = (unsigned char)var->type;
+        m->variable_of[vr] = v;
     }
     m->logging_on = loggingOn ? 1 : 0;
     m->state = STATE_INSTANTIATED;
@@ -206,6 +214,8 @@ void fmi2FreeInstance(fmi2Component c)
     solver_free(&m->solver);
     free(m->kind_of);
     free(m->type_of);
+    free(m->variable_of);
+    free(m->warned_value);
     free(m->name);
     free(m);
 }
@@ -254,6 +264,9 @@ fmi2Status fmi2Terminate(fmi2Component c)
 {
     Instance *m = (Instance *)c;
     if (!check_instance(m, "fmi2Terminate", IN(STATE_STEP))) return fmi2Error;
+    const Solver *s = &m->solver;
+    log_message(m, fmi2OK, "logAll", "terminated at t=%g: %ld internal steps (%ld rejected), %ld Jacobians, %ld model evaluations",
+                s->time, s->steps, s->rejected, s->jacobians, s->evaluations);
     m->state = STATE_TERMINATED;
     return fmi2OK;
 }
@@ -333,6 +346,14 @@ static fmi2Status set_values(Instance *m, const char *function, int type, const 
         }
         if (type == TYPE_REAL && !isfinite(reals[i])) {
             log_message(m, fmi2Error, "logStatusError", "%s: value for '%s' is not finite (%g)", function, variable_name(vr[i]), reals[i]);
+            return fmi2Error;
+        }
+        /* inputs are checked against their declared range at once (parameters at initialization) */
+        const ModelVariable *var = m->variable_of[vr[i]] >= 0 ? &MODEL_VARIABLES[m->variable_of[vr[i]]] : NULL;
+        double value = type == TYPE_REAL ? reals[i] : type == TYPE_INTEGER ? (double)integers[i] : (booleans[i] ? 1.0 : 0.0);
+        if (kind == KIND_INPUT && var && ((var->has_min && value < var->min) || (var->has_max && value > var->max))) {
+            log_message(m, fmi2Error, "logStatusError", "%s: input '%s' = %g is outside [%g, %g]", function, var->name,
+                        value, var->has_min ? var->min : -INFINITY, var->has_max ? var->max : INFINITY);
             return fmi2Error;
         }
     }
@@ -450,6 +471,7 @@ static int state_read(Instance *m, const unsigned char *buffer, size_t size)
     s->h = header.h;
     m->outputs_valid = header.outputs_valid;
     s->jac_valid = header.jac_valid;
+    s->lu_h = -1.0;  /* the LU is not part of the state: refactor from the restored Jacobian */
     s->jac_age = header.jac_age;
     s->derivative_valid = header.derivative_valid;
     return 1;
@@ -537,6 +559,23 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
     return reject((Instance *)c, "fmi2GetRealOutputDerivatives", "output derivatives are not provided");
 }
 
+/* Inputs the model does not accept (their `_valid` companion is 0): one warning per new value. */
+static int warn_rejected_inputs(Instance *m)
+{
+    const Solver *s = &m->solver;
+    int warned = 0;
+    for (int k = 0; k < MODEL_NINPUT_CHECKS; ++k) {
+        const ModelInputCheck *check = &MODEL_INPUT_CHECKS[k];
+        double value = check->input_vr < MODEL_NY ? s->y[check->input_vr] : s->p[check->input_vr - MODEL_NY];
+        double valid = check->valid_vr < MODEL_NY ? s->y[check->valid_vr] : s->p[check->valid_vr - MODEL_NY];
+        if (valid != 0.0 || value == m->warned_value[k]) continue;
+        m->warned_value[k] = value;
+        log_message(m, fmi2Warning, "logStatusWarning", "input '%s' = %g is not accepted: %s", check->name, value, check->meaning);
+        warned = 1;
+    }
+    return warned;
+}
+
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
     Instance *m = (Instance *)c;
@@ -558,7 +597,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
         return fail(m, "fmi2DoStep", what);
     }
     m->outputs_valid = 1;
-    return fmi2OK;
+    return warn_rejected_inputs(m) ? fmi2Warning : fmi2OK;
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c)

@@ -21,9 +21,19 @@ typedef struct {
     double nominal;  /* magnitude scale: absolute tolerance = tolerance * nominal */
 } ModelVariable;
 
+/* An input checked by a companion variable that is 0 for values the model does not accept. */
+typedef struct {
+    const char *name;
+    int input_vr;
+    int valid_vr;
+    const char *meaning;  /* description of the companion: what is accepted, what happens otherwise */
+} ModelInputCheck;
+
 extern const char *const MODEL_NAME;
 extern const int MODEL_NY, MODEL_NP, MODEL_NX, MODEL_NVARIABLES, MODEL_NBLOCKS;
 extern const ModelVariable MODEL_VARIABLES[];
+extern const ModelInputCheck MODEL_INPUT_CHECKS[];
+extern const int MODEL_NINPUT_CHECKS;
 extern const int MODEL_BLOCK_START[], MODEL_BLOCK_SIZE[], MODEL_BLOCK_ROWS[], MODEL_BLOCK_UNKNOWNS[];
 
 void model_derivatives(double time, const double *y, const double *p, double *out);

@@ -11,6 +11,7 @@
 #define MAX_BLOCK 64
 #define MAX_SUBSTEPS 1000000
 #define JACOBIAN_MAX_AGE 50
+#define STEP_GROWTH_WORTH_IT 1.2
 #define STRETCH 1.25
 #define NEWTON_STAGE_ITER 8
 #define NEWTON_STAGE_TOL 0.03
@@ -20,6 +21,7 @@ int solver_init(Solver *s, int ny, int np, int nx)
     memset(s, 0, sizeof(*s));
     s->ny = ny; s->np = np; s->nx = nx;
     s->rtol = SOLVER_DEFAULT_TOLERANCE; s->atol = SOLVER_DEFAULT_TOLERANCE;
+    s->lu_h = -1.0;
     s->y = calloc((size_t)ny, sizeof(double));
     s->p = calloc((size_t)np, sizeof(double));
     s->y_work = calloc((size_t)ny, sizeof(double));
@@ -34,6 +36,12 @@ int solver_init(Solver *s, int ny, int np, int nx)
     s->lu = calloc((size_t)nx * nx + 1, sizeof(double));
     s->pivot = calloc((size_t)nx + 1, sizeof(int));
     s->coupled = calloc((size_t)nx + 1, sizeof(int));
+    s->l_start = calloc((size_t)nx + 1, sizeof(int));
+    s->u_start = calloc((size_t)nx + 1, sizeof(int));
+    s->l_rows = calloc((size_t)nx * nx + 1, sizeof(int));
+    s->u_cols = calloc((size_t)nx * nx + 1, sizeof(int));
+    s->d_start = calloc((size_t)nx + 1, sizeof(int));
+    s->d_cols = calloc((size_t)nx * nx + 1, sizeof(int));
     s->decoupled = calloc((size_t)nx + 1, sizeof(int));
     s->x_scratch = calloc((size_t)nx + 1, sizeof(double));
     s->nominal = calloc((size_t)nx + 1, sizeof(double));
@@ -44,7 +52,8 @@ int solver_init(Solver *s, int ny, int np, int nx)
     }
     if (!s->y || !s->p || !s->y_work || !s->dx0 || !s->dx1 || !s->k1 || !s->k2 || !s->x_new
         || !s->x_stage || !s->err || !s->jac || !s->lu || !s->pivot || !s->nominal
-        || !s->coupled || !s->decoupled || !s->x_scratch) {
+        || !s->coupled || !s->decoupled || !s->x_scratch || !s->l_start || !s->u_start || !s->l_rows || !s->u_cols
+        || !s->d_start || !s->d_cols) {
         solver_free(s);
         return -1;
     }
@@ -56,12 +65,14 @@ void solver_free(Solver *s)
     free(s->y); free(s->p); free(s->y_work); free(s->dx0); free(s->dx1); free(s->k1);
     free(s->k2); free(s->x_new); free(s->x_stage); free(s->err); free(s->jac); free(s->lu);
     free(s->pivot); free(s->nominal); free(s->coupled); free(s->decoupled); free(s->x_scratch);
+    free(s->l_start); free(s->u_start); free(s->l_rows); free(s->u_cols); free(s->d_start); free(s->d_cols);
     memset(s, 0, sizeof(*s));
 }
 
 void solver_touch(Solver *s, int parameters_changed)
 {
     if (parameters_changed) s->jac_valid = 0;
+    if (!s->jac_valid) s->lu_h = -1.0;
     s->derivative_valid = 0;
 }
 
@@ -230,6 +241,7 @@ static int jacobian(Solver *s, double time)
         for (int i = 0; i < nx; ++i) s->jac[i * nx + j] = (s->dx1[i] - s->dx0[i]) / dx;
     }
     s->jac_valid = 1;
+    s->lu_h = -1.0;  /* a new Jacobian: classify the states and factor afresh */
     return 0;
 }
 
@@ -243,11 +255,11 @@ static double scaled_norm(const Solver *s, const double *ref, const double *v)
     return s->nx > 0 ? sqrt(sum / s->nx) : 0.0;
 }
 
-/* Factor M = I - d h J for the stage Newton iterations. A state no other state depends on
-   (a zero column of J off the diagonal: energy integrals, the bristles of an open element)
-   is left out of the LU and solved afterwards by substitution; this keeps the dense
-   factorization to the states that really couple. */
-static int factor_iteration_matrix(Solver *s, double dh)
+/* Which states enter the LU, from the Jacobian (once per Jacobian, not per factorization).
+   A state no other state depends on (a zero column of J off the diagonal: energy integrals,
+   the bristles of an open element) is left out of the LU and solved afterwards by
+   substitution; this keeps the dense factorization to the states that really couple. */
+static void classify_states(Solver *s)
 {
     int nx = s->nx, nc = 0, nq = 0;
     for (int j = 0; j < nx; ++j) {
@@ -258,6 +270,21 @@ static int factor_iteration_matrix(Solver *s, double dh)
     }
     s->n_coupled = nc;
     s->n_decoupled = nq;
+    int nd = 0;
+    for (int q = 0; q < nq; ++q) {
+        s->d_start[q] = nd;
+        const double *row = &s->jac[s->decoupled[q] * nx];
+        for (int a = 0; a < nc; ++a) if (row[s->coupled[a]] != 0.0) s->d_cols[nd++] = a;
+    }
+    s->d_start[nq] = nd;
+}
+
+/* Factor M = I - d h J over the coupled states for the stage Newton iterations (after
+   classifying the states when the Jacobian is new). */
+static int factor_iteration_matrix(Solver *s, double dh)
+{
+    if (s->lu_h < 0.0) classify_states(s);
+    int nx = s->nx, nc = s->n_coupled, nq = s->n_decoupled;
     s->factored_dh = dh;
     for (int a = 0; a < nc; ++a) {
         for (int b = 0; b < nc; ++b) {
@@ -269,7 +296,37 @@ static int factor_iteration_matrix(Solver *s, double dh)
         int j = s->decoupled[q];
         if (1.0 - dh * s->jac[j * nx + j] == 0.0) return -1;
     }
-    return lu_factor(s->lu, s->pivot, nc);
+    if (lu_factor(s->lu, s->pivot, nc) != 0) return -1;
+    /* the iteration matrix is sparse (shafts couple to their neighbours only): keep where the
+       factors are nonzero so that each solve skips the zeros (same result as the dense solve) */
+    int nl = 0, nu = 0;
+    for (int k = 0; k < nc; ++k) {
+        s->l_start[k] = nl;
+        for (int i = k + 1; i < nc; ++i) if (s->lu[i * nc + k] != 0.0) s->l_rows[nl++] = i;
+        s->u_start[k] = nu;
+        for (int j = k + 1; j < nc; ++j) if (s->lu[k * nc + j] != 0.0) s->u_cols[nu++] = j;
+    }
+    s->l_start[nc] = nl;
+    s->u_start[nc] = nu;
+    return 0;
+}
+
+/* b <- (LU)^-1 b over the nonzeros of the factors kept by factor_iteration_matrix. */
+static void lu_solve_sparse(const Solver *s, double *b)
+{
+    int nc = s->n_coupled;
+    const double *a = s->lu;
+    for (int k = 0; k < nc; ++k) {
+        int pk = s->pivot[k];
+        if (pk != k) { double t = b[k]; b[k] = b[pk]; b[pk] = t; }
+        double bk = b[k];
+        for (int q = s->l_start[k]; q < s->l_start[k + 1]; ++q) b[s->l_rows[q]] -= a[s->l_rows[q] * nc + k] * bk;
+    }
+    for (int i = nc - 1; i >= 0; --i) {
+        double sum = b[i];
+        for (int q = s->u_start[i]; q < s->u_start[i + 1]; ++q) sum -= a[i * nc + s->u_cols[q]] * b[s->u_cols[q]];
+        b[i] = sum / a[i * nc + i];
+    }
 }
 
 /* b <- M^-1 b with the factorization above. */
@@ -278,7 +335,7 @@ static void iteration_solve(Solver *s, double *b)
     int nx = s->nx, nc = s->n_coupled;
     double *reduced = s->x_scratch;
     for (int a = 0; a < nc; ++a) reduced[a] = b[s->coupled[a]];
-    lu_solve(s->lu, s->pivot, nc, reduced);
+    lu_solve_sparse(s, reduced);
     for (int a = 0; a < nc; ++a) b[s->coupled[a]] = reduced[a];
     /* a decoupled state's row: (1 - dh J_jj) x_j - dh sum_k J_jk x_k = b_j over coupled k */
     double dh = s->factored_dh;
@@ -286,7 +343,10 @@ static void iteration_solve(Solver *s, double *b)
         int j = s->decoupled[q];
         double sum = b[j];
         const double *row = &s->jac[j * nx];
-        for (int a = 0; a < nc; ++a) sum += dh * row[s->coupled[a]] * b[s->coupled[a]];
+        for (int d = s->d_start[q]; d < s->d_start[q + 1]; ++d) {
+            int k = s->coupled[s->d_cols[d]];
+            sum += dh * row[k] * b[k];
+        }
         b[j] = sum / (1.0 - dh * row[j]);
     }
 }
@@ -345,7 +405,8 @@ int solver_advance(Solver *s, double t_end)
     double *base = s->dx1, *delta = s->err;
     double h = s->h > 0.0 ? s->h : fmin(1e-4, t_end - s->time);
     if (s->h_max > 0.0 && h > s->h_max) h = s->h_max;
-    double factored_h = -1.0;
+    /* the LU is kept across communication steps: refactored only for a new h or Jacobian */
+    double factored_h = s->jac_valid ? s->lu_h : -1.0;
     int just_rejected = 0;
     for (long substep = 0; s->time < t_end; ++substep) {
         if (substep > MAX_SUBSTEPS) {
@@ -373,6 +434,7 @@ int solver_advance(Solver *s, double t_end)
                 return -1;
             }
             factored_h = h;
+            s->lu_h = h;
         }
         const double *x0 = s->y;
         /* trapezoidal stage: Y2 = x0 + d h (k1 + f(Y2)) */
@@ -405,6 +467,8 @@ int solver_advance(Solver *s, double t_end)
             s->jac_age++;
             /* third-order local error: step factor err^(-1/3) */
             double grow = err > 0.0 ? 0.8 * pow(err, -1.0 / 3.0) : 2.0;
+            /* a small growth is not worth a new factorization (as in Radau5): keep h */
+            if (grow < STEP_GROWTH_WORTH_IT) grow = fmin(grow, 1.0);
             h *= fmin(just_rejected ? 1.0 : 2.0, fmax(0.2, grow));
             just_rejected = 0;
             /* a last step clamped to the communication point must not shrink the next guess */
@@ -416,7 +480,10 @@ int solver_advance(Solver *s, double t_end)
             h *= fmin(0.5, fmax(0.1, shrink));
             /* a truncation-error rejection says nothing against the Jacobian; a failed Newton
                iteration, or a second rejection in a row, asks for a fresh one */
-            if ((!ok || just_rejected > 1) && s->jac_age > 0) s->jac_valid = 0;
+            if ((!ok || just_rejected > 1) && s->jac_age > 0) {
+                s->jac_valid = 0;
+                s->lu_h = -1.0;
+            }
             if (h < 1e-14 * fmax(1.0, fabs(s->time))) {
                 if (s->message[0] == '\0') snprintf(s->message, sizeof s->message, "step size underflow at t=%g", s->time);
                 return -1;

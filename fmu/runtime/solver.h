@@ -21,8 +21,12 @@ typedef struct {
     double *y_work, *dx0, *dx1, *k1, *k2, *x_new, *x_stage, *err, *jac, *lu;
     int *pivot;
     int *coupled, *decoupled;  /* states in the LU, and states solved by substitution */
+    int *l_start, *l_rows;     /* nonzeros of the LU: rows below each pivot (L, by column) */
+    int *u_start, *u_cols;     /* and columns right of the diagonal (U, by row) */
+    int *d_start, *d_cols;     /* coupled states each decoupled state's row depends on */
     int n_coupled, n_decoupled;
     double factored_dh;
+    double lu_h;          /* step size the LU was factored for (kept across steps), -1: none */
     double *x_scratch;
     int jac_valid, jac_age, derivative_valid;
     /* counters (exposed for benchmarks and tests) */

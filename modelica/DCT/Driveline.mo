@@ -1,35 +1,40 @@
 within DCT;
 model Driveline "Dry dual clutch transmission driveline after Liu et al. (2009), Fig. 2, Table 1 data"
   // Inertias (not given in the paper; see scenarios/vehicles/focus.toml for the reasoning)
-  parameter Units.Inertia Ie(min=0) = 0.2 "Engine output assembly inertia";
-  parameter Units.Inertia I1(min=0) = 0.06 "Clutch input side inertia (dual clutch housing)";
-  parameter Units.Inertia I2(min=0) = 0.012 "Hollow (even) input shaft inertia with its gears";
-  parameter Units.Inertia I3(min=0) = 0.015 "Solid (odd) input shaft inertia with its gears";
-  parameter Units.Inertia I4(min=0) = 0.02 "Transfer shaft 1 inertia (final drive ia1 pinion shaft)";
-  parameter Units.Inertia I5(min=0) = 0.02 "Transfer shaft 2 inertia (final drive ia2 pinion shaft)";
-  parameter Units.Inertia I6(min=0) = 0.1 "Output shaft inertia (differential and ring gear)";
-  parameter Units.RotationalSpringConstant ki(min=0) = 2000 "Input shaft (clutch damper) stiffness";
+  parameter Units.Inertia Ie(min=1e-9) = 0.2 "Engine output assembly inertia";
+  parameter Units.Inertia I1(min=1e-9) = 0.06 "Clutch input side inertia (dual clutch housing)";
+  parameter Units.Inertia I2(min=1e-9) = 0.012 "Hollow (even) input shaft inertia with its gears";
+  parameter Units.Inertia I3(min=1e-9) = 0.015 "Solid (odd) input shaft inertia with its gears";
+  parameter Units.Inertia I4(min=1e-9) = 0.02 "Transfer shaft 1 inertia (final drive ia1 pinion shaft)";
+  parameter Units.Inertia I5(min=1e-9) = 0.02 "Transfer shaft 2 inertia (final drive ia2 pinion shaft)";
+  parameter Units.Inertia I6(min=1e-9) = 0.1 "Output shaft inertia (differential and ring gear)";
+  parameter Units.RotationalSpringConstant ki(min=1e-9) = 2000 "Input shaft (clutch damper) stiffness";
   parameter Units.RotationalDampingConstant ci(min=0) = 5 "Input shaft (clutch damper) damping";
-  parameter Units.RotationalSpringConstant ko(min=0) = 10000 "Output (half) shaft stiffness";
+  parameter Units.RotationalSpringConstant ko(min=1e-9) = 10000 "Output (half) shaft stiffness";
   parameter Units.RotationalDampingConstant co(min=0) = 150 "Output (half) shaft damping";
-  parameter Units.Ratio i1 = 3.917 "1st gear ratio";
-  parameter Units.Ratio i2 = 2.429 "2nd gear ratio";
-  parameter Units.Ratio i3 = 1.436 "3rd gear ratio";
-  parameter Units.Ratio i4 = 1.021 "4th gear ratio";
-  parameter Units.Ratio i5 = 0.848 "5th gear ratio";
-  parameter Units.Ratio i6 = 0.667 "6th gear ratio";
-  parameter Units.Ratio iR = 3.292 "Reverse gear ratio (through the 6th output gear as idler)";
-  parameter Units.Ratio ia1 = 3.762 "Final drive ratio of transfer shaft 1 (gears 1, 2, 5, 6, R)";
-  parameter Units.Ratio ia2 = 4.158 "Final drive ratio of transfer shaft 2 (gears 3, 4)";
+  parameter Units.Ratio i1(min=1e-6) = 3.917 "1st gear ratio";
+  parameter Units.Ratio i2(min=1e-6) = 2.429 "2nd gear ratio";
+  parameter Units.Ratio i3(min=1e-6) = 1.436 "3rd gear ratio";
+  parameter Units.Ratio i4(min=1e-6) = 1.021 "4th gear ratio";
+  parameter Units.Ratio i5(min=1e-6) = 0.848 "5th gear ratio";
+  parameter Units.Ratio i6(min=1e-6) = 0.667 "6th gear ratio";
+  parameter Units.Ratio iR(min=1e-6) = 3.292 "Reverse gear ratio (through the 6th output gear as idler)";
+  parameter Units.Ratio ia1(min=1e-6) = 3.762 "Final drive ratio of transfer shaft 1 (gears 1, 2, 5, 6, R)";
+  parameter Units.Ratio ia2(min=1e-6) = 4.158 "Final drive ratio of transfer shaft 2 (gears 3, 4)";
 
-  input Real throttle(start=0) "Throttle opening 0..1";
-  input Units.Torque clutch1_capacity(start=0) "CL1 (odd gears) torque capacity command";
-  input Units.Torque clutch2_capacity(start=0) "CL2 (even gears) torque capacity command";
-  input Real gear_odd(start=1) "Gear selected on the solid shaft: 0 neutral, 1, 3, 5, or -1 for reverse";
-  input Real gear_even(start=0) "Gear selected on the hollow shaft: 0 neutral, 2, 4 or 6";
-  input Real grade(start=0) "Road grade, rise over run";
+  input Real throttle(start=0, min=0, max=1) "Throttle (pedal) 0..1";
+  input Units.Torque clutch1_capacity(start=0, min=0) "CL1 (odd gears) torque capacity command at the reference friction coefficient";
+  input Units.Torque clutch2_capacity(start=0, min=0) "CL2 (even gears) torque capacity command at the reference friction coefficient";
+  input Integer gear_odd(start=1, min=-1, max=6) "Gear selected on the solid shaft: 0 neutral, 1, 3, 5, or -1 for reverse";
+  input Integer gear_even(start=0, min=-1, max=6) "Gear selected on the hollow shaft: 0 neutral, 2, 4 or 6";
+  input Real grade(start=0, min=-1, max=1) "Road grade, rise over run";
+  input Units.Torque brake_torque(start=0, min=0) "Wheel brake torque capacity at the wheel axis (all wheels)";
+  input Units.Torque engine_torque_max(start=1000, min=-1000, max=1000) "Engine torque intervention: the engine delivers at most this";
+  input Units.Torque engine_torque_min(start=-1000, min=-1000, max=1000) "Engine torque request: the engine delivers at least this, within full load";
+  Real gear_odd_valid "gear_odd must be a gear of the solid shaft (-1, 0, 1, 3, 5); neutral is selected instead";
+  Real gear_even_valid "gear_even must be a gear of the hollow shaft (0, 2, 4, 6); neutral is selected instead";
 
-  Sources.Engine engine(J=Ie) "Engine with torque map and idle governor";
+  Sources.Engine engine(J=Ie) "Engine with torque maps, idle governor, rev limiter and stall";
   Components.SpringDamper inputShaft(c=ki, d=ci) "Input shaft spring-damper (ki, ci)";
   Components.Inertia clutchInput(J=I1, w(start=engine.w_idle)) "Clutch input side (I1), turning with the idling engine";
   Components.Clutch clutch1 "CL1, drives the solid shaft";
@@ -57,6 +62,9 @@ model Driveline "Dry dual clutch transmission driveline after Liu et al. (2009),
   Components.Inertia outputShaft(J=I6 + I4*ia1*ia1 + I5*ia2*ia2) "Output shaft with ring gear and reflected transfer shafts (I6)";
   Components.SpringDamper halfShafts(c=ko, d=co) "Output shaft spring-damper (ko, co)";
   Vehicle.Vehicle vehicle "Vehicle and road load";
+  Components.Brake wheelBrakes(phi_breakaway=1e-3) "Wheel brakes, lumped at the wheel axis";
+  Components.Fixed ground "Road (brake reaction)";
+  Thermal.DualClutchHousing clutchThermal "Heat paths of both clutches to the housing and ambient";
 
   output Units.AngularVelocity engine_speed "Engine speed we";
   output Units.Torque engine_torque "Engine torque Te";
@@ -83,18 +91,39 @@ model Driveline "Dry dual clutch transmission driveline after Liu et al. (2009),
   output Units.Energy sync_loss(start=0) "Energy dissipated in the synchronizers";
   output Units.Energy damper_loss(start=0) "Energy dissipated in the input and output shaft dampers";
   output Units.Energy road_loss(start=0) "Energy dissipated by rolling resistance and aero drag";
+  output Units.Energy brake_loss(start=0) "Energy dissipated in the wheel brakes";
   output Units.Energy stored_energy "Kinetic, elastic and potential energy stored now";
+  output Units.Energy heat_stored "Heat held by the clutch parts and housing above ambient";
+  output Units.Energy heat_to_ambient(start=0) "Heat given off from the clutch housing to ambient";
+  output Units.Temperature clutch1_temperature "CL1 friction interface temperature";
+  output Units.Temperature clutch2_temperature "CL2 friction interface temperature";
+  output Units.Temperature centre_plate_temperature "Centre plate temperature";
+  output Units.Temperature housing_temperature "Clutch housing temperature";
+  output Real clutch1_friction_coefficient "CL1 friction coefficient now";
+  output Real clutch2_friction_coefficient "CL2 friction coefficient now";
+  output Real engine_stalled "1 once the engine has stalled (it stays off), 0 while running";
+  output Real engine_fuel_cut "1 while the rev limiter cuts the fuel";
+  output Units.MassFlowRate fuel_flow "Engine fuel mass flow rate";
+  output Units.Mass fuel_mass(start=0) "Fuel burnt";
+  output Units.Torque wheel_brake_torque "Torque of the wheel brakes on the wheels";
 equation
   engine.throttle = throttle;
+  engine.torque_max = engine_torque_max;
+  engine.torque_min = engine_torque_min;
   clutch1.tau_capacity_command = clutch1_capacity;
   clutch2.tau_capacity_command = clutch2_capacity;
-  sync1.engaged = noEvent(if abs(gear_odd - 1) < 0.5 then 1 else 0);
-  sync3.engaged = noEvent(if abs(gear_odd - 3) < 0.5 then 1 else 0);
-  sync5.engaged = noEvent(if abs(gear_odd - 5) < 0.5 then 1 else 0);
-  syncR.engaged = noEvent(if abs(gear_odd + 1) < 0.5 then 1 else 0);
-  sync2.engaged = noEvent(if abs(gear_even - 2) < 0.5 then 1 else 0);
-  sync4.engaged = noEvent(if abs(gear_even - 4) < 0.5 then 1 else 0);
-  sync6.engaged = noEvent(if abs(gear_even - 6) < 0.5 then 1 else 0);
+  wheelBrakes.tau_capacity_command = brake_torque;
+  gear_odd_valid = noEvent(if gear_odd == -1 or gear_odd == 0 or gear_odd == 1 or gear_odd == 3 or gear_odd == 5 then 1 else 0);
+  gear_even_valid = noEvent(if gear_even == 0 or gear_even == 2 or gear_even == 4 or gear_even == 6 then 1 else 0);
+  sync1.engaged = noEvent(if gear_odd == 1 then 1 else 0);
+  sync3.engaged = noEvent(if gear_odd == 3 then 1 else 0);
+  sync5.engaged = noEvent(if gear_odd == 5 then 1 else 0);
+  syncR.engaged = noEvent(if gear_odd == -1 then 1 else 0);
+  sync2.engaged = noEvent(if gear_even == 2 then 1 else 0);
+  sync4.engaged = noEvent(if gear_even == 4 then 1 else 0);
+  sync6.engaged = noEvent(if gear_even == 6 then 1 else 0);
+  clutchThermal.clutch_speed = clutchInput.w;
+  clutchThermal.vehicle_speed = vehicle.v;
   vehicle.grade = grade;
 
   connect(engine.flange_b, inputShaft.flange_a);
@@ -128,6 +157,10 @@ equation
   connect(finalDrive2.flange_b, outputShaft.flange_a);
   connect(outputShaft.flange_b, halfShafts.flange_a);
   connect(halfShafts.flange_b, vehicle.flange_a);
+  connect(wheelBrakes.flange_a, vehicle.flange_a);
+  connect(wheelBrakes.flange_b, ground.flange);
+  connect(clutch1.heatPort, clutchThermal.port_clutch1);
+  connect(clutch2.heatPort, clutchThermal.port_clutch2);
 
   engine_speed = engine.w;
   engine_torque = engine.tau;
@@ -157,10 +190,24 @@ equation
     + sync2.loss_power + sync4.loss_power + sync6.loss_power;
   der(damper_loss) = inputShaft.loss_power + halfShafts.loss_power;
   der(road_loss) = vehicle.road_loss_power;
+  der(brake_loss) = wheelBrakes.loss_power;
+  heat_stored = clutchThermal.stored_heat;
+  der(heat_to_ambient) = clutchThermal.heat_to_ambient_rate;
+  clutch1_temperature = clutch1.T;
+  clutch2_temperature = clutch2.T;
+  centre_plate_temperature = clutchThermal.centrePlate.T;
+  housing_temperature = clutchThermal.housing.T;
+  clutch1_friction_coefficient = clutch1.mu;
+  clutch2_friction_coefficient = clutch2.mu;
+  engine_stalled = 1 - engine.running;
+  engine_fuel_cut = engine.fuel_cut;
+  fuel_flow = engine.fuel_flow;
+  der(fuel_mass) = engine.fuel_flow;
+  wheel_brake_torque = wheelBrakes.tau;
   stored_energy = engine.kinetic_energy + clutchInput.kinetic_energy + solidShaft.kinetic_energy
     + hollowShaft.kinetic_energy + outputShaft.kinetic_energy + vehicle.kinetic_energy
     + vehicle.potential_energy + inputShaft.stored_energy + halfShafts.stored_energy
     + clutch1.stored_energy + clutch2.stored_energy + sync1.stored_energy + sync3.stored_energy
     + sync5.stored_energy + syncR.stored_energy + sync2.stored_energy + sync4.stored_energy
-    + sync6.stored_energy;
+    + sync6.stored_energy + wheelBrakes.stored_energy;
 end Driveline;

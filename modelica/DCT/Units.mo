@@ -18,4 +18,10 @@ package Units "SI unit types used by the library"
   type TorquePerSpeed = Real(final unit="N.m.s/rad", min=0) "Torque per angular velocity";
   type Ratio = Real(final unit="1") "Dimensionless ratio";
   type Time = Real(final quantity="Time", final unit="s") "Time";
+  type Temperature = Real(final quantity="ThermodynamicTemperature", final unit="K", min=0, nominal=300) "Absolute temperature";
+  type HeatCapacity = Real(final quantity="HeatCapacity", final unit="J/K", min=0) "Heat capacity";
+  type ThermalConductance = Real(final quantity="ThermalConductance", final unit="W/K", min=0) "Thermal conductance";
+  type HeatFlowRate = Real(final quantity="Power", final unit="W") "Heat flow rate";
+  type MassFlowRate = Real(final quantity="MassFlowRate", final unit="kg/s") "Mass flow rate";
+  type SpecificFuelConsumption = Real(final unit="g/(kW.h)", min=0) "Brake specific fuel consumption";
 end Units;

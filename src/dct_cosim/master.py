@@ -20,13 +20,17 @@ from dct_cosim.scenario import Scenario
 
 STALL_SPEED = 300 * 3.141592653589793 / 30  # rad/s: below this the engine has stalled
 
-INPUTS = ["throttle", "clutch1_capacity", "clutch2_capacity", "gear_odd", "gear_even", "grade"]
+INPUTS = ["throttle", "clutch1_capacity", "clutch2_capacity", "gear_odd", "gear_even", "grade", "brake_torque",
+          "engine_torque_max", "engine_torque_min"]
 OUTPUTS = [
     "engine_speed", "engine_torque", "clutch_input_speed", "solid_shaft_speed", "hollow_shaft_speed",
     "transfer1_speed", "transfer2_speed", "output_shaft_speed", "wheel_speed", "vehicle_speed",
     "vehicle_acceleration", "input_shaft_torque", "output_shaft_torque", "clutch1_torque", "clutch2_torque",
     "clutch1_slip_speed", "clutch2_slip_speed", "sync_odd_slip_speed", "sync_even_slip_speed",
-    "engine_work", "clutch1_loss", "clutch2_loss", "sync_loss", "damper_loss", "road_loss", "stored_energy",
+    "engine_work", "clutch1_loss", "clutch2_loss", "sync_loss", "damper_loss", "road_loss", "brake_loss",
+    "stored_energy", "heat_stored", "heat_to_ambient", "clutch1_temperature", "clutch2_temperature",
+    "centre_plate_temperature", "housing_temperature", "clutch1_friction_coefficient", "clutch2_friction_coefficient",
+    "engine_stalled", "engine_fuel_cut", "fuel_flow", "fuel_mass", "wheel_brake_torque",
 ]
 
 
@@ -111,7 +115,7 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
     dt = scenario.step_s
     outputs = np.full((steps + 1, len(OUTPUTS)), np.nan)
     inputs = np.full((steps + 1, len(INPUTS)), np.nan)
-    driver = Driver(scenario.throttle)
+    driver = Driver(scenario.throttle, scenario.brake)
     grade_times, grade_values = zip(*scenario.grade, strict=True)
     grade = Table1D(grade_times, grade_values, name="road.grade")
     start_phase = "drive" if scenario.start_speed_kmh > 0 else None
@@ -129,9 +133,10 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
         signals.load(first)
         for k in range(steps):
             t = k * dt
-            throttle = driver.update(t)
+            throttle, brake = driver.update(t)
             command = tcu.update(t, signals, throttle)
-            row = (throttle, command.clutch1, command.clutch2, command.gear_odd, command.gear_even, grade(t))
+            row = (throttle, command.clutch1, command.clutch2, command.gear_odd, command.gear_even, grade(t), brake,
+                   command.engine_torque_max, command.engine_torque_min)
             inputs[k] = row
             # the plant keeps its own clock (t += dt), as other importers do, so that a replay of
             # the recorded inputs in another tool reproduces the run to round-off
@@ -141,9 +146,8 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
             done = k + 1
             if not math.isfinite(sum(signals.values)):
                 raise PlantError(f"non-finite plant outputs at t={t + dt:.6f} s")
-            if signals.engine_speed < STALL_SPEED:
-                raise PlantError(f"engine stalled at t={t + dt:.3f} s "
-                                 f"({signals.engine_speed * 30 / np.pi:.0f} rpm < {STALL_SPEED * 30 / np.pi:.0f} rpm)")
+            if signals.engine_stalled > 0.5 or signals.engine_speed < STALL_SPEED:
+                raise PlantError(f"engine stalled at t={t + dt:.3f} s ({signals.engine_speed * 30 / np.pi:.0f} rpm)")
             bar.update(done, t + dt)
     except PlantError as failure:
         status, error = "failed", str(failure)

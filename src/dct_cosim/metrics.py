@@ -40,6 +40,28 @@ def vibration_dose_value(acceleration: np.ndarray, dt: float) -> float:
     return float(np.sum(acceleration**4) * dt) ** 0.25
 
 
+def _change(result: RunResult, name: str) -> float:
+    values = result.signal(name)
+    return float(values[-1] - values[0])
+
+
+def energy_account(result: RunResult) -> dict:
+    """Engine work = losses + stored energy change, the clutch losses counted as heat (what the
+    clutch parts hold now plus what went to ambient), and the heat account of the clutches."""
+    engine_work = _change(result, "engine_work")
+    mechanical = sum(_change(result, n) for n in ("sync_loss", "damper_loss", "road_loss", "brake_loss"))
+    clutch_heat = _change(result, "clutch1_loss") + _change(result, "clutch2_loss")
+    heat_stored, heat_to_ambient = _change(result, "heat_stored"), _change(result, "heat_to_ambient")
+    dissipated = mechanical + heat_to_ambient
+    stored = _change(result, "stored_energy") + heat_stored
+    imbalance = engine_work - dissipated - stored
+    throughput = max(abs(engine_work), dissipated, abs(stored), 1e-12)
+    return {"engine_work": engine_work, "dissipated": dissipated, "stored_change": stored,
+            "imbalance": imbalance, "imbalance_ratio": imbalance / throughput, "throughput": throughput,
+            "heat": {"from_clutches": clutch_heat, "stored_change": heat_stored, "to_ambient": heat_to_ambient,
+                     "imbalance": clutch_heat - heat_stored - heat_to_ambient}}
+
+
 def compute_metrics(result: RunResult) -> dict:
     """The metrics.json content of a run."""
     scenario = result.scenario
@@ -60,6 +82,10 @@ def compute_metrics(result: RunResult) -> dict:
         "vdv": vibration_dose_value(acceleration, dt),
         "clutch1_energy_J": float(result.signal("clutch1_loss")[-1]),
         "clutch2_energy_J": float(result.signal("clutch2_loss")[-1]),
+        "max_clutch1_temperature_C": float(np.max(result.signal("clutch1_temperature")) - 273.15),
+        "max_clutch2_temperature_C": float(np.max(result.signal("clutch2_temperature")) - 273.15),
+        "max_engine_speed_rpm": float(np.max(engine) * RAD_S_TO_RPM),
+        "fuel_g": float(result.signal("fuel_mass")[-1] * 1e3),
         "engine_flare_rpm": max((s["engine_flare_rpm"] for s in shifts), default=0.0),
         "min_engine_speed_rpm": float(np.min(engine) * RAD_S_TO_RPM),
         "max_output_torque_Nm": float(np.max(output_torque)),
@@ -69,13 +95,7 @@ def compute_metrics(result: RunResult) -> dict:
         if scenario.start_speed_kmh <= 0 else sorted({scenario.start_gear} | {s["to_gear"] for s in shifts
                                                                                  if s["completed"]}),
     }
-    engine_work = float(result.signal("engine_work")[-1])
-    losses = sum(float(result.signal(n)[-1]) for n in
-                 ("clutch1_loss", "clutch2_loss", "sync_loss", "damper_loss", "road_loss"))
-    stored = float(result.signal("stored_energy")[-1] - result.signal("stored_energy")[0])
-    metrics["energy_J"] = {"engine_work": engine_work, "dissipated": losses, "stored_change": stored,
-                           "imbalance": engine_work - losses - stored,
-                           "imbalance_ratio": (engine_work - losses - stored) / engine_work if engine_work else 0.0}
+    metrics["energy_J"] = energy_account(result)
     if scenario.mode == "drive" and scenario.start_speed_kmh <= 0:
         metrics["lock_time_s"] = result.lock_time_s
     if scenario.mode == "creep":

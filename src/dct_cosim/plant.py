@@ -21,6 +21,7 @@ from fmpy.fmi2 import (
     fmi2CallbackFreeMemoryTYPE,
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
+    fmi2Integer,
     fmi2Real,
     fmi2ValueReference,
 )
@@ -50,9 +51,19 @@ class FmuPlant:
         for name in self.inputs:
             if self.variables[name].causality != "input":
                 raise PlantError(f"{self.fmu_path.name}: {name!r} is not an input")
-        self._input_refs = (fmi2ValueReference * len(self.inputs))(*self._refs(self.inputs))
+        # Real inputs go in one fmi2SetReal per step, Integer inputs (gear selections) in one
+        # fmi2SetInteger
+        self._real_inputs = [i for i, name in enumerate(self.inputs) if self.variables[name].type == "Real"]
+        self._integer_inputs = [i for i, name in enumerate(self.inputs) if self.variables[name].type == "Integer"]
+        if len(self._real_inputs) + len(self._integer_inputs) != len(self.inputs):
+            raise PlantError(f"{self.fmu_path.name}: inputs must be Real or Integer variables")
+        self._input_refs = (fmi2ValueReference * len(self._real_inputs))(
+            *self._refs([self.inputs[i] for i in self._real_inputs]))
+        self._integer_refs = (fmi2ValueReference * len(self._integer_inputs))(
+            *self._refs([self.inputs[i] for i in self._integer_inputs]))
         self._output_refs = (fmi2ValueReference * len(self.outputs))(*self._refs(self.outputs))
-        self._input_values = (fmi2Real * len(self.inputs))()
+        self._input_values = (fmi2Real * len(self._real_inputs))()
+        self._integer_values = (fmi2Integer * len(self._integer_inputs))()
         self._output_values = (fmi2Real * len(self.outputs))()
         self._unzip_dir = extract(str(self.fmu_path))
         self._callbacks = self._make_callbacks()
@@ -64,6 +75,7 @@ class FmuPlant:
         # the FMU's own work at a 1 ms step; their status is checked here instead
         functions = self._fmu._functions
         self._set_real = functions["fmi2SetReal"]
+        self._set_integer = functions["fmi2SetInteger"]
         self._get_real = functions["fmi2GetReal"]
         self._do_step = functions["fmi2DoStep"]
         self._initialized = False
@@ -117,8 +129,12 @@ class FmuPlant:
             self._fmu.setupExperiment(tolerance=self.tolerance, startTime=start_time)
             self._fmu.enterInitializationMode()
             values = {**parameters, **dict(start_inputs or {}), **dict(start_states or {})}
-            if values:
-                self._fmu.setReal(self._refs(list(values)), list(values.values()))
+            integers = {name: int(round(v)) for name, v in values.items() if self.variables[name].type == "Integer"}
+            reals = {name: v for name, v in values.items() if name not in integers}
+            if reals:
+                self._fmu.setReal(self._refs(list(reals)), list(reals.values()))
+            if integers:
+                self._fmu.setInteger(self._refs(list(integers)), list(integers.values()))
             self._fmu.exitInitializationMode()
         except FMICallException as error:
             raise self._error("initialisation failed", error) from error
@@ -139,10 +155,16 @@ class FmuPlant:
     def step(self, inputs: Sequence[float] | np.ndarray, step_size: float) -> np.ndarray:
         """Apply the inputs (in the order given at construction), advance one step, return the outputs."""
         values = self._input_values
-        for i, value in enumerate(inputs):
-            values[i] = value
+        for k, i in enumerate(self._real_inputs):
+            values[k] = inputs[i]
         component = self._fmu.component
-        self._check(self._set_real(component, self._input_refs, len(self.inputs), values), "fmi2SetReal failed")
+        self._check(self._set_real(component, self._input_refs, len(values), values), "fmi2SetReal failed")
+        if self._integer_inputs:
+            integers = self._integer_values
+            for k, i in enumerate(self._integer_inputs):
+                integers[k] = int(round(inputs[i]))
+            self._check(self._set_integer(component, self._integer_refs, len(integers), integers),
+                        "fmi2SetInteger failed")
         self._check(self._do_step(component, self.time, step_size, 1), "step failed")
         self.time += step_size
         return self.read()

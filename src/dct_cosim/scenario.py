@@ -334,6 +334,7 @@ class Scenario:
     start_speed_kmh: float
     forced_shifts: list[tuple[float, int]] = field(default_factory=list)
     plant_overrides: dict[str, float] = field(default_factory=dict)
+    brake: list[tuple[float, float]] = field(default_factory=lambda: [(0.0, 0.0)])
 
     @property
     def parameters(self) -> dict[str, float]:
@@ -380,6 +381,10 @@ def load_scenario(path: Path | str = DEFAULT_SCENARIO, overrides: dict[str, Any]
     for _time, value in throttle:
         if not 0.0 <= value <= 1.0:
             raise driver.error("throttle", "throttle values in 0..1", value)
+    brake = driver.get("brake", "pairs", default=[(0.0, 0.0)], expected="a list of [time_s, brake torque N.m] pairs")
+    for _time, value in brake:
+        if not 0.0 <= value <= 10000.0:
+            raise driver.error("brake", "brake torques at the wheels in 0..10000 N.m", value)
     driver.finish()
     road = root.get("road", "table", default=None)
     grade = [(0.0, 0.0)]
@@ -421,7 +426,8 @@ def load_scenario(path: Path | str = DEFAULT_SCENARIO, overrides: dict[str, Any]
     plant = root.get("plant", "table", default=None)
     overrides = {}
     if plant is not None:
-        overrides = {key: plant.get(key, "number") for key in plant.data}
+        for key in plant.data:
+            overrides.update(_plant_values(plant, key))
         plant.finish()
     root.finish()
     if shifts and abs(shifts[0][1] - start_gear) != 1:
@@ -431,4 +437,4 @@ def load_scenario(path: Path | str = DEFAULT_SCENARIO, overrides: dict[str, Any]
     vehicle = load_vehicle(vehicle_path, parts["vehicle"])
     calibration = load_calibration(calibration_path, vehicle, parts["calibration"])
     return Scenario(path, name, description, vehicle, calibration, calibration_path, duration, step, mode,
-                    schedule, throttle, grade, extra_mass, start_gear, start_speed, shifts, overrides)
+                    schedule, throttle, grade, extra_mass, start_gear, start_speed, shifts, overrides, brake)

@@ -1,7 +1,23 @@
 within DCT.Components;
-model Clutch "Dry friction clutch; the torque capacity (P*C*mu of the paper) is an input"
+model Clutch "Dry friction clutch: capacity commanded at the reference friction coefficient, delivered with mu(T, slip)"
   extends Interfaces.PartialFriction;
-  input Units.Torque tau_capacity_command "Commanded torque capacity (values below zero act as zero)";
+  Interfaces.HeatPort heatPort "Friction interface: the dissipated power leaves the clutch here";
+  parameter Real mu_ref(min=1e-6) = 0.3 "Friction coefficient the capacity command refers to";
+  parameter Units.Torque tau_capacity_max(min=0) = 600 "Actuator limit of the commanded capacity";
+  // Dry organic facing (see scenarios/vehicles/focus.toml): mu rises slightly with the slip
+  // speed (no judder) and fades above 250 degC.
+  Tables.Table2D friction(knots_1={293.15, 373.15, 473.15, 523.15, 573.15, 623.15}, knots_2={0, 10, 50, 200},
+    values={{0.290, 0.300, 0.305, 0.310}, {0.290, 0.300, 0.305, 0.310}, {0.284, 0.294, 0.299, 0.304},
+      {0.270, 0.279, 0.284, 0.288}, {0.232, 0.240, 0.244, 0.248}, {0.189, 0.195, 0.198, 0.202}})
+    "Friction coefficient against interface temperature (K) and slip speed (rad/s)";
+  input Units.Torque tau_capacity_command "Commanded torque capacity at mu_ref (values below zero act as zero)";
+  Real mu "Friction coefficient now";
+  Units.Temperature T "Friction interface temperature";
 equation
-  tau_capacity = noEvent(max(tau_capacity_command, 0));
+  T = heatPort.T;
+  friction.u1 = T;
+  friction.u2 = sqrt(slip_speed*slip_speed + w_smooth*w_smooth);
+  mu = friction.y;
+  tau_capacity = noEvent(min(max(tau_capacity_command, 0), tau_capacity_max))*mu/mu_ref;
+  heatPort.Q_flow = -loss_power;
 end Clutch;

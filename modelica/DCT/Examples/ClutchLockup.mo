@@ -3,7 +3,8 @@ model ClutchLockup "Two free inertias joined by a clutch of constant capacity: s
   parameter Units.Torque tau_capacity = 50 "Clutch torque capacity";
   Components.Inertia driving(J=0.25, w(start=200)) "Driving inertia";
   Components.Inertia driven(J=0.75, w(start=0)) "Driven inertia";
-  Components.Clutch clutch "Clutch between the two";
+  Components.Clutch clutch(friction(values=fill(0.3, 6, 4))) "Clutch between the two, constant friction coefficient";
+  Thermal.FixedTemperature ambient "Heat sink at ambient temperature";
   output Units.AngularVelocity slip_speed "Clutch slip speed";
   output Units.Torque clutch_torque "Transmitted torque";
   output Units.AngularVelocity driving_speed "Speed of the driving inertia";
@@ -12,6 +13,7 @@ equation
   clutch.tau_capacity_command = tau_capacity;
   connect(driving.flange_b, clutch.flange_a);
   connect(clutch.flange_b, driven.flange_a);
+  connect(clutch.heatPort, ambient.port);
   slip_speed = clutch.slip_speed;
   clutch_torque = clutch.tau;
   driving_speed = driving.w;

@@ -1,10 +1,10 @@
 within DCT.Vehicle;
 model Vehicle "Vehicle longitudinal dynamics on the wheel axis with rolling, aero and grade load"
   Interfaces.Flange flange_a "Wheel axle flange (driven by the half shafts)";
-  parameter Units.Mass m(min=0) = 1400 "Vehicle mass";
+  parameter Units.Mass m(min=1e-6) = 1400 "Vehicle mass";
   parameter Units.Mass m_extra(min=0) = 0 "Extra payload or towed mass";
   parameter Units.Inertia J_wheels(min=0) = 1.2 "Rotating inertia of wheels, tyres and brakes";
-  parameter Units.Length r_tire(min=0) = 0.2975 "Tire rolling radius";
+  parameter Units.Length r_tire(min=1e-6) = 0.2975 "Tire rolling radius";
   parameter Real f_roll(min=0) = 0.012 "Rolling resistance coefficient";
   parameter Real c_d(min=0) = 0.328 "Aerodynamic drag coefficient";
   parameter Units.Area area(min=0) = 2.12 "Frontal area";

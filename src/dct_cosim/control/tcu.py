@@ -21,6 +21,9 @@ KMH = 1 / 3.6
 RAD_S_TO_RPM = 30 / math.pi
 
 
+NO_TORQUE_LIMIT = 1000.0  # N.m: an engine torque limit that never acts (the FMU input range)
+
+
 @dataclass
 class Commands:
     """What the TCU sends to the plant each step."""
@@ -29,6 +32,8 @@ class Commands:
     clutch2: float = 0.0
     gear_odd: float = 1.0
     gear_even: float = 0.0
+    engine_torque_max: float = NO_TORQUE_LIMIT   # torque intervention (spark retard): deliver at most this
+    engine_torque_min: float = -NO_TORQUE_LIMIT  # torque request (throttle blip): deliver at least this
 
 
 @dataclass

@@ -53,8 +53,14 @@ UNITS = {
     "clutch1_slip_speed": "rad/s", "clutch2_slip_speed": "rad/s", "sync_odd_slip_speed": "rad/s",
     "sync_even_slip_speed": "rad/s", "engine_work": "J", "clutch1_loss": "J", "clutch2_loss": "J", "sync_loss": "J",
     "damper_loss": "J", "road_loss": "J", "stored_energy": "J", "throttle": "1", "clutch1_capacity": "N.m",
-    "clutch2_capacity": "N.m", "gear_odd": "1", "gear_even": "1", "grade": "1",
+    "clutch2_capacity": "N.m", "gear_odd": "1", "gear_even": "1", "grade": "1", "brake_loss": "J",
+    "heat_stored": "J", "heat_to_ambient": "J", "clutch1_temperature": "K", "clutch2_temperature": "K",
+    "centre_plate_temperature": "K", "housing_temperature": "K", "clutch1_friction_coefficient": "1",
+    "clutch2_friction_coefficient": "1", "engine_stalled": "1", "engine_fuel_cut": "1", "fuel_flow": "kg/s",
+    "fuel_mass": "kg", "wheel_brake_torque": "N.m", "brake_torque": "N.m", "engine_torque_max": "N.m",
+    "engine_torque_min": "N.m",
 }
+NO_TORQUE_LIMIT = 1000.0  # N.m: the intervention inputs at these values do nothing
 
 
 @dataclass
@@ -108,6 +114,12 @@ class ReferencePlant:
         self.v_roll = get("vehicle.v_roll", 0.1)
         self.map_w = _array(p, "engine.fullLoad.knots")
         self.map_t = _array(p, "engine.fullLoad.values")
+        self.pedal_w = _array(p, "engine.partLoad.knots_1")
+        self.pedal_p = _array(p, "engine.partLoad.knots_2")
+        self.pedal_map = np.array([[p[f"engine.partLoad.values[{i},{j}]"] for j in range(1, len(self.pedal_p) + 1)]
+                                   for i in range(1, len(self.pedal_w) + 1)])
+        self.t_ambient = get("clutchThermal.T_ambient", 293.15)
+        self.mu_ref = get("clutch1.mu_ref", 0.3)
         self.drag0, self.drag_slope = p["engine.T_drag_0"], p["engine.T_drag_slope"]
         self.w_idle, self.k_idle, self.t_idle_max = p["engine.w_idle"], p["engine.k_idle"], p["engine.T_idle_max"]
         names = {1: "sync1", 2: "sync2", 3: "sync3", 4: "sync4", 5: "sync5", 6: "sync6", -1: "syncR"}
@@ -121,8 +133,11 @@ class ReferencePlant:
         throttle = min(max(throttle, 0.0), 1.0)
         full = float(np.interp(w, self.map_w, self.map_t))
         closed = -(self.drag0 + self.drag_slope * abs(w))
+        # pedal map: bilinear in (speed, pedal), held at the edges, as DCT.Tables.Table2D
+        by_speed = [float(np.interp(w, self.pedal_w, column)) for column in self.pedal_map.T]
+        fraction = float(np.interp(throttle, self.pedal_p, by_speed))
         idle = min(max(self.k_idle * (self.w_idle - w), 0.0), self.t_idle_max)
-        return throttle * full + (1.0 - throttle) * closed + idle
+        return min(closed + fraction * (full - closed) + idle, full)
 
     def road_load(self, v: float, grade: float) -> tuple[float, float]:
         """Eq. (8): TLoad = (f W + RA + RG) r; returns (torque, dissipated power)."""
@@ -137,7 +152,7 @@ class ReferencePlant:
         return self.I3 if shaft == ODD else self.I2
 
     def _derivatives(self, x: np.ndarray, u: Sequence[float]) -> tuple[np.ndarray, dict]:
-        throttle, cap1, cap2, _, _, grade = u
+        throttle, cap1, cap2, _, _, grade = u[:6]
         cap = (max(cap1, 0.0), max(cap2, 0.0))
         we, w1, w6, ww = x[W_E], x[W_1], x[W_6], x[W_W]
         shaft_speed = (x[W_ODD], x[W_EVEN])
@@ -312,7 +327,8 @@ class ReferencePlant:
         self.in_gear = [False, False]
         self.status = [SLIPPING, SLIPPING]
         self.sync_loss_jumps = 0.0
-        u = [0.0, 0.0, 0.0, (start_inputs or {}).get("gear_odd", 1.0), (start_inputs or {}).get("gear_even", 0.0), 0.0]
+        u = [0.0, 0.0, 0.0, (start_inputs or {}).get("gear_odd", 1.0), (start_inputs or {}).get("gear_even", 0.0), 0.0,
+             0.0, NO_TORQUE_LIMIT, -NO_TORQUE_LIMIT]
         self._select_gears(u)
         self.sync_loss_jumps = 0.0
         # a moving start in gear: the clutch of that shaft is engaged
@@ -326,6 +342,10 @@ class ReferencePlant:
         u = list(inputs)
         if not all(math.isfinite(v) for v in u):
             raise PlantError(f"reference plant: non-finite input at t={self.time:.6f} s")
+        brake, torque_max, torque_min = u[6:9]
+        if brake > 0.0 or torque_max < NO_TORQUE_LIMIT or torque_min > -NO_TORQUE_LIMIT:
+            raise PlantError(f"reference plant: wheel brakes and engine torque intervention are not in the paper's "
+                             f"model (t={self.time:.3f} s); use the FMU plant")
         self._select_gears(u)
         h = step_size / self.substeps
         for _ in range(self.substeps):
@@ -366,6 +386,13 @@ class ReferencePlant:
             "engine_work": x[E_ENGINE], "clutch1_loss": x[E_CL1], "clutch2_loss": x[E_CL2],
             "sync_loss": x[E_SYNC] + self.sync_loss_jumps, "damper_loss": x[E_DAMPER], "road_loss": x[E_ROAD],
             "stored_energy": stored,
+            # not in the paper's model: no brakes, no fuel, and the clutch heat stays in an ideal sink
+            "brake_loss": 0.0, "heat_stored": x[E_CL1] + x[E_CL2], "heat_to_ambient": 0.0,
+            "clutch1_temperature": self.t_ambient, "clutch2_temperature": self.t_ambient,
+            "centre_plate_temperature": self.t_ambient, "housing_temperature": self.t_ambient,
+            "clutch1_friction_coefficient": self.mu_ref, "clutch2_friction_coefficient": self.mu_ref,
+            "engine_stalled": 0.0, "engine_fuel_cut": 0.0, "fuel_flow": 0.0, "fuel_mass": 0.0,
+            "wheel_brake_torque": 0.0,
         }
         return np.array([values[name] for name in OUTPUTS])
 

@@ -1,0 +1,11 @@
+within DCT.Interfaces;
+partial model PartialTwoHeatPorts "Thermal element between two heat ports, carrying the heat flow from port_a to port_b"
+  HeatPort port_a "Heat port a";
+  HeatPort port_b "Heat port b";
+  Units.HeatFlowRate Q_flow "Heat flow rate from port_a to port_b";
+  Real dT(unit="K") "Temperature difference port_a.T - port_b.T";
+equation
+  dT = port_a.T - port_b.T;
+  port_a.Q_flow = Q_flow;
+  port_b.Q_flow = -Q_flow;
+end PartialTwoHeatPorts;
