@@ -11,7 +11,6 @@
 #define MAX_BLOCK 64
 #define MAX_SUBSTEPS 1000000
 #define JACOBIAN_MAX_AGE 50
-#define STEP_GROWTH_WORTH_IT 1.2
 #define STRETCH 1.25
 #define NEWTON_STAGE_ITER 8
 #define NEWTON_STAGE_TOL 0.03
@@ -467,8 +466,6 @@ int solver_advance(Solver *s, double t_end)
             s->jac_age++;
             /* third-order local error: step factor err^(-1/3) */
             double grow = err > 0.0 ? 0.8 * pow(err, -1.0 / 3.0) : 2.0;
-            /* a small growth is not worth a new factorization (as in Radau5): keep h */
-            if (grow < STEP_GROWTH_WORTH_IT) grow = fmin(grow, 1.0);
             h *= fmin(just_rejected ? 1.0 : 2.0, fmax(0.2, grow));
             just_rejected = 0;
             /* a last step clamped to the communication point must not shrink the next guess */
