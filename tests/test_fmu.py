@@ -138,3 +138,15 @@ def test_nan_input_is_an_fmi_error_with_a_message(fmu):
         plant.step([0.3, 0, 0, 1, 0, 0], 1e-3)
         with pytest.raises(PlantError, match="value for 'throttle' is not finite"):
             plant.step([float("nan"), 0, 0, 1, 0, 0], 1e-3)
+
+
+def test_integer_gear_inputs_are_read_and_written_as_integers_only(fmu):
+    from fmpy.fmi1 import FMICallException
+
+    with FmuPlant(fmu(), DRIVELINE_INPUTS, ["engine_speed"]) as plant:
+        plant.start(start_inputs={"gear_odd": 3, "gear_even": 4})
+        gear_odd = plant.variables["gear_odd"].valueReference
+        assert plant._fmu.getInteger([gear_odd]) == [3]
+        with pytest.raises(FMICallException):
+            plant._fmu.setReal([gear_odd], [1.0])
+        assert "'gear_odd' (value reference" in plant.messages[-1] and "is of type Integer" in plant.messages[-1]

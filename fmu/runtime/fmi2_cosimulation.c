@@ -286,6 +286,21 @@ fmi2Status fmi2Reset(fmi2Component c)
 
 static const char *const TYPE_NAME[] = {"Real", "Integer", "Boolean"};
 
+/* A value reference the model has, of the type the call is for. */
+static int reference_valid(Instance *m, const char *function, int type, fmi2ValueReference vr)
+{
+    if (vr >= (fmi2ValueReference)(MODEL_NY + MODEL_NP)) {
+        log_message(m, fmi2Error, "logStatusError", "%s: unknown value reference %u", function, vr);
+        return 0;
+    }
+    if (m->type_of[vr] != type) {
+        log_message(m, fmi2Error, "logStatusError", "%s: '%s' (value reference %u) is of type %s", function,
+                    variable_name(vr), vr, TYPE_NAME[m->type_of[vr]]);
+        return 0;
+    }
+    return 1;
+}
+
 /* One reader for the three value types: every value is held as a double. */
 static fmi2Status get_values(Instance *m, const char *function, int type, const fmi2ValueReference vr[], size_t nvr,
                              fmi2Real reals[], fmi2Integer integers[], fmi2Boolean booleans[])
@@ -293,15 +308,7 @@ static fmi2Status get_values(Instance *m, const char *function, int type, const 
     if (!check_instance(m, function, ANY_LIVE | IN(STATE_ERROR))) return fmi2Error;
     if (nvr > 0 && (!vr || !(reals || integers || booleans))) return reject(m, function, "null argument");
     for (size_t i = 0; i < nvr; ++i) {
-        if (vr[i] >= (fmi2ValueReference)(MODEL_NY + MODEL_NP)) {
-            log_message(m, fmi2Error, "logStatusError", "%s: unknown value reference %u", function, vr[i]);
-            return fmi2Error;
-        }
-        if (m->type_of[vr[i]] != type) {
-            log_message(m, fmi2Error, "logStatusError", "%s: '%s' (value reference %u) is a %s variable", function,
-                        variable_name(vr[i]), vr[i], TYPE_NAME[m->type_of[vr[i]]]);
-            return fmi2Error;
-        }
+        if (!reference_valid(m, function, type, vr[i])) return fmi2Error;
     }
     if (m->state == STATE_STEP || m->state == STATE_INITIALIZATION) {
         if (!refresh_outputs(m, function)) return fmi2Error;
@@ -326,15 +333,7 @@ static fmi2Status set_values(Instance *m, const char *function, int type, const 
     Solver *s = &m->solver;
     int parameters_changed = 0;
     for (size_t i = 0; i < nvr; ++i) {
-        if (vr[i] >= (fmi2ValueReference)(MODEL_NY + MODEL_NP)) {
-            log_message(m, fmi2Error, "logStatusError", "%s: unknown value reference %u", function, vr[i]);
-            return fmi2Error;
-        }
-        if (m->type_of[vr[i]] != type) {
-            log_message(m, fmi2Error, "logStatusError", "%s: '%s' (value reference %u) is a %s variable", function,
-                        variable_name(vr[i]), vr[i], TYPE_NAME[m->type_of[vr[i]]]);
-            return fmi2Error;
-        }
+        if (!reference_valid(m, function, type, vr[i])) return fmi2Error;
         int kind = m->kind_of[vr[i]];
         /* Integer and Boolean parameters may size arrays: they are fixed after initialization */
         int settable = kind == KIND_INPUT
