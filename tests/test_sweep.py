@@ -113,7 +113,7 @@ def test_calibration_improves_a_poor_upshift_and_meets_the_criteria(tmp_path, fm
     problem_text = problem_text.replace("max_generations = 6", "max_generations = 4").replace("population = 4",
                                                                                               "population = 3")
     (tmp_path / "tune.toml").write_text(problem_text)
-    report = calibrate(load_problem(tmp_path / "tune.toml"), workers=2)
+    report = calibrate(load_problem(tmp_path / "tune.toml"), tmp_path, workers=2)
     before, after = report["before"], report["after"]
     assert after["objective"] < before["objective"]
     poor_metrics = before["metrics"]

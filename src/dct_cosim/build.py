@@ -76,17 +76,18 @@ def _rumoca():
     return rumoca
 
 
-def _stamp(model: str, cc: str, modelica_dir: Path) -> str:
+def _stamp(model: str, cc: str | None, modelica_dir: Path) -> str:
+    """Two lines: a digest of the sources (model, target, runtime, rumoca) and one of the C
+    compiler, so that an FMU built from unchanged sources is usable where no compiler is."""
     digest = hashlib.sha256()
     digest.update(f"{model}\nrumoca {RUMOCA_VERSION}\n{' '.join(CFLAGS)}\n".encode())
-    version = subprocess.run([cc, "--version"], capture_output=True, text=True, check=False).stdout
-    digest.update(version.encode())
     for folder in (modelica_dir, TARGET_DIR, RUNTIME_DIR):
         for path in sorted(folder.rglob("*")):
             if path.is_file():
                 digest.update(str(path.relative_to(folder)).encode())
                 digest.update(path.read_bytes())
-    return digest.hexdigest()
+    version = subprocess.run([cc, "--version"], capture_output=True, text=True, check=False).stdout if cc else ""
+    return digest.hexdigest() + "\n" + hashlib.sha256(version.encode()).hexdigest()
 
 
 def _modelica_error(error: Exception, modelica_dir: Path) -> BuildError:
@@ -134,10 +135,17 @@ def build_fmu(model: str = DEFAULT_MODEL, out_dir: Path | str = BUILD_DIR, force
     fmu_path = out_dir / f"{identifier}.fmu"
     stamp_path = out_dir / f"{identifier}.stamp"
     model_source(model, modelica_dir)
-    cc = _compiler()
+    built = stamp_path.read_text() if fmu_path.is_file() and stamp_path.is_file() else None
+    try:
+        cc = _compiler()
+    except BuildError:
+        # no compiler here: an FMU built from these very sources is still good
+        if not force and built is not None and built.split("\n")[0] == _stamp(model, None, modelica_dir).split("\n")[0]:
+            return fmu_path
+        raise
     headers = _fmi_headers()
     stamp = _stamp(model, cc, modelica_dir)
-    if not force and fmu_path.is_file() and stamp_path.is_file() and stamp_path.read_text() == stamp:
+    if not force and built == stamp:
         return fmu_path
 
     out_dir.mkdir(parents=True, exist_ok=True)

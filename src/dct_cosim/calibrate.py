@@ -5,7 +5,7 @@ parallel through the sweep executor (local processes or Dask).
 A calibration file (TOML):
 
     base = "../upshift_1_2_short.toml"      # scenario whose calibration is tuned
-    output = "focus_tuned.toml"            # new calibration file, next to the base calibration
+    output = "focus_tuned.toml"            # name of the new calibration file, written into --out
     seed = 1
     max_generations = 6
     population = 5                         # members per tuned value
@@ -35,8 +35,8 @@ from typing import Any
 
 import numpy as np
 
-from dct_cosim.results import write_atomic
-from dct_cosim.scenario import ScenarioError, load_scenario, set_path, split_path
+from dct_cosim.results import finite_json, write_atomic
+from dct_cosim.scenario import ScenarioError, load_scenario, read_toml_file, set_path, split_path
 from dct_cosim.sweep import Executor, SweepError
 
 PENALTY = 100.0
@@ -46,7 +46,7 @@ PENALTY = 100.0
 class CalibrationProblem:
     path: Path
     base: Path
-    output: Path
+    output: str             # file name of the tuned calibration inside the output folder
     names: list[str]
     bounds: list[tuple[float, float]]
     weights: dict[str, float]
@@ -58,9 +58,7 @@ class CalibrationProblem:
 
 def load_problem(path: Path | str) -> CalibrationProblem:
     path = Path(path).resolve()
-    if not path.is_file():
-        raise SweepError(f"{path}: file not found")
-    data = tomllib.loads(path.read_text())
+    data = read_toml_file(path, SweepError)
     allowed = {"base", "output", "seed", "max_generations", "population", "parameters", "objective", "limits"}
     unknown = sorted(set(data) - allowed)
     if unknown:
@@ -69,14 +67,11 @@ def load_problem(path: Path | str) -> CalibrationProblem:
     if not isinstance(base, str) or not (path.parent / base).is_file():
         raise SweepError(f"{path}: key 'base': expected an existing scenario file, found {base!r}")
     base_path = (path.parent / base).resolve()
-    scenario = load_scenario(base_path)
+    load_scenario(base_path)  # the base must be a valid scenario before anything runs
     output = data.get("output")
-    if not isinstance(output, str) or not output.endswith(".toml"):
-        raise SweepError(f"{path}: key 'output': expected the name of the new calibration file (.toml), "
-                         f"found {output!r}")
-    output_path = (scenario.calibration_path.parent / output).resolve()
-    if output_path == scenario.calibration_path:
-        raise SweepError(f"{path}: key 'output': must not be the calibration being tuned ({output_path})")
+    if not isinstance(output, str) or not output.endswith(".toml") or Path(output).name != output:
+        raise SweepError(f"{path}: key 'output': expected a file name for the new calibration (.toml, no folder: "
+                         f"it is written into --out), found {output!r}")
     parameters = data.get("parameters") or {}
     if not parameters:
         raise SweepError(f"{path}: key 'parameters': expected calibration values to tune")
@@ -103,7 +98,7 @@ def load_problem(path: Path | str) -> CalibrationProblem:
         if limit not in ("min_torque_phase_output_ratio", "min_engine_speed_rpm", "max_shift_duration_s",
                          "min_shift_duration_s"):
             raise SweepError(f"{path}: key 'limits.{limit}': unknown limit")
-    return CalibrationProblem(path, base_path, output_path, names, bounds, {k: float(v) for k, v in weights.items()},
+    return CalibrationProblem(path, base_path, output, names, bounds, {k: float(v) for k, v in weights.items()},
                               {k: float(v) for k, v in limits.items()}, int(data.get("seed", 0)),
                               int(data.get("max_generations", 6)), int(data.get("population", 5)))
 
@@ -153,10 +148,30 @@ def dump_toml(data: dict, prefix: str = "") -> str:
     return text
 
 
-def calibrate(problem: CalibrationProblem, workers: int | None = None, scheduler: Any = None) -> dict:
-    """Optimise; write the new calibration and a report; return the report."""
+class CalibrationFailed(SweepError):
+    """No evaluation of the calibration problem gave a usable run."""
+
+
+def output_paths(problem: CalibrationProblem, out_dir: Path | str, force: bool = False) -> tuple[Path, Path]:
+    """The tuned calibration and its report inside out_dir; never an input, never an earlier
+    result unless forced."""
+    scenario = load_scenario(problem.base)
+    target = (Path(out_dir) / problem.output).resolve()
+    report = target.with_suffix(".report.json")
+    inputs = {problem.path, problem.base, scenario.calibration_path, scenario.vehicle.path}
+    if target in inputs or report in inputs:
+        raise SweepError(f"--out {out_dir}: {target} is an input of the calibration problem; choose another folder")
+    if not force and (target.exists() or report.exists()):
+        raise SweepError(f"{target} exists (an earlier calibration): use another --out, or --force to replace it")
+    return target, report
+
+
+def calibrate(problem: CalibrationProblem, out_dir: Path | str, workers: int | None = None, scheduler: Any = None,
+              force: bool = False) -> dict:
+    """Optimise; write the new calibration and a report into out_dir; return the report."""
     from scipy.optimize import differential_evolution
 
+    target, report_path = output_paths(problem, out_dir, force)
     scenario = load_scenario(problem.base)
     calibration = tomllib.loads(scenario.calibration_path.read_text())
     start = []
@@ -182,21 +197,24 @@ def calibrate(problem: CalibrationProblem, workers: int | None = None, scheduler
                                         maxiter=problem.max_generations, popsize=problem.population,
                                         polish=False, updating="deferred", workers=evaluate_many, tol=1e-6)
         best = min(history, key=lambda h: h["objective"])
+        if best["objective"] >= PENALTY * 10:
+            raise CalibrationFailed(f"{problem.path}: none of {len(history)} runs gave a usable shift "
+                                    f"(first error: {before_row.get('error') or 'shift not completed'}); "
+                                    "nothing written")
         after_row = executor.map(str(problem.base), [_overrides(problem, np.array(best["x"]))])[0]
 
     for name, v in zip(problem.names, best["x"], strict=True):
         set_path(calibration, name, float(v), scenario.calibration_path)
     header = (f"# Generated by `dct-cosim calibrate {problem.path.name}` from {scenario.calibration_path.name}\n"
               f"# objective {objective(problem, before_row):.4f} -> {objective(problem, after_row):.4f}\n")
-    write_atomic(problem.output, (header + dump_toml(calibration)).encode())
+    write_atomic(target, (header + dump_toml(calibration)).encode())
     report = {
-        "calibration_written": str(problem.output),
+        "calibration_written": str(target),
         "parameters": problem.names,
         "before": {"values": start, "objective": objective(problem, before_row), "metrics": before_row},
         "after": {"values": best["x"], "objective": objective(problem, after_row), "metrics": after_row},
         "evaluations": len(history) + 2,
         "generations": int(result.nit),
     }
-    write_atomic(problem.output.with_suffix(".report.json"),
-                 (json.dumps(report, indent=2, default=float) + "\n").encode())
+    write_atomic(report_path, (json.dumps(finite_json(report), indent=2, default=float) + "\n").encode())
     return report

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
 
 from dct_cosim.build import DEFAULT_MODEL, BuildError, build_fmu
+from dct_cosim.master import Interrupted
 from dct_cosim.plant import PlantError
 from dct_cosim.scenario import DEFAULT_SCENARIO, ScenarioError
 
@@ -45,12 +47,12 @@ def _s(value: float | None) -> str:
 def _run(args: argparse.Namespace) -> int:
     from dct_cosim.master import run
     from dct_cosim.metrics import compute_metrics
-    from dct_cosim.results import write_results
+    from dct_cosim.results import check_output_folder, write_results
     from dct_cosim.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
     default_name = scenario.name + ("" if args.plant == "fmu" else "_reference")
-    out = Path(args.out) if args.out else Path("results") / default_name
+    out = check_output_folder(Path(args.out) if args.out else Path("results") / default_name)
     plant = None
     if args.plant == "reference":
         from dct_cosim.reference import ReferencePlant
@@ -62,22 +64,23 @@ def _run(args: argparse.Namespace) -> int:
     print(_summary(metrics))
     print(f"  results in {out}")
     if result.status != "ok":
-        print(f"dct-cosim: run failed: {result.error} (results up to t = {result.time[-1]:.3f} s kept)",
+        print(f"dct-cosim: run {result.status}: {result.error} (results up to t = {result.time[-1]:.3f} s kept)",
               file=sys.stderr)
+        if result.status == "interrupted":
+            return 143 if "SIGTERM" in (result.error or "") else 130
         return 1
     return 0
 
 
 def _compare(args: argparse.Namespace) -> int:
     import json
-    import tomllib
 
-    from dct_cosim.compare import compare, load_trace, write_comparison
+    from dct_cosim.compare import compare, load_bands, load_trace, write_comparison
 
     first = load_trace(args.first)
     second = load_trace(args.second, args.map)
-    bands = tomllib.loads(Path(args.tolerance).read_text()) if args.tolerance else None
     signals = args.signals.split(",") if args.signals else None
+    bands = load_bands(args.tolerance, signals) if args.tolerance else None
     report = compare(first, second, signals, bands)
     if args.out:
         write_comparison(first, second, report, args.out)
@@ -99,10 +102,15 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _calibrate(args: argparse.Namespace) -> int:
-    from dct_cosim.calibrate import calibrate, load_problem
+    from dct_cosim.calibrate import CalibrationFailed, calibrate, load_problem
 
     problem = load_problem(args.problem)
-    report = calibrate(problem, workers=args.workers, scheduler=args.scheduler)
+    out = Path(args.out) if args.out else Path("results") / f"calibrate_{problem.path.stem}"
+    try:
+        report = calibrate(problem, out, workers=args.workers, scheduler=args.scheduler, force=args.force)
+    except CalibrationFailed as failure:
+        print(f"dct-cosim: calibration failed: {failure}", file=sys.stderr)
+        return 1
     before, after = report["before"], report["after"]
     print(f"calibration {problem.path.name}: objective {before['objective']:.4f} -> {after['objective']:.4f} "
           f"in {report['evaluations']} runs")
@@ -141,21 +149,47 @@ def main(argv: list[str] | None = None) -> int:
     sweep = commands.add_parser("sweep", help="run a sweep of calibration/vehicle parameters")
     sweep.add_argument("sweep", help="sweep TOML file")
     sweep.add_argument("--out", help="result folder (default: results/sweep_<name>)")
-    sweep.add_argument("--workers", type=int, default=None, help="local worker processes (default 1)")
+    sweep.add_argument("--workers", type=_workers, default=None, help="local worker processes (default 1)")
     sweep.add_argument("--scheduler", help="address of a Dask scheduler (tcp://host:8786) instead of local workers")
     sweep.add_argument("--resume", action="store_true", help="continue a sweep whose table exists")
     sweep.set_defaults(handler=_sweep)
     calibrate = commands.add_parser("calibrate", help="optimise calibration values for a weighted objective")
     calibrate.add_argument("problem", help="calibration problem TOML file")
-    calibrate.add_argument("--workers", type=int, default=None, help="local worker processes (default 1)")
+    calibrate.add_argument("--workers", type=_workers, default=None, help="local worker processes (default 1)")
     calibrate.add_argument("--scheduler", help="address of a Dask scheduler instead of local workers")
+    calibrate.add_argument("--out", help="folder for the tuned calibration and its report "
+                           "(default: results/calibrate_<problem name>)")
+    calibrate.add_argument("--force", action="store_true", help="replace a tuned calibration already in --out")
     calibrate.set_defaults(handler=_calibrate)
     args = parser.parse_args(argv)
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         return args.handler(args)
+    except KeyboardInterrupt:
+        print("dct-cosim: interrupted (Ctrl-C)", file=sys.stderr)
+        return 130
+    except Interrupted as stop:
+        print(f"dct-cosim: interrupted ({stop})", file=sys.stderr)
+        return 143
     except (BuildError, ScenarioError, PlantError, ValueError, OSError) as error:  # SweepError is a ValueError
         print(f"dct-cosim: {error}", file=sys.stderr)
         return 2
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _terminate(signum, frame) -> None:
+    raise Interrupted("SIGTERM")
+
+
+def _workers(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a number of worker processes >= 1, found {text!r}")
+    return value
 
 
 if __name__ == "__main__":

@@ -17,13 +17,13 @@ first side's signal; a signal passes when both normalised errors are within its 
 from __future__ import annotations
 
 import json
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from dct_cosim.results import figure_png, write_atomic
+from dct_cosim.scenario import read_toml_file
 
 DEFAULT_SIGNALS = ["engine_speed", "clutch_input_speed", "output_shaft_speed", "wheel_speed", "vehicle_speed"]
 DEFAULT_BAND = {"rms": 0.02, "max": 0.05}  # fractions of the signal's range
@@ -50,37 +50,109 @@ def load_trace(path: Path | str, mapping: Path | str | None = None) -> Trace:
     if not path.is_file():
         raise CompareError(f"{path}: not found (expected a result folder, a .npz or a .csv file)")
     if path.suffix == ".npz":
-        data = np.load(path)
-        names = [str(n) for n in data["names"]]
-        return Trace(str(path.parent), data["time"], {n: data[n] for n in names})
-    header = path.read_text().splitlines()[0].split(",")
-    columns = [h.split(" [")[0].strip() for h in header]
-    values = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
-    table = {name: values[:, i] for i, name in enumerate(columns)}
+        try:
+            data = np.load(path)
+            names = [str(n) for n in data["names"]]
+            return Trace(str(path.parent), data["time"], {n: data[n] for n in names})
+        except (OSError, KeyError, ValueError) as error:
+            raise CompareError(f"{path}: not a dct-cosim time series ({error})") from error
+    table = _read_csv(path)
+    columns = list(table)
     if mapping is None:
         if "time" not in table:
             raise CompareError(f"{path}: no 'time' column; give a mapping file for a foreign log")
-        return Trace(str(path), table.pop("time"), table)
-    spec = tomllib.loads(Path(mapping).read_text())
+        return _checked_trace(path, table.pop("time"), table)
+    spec = read_toml_file(Path(mapping), CompareError)
     time_column = spec.get("time", "time")
+    if not isinstance(time_column, str):
+        raise CompareError(f"{mapping}: key 'time': expected a column name, found {time_column!r}")
     if time_column not in table:
         raise CompareError(f"{mapping}: key 'time': column {time_column!r} not in {path} (has {columns})")
     signals = {}
-    for signal, entry in spec.get("columns", {}).items():
+    entries = spec.get("columns", {})
+    if not isinstance(entries, dict) or not entries:
+        raise CompareError(f"{mapping}: key 'columns': expected a table of model signal = column entries")
+    for signal, entry in entries.items():
         entry = {"column": entry} if isinstance(entry, str) else entry
+        if not isinstance(entry, dict) or not set(entry) <= {"column", "scale", "offset"} or not all(
+                isinstance(entry.get(k, 1.0), (int, float)) for k in ("scale", "offset")):
+            raise CompareError(f"{mapping}: key 'columns.{signal}': expected a column name or "
+                               f"{{ column, scale, offset }}, found {entry!r}")
         column = entry.get("column")
         if column not in table:
-            raise CompareError(f"{mapping}: key 'columns.{signal}': column {column!r} not in {path}")
+            raise CompareError(f"{mapping}: key 'columns.{signal}': column {column!r} not in {path} (has {columns})")
         signals[signal] = table[column] * float(entry.get("scale", 1.0)) + float(entry.get("offset", 0.0))
-    return Trace(str(path), table[time_column] * float(spec.get("time_scale", 1.0)), signals)
+    scale = spec.get("time_scale", 1.0)
+    if not isinstance(scale, (int, float)) or not scale > 0:
+        raise CompareError(f"{mapping}: key 'time_scale': expected a positive number, found {scale!r}")
+    return _checked_trace(path, table[time_column] * float(scale), signals)
+
+
+def _read_csv(path: Path) -> dict[str, np.ndarray]:
+    """Columns of a CSV log by header name (units in brackets dropped); every cell a number."""
+    try:
+        lines = path.read_text(encoding="utf-8-sig").splitlines()
+    except UnicodeDecodeError as error:
+        raise CompareError(f"{path}: not UTF-8 text") from error
+    if len(lines) < 3:
+        raise CompareError(f"{path}: expected a header line and at least two rows of numbers")
+    columns = [h.split(" [")[0].strip() for h in lines[0].split(",")]
+    rows = []
+    for number, line in enumerate(lines[1:], start=2):
+        if not line.strip():
+            continue
+        cells = line.split(",")
+        if len(cells) != len(columns):
+            raise CompareError(f"{path}: line {number}: {len(cells)} values for {len(columns)} columns")
+        try:
+            rows.append([float(cell) for cell in cells])
+        except ValueError as error:
+            raise CompareError(f"{path}: line {number}: not a number ({error})") from error
+    values = np.array(rows, ndmin=2)
+    return {name: values[:, i] for i, name in enumerate(columns)}
+
+
+def _checked_trace(path: Path, time: np.ndarray, signals: dict[str, np.ndarray]) -> Trace:
+    if not np.all(np.isfinite(time)) or np.any(np.diff(time) <= 0):
+        raise CompareError(f"{path}: the time column must be finite and strictly increasing")
+    for name, values in signals.items():
+        if not np.all(np.isfinite(values)):
+            raise CompareError(f"{path}: signal {name!r} has values that are not finite")
+    return Trace(str(path), time, signals)
+
+
+def load_bands(path: Path | str, signals: list[str] | None = None) -> dict[str, dict[str, float]]:
+    """Tolerance bands from TOML: [signal] rms = ..., max = ... (fractions of the range)."""
+    path = Path(path)
+    data = read_toml_file(path, CompareError)
+    known = set(signals) if signals else set(DEFAULT_SIGNALS)
+    bands = {}
+    for name, band in data.items():
+        if not isinstance(band, dict):
+            raise CompareError(f"{path}: key '{name}': expected a table {{ rms = ..., max = ... }}, found {band!r}")
+        if name not in known:
+            raise CompareError(f"{path}: key '{name}': not a compared signal (expected one of {sorted(known)})")
+        for key, value in band.items():
+            if key not in DEFAULT_BAND:
+                raise CompareError(f"{path}: key '{name}.{key}': unknown band (expected rms or max)")
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0:
+                raise CompareError(f"{path}: key '{name}.{key}': expected a fraction >= 0, found {value!r}")
+        bands[name] = {k: float(v) for k, v in band.items()}
+    return bands
 
 
 def compare(first: Trace, second: Trace, signals: list[str] | None = None,
             bands: dict[str, dict[str, float]] | None = None) -> dict:
     """Per-signal errors of `second` against `first` and a pass/fail verdict."""
     signals = signals or [s for s in DEFAULT_SIGNALS if s in first.signals and s in second.signals]
+    if not signals:
+        raise CompareError(f"{first.label} and {second.label} have no signal in common to compare "
+                           f"(looked for {', '.join(DEFAULT_SIGNALS)}; name them with --signals or map them)")
     bands = bands or {}
     start, stop = max(first.time[0], second.time[0]), min(first.time[-1], second.time[-1])
+    if not stop > start:
+        raise CompareError(f"{first.label} ({first.time[0]:g}..{first.time[-1]:g} s) and {second.label} "
+                           f"({second.time[0]:g}..{second.time[-1]:g} s) do not overlap in time")
     window = (first.time >= start - 1e-12) & (first.time <= stop + 1e-12)
     time = first.time[window]
     report = {"first": first.label, "second": second.label, "window_s": [float(start), float(stop)], "signals": {}}

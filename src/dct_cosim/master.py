@@ -34,6 +34,10 @@ OUTPUTS = [
 ]
 
 
+class Interrupted(Exception):
+    """A run stopped from outside (the CLI raises it on SIGTERM); the message names the signal."""
+
+
 class Signals:
     """The plant outputs of the last step, by name (what the TCU measures)."""
 
@@ -151,6 +155,11 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
             bar.update(done, t + dt)
     except PlantError as failure:
         status, error = "failed", str(failure)
+    except (KeyboardInterrupt, Interrupted) as stop:
+        # Ctrl-C or SIGTERM: keep what was computed, say so
+        status = "interrupted"
+        error = f"interrupted by {'SIGINT (Ctrl-C)' if isinstance(stop, KeyboardInterrupt) else stop} " \
+                f"at t={done * dt:.3f} s"
     finally:
         bar.close()
         wall = clock.perf_counter() - wall

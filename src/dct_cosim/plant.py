@@ -8,6 +8,7 @@ runs through fmi2Reset.
 from __future__ import annotations
 
 import ctypes
+import itertools
 import shutil
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -33,6 +34,22 @@ class PlantError(RuntimeError):
     """An FMI call failed; the message carries what the FMU logged."""
 
 
+# fmpy's logger proxy (it formats the FMU's printf arguments) keeps one Python logger per
+# process, so every plant installs the same one and it files each message under the instance
+# that logged it: the instance names are unique.
+_MESSAGES: dict[str, list[str]] = {}
+_INSTANCES = itertools.count()
+
+
+def _file_message(env, instance, status, category, message) -> None:
+    label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+    name = instance.decode(errors="replace") if instance else ""
+    _MESSAGES.setdefault(name, []).append(f"[{label}] {message.decode(errors='replace')}")
+
+
+_LOGGER = fmi2CallbackLoggerTYPE(_file_message)
+
+
 class FmuPlant:
     """A co-simulation plant over an FMI 2.0 Co-Simulation FMU."""
 
@@ -44,7 +61,8 @@ class FmuPlant:
         self.inputs = list(inputs)
         self.outputs = list(outputs)
         self.tolerance = tolerance
-        self.messages: list[str] = []
+        self.instance_name = f"{instance_name}-{next(_INSTANCES)}"
+        self.messages: list[str] = _MESSAGES.setdefault(self.instance_name, [])
         for name in (*self.inputs, *self.outputs):
             if name not in self.variables:
                 raise PlantError(f"{self.fmu_path.name}: no variable named {name!r}")
@@ -69,8 +87,9 @@ class FmuPlant:
         self._callbacks = self._make_callbacks()
         self._fmu = FMU2Slave(guid=self.model_description.guid, unzipDirectory=self._unzip_dir,
                               modelIdentifier=self.model_description.coSimulation.modelIdentifier,
-                              instanceName=instance_name)
+                              instanceName=self.instance_name)
         self._fmu.instantiate(callbacks=self._callbacks, loggingOn=False)
+        self._fresh = True  # nothing called since fmi2Instantiate: no reset needed
         # the raw C functions for the per-step calls: fmpy's Python wrapper costs more than
         # the FMU's own work at a 1 ms step; their status is checked here instead
         functions = self._fmu._functions
@@ -85,14 +104,10 @@ class FmuPlant:
         return [self.variables[name].valueReference for name in names]
 
     def _make_callbacks(self) -> fmi2CallbackFunctions:
-        def logger(env, instance, status, category, message):
-            label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
-            self.messages.append(f"[{label}] {message.decode(errors='replace')}")
-
         from fmpy.fmi1 import calloc, free  # the allocators fmpy itself hands to FMUs
 
         callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        callbacks.logger = _LOGGER
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         try:
@@ -101,7 +116,6 @@ class FmuPlant:
             addLoggerProxy(ctypes.byref(callbacks))
         except Exception:  # pragma: no cover - the proxy only formats printf arguments
             pass
-        self._logger = logger  # keep the Python callable alive
         return callbacks
 
     def _error(self, what: str, error: Exception) -> PlantError:
@@ -124,8 +138,11 @@ class FmuPlant:
         self.messages.clear()
         self.time = start_time
         try:
-            if self._initialized:
+            # after any call since fmi2Instantiate (a start that failed half way too), back to
+            # the instantiated state first
+            if not self._fresh:
                 self._fmu.reset()
+            self._fresh = False
             self._fmu.setupExperiment(tolerance=self.tolerance, startTime=start_time)
             self._fmu.enterInitializationMode()
             values = {**parameters, **dict(start_inputs or {}), **dict(start_states or {})}
@@ -179,6 +196,7 @@ class FmuPlant:
                 pass
             self._fmu.freeInstance()
             self._fmu = None
+            _MESSAGES.pop(self.instance_name, None)
             shutil.rmtree(self._unzip_dir, ignore_errors=True)
 
     def __enter__(self) -> FmuPlant:

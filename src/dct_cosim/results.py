@@ -10,7 +10,9 @@ import io
 import json
 import math
 import os
+import shutil
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -41,9 +43,65 @@ def _csv(header: list[str], columns: np.ndarray) -> bytes:
     return text.getvalue().encode()
 
 
-def write_results(result: RunResult, out_dir: Path | str, metrics: dict, plots: bool = True) -> list[Path]:
-    """Write all result files of a run into out_dir; returns their paths."""
+def check_output_folder(out_dir: Path | str) -> Path:
+    """Fail before any work when a result folder cannot be written there."""
     out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise OSError(f"--out {out}: exists and is not a folder")
+    parent = out.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OSError(f"--out {out}: cannot create it ({parent} is not writable)")
+    return out
+
+
+@contextmanager
+def atomic_folder(out_dir: Path | str):
+    """Write a folder as a whole: files go into a hidden sibling that replaces `out_dir` at the
+    end, so a reader sees the old folder or the new one, never a mix. Leftovers of a killed
+    writer are removed on the next write."""
+    out = Path(out_dir)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    for stale in out.parent.glob(f".{out.name}.tmp-*"):
+        shutil.rmtree(stale, ignore_errors=True)
+    work = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    try:
+        yield work
+        os.chmod(work, 0o755)
+        if out.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+            os.replace(out, old / out.name)
+            os.replace(work, out)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(work, out)
+    except BaseException:
+        shutil.rmtree(work, ignore_errors=True)
+        raise
+
+
+def finite_json(value):
+    """Metrics for JSON: a number that is not finite (not computed, or a run that never started)
+    becomes null."""
+    if isinstance(value, dict):
+        return {k: finite_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [finite_json(v) for v in value]
+    if isinstance(value, (float, np.floating)) and not math.isfinite(value):
+        return None
+    return value
+
+
+def write_results(result: RunResult, out_dir: Path | str, metrics: dict, plots: bool = True) -> list[Path]:
+    """Write all result files of a run as one folder (see atomic_folder); returns their paths."""
+    out = Path(out_dir)
+    with atomic_folder(out) as work:
+        names = _write_files(result, work, metrics, plots)
+    return [out / name for name in names]
+
+
+def _write_files(result: RunResult, out: Path, metrics: dict, plots: bool) -> list[str]:
     written = []
     names = OUTPUTS + INPUTS
     table = np.column_stack([result.time, result.outputs, result.inputs])
@@ -66,14 +124,15 @@ def write_results(result: RunResult, out_dir: Path | str, metrics: dict, plots: 
     written.append(path)
 
     path = out / "metrics.json"
-    write_atomic(path, (json.dumps(metrics, indent=2, allow_nan=False, default=_json_default) + "\n").encode())
+    write_atomic(path, (json.dumps(finite_json(metrics), indent=2, allow_nan=False, default=_json_default)
+                        + "\n").encode())
     written.append(path)
 
     if plots and len(result.time) > 1:
         path = out / "overview.png"
         write_atomic(path, plot_overview(result))
         written.append(path)
-    return written
+    return [path.name for path in written]
 
 
 def figure_png(figure, dpi: int = 100) -> bytes:

@@ -100,8 +100,9 @@ class _Table:
         relative = self.get(name, "string", expected="a path to a TOML file")
         target = (self.path.parent / relative).resolve()
         if not target.is_file():
+            why = "is a folder" if target.is_dir() else "does not exist"
             raise ScenarioError(f"{self.path}: key '{self.key(name)}': expected an existing file, "
-                                f"found '{relative}' ({target} does not exist)")
+                                f"found '{relative}' ({target} {why})")
         return target
 
     def finish(self) -> None:
@@ -111,14 +112,29 @@ class _Table:
                                 f"(expected one of: {', '.join(sorted(self.used))})")
 
 
-def _read_toml(path: Path, overrides: dict[str, Any] | None = None) -> dict:
+def read_toml_file(path: Path, error: type[ValueError] | None = None) -> dict:
+    """A TOML document, or one error naming the file: missing, a folder, not UTF-8 text (a
+    byte-order mark is accepted, as editors on Windows write one), not TOML."""
+    error = error or ScenarioError
+    if path.is_dir():
+        raise error(f"{path}: is a folder, expected a TOML file")
     if not path.is_file():
-        raise ScenarioError(f"{path}: file not found")
+        raise error(f"{path}: file not found")
+    raw = path.read_bytes()
     try:
-        with path.open("rb") as handle:
-            data = tomllib.load(handle)
-    except tomllib.TOMLDecodeError as error:
-        raise ScenarioError(f"{path}: not valid TOML: {error}") from error
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError as bad:
+        line = raw[:bad.start].count(b"\n") + 1
+        raise error(f"{path}: line {line}: not UTF-8 text (byte 0x{raw[bad.start]:02x}); save the file as UTF-8") \
+            from bad
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as bad:
+        raise error(f"{path}: not valid TOML: {bad}") from bad
+
+
+def _read_toml(path: Path, overrides: dict[str, Any] | None = None) -> dict:
+    data = read_toml_file(path)
     for key, value in (overrides or {}).items():
         set_path(data, key, value, path)
     return data
@@ -243,6 +259,20 @@ def _curve(table: _Table, name: str) -> Table1D:
     return Table1D(times, values, name=name)
 
 
+def _check_hysteresis(schedule: _Table, calibration: Calibration) -> None:
+    """The downshift from gear g+1 must come at a lower speed than the upshift from g into it,
+    at every throttle: otherwise the schedule hunts between the two."""
+    for gear, up in calibration.upshift_kmh.items():
+        down = calibration.downshift_kmh.get(gear + 1)
+        if down is None:
+            continue
+        for throttle, up_speed, down_speed in zip(calibration.schedule_throttle, up.y, down.y, strict=True):
+            if not down_speed < up_speed:
+                raise schedule.error(f"downshift_kmh.{gear + 1}", f"speeds below upshift_kmh.{gear} (the "
+                                     f"{gear}-{gear + 1} upshift at {up_speed} km/h, throttle {throttle}: "
+                                     "a schedule without hysteresis hunts)", down_speed)
+
+
 def load_calibration(path: Path | str, vehicle: Vehicle, overrides: dict[str, Any] | None = None) -> Calibration:
     """Read a calibration file (PID gains, tables, schedule) for a vehicle."""
     path = Path(path).resolve()
@@ -257,7 +287,8 @@ def load_calibration(path: Path | str, vehicle: Vehicle, overrides: dict[str, An
 
     def gains(table: _Table, name: str) -> dict:
         sub = table.get(name, "table")
-        result = {k: sub.get(k, "number") for k in ("kp", "ki", "kd")}
+        result = {k: sub.get(k, "number", check=lambda v: v >= 0, expected="number >= 0 (a gain)")
+                  for k in ("kp", "ki", "kd")}
         result["derivative_filter_s"] = sub.get("derivative_filter_s", "number", default=0.01, check=_positive)
         sub.finish()
         return result
@@ -308,6 +339,7 @@ def load_calibration(path: Path | str, vehicle: Vehicle, overrides: dict[str, An
         downshift_kmh=_gear_table(schedule, "downshift_kmh", throttle),
         min_gear_time_s=schedule.get("min_gear_time_s", "number", check=_in(0.0, 10.0)),
     )
+    _check_hysteresis(schedule, calibration)
     for table in (clutch, launch, creep, sync, up, down, schedule, root):
         table.finish()
     return calibration
@@ -372,7 +404,8 @@ def load_scenario(path: Path | str = DEFAULT_SCENARIO, overrides: dict[str, Any]
     vehicle_path = root.file("vehicle")
     calibration_path = root.file("calibration")
     duration = root.get("duration_s", "number", check=_in(1e-3, 3600.0), expected="a duration in s (0, 3600]")
-    step = root.get("step_s", "number", default=1e-3, check=_in(1e-5, 0.1), expected="a step in s [1e-5, 0.1]")
+    step = root.get("step_s", "number", default=1e-3, check=lambda v: 1e-5 <= v <= min(0.1, duration),
+                    expected=f"a step in s [1e-5, {min(0.1, duration)}] (at most the duration)")
     mode = root.get("mode", "string", default="drive", check=lambda v: v in ("drive", "creep"),
                     expected="'drive' or 'creep'")
     schedule = root.get("schedule", "boolean", default=True)
@@ -412,7 +445,8 @@ def load_scenario(path: Path | str = DEFAULT_SCENARIO, overrides: dict[str, Any]
             raise root.error("shift", "an array of tables [[shift]]", entries)
         for index, entry in enumerate(entries):
             item = _Table(entry, path, f"shift[{index}].")
-            time_s = item.get("time_s", "number", check=_in(0.0, duration), expected=f"a time in 0..{duration} s")
+            time_s = item.get("time_s", "number", check=lambda v: 0.0 <= v < duration,
+                              expected=f"a time in [0, {duration}) s (a shift at the end never happens)")
             to_gear = item.get("to_gear", "integer", check=lambda v: 1 <= v <= 6, expected="a gear 1..6")
             item.finish()
             previous_gear = shifts[-1][1] if shifts else None

@@ -18,13 +18,14 @@ list items as `calibration.upshift.on_coming_torque_ratio[1][0]`).
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import itertools
+import json
 import math
 import os
 import sys
 import time as clock
-import tomllib
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from dct_cosim.results import figure_png, write_atomic
-from dct_cosim.scenario import ScenarioError, load_scenario
+from dct_cosim.scenario import ScenarioError, load_scenario, read_toml_file
 
 METRICS = ["completed", "shift_duration_s", "torque_phase_s", "inertia_phase_s", "peak_jerk_mps3", "vdv",
            "clutch_energy_J", "clutch1_energy_J", "clutch2_energy_J", "engine_flare_rpm", "min_engine_speed_rpm",
@@ -106,12 +107,7 @@ def _design(path: Path, data: dict) -> tuple[list[str], list[dict[str, float]]]:
 def load_sweep(path: Path | str) -> Sweep:
     """Read a sweep file and check every run's scenario before any run starts."""
     path = Path(path).resolve()
-    if not path.is_file():
-        raise SweepError(f"{path}: file not found")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as error:
-        raise SweepError(f"{path}: not valid TOML: {error}") from error
+    data = read_toml_file(path, SweepError)
     unknown = sorted(set(data) - {"base", "design", "parameters", "runs", "seed"})
     if unknown:
         raise SweepError(f"{path}: unknown key '{unknown[0]}' (expected base, design, parameters, runs, seed)")
@@ -145,6 +141,34 @@ def _worker_plant():
     return _PLANT
 
 
+def close_worker_plant() -> None:
+    """Free this process's FMU instance and remove its extracted copy."""
+    global _PLANT
+    if _PLANT is not None:
+        _PLANT.close()
+        _PLANT = None
+
+
+def _worker_start() -> None:
+    """In each local worker: die with the parent (Linux), and clean up on the way out."""
+    import ctypes
+    import multiprocessing.util
+    import signal
+
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):  # pragma: no cover - not Linux
+        pass
+
+    def terminate(signum, frame):
+        close_worker_plant()
+        os._exit(128 + signum)
+
+    signal.signal(signal.SIGTERM, terminate)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    multiprocessing.util.Finalize(None, close_worker_plant, exitpriority=10)
+
+
 def flatten_metrics(metrics: dict) -> dict[str, float]:
     """The sweep's metric columns from a run's metrics.json content."""
     shift = metrics["shifts"][0] if metrics["shifts"] else {}
@@ -174,6 +198,36 @@ def evaluate(base: str, values: dict[str, float]) -> dict[str, Any]:
 
 # -- executors ---------------------------------------------------------------------------------------
 
+SCHEDULER_TIMEOUT_S = 10.0
+
+
+def connect(address: str):
+    """A Dask client for a scheduler address, or one SweepError within the timeout: nothing
+    listening, not a Dask scheduler (a web server, a banner), or an address that is not one."""
+    import concurrent.futures
+
+    from dask.distributed import Client
+
+    def attempt():
+        return Client(address, timeout=SCHEDULER_TIMEOUT_S, set_as_default=False)
+
+    # the handshake with a peer that never answers like a scheduler can outlive the client's own
+    # timeout: bound the whole attempt
+    pool = concurrent.futures.ThreadPoolExecutor(1)
+    future = pool.submit(attempt)
+    try:
+        return future.result(timeout=SCHEDULER_TIMEOUT_S + 5.0)
+    except concurrent.futures.TimeoutError as error:
+        raise SweepError(f"--scheduler {address}: no Dask scheduler answered within "
+                         f"{SCHEDULER_TIMEOUT_S + 5.0:.0f} s (is it the scheduler's port, not the dashboard's?)") \
+            from error
+    except Exception as error:  # OSError, TimeoutError, ValueError, MemoryError from a foreign peer
+        raise SweepError(f"--scheduler {address}: not a reachable Dask scheduler ({type(error).__name__}: "
+                         f"{str(error)[:200]})") from error
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
+
+
 class Executor:
     """Runs `evaluate` calls on a local process pool or a Dask cluster; yields (key, row) as they finish."""
 
@@ -185,14 +239,13 @@ class Executor:
 
     def __enter__(self) -> Executor:
         if self.scheduler is not None:
-            from dask.distributed import Client
-
-            self._client = self.scheduler if hasattr(self.scheduler, "submit") else Client(self.scheduler)
+            self._client = self.scheduler if hasattr(self.scheduler, "submit") else connect(self.scheduler)
         elif self.workers > 1:
             import multiprocessing
             from concurrent.futures import ProcessPoolExecutor
 
-            self._pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("fork"))
+            self._pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("fork"),
+                                             initializer=_worker_start)
         return self
 
     def __exit__(self, *exc) -> None:
@@ -200,6 +253,8 @@ class Executor:
             self._pool.shutdown(cancel_futures=True)
         if self._client is not None and self._client is not self.scheduler:
             self._client.close()
+        if self._pool is None and self._client is None:
+            close_worker_plant()  # the runs ran in this process
 
     def imap_unordered(self, base: str, jobs: Iterable[tuple[Any, dict]]) -> Iterable[tuple[Any, dict]]:
         jobs = list(jobs)
@@ -243,20 +298,57 @@ def read_table(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(handle))
 
 
-def _prepare_table(path: Path, columns: list[str], resume: bool) -> set[int]:
-    """Create the table, or on resume drop a half-written last line and return the runs done."""
-    if path.exists():
+def design_identity(sweep: Sweep) -> str:
+    """A hash of the sweep file, its base scenario and every run's values."""
+    digest = hashlib.sha256()
+    digest.update(sweep.path.read_bytes())
+    digest.update(sweep.base.read_bytes())
+    digest.update(json.dumps([sweep.names, sweep.runs], sort_keys=True).encode())
+    return digest.hexdigest()
+
+
+def _kept_rows(sweep: Sweep, path: Path, columns: list[str]) -> list[dict[str, str]]:
+    """The rows of a table that are finished runs of this design, each once; other lines
+    (half-written, foreign, duplicated or failed runs) are dropped, so their runs are redone."""
+    text = path.read_text()
+    if text and not text.endswith("\n"):  # a sweep killed in the middle of a line
+        text = text[: text.rfind("\n") + 1]
+    lines = text.splitlines()
+    if not lines:
+        return []
+    if next(csv.reader([lines[0]])) != columns:
+        raise SweepError(f"{path}: its columns are not this sweep's ({lines[0]!r})")
+    kept: dict[int, dict[str, str]] = {}
+    for row in csv.DictReader(io.StringIO("\n".join(lines) + "\n")):
+        index = row.get("run") or ""
+        if (None in row or any(row.get(c) is None for c in columns) or not index.isdigit()
+                or int(index) >= len(sweep.runs) or int(index) in kept or row["status"] != "ok"
+                or any(row[name] != repr(float(sweep.runs[int(index)][name])) for name in sweep.names)):
+            continue
+        kept[int(index)] = row
+    return [kept[i] for i in sorted(kept)]
+
+
+def _prepare_table(sweep: Sweep, out: Path, columns: list[str], resume: bool) -> set[int]:
+    """Create the table, or on resume keep its good rows (rewritten atomically) and return the
+    runs done. A table of another design is refused; one with no finished run is replaced."""
+    table, identity_path = out / "sweep.csv", out / "sweep.design.json"
+    identity = design_identity(sweep)
+    if table.exists():
         if not resume:
-            raise SweepError(f"{path} exists: use --resume to continue that sweep, or another --out")
-        text = path.read_text()
-        if not text.endswith("\n"):  # a sweep killed in the middle of a line
-            text = text[: text.rfind("\n") + 1]
-            write_atomic(path, text.encode())
-        header = text.splitlines()[0].split(",") if text else []
-        if header != columns:
-            raise SweepError(f"{path}: its columns are not this sweep's ({header} != {columns})")
-        return {int(row["run"]) for row in read_table(path)}
-    write_atomic(path, (",".join(columns) + "\n").encode())
+            if read_table(table):
+                raise SweepError(f"{table} exists: use --resume to continue that sweep, or another --out")
+        else:
+            recorded = json.loads(identity_path.read_text()).get("identity") if identity_path.is_file() else None
+            if recorded != identity:
+                raise SweepError(f"{table}: made by another sweep design (the sweep file, its base scenario or "
+                                 "its runs changed); use another --out")
+            kept = _kept_rows(sweep, table, columns)
+            write_atomic(table, (",".join(columns) + "\n" + "".join(_line(columns, row) for row in kept)).encode())
+            return {int(row["run"]) for row in kept}
+    record = {"identity": identity, "sweep": str(sweep.path), "runs": len(sweep.runs)}
+    write_atomic(identity_path, (json.dumps(record, indent=2) + "\n").encode())
+    write_atomic(table, (",".join(columns) + "\n").encode())
     return set()
 
 
@@ -267,24 +359,25 @@ def run_sweep(sweep: Sweep, out_dir: Path | str, workers: int | None = None, sch
     out.mkdir(parents=True, exist_ok=True)
     table = out / "sweep.csv"
     columns = _columns(sweep)
-    done = _prepare_table(table, columns, resume)
-    pending = [(i, values) for i, values in enumerate(sweep.runs) if i not in done]
     show = sys.stderr.isatty() if progress is None else progress
-    started, finished, failures = clock.perf_counter(), 0, 0
-    with Executor(workers, scheduler) as executor, table.open("a") as handle:
-        for index, row in executor.imap_unordered(str(sweep.base), pending):
-            line = _line(columns, {"run": index, **sweep.runs[index], **row})
-            handle.write(line)  # one write per row, flushed and synced before the next
-            handle.flush()
-            os.fsync(handle.fileno())
-            finished += 1
-            failures += row["status"] != "ok"
-            if show:
-                elapsed = clock.perf_counter() - started
-                left = elapsed / finished * (len(pending) - finished)
-                sys.stderr.write(f"\r{len(done) + finished}/{len(sweep.runs)} runs, {failures} failed, "
-                                 f"about {left:.0f} s left   ")
-                sys.stderr.flush()
+    with Executor(workers, scheduler) as executor:  # a scheduler that is not one fails here, before the table
+        done = _prepare_table(sweep, out, columns, resume)
+        pending = [(i, values) for i, values in enumerate(sweep.runs) if i not in done]
+        started, finished, failures = clock.perf_counter(), 0, 0
+        with table.open("a") as handle:
+            for index, row in executor.imap_unordered(str(sweep.base), pending):
+                line = _line(columns, {"run": index, **sweep.runs[index], **row})
+                handle.write(line)  # one write per row, flushed and synced before the next
+                handle.flush()
+                os.fsync(handle.fileno())
+                finished += 1
+                failures += row["status"] != "ok"
+                if show:
+                    elapsed = clock.perf_counter() - started
+                    left = elapsed / finished * (len(pending) - finished)
+                    sys.stderr.write(f"\r{len(done) + finished}/{len(sweep.runs)} runs, {failures} failed, "
+                                     f"about {left:.0f} s left   ")
+                    sys.stderr.flush()
     if show:
         sys.stderr.write("\n")
     write_summary_plots(sweep, table, out)
