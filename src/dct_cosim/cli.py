@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import signal
 import sys
 from pathlib import Path
@@ -60,8 +61,12 @@ def _run(args: argparse.Namespace) -> int:
         plant = ReferencePlant(scenario.vehicle.parameters)
     result = run(scenario, plant=plant, progress=None if not args.quiet else False)
     metrics = compute_metrics(result)
-    write_results(result, out, metrics, plots=not args.no_plots)
+    with _deferred_signals() as received:  # what was computed is written whole, then the signal counts
+        write_results(result, out, metrics, plots=not args.no_plots)
     print(_summary(metrics))
+    if received:
+        print(f"dct-cosim: interrupted ({received[0]}) after the results were written", file=sys.stderr)
+        return 143 if received[0] == "SIGTERM" else 130
     print(f"  results in {out}")
     if result.status != "ok":
         print(f"dct-cosim: run {result.status}: {result.error} (results up to t = {result.time[-1]:.3f} s kept)",
@@ -180,6 +185,22 @@ def main(argv: list[str] | None = None) -> int:
 
 def _terminate(signum, frame) -> None:
     raise Interrupted("SIGTERM")
+
+
+@contextlib.contextmanager
+def _deferred_signals():
+    """SIGINT and SIGTERM noted, not acted on, while the block runs."""
+    received: list[str] = []
+
+    def note(signum, frame):
+        received.append("SIGTERM" if signum == signal.SIGTERM else "SIGINT (Ctrl-C)")
+
+    previous = {s: signal.signal(s, note) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield received
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 def _workers(text: str) -> int:

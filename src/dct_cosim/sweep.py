@@ -204,28 +204,32 @@ SCHEDULER_TIMEOUT_S = 10.0
 def connect(address: str):
     """A Dask client for a scheduler address, or one SweepError within the timeout: nothing
     listening, not a Dask scheduler (a web server, a banner), or an address that is not one."""
-    import concurrent.futures
+    import queue
+    import threading
 
     from dask.distributed import Client
 
+    answer: queue.Queue = queue.Queue()
+
     def attempt():
-        return Client(address, timeout=SCHEDULER_TIMEOUT_S, set_as_default=False)
+        try:
+            answer.put(Client(address, timeout=SCHEDULER_TIMEOUT_S, set_as_default=False))
+        except BaseException as error:  # whatever a foreign peer makes the client raise
+            answer.put(error)
 
     # the handshake with a peer that never answers like a scheduler can outlive the client's own
-    # timeout: bound the whole attempt
-    pool = concurrent.futures.ThreadPoolExecutor(1)
-    future = pool.submit(attempt)
+    # timeout: bound the whole attempt, in a daemon thread that cannot hold up the exit
+    threading.Thread(target=attempt, daemon=True, name="dask-connect").start()
+    limit = SCHEDULER_TIMEOUT_S + 5.0
     try:
-        return future.result(timeout=SCHEDULER_TIMEOUT_S + 5.0)
-    except concurrent.futures.TimeoutError as error:
-        raise SweepError(f"--scheduler {address}: no Dask scheduler answered within "
-                         f"{SCHEDULER_TIMEOUT_S + 5.0:.0f} s (is it the scheduler's port, not the dashboard's?)") \
-            from error
-    except Exception as error:  # OSError, TimeoutError, ValueError, MemoryError from a foreign peer
-        raise SweepError(f"--scheduler {address}: not a reachable Dask scheduler ({type(error).__name__}: "
-                         f"{str(error)[:200]})") from error
-    finally:
-        pool.shutdown(wait=False, cancel_futures=True)
+        result = answer.get(timeout=limit)
+    except queue.Empty:
+        raise SweepError(f"--scheduler {address}: no Dask scheduler answered within {limit:.0f} s "
+                         "(is it the scheduler's port, not the dashboard's?)") from None
+    if isinstance(result, BaseException):
+        raise SweepError(f"--scheduler {address}: not a reachable Dask scheduler ({type(result).__name__}: "
+                         f"{str(result)[:200]})") from result
+    return result
 
 
 class Executor:

@@ -1,0 +1,412 @@
+"""Faults a careless or unlucky user meets: each gives one clear message or a run, never a
+traceback, a lost result, an overwritten input or a silent wrong answer."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import socketserver
+import subprocess
+import sys
+import threading
+import time
+from http.server import SimpleHTTPRequestHandler, ThreadingHTTPServer
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from dct_cosim import sweep as sweep_module
+from dct_cosim.calibrate import CalibrationFailed, calibrate, load_problem
+from dct_cosim.cli import main
+from dct_cosim.compare import CompareError, compare, load_bands, load_trace
+from dct_cosim.master import make_plant
+from dct_cosim.plant import PlantError
+from dct_cosim.scenario import SCENARIO_DIR, ScenarioError, load_scenario
+from dct_cosim.sweep import SweepError, load_sweep, read_table, run_sweep
+
+VEHICLE = SCENARIO_DIR / "vehicles" / "focus.toml"
+CALIBRATION = SCENARIO_DIR / "calibration" / "focus.toml"
+SHORT = SCENARIO_DIR / "upshift_1_2_short.toml"
+
+
+def _scenario(tmp_path: Path, text: str | None = None, vehicle: str | None = None, name="s.toml") -> Path:
+    """A copy of the short upshift in tmp_path, with absolute paths, optionally edited."""
+    base = SHORT.read_text().replace('"vehicles/focus.toml"', f'"{vehicle or VEHICLE}"').replace(
+        '"calibration/focus.toml"', f'"{CALIBRATION}"')
+    path = tmp_path / name
+    path.write_text(text(base) if callable(text) else (text or base))
+    return path
+
+
+def _vehicle(tmp_path: Path, old: str, new: str) -> Path:
+    path = tmp_path / "vehicle.toml"
+    text = VEHICLE.read_text()
+    assert old in text
+    path.write_text(text.replace(old, new))
+    return path
+
+
+# -- run --------------------------------------------------------------------------------------
+
+def test_an_fmu_start_error_names_the_parameter_and_replaces_the_old_results(tmp_path, capsys, fmu):
+    fmu()
+    out = tmp_path / "out"
+    assert main(["run", str(_scenario(tmp_path)), "--out", str(out), "--quiet"]) == 0
+    assert (out / "overview.png").exists()
+    bad = _scenario(tmp_path, vehicle=_vehicle(tmp_path, '"vehicle.m" = 1400.0', '"vehicle.m" = -1400.0'),
+                    name="bad.toml")
+    assert main(["run", str(bad), "--out", str(out), "--quiet", "--no-plots"]) == 1
+    error = capsys.readouterr().err
+    assert "vehicle.m" in error and "-1400" in error and "outside" in error
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["status"] == "failed" and "vehicle.m" in metrics["error"]
+    assert not (out / "overview.png").exists()  # the folder is the new run's, whole: no file of the old one
+    assert not list(tmp_path.glob(".out.tmp-*"))
+
+
+def test_a_misspelled_fmu_parameter_is_named(tmp_path, capsys, fmu):
+    fmu()
+    bad = _scenario(tmp_path, vehicle=_vehicle(tmp_path, '"vehicle.c_d" = 0.328', '"vehicle.cd" = 0.328'))
+    assert main(["run", str(bad), "--out", str(tmp_path / "out"), "--quiet", "--no-plots"]) == 1
+    assert "'vehicle.cd' is not a tunable parameter" in capsys.readouterr().err
+
+
+def test_a_plant_whose_start_failed_starts_again(fmu):
+    scenario = load_scenario(SHORT)
+    with make_plant(fmu()) as plant:
+        with pytest.raises(PlantError, match="vehicle.m"):
+            plant.start({**scenario.parameters, "vehicle.m": -1.0})
+        plant.start(scenario.parameters)  # reset from the error state, not "not allowed in state"
+
+
+def test_two_plants_keep_their_own_messages(fmu):
+    scenario = load_scenario(SHORT)
+    with make_plant(fmu()) as first, make_plant(fmu()) as second:
+        with pytest.raises(PlantError, match="Ie"):
+            first.start({**scenario.parameters, "Ie": -1.0})
+        second.start(scenario.parameters)
+        assert any("'Ie'" in m for m in first.messages)
+        assert not any("'Ie'" in m for m in second.messages)
+
+
+def test_out_that_is_a_file_fails_before_the_run(tmp_path, capsys, fmu):
+    fmu()
+    target = tmp_path / "taken"
+    target.write_text("not a folder")
+    start = time.perf_counter()
+    assert main(["run", str(_scenario(tmp_path)), "--out", str(target), "--quiet"]) == 2
+    assert time.perf_counter() - start < 5.0
+    assert "is not a folder" in capsys.readouterr().err and target.read_text() == "not a folder"
+
+
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_an_interrupted_run_keeps_what_it_computed(tmp_path, signum, code, fmu):
+    fmu()
+    long = _scenario(tmp_path, lambda text: text.replace("duration_s = 2.0", "duration_s = 600.0"))
+    assert "duration_s = 600.0" in long.read_text()
+    out = tmp_path / "out"
+    process = subprocess.Popen([sys.executable, "-m", "dct_cosim.cli", "run", str(long), "--out", str(out), "--quiet",
+                                "--no-plots"], stderr=subprocess.PIPE, text=True)
+    time.sleep(4.0)
+    process.send_signal(signum)
+    _, error = process.communicate(timeout=60)
+    assert process.returncode == code, error
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["status"] == "interrupted" and 0 < metrics["simulated_s"] < 600.0
+    assert "interrupted" in error
+
+
+# -- values that are numbers but nonsense -------------------------------------------------------
+
+def test_nonsense_numbers_are_refused(tmp_path):
+    calibration = tmp_path / "calibration.toml"
+    lines = CALIBRATION.read_text().splitlines()
+    gain = lines.index(next(line for line in lines if line.startswith("[launch.pid]"))) + 1
+    assert lines[gain].startswith("kp = ")
+    lines[gain] = "kp = -0.1"
+    calibration.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ScenarioError, match="'launch.pid.kp': expected number >= 0"):
+        load_scenario(_scenario(tmp_path, lambda t: t.replace(str(CALIBRATION), str(calibration))))
+    with pytest.raises(ScenarioError, match="a shift at the end never happens"):
+        load_scenario(_scenario(tmp_path, lambda t: t.replace("time_s = 0.5", "time_s = 2.0")))
+    with pytest.raises(ScenarioError, match="at most the duration"):
+        load_scenario(_scenario(tmp_path, lambda t: t.replace("duration_s = 2.0", "duration_s = 0.01\nstep_s = 0.05")))
+
+
+def test_a_schedule_without_hysteresis_is_refused(tmp_path):
+    calibration = tmp_path / "calibration.toml"
+    text = CALIBRATION.read_text()
+    # the 2-1 downshift above the 1-2 upshift: the schedule would shift 1-2-1-2 at one speed
+    old = "2 = [6.0, 8.0, 12.0, 16.0, 20.0]"
+    assert old in text
+    calibration.write_text(text.replace(old, "2 = [6.0, 16.0, 12.0, 16.0, 20.0]"))
+    with pytest.raises(ScenarioError, match=r"'schedule.downshift_kmh.2': expected speeds below upshift_kmh.1.*hunts"):
+        load_scenario(_scenario(tmp_path, lambda t: t.replace(str(CALIBRATION), str(calibration))))
+
+
+# -- messages that name the file ------------------------------------------------------------------
+
+def test_file_faults_name_the_file(tmp_path):
+    bom = _scenario(tmp_path, name="bom.toml")
+    bom.write_bytes(b"\xef\xbb\xbf" + bom.read_bytes())
+    load_scenario(bom)  # a byte-order mark is fine
+    latin = _scenario(tmp_path, name="latin.toml")
+    latin.write_bytes(latin.read_bytes().replace(b"Launch", b"L\xe4unch", 1) if b"Launch" in latin.read_bytes()
+                      else b"# caf\xe9\n" + latin.read_bytes())
+    with pytest.raises(ScenarioError, match=r"latin.toml: line \d+: not UTF-8"):
+        load_scenario(latin)
+    folder = tmp_path / "folder.toml"
+    folder.mkdir()
+    with pytest.raises(ScenarioError, match="folder.toml: is a folder"):
+        load_scenario(folder)
+    with pytest.raises(SweepError, match="folder.toml: is a folder"):
+        load_sweep(folder)
+
+
+@pytest.mark.parametrize("workers", ["0", "-3", "two"])
+def test_workers_must_be_a_positive_number(workers, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["sweep", str(SCENARIO_DIR / "sweeps" / "upshift_ramps.toml"), "--workers", workers])
+    assert exit_.value.code == 2 and "worker processes >= 1" in capsys.readouterr().err
+
+
+def test_run_needs_no_compiler_when_the_fmu_is_up_to_date(tmp_path, monkeypatch, fmu):
+    fmu()
+    monkeypatch.setenv("CC", "no-such-cc")
+    assert main(["run", str(_scenario(tmp_path)), "--out", str(tmp_path / "out"), "--quiet", "--no-plots"]) == 0
+
+
+# -- compare ------------------------------------------------------------------------------------------
+
+def _log(tmp_path: Path, header: str, rows: list[str], name="log.csv") -> Path:
+    path = tmp_path / name
+    path.write_text(header + "\n" + "\n".join(rows) + "\n")
+    return path
+
+
+def test_compare_faults(tmp_path):
+    first = load_trace(_log(tmp_path, "time,engine_speed", ["0,1", "1,2", "2,3"], "a.csv"))
+    second = load_trace(_log(tmp_path, "time,other", ["0,1", "1,2", "2,3"], "b.csv"))
+    with pytest.raises(CompareError, match="no signal in common"):
+        compare(first, second)
+    with pytest.raises(CompareError, match=r"b.csv: line 3: not a number"):
+        load_trace(_log(tmp_path, "time,engine_speed", ["0,1", "1,x", "2,3"], "b.csv"))
+    tolerance = tmp_path / "tolerance.toml"
+    tolerance.write_text("[engine_sped]\nrms = 0.1\n")
+    with pytest.raises(CompareError, match="'engine_sped': not a compared signal"):
+        load_bands(tolerance)
+    tolerance.write_text("[engine_speed]\nrsm = 0.1\n")
+    with pytest.raises(CompareError, match="'engine_speed.rsm': unknown band"):
+        load_bands(tolerance)
+    tolerance.write_text("engine_speed = 0.1\n")
+    with pytest.raises(CompareError, match="'engine_speed': expected a table"):
+        load_bands(tolerance)
+    mapping = tmp_path / "map.toml"
+    mapping.write_text("time = \n")
+    with pytest.raises(CompareError, match="map.toml: not valid TOML"):
+        load_trace(_log(tmp_path, "t,x", ["0,1", "1,2"]), mapping)
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(header=st.lists(st.sampled_from(["time", "engine_speed", "vehicle_speed", "x", "time [s]", ""]), min_size=1,
+                       max_size=4),
+       cells=st.lists(st.lists(st.one_of(st.floats(allow_nan=True), st.text(max_size=3)), min_size=1, max_size=4),
+                      max_size=6))
+def test_random_csv_logs_never_give_a_traceback(tmp_path, header, cells):
+    path = tmp_path / "random.csv"
+    path.write_text(",".join(header) + "\n" + "\n".join(",".join(str(c) for c in row) for row in cells) + "\n")
+    reference = load_trace(_log(tmp_path, "time,engine_speed,vehicle_speed", ["0,1,2", "1,2,3", "2,3,1"], "ref.csv"))
+    try:
+        compare(reference, load_trace(path))
+    except CompareError:
+        pass
+
+
+TOML_VALUES = st.recursive(st.one_of(st.integers(-5, 5), st.floats(allow_nan=True), st.text(max_size=4),
+                                     st.booleans()),
+                           lambda children: st.lists(children, max_size=3) | st.dictionaries(
+                               st.sampled_from(["throttle", "brake", "grade", "time_s", "to_gear", "gear", "x",
+                                                "extra_mass_kg", "vehicle_speed_kmh"]), children,
+                               max_size=3), max_leaves=8)
+
+
+def _toml(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return "nan" if value != value else ("inf" if value == float("inf") else "-inf" if value == float("-inf")
+                                              else repr(value))
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml(v) for v in value) + "]"
+    return "{" + ", ".join(f"{k} = {_toml(v)}" for k, v in value.items()) + "}"
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(document=st.dictionaries(st.sampled_from(["name", "duration_s", "step_s", "mode", "schedule", "driver",
+                                                 "road", "start", "shift", "plant", "vehicle", "calibration"]),
+                                TOML_VALUES, max_size=6))
+def test_random_scenario_documents_never_give_a_traceback(tmp_path, document):
+    base = {"vehicle": str(VEHICLE), "calibration": str(CALIBRATION), "duration_s": 1.0,
+            "driver": {"throttle": [[0.0, 0.2]]}}
+    base.update(document)
+    path = tmp_path / "random.toml"
+    path.write_text("\n".join(f"{k} = {_toml(v)}" for k, v in base.items()) + "\n")
+    try:
+        load_scenario(path)
+    except ScenarioError:
+        pass
+
+
+# -- sweeps -----------------------------------------------------------------------------------------
+
+def _small_sweep(tmp_path: Path, seed: int = 1, runs: int = 3) -> Path:
+    path = tmp_path / f"sweep_{seed}.toml"
+    path.write_text(f'base = "{SHORT}"\ndesign = "random"\nruns = {runs}\nseed = {seed}\n[parameters]\n'
+                    '"calibration.upshift.inertia_phase_design_s" = { min = 0.5, max = 0.8 }\n')
+    return path
+
+
+class _Banner(socketserver.BaseRequestHandler):
+    def handle(self):
+        self.request.sendall(b"\xff" * 64 + b"SSH-2.0-not-dask\r\n" * 4)
+        time.sleep(0.5)
+
+
+def _serve(server_class, handler) -> tuple[object, int]:
+    server_class.daemon_threads = True  # a handler stuck on a peer that talks Dask does not hold up shutdown
+    server = server_class(("127.0.0.1", 0), handler)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    return server, server.server_address[1]
+
+
+def _free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def test_a_scheduler_address_that_is_no_scheduler_fails_fast_and_leaves_nothing(tmp_path, monkeypatch):
+    monkeypatch.setattr(sweep_module, "SCHEDULER_TIMEOUT_S", 2.0)
+    sweep = load_sweep(_small_sweep(tmp_path))
+    web, web_port = _serve(ThreadingHTTPServer, SimpleHTTPRequestHandler)
+    banner, banner_port = _serve(socketserver.ThreadingTCPServer, _Banner)
+    try:
+        for port in (_free_port(), web_port, banner_port):
+            out = tmp_path / f"out_{port}"
+            start = time.perf_counter()
+            with pytest.raises(SweepError, match=f"--scheduler tcp://127.0.0.1:{port}"):
+                run_sweep(sweep, out, scheduler=f"tcp://127.0.0.1:{port}", progress=False)
+            assert time.perf_counter() - start < 15.0
+            assert not (out / "sweep.csv").exists()  # nothing that would block a plain rerun
+    finally:
+        web.shutdown()
+        banner.shutdown()
+
+
+def test_resume_keeps_good_rows_redoes_the_rest_and_refuses_another_design(tmp_path, fmu):
+    fmu()
+    sweep = load_sweep(_small_sweep(tmp_path))
+    table = run_sweep(sweep, tmp_path / "out", progress=False)
+    rows = table.read_text().splitlines()
+    header, good = rows[0], rows[1:]
+    assert len(good) == 3
+    # a short row, a duplicate, a foreign row (values of no run of this design), a failed run
+    foreign = good[0].split(",")
+    foreign[0] = "1"
+    foreign[3] = "0.123456"
+    failed = good[2].split(",")
+    failed[1] = "failed"
+    table.write_text("\n".join([header, good[0], good[0], ",".join(foreign), ",".join(failed), good[1][:20]]) + "\n")
+    run_sweep(sweep, tmp_path / "out", resume=True, progress=False)
+    final = read_table(table)
+    assert sorted(int(r["run"]) for r in final) == [0, 1, 2] and all(r["status"] == "ok" for r in final)
+    assert final[0] == read_table(table)[0]
+    with pytest.raises(SweepError, match="another sweep design"):
+        run_sweep(load_sweep(_small_sweep(tmp_path, seed=2)), tmp_path / "out", resume=True, progress=False)
+    with pytest.raises(SweepError, match="exists: use --resume"):
+        run_sweep(sweep, tmp_path / "out", progress=False)
+
+
+def _extracted_fmus() -> set[str]:
+    import tempfile
+
+    root = Path(tempfile.gettempdir())
+    return {str(p) for p in root.glob("tmp*") if (p / "modelDescription.xml").is_file()}
+
+
+def test_a_sweep_cleans_up_its_workers_extracted_fmus(tmp_path, fmu):
+    fmu()
+    before = _extracted_fmus()
+    run_sweep(load_sweep(_small_sweep(tmp_path, runs=4)), tmp_path / "out", workers=2, progress=False)
+    run_sweep(load_sweep(_small_sweep(tmp_path, seed=3, runs=2)), tmp_path / "serial", progress=False)
+    assert _extracted_fmus() - before == set()
+
+
+def test_workers_die_with_a_killed_sweep(tmp_path, fmu):
+    fmu()
+    sweep = _small_sweep(tmp_path, runs=200)
+    process = subprocess.Popen([sys.executable, "-m", "dct_cosim.cli", "sweep", str(sweep), "--workers", "2",
+                                "--out", str(tmp_path / "out")], stderr=subprocess.DEVNULL)
+    table = tmp_path / "out" / "sweep.csv"
+    deadline = time.time() + 60
+    while time.time() < deadline and (not table.exists() or len(table.read_text().splitlines()) < 3):
+        time.sleep(0.2)
+    children = [int(p) for p in Path(f"/proc/{process.pid}/task/{process.pid}/children").read_text().split()]
+    assert children
+    os.kill(process.pid, signal.SIGKILL)
+    process.wait()
+    deadline = time.time() + 10
+    while time.time() < deadline and any(Path(f"/proc/{c}").exists() and "zombie" not in
+                                         Path(f"/proc/{c}/status").read_text() for c in children):
+        time.sleep(0.2)
+    assert not [c for c in children if Path(f"/proc/{c}").exists() and "zombie" not in
+                Path(f"/proc/{c}/status").read_text()]
+
+
+# -- calibrate --------------------------------------------------------------------------------------
+
+def _problem(tmp_path: Path, output: str = "tuned.toml") -> Path:
+    path = tmp_path / "problem.toml"
+    path.write_text(f'base = "{SHORT}"\noutput = "{output}"\nseed = 1\nmax_generations = 1\npopulation = 2\n'
+                    '[parameters]\n"upshift.inertia_phase_design_s" = { min = 0.5, max = 0.8 }\n'
+                    '[objective]\nshift_duration_s = 1.0\n')
+    return path
+
+
+def test_calibrate_writes_only_into_its_folder_and_never_over_inputs_or_results(tmp_path, fmu):
+    fmu()
+    with pytest.raises(SweepError, match="a file name for the new calibration"):
+        load_problem(_problem(tmp_path, "../vehicles/focus.toml"))
+    problem = load_problem(_problem(tmp_path, "focus.toml"))
+    calibration = CALIBRATION.read_text()
+    with pytest.raises(SweepError, match="is an input of the calibration problem"):
+        calibrate(problem, CALIBRATION.parent)
+    assert CALIBRATION.read_text() == calibration
+    problem = load_problem(_problem(tmp_path))
+    report = calibrate(problem, tmp_path / "out")
+    assert Path(report["calibration_written"]) == (tmp_path / "out" / "tuned.toml").resolve()
+    with pytest.raises(SweepError, match="exists"):
+        calibrate(problem, tmp_path / "out")
+    calibrate(problem, tmp_path / "out", force=True)
+
+
+def test_a_calibration_where_every_run_fails_writes_nothing(tmp_path, monkeypatch, fmu):
+    fmu()
+
+    def failing(base, values):
+        return {"status": "failed", "error": "PlantError: engine stalled",
+                **{m: float("nan") for m in sweep_module.METRICS}}
+
+    monkeypatch.setattr(sweep_module, "evaluate", failing)
+    problem = load_problem(_problem(tmp_path))
+    with pytest.raises(CalibrationFailed, match="engine stalled"):
+        calibrate(problem, tmp_path / "out")
+    assert not (tmp_path / "out" / "tuned.toml").exists()
