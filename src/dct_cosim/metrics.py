@@ -78,7 +78,7 @@ def compute_metrics(result: RunResult) -> dict:
         "simulated_s": float(result.time[-1]),
         "wall_s": result.wall_s,
         "shifts": shifts,
-        "peak_jerk_mps3": float(np.max(np.abs(jerk(result)))) if len(engine) > 2 else 0.0,
+        "peak_jerk_mps3": float(np.max(np.abs(jerk(result)))) if len(engine) > 2 else float("nan"),
         "vdv": vibration_dose_value(acceleration, dt),
         "clutch1_energy_J": float(result.signal("clutch1_loss")[-1]),
         "clutch2_energy_J": float(result.signal("clutch2_loss")[-1]),
