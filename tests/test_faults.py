@@ -211,7 +211,8 @@ def test_compare_faults(tmp_path):
         load_trace(_log(tmp_path, "t,x", ["0,1", "1,2"]), mapping)
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=400, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(header=st.lists(st.sampled_from(["time", "engine_speed", "vehicle_speed", "x", "time [s]", ""]), min_size=1,
                        max_size=4),
        cells=st.lists(st.lists(st.one_of(st.floats(allow_nan=True), st.text(max_size=3)), min_size=1, max_size=4),
@@ -249,7 +250,8 @@ def _toml(value) -> str:
     return "{" + ", ".join(f"{k} = {_toml(v)}" for k, v in value.items()) + "}"
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=400, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(document=st.dictionaries(st.sampled_from(["name", "duration_s", "step_s", "mode", "schedule", "driver",
                                                  "road", "start", "shift", "plant", "vehicle", "calibration"]),
                                 TOML_VALUES, max_size=6))

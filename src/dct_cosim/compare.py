@@ -108,6 +108,8 @@ def _read_csv(path: Path) -> dict[str, np.ndarray]:
             rows.append([float(cell) for cell in cells])
         except ValueError as error:
             raise CompareError(f"{path}: line {number}: not a number ({error})") from error
+    if len(rows) < 2:
+        raise CompareError(f"{path}: expected at least two rows of numbers, found {len(rows)}")
     values = np.array(rows, ndmin=2)
     return {name: values[:, i] for i, name in enumerate(columns)}
 
