@@ -412,3 +412,14 @@ def test_a_calibration_where_every_run_fails_writes_nothing(tmp_path, monkeypatc
     with pytest.raises(CalibrationFailed, match="engine stalled"):
         calibrate(problem, tmp_path / "out")
     assert not (tmp_path / "out" / "tuned.toml").exists()
+
+
+def test_parameters_left_out_of_the_vehicle_file_are_listed(tmp_path, capsys, fmu):
+    fmu()
+    lines = [line for line in VEHICLE.read_text().splitlines() if not line.startswith('"vehicle.c_d"')]
+    vehicle = tmp_path / "vehicle.toml"
+    vehicle.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "out"
+    assert main(["run", str(_scenario(tmp_path, vehicle=vehicle)), "--out", str(out), "--quiet", "--no-plots"]) == 0
+    assert "ran at their Modelica defaults" in capsys.readouterr().out
+    assert "vehicle.c_d" in json.loads((out / "metrics.json").read_text())["parameters_at_model_defaults"]

@@ -38,6 +38,9 @@ def _summary(metrics: dict) -> str:
     lines.append(f"  clutch energy CL1 {metrics['clutch1_energy_J'] / 1e3:.2f} kJ, "
                  f"CL2 {metrics['clutch2_energy_J'] / 1e3:.2f} kJ; peak jerk {metrics['peak_jerk_mps3']:.1f} m/s3; "
                  f"min engine speed {metrics['min_engine_speed_rpm']:.0f} rpm")
+    if metrics["parameters_at_model_defaults"]:
+        lines.append(f"  {len(metrics['parameters_at_model_defaults'])} FMU parameters not in the vehicle file "
+                     "ran at their Modelica defaults (listed in metrics.json)")
     return "\n".join(lines)
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 import sys
 import time as clock
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -65,6 +65,7 @@ class RunResult:
     status: str = "ok"
     error: str | None = None
     wall_s: float = 0.0
+    model_defaults: list[str] = field(default_factory=list)  # FMU parameters the scenario did not set
 
     def signal(self, name: str) -> np.ndarray:
         if name in OUTPUTS:
@@ -168,5 +169,8 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
             plant.close()
     inputs[done] = inputs[done - 1] if done > 0 else inputs[done]
     time = np.arange(done + 1) * dt
+    given = scenario.parameters
+    defaults = sorted(name for name, variable in plant.variables.items()
+                      if getattr(variable, "causality", None) == "parameter" and name not in given)
     return RunResult(scenario, time, outputs[:done + 1], inputs[:done + 1], units, tcu.records(),
-                     tcu.lock_time_s, status, error, wall)
+                     tcu.lock_time_s, status, error, wall, defaults)

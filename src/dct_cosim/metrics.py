@@ -96,6 +96,8 @@ def compute_metrics(result: RunResult) -> dict:
                                                                                  if s["completed"]}),
     }
     metrics["energy_J"] = energy_account(result)
+    # said, not silent: what the vehicle file left to the Modelica model
+    metrics["parameters_at_model_defaults"] = result.model_defaults
     if scenario.mode == "drive" and scenario.start_speed_kmh <= 0:
         metrics["lock_time_s"] = result.lock_time_s
     if scenario.mode == "creep":
