@@ -37,7 +37,7 @@ import numpy as np
 
 from dct_cosim.results import finite_json, write_atomic
 from dct_cosim.scenario import ScenarioError, load_scenario, read_toml_file, set_path, split_path
-from dct_cosim.sweep import Executor, SweepError
+from dct_cosim.sweep import Executor, SweepError, Target, load_target
 
 PENALTY = 100.0
 
@@ -54,12 +54,14 @@ class CalibrationProblem:
     seed: int
     max_generations: int
     population: int
+    target: Target | None = None  # a measured log to fit (objective key fit_error)
 
 
 def load_problem(path: Path | str) -> CalibrationProblem:
     path = Path(path).resolve()
     data = read_toml_file(path, SweepError)
-    allowed = {"base", "output", "seed", "max_generations", "population", "parameters", "objective", "limits"}
+    allowed = {"base", "output", "seed", "max_generations", "population", "parameters", "objective", "limits",
+               "target"}
     unknown = sorted(set(data) - allowed)
     if unknown:
         raise SweepError(f"{path}: unknown key '{unknown[0]}' (expected one of {', '.join(sorted(allowed))})")
@@ -98,9 +100,16 @@ def load_problem(path: Path | str) -> CalibrationProblem:
         if limit not in ("min_torque_phase_output_ratio", "min_engine_speed_rpm", "max_shift_duration_s",
                          "min_shift_duration_s"):
             raise SweepError(f"{path}: key 'limits.{limit}': unknown limit")
+    target = None
+    if "target" in data:
+        if not isinstance(data["target"], dict):
+            raise SweepError(f"{path}: key 'target': expected a table with log, signals (and map, align_signal)")
+        target = load_target(data["target"], path, SweepError)
+    if "fit_error" in weights and target is None:
+        raise SweepError(f"{path}: key 'objective.fit_error': needs a [target] measured log to fit")
     return CalibrationProblem(path, base_path, output, names, bounds, {k: float(v) for k, v in weights.items()},
                               {k: float(v) for k, v in limits.items()}, int(data.get("seed", 0)),
-                              int(data.get("max_generations", 6)), int(data.get("population", 5)))
+                              int(data.get("max_generations", 6)), int(data.get("population", 5)), target)
 
 
 def objective(problem: CalibrationProblem, row: dict[str, Any]) -> float:
@@ -184,12 +193,12 @@ def calibrate(problem: CalibrationProblem, out_dir: Path | str, workers: int | N
     with Executor(workers, scheduler) as executor:
         def evaluate_many(function, population):
             members = [np.asarray(x, dtype=float) for x in population]
-            rows = executor.map(str(problem.base), [_overrides(problem, x) for x in members])
+            rows = executor.map(str(problem.base), [_overrides(problem, x) for x in members], problem.target)
             values = [objective(problem, row) for row in rows]
             history.extend({"x": x.tolist(), "objective": v} for x, v in zip(members, values, strict=True))
             return values
 
-        before_row = executor.map(str(problem.base), [_overrides(problem, np.array(start))])[0]
+        before_row = executor.map(str(problem.base), [_overrides(problem, np.array(start))], problem.target)[0]
         low, high = np.array(problem.bounds).T
         margin = 1e-9 * (high - low)
         x0 = np.clip(start, low + margin, high - margin)  # a start outside the bounds enters at the edge
@@ -201,7 +210,7 @@ def calibrate(problem: CalibrationProblem, out_dir: Path | str, workers: int | N
             raise CalibrationFailed(f"{problem.path}: none of {len(history)} runs gave a usable shift "
                                     f"(first error: {before_row.get('error') or 'shift not completed'}); "
                                     "nothing written")
-        after_row = executor.map(str(problem.base), [_overrides(problem, np.array(best["x"]))])[0]
+        after_row = executor.map(str(problem.base), [_overrides(problem, np.array(best["x"]))], problem.target)[0]
 
     for name, v in zip(problem.names, best["x"], strict=True):
         set_path(calibration, name, float(v), scenario.calibration_path)

@@ -65,7 +65,7 @@ def _run(args: argparse.Namespace) -> int:
     result = run(scenario, plant=plant, progress=None if not args.quiet else False)
     metrics = compute_metrics(result)
     with _deferred_signals() as received:  # what was computed is written whole, then the signal counts
-        write_results(result, out, metrics, plots=not args.no_plots)
+        write_results(result, out, metrics, plots=not args.no_plots, formats=args.format)
     print(_summary(metrics))
     if received:
         print(f"dct-cosim: interrupted ({received[0]}) after the results were written", file=sys.stderr)
@@ -83,10 +83,12 @@ def _run(args: argparse.Namespace) -> int:
 def _compare(args: argparse.Namespace) -> int:
     import json
 
-    from dct_cosim.compare import compare, load_bands, load_trace, write_comparison
+    from dct_cosim.compare import align, compare, load_bands, load_trace, write_comparison
 
     first = load_trace(args.first)
     second = load_trace(args.second, args.map)
+    if args.align:
+        second = align(first, second, *args.align)
     signals = args.signals.split(",") if args.signals else None
     bands = load_bands(args.tolerance, signals) if args.tolerance else None
     report = compare(first, second, signals, bands)
@@ -142,17 +144,23 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("scenario", nargs="?", default=str(DEFAULT_SCENARIO), help="scenario TOML file")
     run.add_argument("--out", help="result folder (default: results/<scenario name>)")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    run.add_argument("--format", type=_formats, default=("csv", "npz"),
+                     help="time series files, comma-separated from csv, npz, mf4 (ASAM MDF4) (default: csv,npz)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--plant", choices=("fmu", "reference"), default="fmu",
                      help="the Modelica FMU (default) or the paper's equations in Python")
     run.set_defaults(handler=_run)
-    compare = commands.add_parser("compare", help="compare two result folders, or a result and a measured CSV")
+    compare = commands.add_parser("compare",
+                                  help="compare two result folders, or a result and a measured CSV or MDF4 log")
     compare.add_argument("first", help="result folder, .npz or .csv (the reference side)")
-    compare.add_argument("second", help="result folder, .npz or .csv")
-    compare.add_argument("--map", help="TOML column mapping for a foreign CSV as the second side")
+    compare.add_argument("second", help="result folder, .npz, .csv or .mf4")
+    compare.add_argument("--map",
+                         help="TOML column/channel mapping for a foreign CSV or MDF4 log as the second side")
     compare.add_argument("--signals", help="comma-separated signals (default: the main speeds)")
     compare.add_argument("--tolerance", help="TOML of bands per signal: [engine_speed] rms = 0.02, max = 0.05")
     compare.add_argument("--out", help="folder for comparison.json and comparison.png")
+    compare.add_argument("--align", type=_alignment, help="SIGNAL=VALUE: move the second side in time so that "
+                         "SIGNAL first crosses VALUE when it does in the first (a shift start, a trigger)")
     compare.set_defaults(handler=_compare)
     sweep = commands.add_parser("sweep", help="run a sweep of calibration/vehicle parameters")
     sweep.add_argument("sweep", help="sweep TOML file")
@@ -204,6 +212,23 @@ def _deferred_signals():
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
+
+
+def _formats(text: str) -> tuple[str, ...]:
+    from dct_cosim.results import FORMATS
+
+    chosen = tuple(part.strip() for part in text.split(",") if part.strip())
+    if not chosen or any(part not in FORMATS for part in chosen):
+        raise argparse.ArgumentTypeError(f"expected a comma-separated list of {', '.join(FORMATS)}, found {text!r}")
+    return chosen
+
+
+def _alignment(text: str) -> tuple[str, float]:
+    signal_name, _, value = text.partition("=")
+    try:
+        return signal_name.strip(), float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected SIGNAL=VALUE (e.g. clutch2_torque=5), found {text!r}") from None
 
 
 def _workers(text: str) -> int:

@@ -17,7 +17,7 @@ first side's signal; a signal passes when both normalised errors are within its 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -31,11 +31,19 @@ DEFAULT_BAND = {"rms": 0.02, "max": 0.05}  # fractions of the signal's range
 
 @dataclass
 class Trace:
-    """Named signals on a time grid."""
+    """Named signals on a time grid; a signal recorded at its own rate has its own time base."""
 
     label: str
     time: np.ndarray
     signals: dict[str, np.ndarray]
+    times: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def time_of(self, name: str) -> np.ndarray:
+        return self.times.get(name, self.time)
+
+    def shifted(self, offset: float) -> Trace:
+        """The same trace with every time base moved by `offset` seconds."""
+        return Trace(self.label, self.time + offset, self.signals, {n: t + offset for n, t in self.times.items()})
 
 
 class CompareError(ValueError):
@@ -49,6 +57,8 @@ def load_trace(path: Path | str, mapping: Path | str | None = None) -> Trace:
         path = path / "timeseries.npz"
     if not path.is_file():
         raise CompareError(f"{path}: not found (expected a result folder, a .npz or a .csv file)")
+    if path.suffix.lower() in (".mf4", ".mdf"):
+        return _mdf_trace(path, mapping)
     if path.suffix == ".npz":
         try:
             data = np.load(path)
@@ -86,6 +96,60 @@ def load_trace(path: Path | str, mapping: Path | str | None = None) -> Trace:
     if not isinstance(scale, (int, float)) or not scale > 0:
         raise CompareError(f"{mapping}: key 'time_scale': expected a positive number, found {scale!r}")
     return _checked_trace(path, table[time_column] * float(scale), signals)
+
+
+def _mdf_trace(path: Path, mapping: Path | str | None) -> Trace:
+    """A measured MDF4 log: mapped channels, converted to SI, each on its own time base."""
+    from dct_cosim.mdf import MdfError, read_channels, to_si
+
+    try:
+        channels = read_channels(path)
+        if mapping is None:  # a file of our own, or one with the model's names
+            entries = {name: {"channel": name} for name in channels}
+        else:
+            spec = read_toml_file(Path(mapping), CompareError)
+            entries = spec.get("columns", {})
+            if not isinstance(entries, dict) or not entries:
+                raise CompareError(f"{mapping}: key 'columns': expected a table of model signal = channel entries")
+        signals, times = {}, {}
+        for signal, entry in entries.items():
+            entry = {"channel": entry} if isinstance(entry, str) else entry
+            if not isinstance(entry, dict) or not set(entry) <= {"channel", "column", "scale", "offset"}:
+                raise CompareError(f"{mapping}: key 'columns.{signal}': expected a channel name or "
+                                   f"{{ channel, scale, offset }}, found {entry!r}")
+            name = entry.get("channel", entry.get("column"))
+            if name not in channels:
+                raise CompareError(f"{path}: no channel {name!r} (for {signal}); it has {sorted(channels)[:20]}")
+            time, samples, unit = channels[name]
+            if len(time) < 2:
+                raise CompareError(f"{path}: channel {name!r} has fewer than two samples")
+            values = to_si(path, name, samples, unit)
+            signals[signal] = values * float(entry.get("scale", 1.0)) + float(entry.get("offset", 0.0))
+            times[signal] = time
+    except MdfError as error:
+        raise CompareError(str(error)) from error
+    for signal, time in times.items():
+        if not np.all(np.isfinite(time)) or np.any(np.diff(time) <= 0):
+            raise CompareError(f"{path}: the time base of {signal!r} is not strictly increasing")
+    base = max(times.values(), key=len) if times else np.zeros(2)
+    return Trace(str(path), base, signals, times)
+
+
+def align(first: Trace, second: Trace, signal: str, value: float) -> Trace:
+    """`second` moved in time so that `signal` first crosses `value` at the same time in both."""
+    crossings = []
+    for trace in (first, second):
+        if signal not in trace.signals:
+            raise CompareError(f"--align: signal {signal!r} is missing from {trace.label}")
+        samples, time = trace.signals[signal], trace.time_of(signal)
+        above = samples >= value
+        change = np.nonzero(above[1:] != above[:-1])[0]
+        if len(change) == 0:
+            raise CompareError(f"--align: {signal} never crosses {value:g} in {trace.label}")
+        k = change[0]
+        fraction = (value - samples[k]) / (samples[k + 1] - samples[k])
+        crossings.append(time[k] + fraction * (time[k + 1] - time[k]))
+    return second.shifted(crossings[0] - crossings[1])
 
 
 def _read_csv(path: Path) -> dict[str, np.ndarray]:
@@ -151,20 +215,23 @@ def compare(first: Trace, second: Trace, signals: list[str] | None = None,
         raise CompareError(f"{first.label} and {second.label} have no signal in common to compare "
                            f"(looked for {', '.join(DEFAULT_SIGNALS)}; name them with --signals or map them)")
     bands = bands or {}
-    start, stop = max(first.time[0], second.time[0]), min(first.time[-1], second.time[-1])
-    if not stop > start:
-        raise CompareError(f"{first.label} ({first.time[0]:g}..{first.time[-1]:g} s) and {second.label} "
-                           f"({second.time[0]:g}..{second.time[-1]:g} s) do not overlap in time")
-    window = (first.time >= start - 1e-12) & (first.time <= stop + 1e-12)
-    time = first.time[window]
-    report = {"first": first.label, "second": second.label, "window_s": [float(start), float(stop)], "signals": {}}
-    passed = True
     for name in signals:
         if name not in first.signals or name not in second.signals:
             side = first.label if name not in first.signals else second.label
             raise CompareError(f"signal {name!r} is missing from {side}")
+    start = max(trace.time_of(n)[0] for n in signals for trace in (first, second))
+    stop = min(trace.time_of(n)[-1] for n in signals for trace in (first, second))
+    if not stop > start:
+        raise CompareError(f"{first.label} ({first.time[0]:g}..{first.time[-1]:g} s) and {second.label} "
+                           f"do not overlap in time (common window {start:g}..{stop:g} s)")
+    report = {"first": first.label, "second": second.label, "window_s": [float(start), float(stop)], "signals": {}}
+    passed = True
+    for name in signals:
+        # on the first side's time base for this signal, the second interpolated onto it
+        time = first.time_of(name)
+        window = (time >= start - 1e-12) & (time <= stop + 1e-12)
         a = first.signals[name][window]
-        b = np.interp(time, second.time, second.signals[name])
+        b = np.interp(time[window], second.time_of(name), second.signals[name])
         error = b - a
         scale = float(np.ptp(a)) or max(float(np.max(np.abs(a))), 1e-12)
         band = {**DEFAULT_BAND, **bands.get(name, {})}
@@ -194,7 +261,7 @@ def plot_overlay(first: Trace, second: Trace, report: dict) -> bytes:
     figure, axes = plt.subplots(len(names), 1, figsize=(8, 2.2 * len(names)), sharex=True, squeeze=False)
     for axis, name in zip(axes[:, 0], names, strict=True):
         axis.plot(first.time, first.signals[name], label=Path(first.label).name or first.label)
-        axis.plot(second.time, second.signals[name], "--", label=Path(second.label).name or second.label)
+        axis.plot(second.time_of(name), second.signals[name], "--", label=Path(second.label).name or second.label)
         entry = report["signals"][name]
         axis.set_title(f"{name}: rms {100 * entry['rms_normalised']:.2f} %, max {100 * entry['max_normalised']:.2f} % "
                        f"of range ({'pass' if entry['passed'] else 'FAIL'})", fontsize=9)

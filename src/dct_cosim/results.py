@@ -93,29 +93,39 @@ def finite_json(value):
     return value
 
 
-def write_results(result: RunResult, out_dir: Path | str, metrics: dict, plots: bool = True) -> list[Path]:
-    """Write all result files of a run as one folder (see atomic_folder); returns their paths."""
+FORMATS = ("csv", "npz", "mf4")
+
+
+def write_results(result: RunResult, out_dir: Path | str, metrics: dict, plots: bool = True,
+                  formats: tuple[str, ...] = ("csv", "npz")) -> list[Path]:
+    """Write all result files of a run as one folder (see atomic_folder); returns their paths.
+    `formats` picks the time series files: CSV, NPZ and ASAM MDF4 (timeseries.mf4)."""
     out = Path(out_dir)
     with atomic_folder(out) as work:
-        names = _write_files(result, work, metrics, plots)
+        names = _write_files(result, work, metrics, plots, formats)
     return [out / name for name in names]
 
 
-def _write_files(result: RunResult, out: Path, metrics: dict, plots: bool) -> list[str]:
+def _write_files(result: RunResult, out: Path, metrics: dict, plots: bool, formats: tuple[str, ...]) -> list[str]:
     written = []
     names = OUTPUTS + INPUTS
     table = np.column_stack([result.time, result.outputs, result.inputs])
     header = ["time [s]"] + [f"{name} [{result.units[name]}]" for name in names]
-    path = out / "timeseries.csv"
-    write_atomic(path, _csv(header, table))
-    written.append(path)
+    if "csv" in formats:
+        path = out / "timeseries.csv"
+        write_atomic(path, _csv(header, table))
+        written.append(path)
+    if "npz" in formats:
+        buffer = io.BytesIO()
+        np.savez(buffer, time=result.time, **{name: table[:, 1 + i] for i, name in enumerate(names)},
+                 units=np.array([result.units[n] for n in names]), names=np.array(names))
+        path = out / "timeseries.npz"
+        write_atomic(path, buffer.getvalue())
+        written.append(path)
+    if "mf4" in formats:
+        from dct_cosim.mdf import write_mdf
 
-    buffer = io.BytesIO()
-    np.savez(buffer, time=result.time, **{name: table[:, 1 + i] for i, name in enumerate(names)},
-             units=np.array([result.units[n] for n in names]), names=np.array(names))
-    path = out / "timeseries.npz"
-    write_atomic(path, buffer.getvalue())
-    written.append(path)
+        written.append(write_mdf(result, out / "timeseries.mf4"))
 
     # the inputs as applied, in the FMI cross-check input layout: time, then FMU input names;
     # each row holds from its time to the next (zero-order hold at the communication step)

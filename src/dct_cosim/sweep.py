@@ -39,7 +39,7 @@ from dct_cosim.scenario import ScenarioError, load_scenario, read_toml_file
 METRICS = ["completed", "shift_duration_s", "torque_phase_s", "inertia_phase_s", "peak_jerk_mps3", "vdv",
            "clutch_energy_J", "clutch1_energy_J", "clutch2_energy_J", "engine_flare_rpm", "min_engine_speed_rpm",
            "max_output_torque_Nm", "min_output_torque_Nm", "torque_phase_min_output_torque_ratio", "lock_time_s",
-           "wall_s"]
+           "fit_error", "wall_s"]
 
 
 class SweepError(ValueError):
@@ -54,6 +54,7 @@ class Sweep:
     base: Path
     names: list[str]
     runs: list[dict[str, float]]
+    target: Target | None = None
 
 
 def _design(path: Path, data: dict) -> tuple[list[str], list[dict[str, float]]]:
@@ -108,9 +109,9 @@ def load_sweep(path: Path | str) -> Sweep:
     """Read a sweep file and check every run's scenario before any run starts."""
     path = Path(path).resolve()
     data = read_toml_file(path, SweepError)
-    unknown = sorted(set(data) - {"base", "design", "parameters", "runs", "seed"})
+    unknown = sorted(set(data) - {"base", "design", "parameters", "runs", "seed", "target"})
     if unknown:
-        raise SweepError(f"{path}: unknown key '{unknown[0]}' (expected base, design, parameters, runs, seed)")
+        raise SweepError(f"{path}: unknown key '{unknown[0]}' (expected base, design, parameters, runs, seed, target)")
     base = data.get("base")
     if not isinstance(base, str):
         raise SweepError(f"{path}: key 'base': expected the path of the base scenario, found {base!r}")
@@ -124,7 +125,10 @@ def load_sweep(path: Path | str) -> Sweep:
             load_scenario(base_path, values)
         except ScenarioError as error:
             raise SweepError(f"{path}: run {index} ({values}) is not a valid scenario: {error}") from error
-    return Sweep(path, base_path, names, runs)
+    target = load_target(data["target"], path, SweepError) if isinstance(data.get("target"), dict) else None
+    if "target" in data and target is None:
+        raise SweepError(f"{path}: key 'target': expected a table with log, signals (and map, align_signal)")
+    return Sweep(path, base_path, names, runs, target)
 
 
 # -- one run, in whichever process executes it ----------------------------------------------------
@@ -182,7 +186,69 @@ def flatten_metrics(metrics: dict) -> dict[str, float]:
     return {k: (float("nan") if v is None else float(v)) for k, v in row.items()}
 
 
-def evaluate(base: str, values: dict[str, float]) -> dict[str, Any]:
+@dataclass(frozen=True)
+class Target:
+    """A measured log the runs are fitted to: its file, mapping, signals and alignment."""
+
+    log: str
+    mapping: str | None
+    signals: tuple[str, ...]
+    align: tuple[str, float] | None = None
+
+
+_LOGS: dict[Target, Any] = {}  # each worker reads a target log once
+
+
+def load_target(table: dict, path: Path, error: type[ValueError]) -> Target:
+    """The [target] table of a sweep or calibration file; the log is read once to check it."""
+    from dct_cosim.compare import CompareError, load_trace
+
+    allowed = {"log", "map", "signals", "align_signal", "align_value"}
+    unknown = sorted(set(table) - allowed)
+    if unknown:
+        raise error(f"{path}: unknown key 'target.{unknown[0]}' (expected one of {', '.join(sorted(allowed))})")
+    log, mapping, signals = table.get("log"), table.get("map"), table.get("signals")
+    if not isinstance(log, str):
+        raise error(f"{path}: key 'target.log': expected the path of a measured log (.mf4 or .csv)")
+    if mapping is not None and not isinstance(mapping, str):
+        raise error(f"{path}: key 'target.map': expected the path of a mapping file")
+    if not isinstance(signals, list) or not signals or not all(isinstance(s, str) for s in signals):
+        raise error(f"{path}: key 'target.signals': expected a list of model signal names")
+    align = None
+    if "align_signal" in table:
+        value = table.get("align_value")
+        if not isinstance(table["align_signal"], str) or not isinstance(value, (int, float)):
+            raise error(f"{path}: keys 'target.align_signal', 'target.align_value': expected a signal and a number")
+        align = (table["align_signal"], float(value))
+    target = Target(str((path.parent / log).resolve()), str((path.parent / mapping).resolve()) if mapping else None,
+                    tuple(signals), align)
+    try:
+        trace = load_trace(target.log, target.mapping)
+    except CompareError as failure:
+        raise error(f"{path}: key 'target.log': {failure}") from failure
+    missing = [s for s in signals if s not in trace.signals]
+    if missing:
+        raise error(f"{path}: key 'target.signals': {missing} not in the log {target.log}")
+    return target
+
+
+def fit_error(result, target: Target) -> float:
+    """Mean over the target's signals of the RMS error against the log, as a fraction of each
+    signal's range in the log."""
+    from dct_cosim.compare import Trace, align, compare, load_trace
+    from dct_cosim.master import OUTPUTS
+
+    if target not in _LOGS:
+        _LOGS[target] = load_trace(target.log, target.mapping)
+    measured = _LOGS[target]
+    run = Trace(result.scenario.name, result.time, {n: result.signal(n) for n in OUTPUTS})
+    if target.align:
+        run = align(measured, run, *target.align)
+    report = compare(measured, run, list(target.signals))
+    return float(np.mean([entry["rms_normalised"] for entry in report["signals"].values()]))
+
+
+def evaluate(base: str, values: dict[str, float], target: Target | None = None) -> dict[str, Any]:
     """Run the base scenario with `values`; never raises: a failure is a row with its error."""
     from dct_cosim.master import run
     from dct_cosim.metrics import compute_metrics
@@ -191,7 +257,10 @@ def evaluate(base: str, values: dict[str, float]) -> dict[str, Any]:
         scenario = load_scenario(base, values)
         result = run(scenario, plant=_worker_plant(), progress=False)
         metrics = compute_metrics(result)
-        return {"status": result.status, "error": result.error or "", **flatten_metrics(metrics)}
+        row = {"status": result.status, "error": result.error or "", **flatten_metrics(metrics)}
+        if target is not None and result.status == "ok":
+            row["fit_error"] = fit_error(result, target)
+        return row
     except Exception as error:  # a failed run is recorded, the sweep goes on
         return {"status": "failed", "error": f"{type(error).__name__}: {error}", **{m: float("nan") for m in METRICS}}
 
@@ -260,27 +329,28 @@ class Executor:
         if self._pool is None and self._client is None:
             close_worker_plant()  # the runs ran in this process
 
-    def imap_unordered(self, base: str, jobs: Iterable[tuple[Any, dict]]) -> Iterable[tuple[Any, dict]]:
+    def imap_unordered(self, base: str, jobs: Iterable[tuple[Any, dict]],
+                       target: Target | None = None) -> Iterable[tuple[Any, dict]]:
         jobs = list(jobs)
         if self._client is not None:
             from dask.distributed import as_completed
 
-            futures = {self._client.submit(evaluate, base, values, pure=False): key for key, values in jobs}
+            futures = {self._client.submit(evaluate, base, values, target, pure=False): key for key, values in jobs}
             for future in as_completed(futures):
                 yield futures[future], future.result()
         elif self._pool is not None:
             from concurrent.futures import as_completed
 
-            futures = {self._pool.submit(evaluate, base, values): key for key, values in jobs}
+            futures = {self._pool.submit(evaluate, base, values, target): key for key, values in jobs}
             for future in as_completed(futures):
                 yield futures[future], future.result()
         else:
             for key, values in jobs:
-                yield key, evaluate(base, values)
+                yield key, evaluate(base, values, target)
 
-    def map(self, base: str, values: list[dict]) -> list[dict]:
+    def map(self, base: str, values: list[dict], target: Target | None = None) -> list[dict]:
         """Rows in the order of `values` (for optimisers)."""
-        rows: dict[int, dict] = dict(self.imap_unordered(base, enumerate(values)))
+        rows: dict[int, dict] = dict(self.imap_unordered(base, enumerate(values), target))
         return [rows[i] for i in range(len(values))]
 
 
@@ -369,7 +439,7 @@ def run_sweep(sweep: Sweep, out_dir: Path | str, workers: int | None = None, sch
         pending = [(i, values) for i, values in enumerate(sweep.runs) if i not in done]
         started, finished, failures = clock.perf_counter(), 0, 0
         with table.open("a") as handle:
-            for index, row in executor.imap_unordered(str(sweep.base), pending):
+            for index, row in executor.imap_unordered(str(sweep.base), pending, sweep.target):
                 line = _line(columns, {"run": index, **sweep.runs[index], **row})
                 handle.write(line)  # one write per row, flushed and synced before the next
                 handle.flush()
