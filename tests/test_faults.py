@@ -103,6 +103,14 @@ def test_out_that_is_a_file_fails_before_the_run(tmp_path, capsys, fmu):
     assert "is not a folder" in capsys.readouterr().err and target.read_text() == "not a folder"
 
 
+def test_a_folder_with_other_files_is_never_replaced_by_results(tmp_path, capsys, fmu):
+    fmu()
+    notes = tmp_path / "notes.txt"
+    notes.write_text("mine")
+    assert main(["run", str(_scenario(tmp_path)), "--out", str(tmp_path), "--quiet"]) == 2
+    assert "holds files that are not a run's results" in capsys.readouterr().err and notes.read_text() == "mine"
+
+
 @pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_an_interrupted_run_keeps_what_it_computed(tmp_path, signum, code, fmu):
     fmu()

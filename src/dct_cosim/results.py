@@ -43,11 +43,20 @@ def _csv(header: list[str], columns: np.ndarray) -> bytes:
     return text.getvalue().encode()
 
 
+RESULT_FILES = {"timeseries.csv", "timeseries.npz", "timeseries.mf4", "inputs.csv", "metrics.json", "overview.png"}
+
+
 def check_output_folder(out_dir: Path | str) -> Path:
-    """Fail before any work when a result folder cannot be written there."""
+    """Fail before any work when a result folder cannot be written there: a file, a folder with
+    files of its own (a result folder replaces what was there), or no permission."""
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise OSError(f"--out {out}: exists and is not a folder")
+    if out.is_dir():
+        foreign = sorted(p.name for p in out.iterdir() if p.name not in RESULT_FILES)
+        if foreign:
+            raise OSError(f"--out {out}: holds files that are not a run's results ({', '.join(foreign[:3])}); "
+                          "a result folder is replaced as a whole, so choose an empty or a result folder")
     parent = out.parent
     while not parent.exists():
         parent = parent.parent
@@ -61,7 +70,7 @@ def atomic_folder(out_dir: Path | str):
     """Write a folder as a whole: files go into a hidden sibling that replaces `out_dir` at the
     end, so a reader sees the old folder or the new one, never a mix. Leftovers of a killed
     writer are removed on the next write."""
-    out = Path(out_dir)
+    out = check_output_folder(out_dir)
     out.parent.mkdir(parents=True, exist_ok=True)
     for stale in out.parent.glob(f".{out.name}.tmp-*"):
         shutil.rmtree(stale, ignore_errors=True)

@@ -112,10 +112,9 @@ class _Table:
                                 f"(expected one of: {', '.join(sorted(self.used))})")
 
 
-def read_toml_file(path: Path, error: type[ValueError] | None = None) -> dict:
+def read_toml_file(path: Path, error: type[ValueError] = ScenarioError) -> dict:
     """A TOML document, or one error naming the file: missing, a folder, not UTF-8 text (a
     byte-order mark is accepted, as editors on Windows write one), not TOML."""
-    error = error or ScenarioError
     if path.is_dir():
         raise error(f"{path}: is a folder, expected a TOML file")
     if not path.is_file():
