@@ -45,6 +45,9 @@ int model_row_affine(int row);
 /* Solve the leading affine singleton blocks inline; 0 when all blocks are done, otherwise
    1 + the index of the first block left to the general block-by-block solver. */
 int model_project_affine(double time, double *y, const double *p);
+/* The same over the blocks the state derivatives need (MODEL_BLOCK_NEEDED) only. */
+int model_project_affine_needed(double time, double *y, const double *p);
+extern const unsigned char MODEL_BLOCK_NEEDED[];
 void model_update_parameters(double *p);
 
 #endif

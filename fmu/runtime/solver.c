@@ -191,11 +191,13 @@ static int solve_block(Solver *s, double time, double *y, const int *rows, const
     return -1;
 }
 
-int solver_project(Solver *s, double time, double *y)
+/* All blocks, or (derivatives_only) those the state derivatives need. */
+static int project(Solver *s, double time, double *y, int derivatives_only)
 {
-    int first = model_project_affine(time, y, s->p);
+    int first = derivatives_only ? model_project_affine_needed(time, y, s->p) : model_project_affine(time, y, s->p);
     if (first == 0) return 0;
     for (int b = first - 1; b < MODEL_NBLOCKS; ++b) {
+        if (derivatives_only && !MODEL_BLOCK_NEEDED[b]) continue;
         int start = MODEL_BLOCK_START[b], size = MODEL_BLOCK_SIZE[b];
         int status = size == 1
             ? solve_scalar(s, time, y, MODEL_BLOCK_ROWS[start], MODEL_BLOCK_UNKNOWNS[start])
@@ -205,13 +207,18 @@ int solver_project(Solver *s, double time, double *y)
     return 0;
 }
 
+int solver_project(Solver *s, double time, double *y)
+{
+    return project(s, time, y, 0);
+}
+
 /* dx = f(x): states into the work vector (warm-started from the accepted algebraics), project, derive. */
 static int evaluate(Solver *s, double time, const double *x, double *dx)
 {
     s->evaluations++;
     memcpy(s->y_work, s->y, (size_t)s->ny * sizeof(double));
     memcpy(s->y_work, x, (size_t)s->nx * sizeof(double));
-    if (solver_project(s, time, s->y_work) != 0) return -1;
+    if (project(s, time, s->y_work, 1) != 0) return -1;
     model_derivatives(time, s->y_work, s->p, dx);
     for (int i = 0; i < s->nx; ++i) {
         if (!isfinite(dx[i])) {
@@ -489,5 +496,6 @@ int solver_advance(Solver *s, double t_end)
         }
         if (s->h_max > 0.0 && h > s->h_max) h = s->h_max;
     }
-    return 0;
+    /* the stages solved only what the derivatives need: the outputs at the accepted point */
+    return solver_project(s, s->time, s->y);
 }
