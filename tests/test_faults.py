@@ -23,7 +23,7 @@ from dct_cosim import sweep as sweep_module
 from dct_cosim.calibrate import CalibrationFailed, calibrate, load_problem
 from dct_cosim.cli import main
 from dct_cosim.compare import CompareError, compare, load_bands, load_trace
-from dct_cosim.master import make_plant
+from dct_cosim.master import make_plant, run
 from dct_cosim.plant import PlantError
 from dct_cosim.scenario import SCENARIO_DIR, ScenarioError, load_scenario
 from dct_cosim.sweep import SweepError, load_sweep, read_table, run_sweep
@@ -431,3 +431,28 @@ def test_parameters_left_out_of_the_vehicle_file_are_listed(tmp_path, capsys, fm
     assert main(["run", str(_scenario(tmp_path, vehicle=vehicle)), "--out", str(out), "--quiet", "--no-plots"]) == 0
     assert "ran at their Modelica defaults" in capsys.readouterr().out
     assert "vehicle.c_d" in json.loads((out / "metrics.json").read_text())["parameters_at_model_defaults"]
+
+
+# -- a run that did not do what was asked says so ----------------------------------------------------
+
+def test_a_shift_that_never_completes_fails_the_run(tmp_path, fmu):
+    fmu()
+    coast = tmp_path / "coast.toml"
+    coast.write_text(f'''name = "coast_6_5"
+vehicle = "{VEHICLE}"
+calibration = "{CALIBRATION}"
+duration_s = 4.0
+schedule = false
+[driver]
+throttle = [[0.0, 0.0]]
+[start]
+gear = 6
+vehicle_speed_kmh = 90.0
+[[shift]]
+time_s = 1.0
+to_gear = 5
+''')
+    with make_plant(fmu()) as plant:
+        result = run(load_scenario(coast), plant=plant, progress=False)
+    # a closed-throttle 6-5 is beyond today's TCU: it must say so, not "ok"
+    assert result.status == "failed" and "shift 6-5" in result.error and "did not complete" in result.error

@@ -107,6 +107,26 @@ class Progress:
             sys.stderr.write("\n")
 
 
+SHIFT_TIME_LIMIT_S = 2.0   # a shift not done this long after it began has failed
+OVER_REV_MARGIN = 200 * math.pi / 30  # rad/s above the rev limiter that only the wheels can drive the engine to
+
+
+def wrong_outcome(scenario: Scenario, shifts: list[dict], outputs: np.ndarray, end_s: float) -> str | None:
+    """Why a run that ran to its end did not do what was asked, or None: a shift that did not
+    complete within its time limit, an engine driven past its rev limit."""
+    for shift in shifts:
+        if not shift["completed"] and end_s - shift["start_s"] >= SHIFT_TIME_LIMIT_S:
+            return (f"shift {shift['from_gear']}-{shift['to_gear']} started at t={shift['start_s']:.3f} s "
+                    f"did not complete within {SHIFT_TIME_LIMIT_S:g} s")
+    limit = scenario.parameters.get("engine.w_limit")
+    engine = outputs[:, OUTPUTS.index("engine_speed")]
+    if limit is not None and len(engine) and np.nanmax(engine) > limit + OVER_REV_MARGIN:
+        k = int(np.nanargmax(engine))
+        return (f"engine over-revved to {engine[k] * 30 / math.pi:.0f} rpm at t={k * scenario.step_s:.3f} s "
+                f"(rev limit {limit * 30 / math.pi:.0f} rpm): the wheels drove it")
+    return None
+
+
 def make_plant(fmu_path: Path | str | None = None, tolerance: float | None = None) -> FmuPlant:
     """A Driveline plant with the master's inputs and outputs (builds the FMU if needed)."""
     return FmuPlant(fmu_path or build_fmu(), INPUTS, OUTPUTS, tolerance=tolerance)
@@ -169,6 +189,10 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
             plant.close()
     inputs[done] = inputs[done - 1] if done > 0 else inputs[done]
     time = np.arange(done + 1) * dt
+    if status == "ok":
+        status, error = "failed", wrong_outcome(scenario, tcu.records(), outputs[:done + 1], done * dt)
+        if error is None:
+            status = "ok"
     given = scenario.parameters
     defaults = sorted(name for name, variable in plant.variables.items()
                       if getattr(variable, "causality", None) == "parameter" and name not in given)
