@@ -456,3 +456,35 @@ to_gear = 5
         result = run(load_scenario(coast), plant=plant, progress=False)
     # a closed-throttle 6-5 is beyond today's TCU: it must say so, not "ok"
     assert result.status == "failed" and "shift 6-5" in result.error and "did not complete" in result.error
+
+
+@settings(max_examples=200, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(plant=st.dictionaries(st.sampled_from(["i1", "vehicle.m", "engine.fullLoad.values", "engine.map", "x.y",
+                                              "clutch1.friction.values", "vehicle.r_tire"]), TOML_VALUES, max_size=4),
+       meta=st.dictionaries(st.sampled_from(["name", "description", "other"]), TOML_VALUES, max_size=2))
+def test_random_vehicle_files_never_give_a_traceback(tmp_path, plant, meta):
+    lines = VEHICLE.read_text().splitlines()
+    start = lines.index("[plant]")
+    body = [line for line in lines[start + 1:] if line.split(" = ")[0].strip('"') not in plant]
+    text = "[vehicle]\n" + "\n".join(f"{k} = {_toml(v)}" for k, v in {"name": "v", **meta}.items()) + "\n[plant]\n"
+    text += "\n".join(body + [f'"{k}" = {_toml(v)}' for k, v in plant.items()]) + "\n"
+    vehicle = tmp_path / "vehicle.toml"
+    vehicle.write_text(text)
+    try:
+        load_scenario(_scenario(tmp_path, vehicle=vehicle))
+    except ScenarioError:
+        pass
+
+
+@settings(max_examples=200, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(document=st.dictionaries(st.sampled_from(["base", "design", "parameters", "runs", "seed", "target"]),
+                                TOML_VALUES, max_size=5))
+def test_random_sweep_files_never_give_a_traceback(tmp_path, document):
+    path = tmp_path / "sweep.toml"
+    path.write_text("\n".join(f"{k} = {_toml(v)}" for k, v in {"base": str(SHORT), **document}.items()) + "\n")
+    try:
+        load_sweep(path)
+    except SweepError:
+        pass
