@@ -150,3 +150,12 @@ def test_integer_gear_inputs_are_read_and_written_as_integers_only(fmu):
         with pytest.raises(FMICallException):
             plant._fmu.setReal([gear_odd], [1.0])
         assert "'gear_odd' (value reference" in plant.messages[-1] and "is of type Integer" in plant.messages[-1]
+
+
+def test_model_description_declares_base_units_log_categories_and_tolerance(fmu):
+    description = read_model_description(str(fmu()))
+    assert all(unit.baseUnit is not None for unit in description.unitDefinitions)
+    torque = next(u for u in description.unitDefinitions if u.name == "N.m").baseUnit
+    assert (torque.kg, torque.m, torque.s) == (1, 2, -2)
+    assert {c.name for c in description.logCategories} == {"logStatusError", "logStatusWarning", "logAll"}
+    assert float(description.defaultExperiment.tolerance) == 1e-4
