@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import shutil
+import zipfile
+
 import numpy as np
 import pytest
 from conftest import DRIVELINE_INPUTS, launch_and_shift_inputs
 from fmpy import read_model_description, simulate_fmu
+from fmpy.build import build_platform_binary
 from fmpy.validation import validate_fmu
 
 from dct_cosim.master import INPUTS
@@ -159,3 +163,17 @@ def test_model_description_declares_base_units_log_categories_and_tolerance(fmu)
     assert (torque.kg, torque.m, torque.s) == (1, 2, -2)
     assert {c.name for c in description.logCategories} == {"logStatusError", "logStatusWarning", "logAll"}
     assert float(description.defaultExperiment.tolerance) == 1e-4
+
+
+def test_the_shipped_sources_rebuild_with_fmpy_to_the_same_results(fmu, tmp_path):
+    unpacked = tmp_path / "fmu"
+    with zipfile.ZipFile(fmu()) as archive:
+        archive.extractall(unpacked)
+    shutil.rmtree(unpacked / "binaries")
+    build_platform_binary(unpacked.resolve())  # fmpy's own CMake build: the listed sources, no extra defines
+    rebuilt = tmp_path / "rebuilt.fmu"
+    with zipfile.ZipFile(rebuilt, "w") as archive:
+        for path in unpacked.rglob("*"):
+            archive.write(path, path.relative_to(unpacked))
+    time, inputs = launch_and_shift_inputs(stop=3.0)
+    assert np.array_equal(_run_fmpy(fmu(), time, inputs), _run_fmpy(rebuilt, time, inputs))

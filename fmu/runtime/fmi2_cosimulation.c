@@ -12,7 +12,7 @@
 #include "solver.h"
 
 #ifndef MODEL_GUID
-#error "MODEL_GUID must be defined by the build"
+#include "model_guid.h"  /* written by the build next to the generated kernel */
 #endif
 
 typedef enum { STATE_INSTANTIATED, STATE_INITIALIZATION, STATE_STEP, STATE_TERMINATED, STATE_ERROR } InstanceState;
