@@ -61,3 +61,16 @@ def test_build_is_reproducible(tmp_path):
     first = build_fmu("DCT.Examples.GearKinematics", out_dir=tmp_path / "a", force=True).read_bytes()
     second = build_fmu("DCT.Examples.GearKinematics", out_dir=tmp_path / "b", force=True).read_bytes()
     assert first == second
+
+
+def test_an_undefined_name_is_reported_with_file_and_line(tmp_path):
+    library = tmp_path / "modelica"
+    shutil.copytree(MODELICA_DIR, library)
+    source = library / "DCT" / "Examples" / "GearKinematics.mo"
+    lines = source.read_text().splitlines()
+    broken = next(i for i, line in enumerate(lines) if "source.tau = tau_in;" in line)
+    lines[broken] = "  source.tau = tau_inn;"
+    source.write_text("\n".join(lines) + "\n")
+    expected = rf"GearKinematics\.mo:{broken + 1}:\d+: Modelica error: unresolved reference 'tau_inn'"
+    with pytest.raises(BuildError, match=expected):
+        build_fmu("DCT.Examples.GearKinematics", out_dir=tmp_path / "build", modelica_dir=library)

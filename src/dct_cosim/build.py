@@ -104,6 +104,18 @@ def _modelica_error(error: Exception, modelica_dir: Path) -> BuildError:
                 where = re.search(r"\[[^\]\s]+\.mo:(\d+):(\d+)\]", diagnostic.message)
                 line, column = where.groups() if where else (diagnostic.line, diagnostic.column)
                 return BuildError(f"{path}:{line}:{column}: Modelica error\n{diagnostic.message}")
+    # rumoca names an unresolved reference without its place: find where it is written
+    unresolved = re.search(r"unresolved (?:component )?reference: '([\w.\[\]]+)'", text)
+    if unresolved:
+        name = unresolved.group(1)
+        pattern = re.compile(rf"(?<![\w.]){re.escape(name)}(?![\w])")
+        for path in sorted(modelica_dir.rglob("*.mo")):
+            for number, line in enumerate(path.read_text().splitlines(), start=1):
+                code = line.split("//")[0]
+                for match in pattern.finditer(code):
+                    if code[:match.start()].count('"') % 2 == 0:  # not inside a description string
+                        return BuildError(f"{path}:{number}:{match.start() + 1}: Modelica error: unresolved "
+                                          f"reference '{name}'\n{text}")
     return BuildError(f"Modelica error: {text}")
 
 
