@@ -79,23 +79,32 @@ def load_trace(path: Path | str, mapping: Path | str | None = None) -> Trace:
     if time_column not in table:
         raise CompareError(f"{mapping}: key 'time': column {time_column!r} not in {path} (has {columns})")
     signals = {}
-    entries = spec.get("columns", {})
-    if not isinstance(entries, dict) or not entries:
-        raise CompareError(f"{mapping}: key 'columns': expected a table of model signal = column entries")
-    for signal, entry in entries.items():
-        entry = {"column": entry} if isinstance(entry, str) else entry
-        if not isinstance(entry, dict) or not set(entry) <= {"column", "scale", "offset"} or not all(
-                isinstance(entry.get(k, 1.0), (int, float)) for k in ("scale", "offset")):
-            raise CompareError(f"{mapping}: key 'columns.{signal}': expected a column name or "
-                               f"{{ column, scale, offset }}, found {entry!r}")
-        column = entry.get("column")
+    for signal, (column, scale, offset) in _mapped(mapping, spec, "column").items():
         if column not in table:
             raise CompareError(f"{mapping}: key 'columns.{signal}': column {column!r} not in {path} (has {columns})")
-        signals[signal] = table[column] * float(entry.get("scale", 1.0)) + float(entry.get("offset", 0.0))
+        signals[signal] = table[column] * scale + offset
     scale = spec.get("time_scale", 1.0)
     if not isinstance(scale, (int, float)) or not scale > 0:
         raise CompareError(f"{mapping}: key 'time_scale': expected a positive number, found {scale!r}")
     return _checked_trace(path, table[time_column] * float(scale), signals)
+
+
+def _mapped(mapping: Path | str, spec: dict, source: str) -> dict[str, tuple[str, float, float]]:
+    """The [columns] of a mapping file: model signal -> (column or channel name, scale, offset);
+    an entry is a name or { column/channel = ..., scale = ..., offset = ... }."""
+    entries = spec.get("columns", {})
+    if not isinstance(entries, dict) or not entries:
+        raise CompareError(f"{mapping}: key 'columns': expected a table of model signal = {source} entries")
+    mapped = {}
+    for signal, entry in entries.items():
+        entry = {source: entry} if isinstance(entry, str) else entry
+        if (not isinstance(entry, dict) or not set(entry) <= {source, "column", "scale", "offset"}
+                or not all(isinstance(entry.get(k, 1.0), (int, float)) for k in ("scale", "offset"))):
+            raise CompareError(f"{mapping}: key 'columns.{signal}': expected a {source} name or "
+                               f"{{ {source}, scale, offset }}, found {entry!r}")
+        mapped[signal] = (entry.get(source, entry.get("column")), float(entry.get("scale", 1.0)),
+                          float(entry.get("offset", 0.0)))
+    return mapped
 
 
 def _mdf_trace(path: Path, mapping: Path | str | None) -> Trace:
@@ -105,26 +114,17 @@ def _mdf_trace(path: Path, mapping: Path | str | None) -> Trace:
     try:
         channels = read_channels(path)
         if mapping is None:  # a file of our own, or one with the model's names
-            entries = {name: {"channel": name} for name in channels}
+            entries = {name: (name, 1.0, 0.0) for name in channels}
         else:
-            spec = read_toml_file(Path(mapping), CompareError)
-            entries = spec.get("columns", {})
-            if not isinstance(entries, dict) or not entries:
-                raise CompareError(f"{mapping}: key 'columns': expected a table of model signal = channel entries")
+            entries = _mapped(mapping, read_toml_file(Path(mapping), CompareError), "channel")
         signals, times = {}, {}
-        for signal, entry in entries.items():
-            entry = {"channel": entry} if isinstance(entry, str) else entry
-            if not isinstance(entry, dict) or not set(entry) <= {"channel", "column", "scale", "offset"}:
-                raise CompareError(f"{mapping}: key 'columns.{signal}': expected a channel name or "
-                                   f"{{ channel, scale, offset }}, found {entry!r}")
-            name = entry.get("channel", entry.get("column"))
+        for signal, (name, scale, offset) in entries.items():
             if name not in channels:
                 raise CompareError(f"{path}: no channel {name!r} (for {signal}); it has {sorted(channels)[:20]}")
             time, samples, unit = channels[name]
             if len(time) < 2:
                 raise CompareError(f"{path}: channel {name!r} has fewer than two samples")
-            values = to_si(path, name, samples, unit)
-            signals[signal] = values * float(entry.get("scale", 1.0)) + float(entry.get("offset", 0.0))
+            signals[signal] = to_si(path, name, samples, unit) * scale + offset
             times[signal] = time
     except MdfError as error:
         raise CompareError(str(error)) from error
