@@ -100,11 +100,7 @@ def load_problem(path: Path | str) -> CalibrationProblem:
         if limit not in ("min_torque_phase_output_ratio", "min_engine_speed_rpm", "max_shift_duration_s",
                          "min_shift_duration_s"):
             raise SweepError(f"{path}: key 'limits.{limit}': unknown limit")
-    target = None
-    if "target" in data:
-        if not isinstance(data["target"], dict):
-            raise SweepError(f"{path}: key 'target': expected a table with log, signals (and map, align_signal)")
-        target = load_target(data["target"], path, SweepError)
+    target = load_target(data["target"], path, SweepError) if "target" in data else None
     if "fit_error" in weights and target is None:
         raise SweepError(f"{path}: key 'objective.fit_error': needs a [target] measured log to fit")
     return CalibrationProblem(path, base_path, output, names, bounds, {k: float(v) for k, v in weights.items()},

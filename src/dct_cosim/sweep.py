@@ -125,9 +125,7 @@ def load_sweep(path: Path | str) -> Sweep:
             load_scenario(base_path, values)
         except ScenarioError as error:
             raise SweepError(f"{path}: run {index} ({values}) is not a valid scenario: {error}") from error
-    target = load_target(data["target"], path, SweepError) if isinstance(data.get("target"), dict) else None
-    if "target" in data and target is None:
-        raise SweepError(f"{path}: key 'target': expected a table with log, signals (and map, align_signal)")
+    target = load_target(data["target"], path, SweepError) if "target" in data else None
     return Sweep(path, base_path, names, runs, target)
 
 
@@ -199,10 +197,12 @@ class Target:
 _LOGS: dict[Target, Any] = {}  # each worker reads a target log once
 
 
-def load_target(table: dict, path: Path, error: type[ValueError]) -> Target:
+def load_target(table: Any, path: Path, error: type[ValueError]) -> Target:
     """The [target] table of a sweep or calibration file; the log is read once to check it."""
     from dct_cosim.compare import CompareError, load_trace
 
+    if not isinstance(table, dict):
+        raise error(f"{path}: key 'target': expected a table with log, signals (and map, align_signal)")
     allowed = {"log", "map", "signals", "align_signal", "align_value"}
     unknown = sorted(set(table) - allowed)
     if unknown:
