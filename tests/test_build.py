@@ -29,15 +29,22 @@ def test_a_changed_source_rebuilds(tmp_path):
     assert second.stat().st_mtime_ns != mtime
 
 
-def test_modelica_error_names_file_and_line(tmp_path):
+def _broken_library(tmp_path, replacement: str):
+    """A copy of the library with the GearKinematics line `source.tau = tau_in;` replaced;
+    returns the library and the 1-based line number."""
     library = tmp_path / "modelica"
     shutil.copytree(MODELICA_DIR, library)
     source = library / "DCT" / "Examples" / "GearKinematics.mo"
     lines = source.read_text().splitlines()
     broken = next(i for i, line in enumerate(lines) if "source.tau = tau_in;" in line)
-    lines[broken] = "  source.tau = tau_in +;"
+    lines[broken] = replacement
     source.write_text("\n".join(lines) + "\n")
-    with pytest.raises(BuildError, match=rf"GearKinematics\.mo:{broken + 1}:\d+: Modelica error"):
+    return library, broken + 1
+
+
+def test_modelica_error_names_file_and_line(tmp_path):
+    library, line = _broken_library(tmp_path, "  source.tau = tau_in +;")
+    with pytest.raises(BuildError, match=rf"GearKinematics\.mo:{line}:\d+: Modelica error"):
         build_fmu("DCT.Examples.GearKinematics", out_dir=tmp_path / "build", modelica_dir=library)
 
 
@@ -64,13 +71,7 @@ def test_build_is_reproducible(tmp_path):
 
 
 def test_an_undefined_name_is_reported_with_file_and_line(tmp_path):
-    library = tmp_path / "modelica"
-    shutil.copytree(MODELICA_DIR, library)
-    source = library / "DCT" / "Examples" / "GearKinematics.mo"
-    lines = source.read_text().splitlines()
-    broken = next(i for i, line in enumerate(lines) if "source.tau = tau_in;" in line)
-    lines[broken] = "  source.tau = tau_inn;"
-    source.write_text("\n".join(lines) + "\n")
-    expected = rf"GearKinematics\.mo:{broken + 1}:\d+: Modelica error: unresolved reference 'tau_inn'"
+    library, line = _broken_library(tmp_path, "  source.tau = tau_inn;")
+    expected = rf"GearKinematics\.mo:{line}:\d+: Modelica error: unresolved reference 'tau_inn'"
     with pytest.raises(BuildError, match=expected):
         build_fmu("DCT.Examples.GearKinematics", out_dir=tmp_path / "build", modelica_dir=library)
