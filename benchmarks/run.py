@@ -72,8 +72,9 @@ def batch(runs: int, workers: int) -> float:
     """Runs per second for `runs` short upshifts with varied calibration (plants reused per worker)."""
     base = str(SCENARIO_DIR / "upshift_1_2_short.toml")
     rng = np.random.default_rng(3)
-    values = [{"calibration.upshift.inertia_phase_design_s": float(a), "calibration.upshift.ratio_pid.kp": float(b)}
-              for a, b in zip(rng.uniform(0.45, 0.85, runs), rng.uniform(20, 70, runs), strict=True)]
+    values = [{"calibration.power_on_upshift.inertia_phase_design_s": float(a),
+               "calibration.power_on_upshift.speed_pid.kp": float(b)}
+              for a, b in zip(rng.uniform(0.45, 0.85, runs), rng.uniform(0.8, 3.0, runs), strict=True)]
     with Executor(workers=workers) as executor:
         executor.map(base, values[: max(workers, 1)])  # warm the workers (FMU loaded once per worker)
         start = time.perf_counter()

@@ -149,9 +149,9 @@ def test_a_schedule_without_hysteresis_is_refused(tmp_path):
     calibration = tmp_path / "calibration.toml"
     text = CALIBRATION.read_text()
     # the 2-1 downshift above the 1-2 upshift: the schedule would shift 1-2-1-2 at one speed
-    old = "2 = [6.0, 8.0, 12.0, 16.0, 20.0]"
+    old = "2 = [12.9, 15.3, 18.4, 27.0, 44.2]"
     assert old in text
-    calibration.write_text(text.replace(old, "2 = [6.0, 16.0, 12.0, 16.0, 20.0]"))
+    calibration.write_text(text.replace(old, "2 = [12.9, 17.0, 18.4, 27.0, 44.2]"))
     with pytest.raises(ScenarioError, match=r"'schedule.downshift_kmh.2': expected speeds below upshift_kmh.1.*hunts"):
         load_scenario(_scenario(tmp_path, lambda t: t.replace(str(CALIBRATION), str(calibration))))
 
@@ -280,7 +280,7 @@ def test_random_scenario_documents_never_give_a_traceback(tmp_path, document):
 def _small_sweep(tmp_path: Path, seed: int = 1, runs: int = 3) -> Path:
     path = tmp_path / f"sweep_{seed}.toml"
     path.write_text(f'base = "{SHORT}"\ndesign = "random"\nruns = {runs}\nseed = {seed}\n[parameters]\n'
-                    '"calibration.upshift.inertia_phase_design_s" = { min = 0.5, max = 0.8 }\n')
+                    '"calibration.power_on_upshift.inertia_phase_design_s" = { min = 0.5, max = 0.8 }\n')
     return path
 
 
@@ -386,7 +386,7 @@ def test_workers_die_with_a_killed_sweep(tmp_path, fmu):
 def _problem(tmp_path: Path, output: str = "tuned.toml") -> Path:
     path = tmp_path / "problem.toml"
     path.write_text(f'base = "{SHORT}"\noutput = "{output}"\nseed = 1\nmax_generations = 1\npopulation = 2\n'
-                    '[parameters]\n"upshift.inertia_phase_design_s" = { min = 0.5, max = 0.8 }\n'
+                    '[parameters]\n"power_on_upshift.inertia_phase_design_s" = { min = 0.5, max = 0.8 }\n'
                     '[objective]\nshift_duration_s = 1.0\n')
     return path
 
@@ -437,25 +437,15 @@ def test_parameters_left_out_of_the_vehicle_file_are_listed(tmp_path, capsys, fm
 
 def test_a_shift_that_never_completes_fails_the_run(tmp_path, fmu):
     fmu()
-    coast = tmp_path / "coast.toml"
-    coast.write_text(f'''name = "coast_6_5"
-vehicle = "{VEHICLE}"
-calibration = "{CALIBRATION}"
-duration_s = 4.0
-schedule = false
-[driver]
-throttle = [[0.0, 0.0]]
-[start]
-gear = 6
-vehicle_speed_kmh = 90.0
-[[shift]]
-time_s = 1.0
-to_gear = 5
-''')
+    weak = tmp_path / "weak.toml"
+    # the plant's CL2 actuator gives at most 20 N.m: the 1-2 upshift at 55 N.m of engine torque
+    # can never bring the engine down to 2nd
+    weak.write_text(SHORT.read_text().replace('"vehicles/', f'"{SHORT.parent}/vehicles/').replace(
+        '"calibration/', f'"{SHORT.parent}/calibration/').replace("duration_s = 2.0", "duration_s = 3.0")
+                    + '\n[plant]\n"clutch2.tau_capacity_max" = 20.0\n')
     with make_plant(fmu()) as plant:
-        result = run(load_scenario(coast), plant=plant, progress=False)
-    # a closed-throttle 6-5 is beyond today's TCU: it must say so, not "ok"
-    assert result.status == "failed" and "shift 6-5" in result.error and "did not complete" in result.error
+        result = run(load_scenario(weak), plant=plant, progress=False)
+    assert result.status == "failed" and "shift 1-2" in result.error and "did not complete" in result.error
 
 
 @settings(max_examples=200, deadline=None, derandomize=True,

@@ -30,7 +30,8 @@ def test_a_run_written_as_mdf4_reads_back_bit_for_bit_with_units_and_events(tmp_
         assert signal.unit == str(unit), name
         assert np.array_equal(signal.timestamps, npz["time"]) and np.array_equal(signal.samples, npz[str(name)]), name
     events = [event.name for event in mdf.events]
-    assert "shift 1-2 start" in events and "shift 1-2 inertia phase end" in events and "shift 5-6 end" in events
+    assert "shift 1-2 start" in events and "shift 1-2 inertia phase start" in events
+    assert "shift 5-6 end (completed)" in events
     header = mdf.header.comment
     assert "vehicles/focus.toml sha256=" in header and "calibration/focus.toml sha256=" in header
     mdf.close()
@@ -117,7 +118,7 @@ def test_a_log_with_a_missing_channel_or_an_unknown_unit_gets_one_clear_error(tm
 def test_a_calibration_fitted_to_a_measured_log_recovers_the_calibration_it_came_from(tmp_path, fmu):
     fmu()
     true_value = 0.80  # the bundled calibration has 0.65
-    scenario = load_scenario(SHORT, {"calibration.upshift.inertia_phase_design_s": true_value})
+    scenario = load_scenario(SHORT, {"calibration.power_on_upshift.inertia_phase_design_s": true_value})
     with make_plant(fmu()) as plant:
         measured = run(scenario, plant=plant, progress=False)
     _measured_log(measured, tmp_path / "car.mf4", noise=0.002)
@@ -128,7 +129,7 @@ seed = 3
 max_generations = 5
 population = 4
 [parameters]
-"upshift.inertia_phase_design_s" = {{ min = 0.5, max = 1.0 }}
+"power_on_upshift.inertia_phase_design_s" = {{ min = 0.5, max = 1.0 }}
 [objective]
 fit_error = 1.0
 [target]
@@ -144,14 +145,14 @@ signals = ["engine_speed", "output_shaft_torque"]
 
 def test_a_sweep_reports_the_fit_to_a_measured_log(tmp_path, fmu):
     fmu()
-    scenario = load_scenario(SHORT, {"calibration.upshift.inertia_phase_design_s": 0.8})
+    scenario = load_scenario(SHORT, {"calibration.power_on_upshift.inertia_phase_design_s": 0.8})
     with make_plant(fmu()) as plant:
         _measured_log(run(scenario, plant=plant, progress=False), tmp_path / "car.mf4")
     (tmp_path / "map.toml").write_text(MAPPING)
     (tmp_path / "sweep.toml").write_text(f'''base = "{SHORT}"
 design = "grid"
 [parameters]
-"calibration.upshift.inertia_phase_design_s" = {{ values = [0.6, 0.7, 0.8, 0.9] }}
+"calibration.power_on_upshift.inertia_phase_design_s" = {{ values = [0.6, 0.7, 0.8, 0.9] }}
 [target]
 log = "car.mf4"
 map = "map.toml"
@@ -161,4 +162,4 @@ signals = ["engine_speed"]
 
     rows = read_table(run_sweep(load_sweep(tmp_path / "sweep.toml"), tmp_path / "out", progress=False))
     best = min(rows, key=lambda r: float(r["fit_error"]))
-    assert float(best["calibration.upshift.inertia_phase_design_s"]) == 0.8 and float(best["fit_error"]) < 1e-3
+    assert float(best["calibration.power_on_upshift.inertia_phase_design_s"]) == 0.8 and float(best["fit_error"]) < 1e-3

@@ -308,7 +308,7 @@ def _late_oscillation(result) -> tuple[float, float, float]:
         detrended = torque[window] - np.polyval(np.polyfit(time[window], torque[window], 2), time[window])
         return float(np.std(detrended))
 
-    return rms(0.6, 0.9), rms(0.9, lock), peak
+    return rms(1.2, 1.6), rms(1.6, lock - 0.5), peak  # the lock-up (its last 0.5 s) left out
 
 
 def test_a_falling_friction_characteristic_makes_the_launch_judder(fmu):

@@ -96,16 +96,18 @@ def test_shift_entries_are_checked(tmp_path):
     expect_error(path, "key 'shift[0].to_gear'", "a gear 1..6", "9")
 
 
-def test_a_forced_shift_must_go_to_a_neighbour_gear(tmp_path):
-    path = write(tmp_path, GOOD + "[[shift]]\ntime_s = 0.5\nto_gear = 3\n")
-    expect_error(path, "key 'shift[0].to_gear'", "a neighbour of the start gear 1", "found 3")
+def test_forced_shift_requests_must_be_in_order_and_change_gear(tmp_path):
     path = write(tmp_path, GOOD + "[[shift]]\ntime_s = 0.5\nto_gear = 2\n[[shift]]\ntime_s = 0.4\nto_gear = 3\n")
     expect_error(path, "key 'shift[1].time_s'", "after the previous shift")
+    path = write(tmp_path, GOOD + "[[shift]]\ntime_s = 0.5\nto_gear = 3\n[[shift]]\ntime_s = 0.9\nto_gear = 3\n")
+    expect_error(path, "key 'shift[1].to_gear'", "other than the previous request's 3")
+    path = write(tmp_path, GOOD + "[[shift]]\ntime_s = 0.5\nto_gear = 7\n")
+    expect_error(path, "key 'shift[0].to_gear'", "a gear 1..6", "found int 7")
 
 
 def test_errors_in_the_calibration_name_the_calibration_file(tmp_path):
     calibration = tmp_path / "calibration.toml"
-    calibration.write_text(CALIBRATION.read_text().replace("kp = 0.1", "kp = [0.1]", 1))
+    calibration.write_text(CALIBRATION.read_text().replace("kp = 1.0", "kp = [1.0]", 1))
     path = write(tmp_path, GOOD.replace(str(CALIBRATION), str(calibration)))
     message = expect_error(path, str(calibration), "key 'launch.pid.kp'", "expected number", "a list of 1")
     assert re.search(r"calibration\.toml", message)

@@ -54,7 +54,7 @@ def test_downshift_5_4_flares_then_locks_in_4th(plant):
     result, metrics = _run(plant, "downshift_5_4")
     (shift,) = metrics["shifts"]
     assert (shift["from_gear"], shift["to_gear"]) == (5, 4) and shift["completed"]
-    assert 0.01 <= shift["engine_flare_ratio"] <= 0.10
+    assert shift["engine_flare_ratio"] <= 0.05  # the engine meets 4th's speed, a small flare at most
     assert shift["inertia_phase_s"] > 0 and shift["torque_phase_s"] > 0
     end = {name: result.signal(name)[-1] for name in ("engine_speed", "hollow_shaft_speed", "output_shaft_speed")}
     assert abs(end["engine_speed"] - end["hollow_shaft_speed"]) < 0.5
@@ -87,7 +87,7 @@ def test_whole_drive_reaches_every_gear_without_stalling(plant):
     result, metrics = _run(plant, "whole_drive")
     assert metrics["gears_reached"] == [1, 2, 3, 4, 5, 6]
     assert all(shift["completed"] for shift in metrics["shifts"])
-    assert any(s["kind"] == "downshift" for s in metrics["shifts"])
+    assert any(s["direction"] == "down" for s in metrics["shifts"])
     assert metrics["min_engine_speed_rpm"] > 600
     assert abs(metrics["energy_J"]["imbalance_ratio"]) < 0.01
     assert np.all(np.isfinite(result.outputs))

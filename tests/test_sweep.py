@@ -74,7 +74,7 @@ def test_killed_sweep_resumes_with_every_run_exactly_once(tmp_path, fmu):
      "no value at 'upshift.no_such_key'"),
     ('base = "../upshift_1_2_short.toml"\ndesign = "random"\nruns = 4\n'
      '[parameters]\n"calibration.launch.pid.kp" = { min = 0.5, max = 0.1 }\n', "expected numbers min < max"),
-    ('base = "../upshift_1_2_short.toml"\n[parameters]\n"calibration.upshift.inertia_phase_design_s" = '
+    ('base = "../upshift_1_2_short.toml"\n[parameters]\n"calibration.power_on_upshift.inertia_phase_design_s" = '
      '{ values = [0.5, -1.0] }\n', "run 1"),
     ('base = "../nowhere.toml"\n[parameters]\n"calibration.launch.pid.kp" = { values = [0.1] }\n',
      "expected an existing scenario file"),
@@ -97,11 +97,11 @@ def test_calibration_improves_a_poor_upshift_and_meets_the_criteria(tmp_path, fm
     fmu()
     calibration = (SCENARIO_DIR / "calibration" / "focus.toml").read_text()
     poor = (calibration
-            .replace("off_going_torque_ratio = [[0.0, 1.15], [0.05, 1.0], [0.40, 0.0]]",
+            .replace("off_going_torque_ratio = [[0.0, 1.15], [0.05, 1.0], [0.46, 0.0]]",
                      "off_going_torque_ratio = [[0.0, 1.15], [0.05, 1.0], [0.80, 0.0]]")
-            .replace("on_coming_torque_ratio = [[0.0, 0.0], [0.40, 1.0]]",
+            .replace("on_coming_torque_ratio = [[0.0, 0.0], [0.46, 1.0]]",
                      "on_coming_torque_ratio = [[0.0, 0.0], [0.10, 1.0]]")
-            .replace("inertia_phase_design_s = 0.65", "inertia_phase_design_s = 1.2"))
+            .replace("inertia_phase_design_s = 0.62", "inertia_phase_design_s = 1.2"))
     assert poor != calibration
     (tmp_path / "poor.toml").write_text(poor)
     base = (SCENARIO_DIR / "upshift_1_2_short.toml").read_text()
@@ -130,5 +130,6 @@ def test_calibration_improves_a_poor_upshift_and_meets_the_criteria(tmp_path, fm
     tuned_text = (tmp_path / "base.toml").read_text().replace('calibration = "poor.toml"',
                                                                  'calibration = "focus_tuned.toml"')
     (tmp_path / "tuned.toml").write_text(tuned_text)
-    assert load_scenario(tmp_path / "tuned.toml").calibration.up_inertia_time_s == pytest.approx(
-        after["values"][2]) and tuned.calibration.up_inertia_time_s == 1.2
+    inertia_s = load_scenario(tmp_path / "tuned.toml").calibration.shifts["power_on_upshift"].inertia_s
+    assert inertia_s == pytest.approx(after["values"][2])
+    assert tuned.calibration.shifts["power_on_upshift"].inertia_s == 1.2

@@ -10,11 +10,11 @@ A calibration file (TOML):
     max_generations = 6
     population = 5                         # members per tuned value
     [parameters]                           # calibration paths, bounds
-    "upshift.off_going_torque_ratio[2][0]" = { min = 0.2, max = 0.8 }
-    "upshift.inertia_phase_design_s" = { min = 0.35, max = 1.0 }
+    "power_on_upshift.off_going_torque_ratio[2][0]" = { min = 0.2, max = 0.8 }
+    "power_on_upshift.inertia_phase_design_s" = { min = 0.35, max = 1.0 }
     [objective]                            # weights of the metrics (all minimised)
     shift_duration_s = 1.0
-    peak_jerk_mps3 = 0.02
+    shift_peak_jerk_mps3 = 0.02
     clutch_energy_J = 0.0001
     engine_flare_rpm = 0.002
     [limits]

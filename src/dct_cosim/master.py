@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import sys
 import time as clock
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -16,6 +17,7 @@ from dct_cosim.control.driver import Driver
 from dct_cosim.control.tables import Table1D
 from dct_cosim.control.tcu import KMH, TransmissionController, shaft_of
 from dct_cosim.plant import FmuPlant, PlantError
+from dct_cosim.road import road_load_of
 from dct_cosim.scenario import Scenario
 
 STALL_SPEED = 300 * 3.141592653589793 / 30  # rad/s: below this the engine has stalled
@@ -62,8 +64,9 @@ class RunResult:
     units: dict[str, str]
     shifts: list[dict]
     lock_time_s: float | None
-    status: str = "ok"
+    status: str = "ok"          # ok, failed, refused (a request the TCU would not carry out), interrupted
     error: str | None = None
+    refusals: list[dict] = field(default_factory=list)  # requests the TCU refused, with why
     wall_s: float = 0.0
     model_defaults: list[str] = field(default_factory=list)  # FMU parameters the scenario did not set
 
@@ -73,17 +76,49 @@ class RunResult:
         return self.inputs[:, INPUTS.index(name)]
 
 
-def start_states(scenario: Scenario) -> dict[str, float]:
-    """Consistent speeds for a scenario that starts moving in a gear (locked, half shafts untwisted)."""
+SYNC_NAMES = {1: "sync1", 2: "sync2", 3: "sync3", 4: "sync4", 5: "sync5", 6: "sync6", -1: "syncR"}
+
+
+def idle_gear_at_start(scenario: Scenario) -> int:
+    """The gear preselected on the idle shaft of a run that starts moving in gear: the next one up
+    (the one down from the top gear)."""
+    gear, top = scenario.start_gear, scenario.calibration.top_gear
+    return 0 if gear < 1 else gear + 1 if gear < top else gear - 1
+
+
+def start_states(scenario: Scenario, model_defaults: Mapping[str, float] | None = None) -> dict[str, float]:
+    """A settled start for a scenario that begins moving in gear: speeds consistent with the gear,
+    the idle shaft turning with its preselected gear (dog teeth in), and the shafts, the clutch
+    and the synchronizer pre-twisted to carry the road load of the start speed and grade, as in
+    steady driving. Without it the run starts with a jolt that is no part of the manoeuvre.
+    `model_defaults` are the plant's own parameter values for what the vehicle file leaves out."""
     if scenario.start_speed_kmh <= 0.0:
         return {}
     cal = scenario.calibration
+    p = {**(model_defaults or {}), **scenario.parameters}
     gear = scenario.start_gear
-    wheel = scenario.start_speed_kmh * KMH / cal.tire_radius
-    engine = wheel * cal.overall_ratio(gear)
-    states = {"vehicle.w": wheel, "outputShaft.w": wheel, "engine.w": engine, "clutchInput.w": engine,
-              f"sync{gear}.dog": 1.0}
+    direction = -1.0 if gear < 0 else 1.0
+    speed = direction * scenario.start_speed_kmh * KMH
+    wheel = speed / cal.tire_radius
+    ratio = cal.overall_ratio(gear)
+    engine = wheel * ratio
+    states = {"vehicle.w": wheel, "outputShaft.w": wheel, "engine.w": engine, "clutchInput.w": engine}
     states["solidShaft.w" if shaft_of(gear) == "odd" else "hollowShaft.w"] = engine
+    idle = idle_gear_at_start(scenario)
+    if idle:
+        states["solidShaft.w" if shaft_of(idle) == "odd" else "hollowShaft.w"] = wheel * cal.overall_ratio(idle)
+        states[f"{SYNC_NAMES[idle]}.dog"] = 1.0
+    load = road_load_of(p, speed, scenario.grade[0][1])          # N.m at the wheels
+    engine_side = load / ratio                                   # N.m through the clutch
+    clutch = "clutch1" if shaft_of(gear) == "odd" else "clutch2"
+    states.update({
+        f"{SYNC_NAMES[gear]}.dog": 1.0,
+        "halfShafts.phi_rel": load / p.get("ko", 10000.0),
+        "inputShaft.phi_rel": engine_side / p.get("ki", 2000.0),
+        f"{clutch}.bristle": engine_side / cal.clutch.max_capacity,
+        f"{SYNC_NAMES[gear]}.bristle": engine_side * cal.gear_ratios[gear] / p.get(f"{SYNC_NAMES[gear]}.tau_dog",
+                                                                                   5000.0),
+    })
     return states
 
 
@@ -107,17 +142,21 @@ class Progress:
             sys.stderr.write("\n")
 
 
-SHIFT_TIME_LIMIT_S = 2.0   # a shift not done this long after it began has failed
 OVER_REV_MARGIN = 200 * math.pi / 30  # rad/s above the rev limiter that only the wheels can drive the engine to
 
 
 def wrong_outcome(scenario: Scenario, shifts: list[dict], outputs: np.ndarray, end_s: float) -> str | None:
     """Why a run that ran to its end did not do what was asked, or None: a shift that did not
     complete within its time limit, an engine driven past its rev limit."""
+    limit_s = scenario.calibration.shift_time_limit_s
     for shift in shifts:
-        if not shift["completed"] and end_s - shift["start_s"] >= SHIFT_TIME_LIMIT_S:
+        if shift["outcome"] in ("redirected", "aborted"):
+            continue
+        late = shift["duration_s"] > limit_s if shift["completed"] else end_s - shift["start_s"] >= limit_s
+        if late:
+            took = f"took {shift['duration_s']:.3f} s" if shift["completed"] else "did not complete"
             return (f"shift {shift['from_gear']}-{shift['to_gear']} started at t={shift['start_s']:.3f} s "
-                    f"did not complete within {SHIFT_TIME_LIMIT_S:g} s")
+                    f"{took} (time limit {limit_s:g} s)")
     limit = scenario.parameters.get("engine.w_limit")
     engine = outputs[:, OUTPUTS.index("engine_speed")]
     if limit is not None and len(engine) and np.nanmax(engine) > limit + OVER_REV_MARGIN:
@@ -125,6 +164,19 @@ def wrong_outcome(scenario: Scenario, shifts: list[dict], outputs: np.ndarray, e
         return (f"engine over-revved to {engine[k] * 30 / math.pi:.0f} rpm at t={k * scenario.step_s:.3f} s "
                 f"(rev limit {limit * 30 / math.pi:.0f} rpm): the wheels drove it")
     return None
+
+
+def parameter_starts(plant) -> dict[str, float]:
+    """The plant's parameter values before any are set (the FMU's start values)."""
+    values = {}
+    for name, variable in plant.variables.items():
+        start = getattr(variable, "start", None)
+        if getattr(variable, "causality", None) == "parameter" and start is not None:
+            try:
+                values[name] = float(start)
+            except ValueError:
+                continue
+    return values
 
 
 def make_plant(fmu_path: Path | str | None = None, tolerance: float | None = None) -> FmuPlant:
@@ -145,23 +197,28 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
     grade = Table1D(grade_times, grade_values, name="road.grade")
     start_phase = "drive" if scenario.start_speed_kmh > 0 else None
     tcu = TransmissionController(scenario.calibration, dt, mode=scenario.mode, forced_shifts=scenario.forced_shifts,
-                                 schedule=scenario.schedule, start_gear=scenario.start_gear, start_phase=start_phase)
+                                 schedule=scenario.schedule, start_gear=scenario.start_gear, start_phase=start_phase,
+                                 idle_gear=idle_gear_at_start(scenario) if start_phase else None)
     bar = Progress(steps, sys.stderr.isatty() if progress is None else progress)
     signals = Signals()
     status, error, done = "ok", None, 0
     wall = clock.perf_counter()
     try:
+        # the plant starts with the commands the TCU starts with (a settled start has its clutch clamped)
         first = plant.start(scenario.parameters, start_inputs={"gear_odd": tcu.commands.gear_odd,
-                                                               "gear_even": tcu.commands.gear_even},
-                            start_states=start_states(scenario))
+                                                               "gear_even": tcu.commands.gear_even,
+                                                               "clutch1_capacity": tcu.capacity["odd"],
+                                                               "clutch2_capacity": tcu.capacity["even"]},
+                            start_states=start_states(scenario, parameter_starts(plant)))
         outputs[0] = first
         signals.load(first)
         for k in range(steps):
             t = k * dt
             throttle, brake = driver.update(t)
-            command = tcu.update(t, signals, throttle)
-            row = (throttle, command.clutch1, command.clutch2, command.gear_odd, command.gear_even, grade(t), brake,
-                   command.engine_torque_max, command.engine_torque_min)
+            road_grade = grade(t)
+            command = tcu.update(t, signals, throttle, brake, road_grade)
+            row = (throttle, command.clutch1, command.clutch2, command.gear_odd, command.gear_even, road_grade,
+                   max(brake, command.hold_brake), command.engine_torque_max, command.engine_torque_min)
             inputs[k] = row
             # the plant keeps its own clock (t += dt), as other importers do, so that a replay of
             # the recorded inputs in another tool reproduces the run to round-off
@@ -191,10 +248,12 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
     time = np.arange(done + 1) * dt
     if status == "ok":
         status, error = "failed", wrong_outcome(scenario, tcu.records(), outputs[:done + 1], done * dt)
-        if error is None:
+        if error is None and tcu.refusals:
+            status, error = "refused", "; ".join(refusal["reason"] for refusal in tcu.refusals)
+        elif error is None:
             status = "ok"
     given = scenario.parameters
     defaults = sorted(name for name, variable in plant.variables.items()
                       if getattr(variable, "causality", None) == "parameter" and name not in given)
     return RunResult(scenario, time, outputs[:done + 1], inputs[:done + 1], units, tcu.records(),
-                     tcu.lock_time_s, status, error, wall, defaults)
+                     tcu.lock_time_s, status, error, list(tcu.refusals), wall, defaults)

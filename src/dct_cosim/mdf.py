@@ -70,16 +70,10 @@ def _shift_events(result: RunResult):
         name = f"shift {shift['from_gear']}-{shift['to_gear']}"
         start = shift["start_s"]
         marks = [(start, f"{name} start")]
-        phases = [(k, shift.get(f"{k}_phase_s")) for k in ("torque", "inertia")]
-        if shift.get("kind") == "downshift":
-            phases.reverse()  # a power-on downshift: inertia phase first
-        t = start
-        for phase, duration in phases:
-            if duration is not None:
-                t += duration
-                marks.append((t, f"{name} {phase} phase end"))
-        if shift.get("completed"):
-            marks.append((start + (shift.get("duration_s") or 0.0), f"{name} end"))
+        marks += [(phase["start_s"], f"{name} {phase['phase'].replace('_', ' ')} start")
+                  for phase in shift.get("phases", [])]
+        if shift.get("end_s") is not None:
+            marks.append((shift["end_s"], f"{name} end ({shift.get('outcome', '')})"))
         for time, label in marks:
             event = v4_blocks.EventBlock(sync_base=int(round(time * 1e6)), sync_factor=1e-6,
                                          event_type=v4c.EVENT_TYPE_MARKER)

@@ -62,38 +62,108 @@ def energy_account(result: RunResult) -> dict:
                      "imbalance": clutch_heat - heat_stored - heat_to_ambient}}
 
 
+SHIFT_TAIL_S = 0.15     # a shift's window runs on this long after lock-up (the lock-up shock is in it)
+SETTLE_S = 0.3          # a run that starts moving in gear: run metrics start after this
+
+
+def _shafts(shift: dict) -> tuple[str, str]:
+    """Signal-name prefixes of the off-going and on-coming clutch."""
+    def clutch(gear: int) -> str:
+        return "clutch2" if gear in (2, 4, 6) else "clutch1"
+    return clutch(shift["from_gear"]), clutch(shift["to_gear"])
+
+
+def shift_quality(result: RunResult, shift: dict, jerk_signal: np.ndarray, until_s: float) -> dict:
+    """Quality of one shift inside its window (start to lock-up plus SHIFT_TAIL_S, never into
+    the next shift): peak jerk, VDV of the change of acceleration, energy per clutch, engine
+    flare, torque-phase dip of the output torque and tie-up (torque the off-going clutch carries
+    against the on-coming one)."""
+    time = result.time
+    end = shift["end_s"] if shift["end_s"] is not None else time[-1]
+    window = (time >= shift["start_s"]) & (time <= min(end + SHIFT_TAIL_S, until_s))
+    if not np.any(window):
+        return {}
+    first = int(np.argmax(window))
+    last = len(time) - 1 - int(np.argmax(window[::-1]))
+    off, on = _shafts(shift)
+    acceleration = result.signal("vehicle_acceleration")
+    engine = result.signal("engine_speed")[window]
+    # flare, up to lock-up: in an upshift the engine running away above the old gear's speed, in a
+    # downshift overshooting the new gear's
+    during = (time >= shift["start_s"]) & (time <= end)
+    shaft = result.signal("solid_shaft_speed" if (off if shift["direction"] == "up" else on) == "clutch1"
+                          else "hollow_shaft_speed")
+    flare = max(float(np.max(result.signal("engine_speed")[during] - shaft[during])), 0.0) if np.any(during) else 0.0
+    reference = shaft[during] if np.any(during) else shaft[window]
+    off_torque, on_torque = result.signal(f"{off}_torque")[window], result.signal(f"{on}_torque")[window]
+    opposed = (np.sign(off_torque) * np.sign(on_torque) < 0)
+    tie_up = float(np.max(np.minimum(np.abs(off_torque), np.abs(on_torque))[opposed])) if np.any(opposed) else 0.0
+    quality = {
+        "peak_jerk_mps3": float(np.max(np.abs(jerk_signal[window]))),
+        "vdv": vibration_dose_value(acceleration[window] - acceleration[first], result.scenario.step_s),
+        "clutch1_energy_J": float(result.signal("clutch1_loss")[last] - result.signal("clutch1_loss")[first]),
+        "clutch2_energy_J": float(result.signal("clutch2_loss")[last] - result.signal("clutch2_loss")[first]),
+        "engine_flare_rpm": flare * RAD_S_TO_RPM,
+        "engine_flare_ratio": flare / max(float(np.max(np.abs(reference))), 1e-6),
+        "tie_up_Nm": tie_up,
+        "min_engine_speed_rpm": float(np.min(engine) * RAD_S_TO_RPM),
+        "max_engine_speed_rpm": float(np.max(engine) * RAD_S_TO_RPM),
+    }
+    torque_phase = [p for p in shift["phases"] if p["phase"] == "torque_phase"]
+    if torque_phase and shift["torque_phase_s"] is not None:
+        start = torque_phase[0]["start_s"]
+        phase = (time >= start) & (time <= start + shift["torque_phase_s"])
+        output = result.signal("output_shaft_torque")
+        at_start = float(output[first])
+        if abs(at_start) > 1e-6 and np.any(phase):
+            quality["torque_phase_min_output_torque_ratio"] = float(np.min(output[phase] * np.sign(at_start))
+                                                                    / abs(at_start))
+    return quality
+
+
 def compute_metrics(result: RunResult) -> dict:
     """The metrics.json content of a run."""
     scenario = result.scenario
     dt = scenario.step_s
+    settle_s = SETTLE_S if scenario.start_speed_kmh > 0 else 0.0
+    settled = result.time >= min(settle_s, result.time[-1])
     engine = result.signal("engine_speed")
     output_torque = result.signal("output_shaft_torque")
     acceleration = result.signal("vehicle_acceleration")
     speed = result.signal("vehicle_speed")
-    shifts = result.shifts
+    jerk_signal = jerk(result) if len(engine) > 2 else np.zeros_like(engine)
+    shifts = [dict(s) for s in result.shifts]
+    for k, shift in enumerate(shifts):
+        until = shifts[k + 1]["start_s"] if k + 1 < len(shifts) else math.inf
+        shift.update(shift_quality(result, shift, jerk_signal, until))
+    start_gear = scenario.start_gear if scenario.start_speed_kmh > 0 else (scenario.start_gear or 1)
     metrics = {
         "scenario": scenario.name,
         "status": result.status,
         "error": result.error,
+        "refused": result.refusals,
         "simulated_s": float(result.time[-1]),
         "wall_s": result.wall_s,
+        "settle_s": settle_s,
         "shifts": shifts,
-        "peak_jerk_mps3": float(np.max(np.abs(jerk(result)))) if len(engine) > 2 else float("nan"),
-        "vdv": vibration_dose_value(acceleration, dt),
+        "shift_count": sum(1 for s in shifts if s["completed"]),
+        "peak_jerk_mps3": float(np.max(np.abs(jerk_signal[settled]))) if len(engine) > 2 else float("nan"),
+        "shift_peak_jerk_mps3": max((s.get("peak_jerk_mps3", 0.0) for s in shifts), default=0.0),
+        "vdv": vibration_dose_value(acceleration[settled], dt),
         "clutch1_energy_J": float(result.signal("clutch1_loss")[-1]),
         "clutch2_energy_J": float(result.signal("clutch2_loss")[-1]),
         "max_clutch1_temperature_C": float(np.max(result.signal("clutch1_temperature")) - 273.15),
         "max_clutch2_temperature_C": float(np.max(result.signal("clutch2_temperature")) - 273.15),
         "max_engine_speed_rpm": float(np.max(engine) * RAD_S_TO_RPM),
         "fuel_g": float(result.signal("fuel_mass")[-1] * 1e3),
-        "engine_flare_rpm": max((s["engine_flare_rpm"] for s in shifts), default=0.0),
+        "engine_flare_rpm": max((s.get("engine_flare_rpm", 0.0) for s in shifts), default=0.0),
+        "max_tie_up_Nm": max((s.get("tie_up_Nm", 0.0) for s in shifts), default=0.0),
         "min_engine_speed_rpm": float(np.min(engine) * RAD_S_TO_RPM),
         "max_output_torque_Nm": float(np.max(output_torque)),
         "min_output_torque_Nm": float(np.min(output_torque)),
         "final_vehicle_speed_kmh": float(speed[-1] * 3.6),
-        "gears_reached": sorted({1} | {s["to_gear"] for s in shifts if s["completed"]})
-        if scenario.start_speed_kmh <= 0 else sorted({scenario.start_gear} | {s["to_gear"] for s in shifts
-                                                                                 if s["completed"]}),
+        "roll_back_m": roll_back(result),
+        "gears_reached": sorted({start_gear} | {s["to_gear"] for s in shifts if s["completed"]}),
     }
     metrics["energy_J"] = energy_account(result)
     # said, not silent: what the vehicle file left to the Modelica model
@@ -101,7 +171,7 @@ def compute_metrics(result: RunResult) -> dict:
     if scenario.mode == "drive" and scenario.start_speed_kmh <= 0:
         metrics["lock_time_s"] = result.lock_time_s
     if scenario.mode == "creep":
-        target = scenario.calibration.creep_speed_kmh
+        target = scenario.calibration.drive_off.creep_speed_kmh
         settled = result.time >= min(0.5 * scenario.duration_s, result.time[-1])
         error = speed[settled] * 3.6 - target
         metrics["creep"] = {
@@ -112,3 +182,11 @@ def compute_metrics(result: RunResult) -> dict:
             "min_clutch1_slip_rad_s": float(np.min(np.abs(result.signal("clutch1_slip_speed")[settled]))),
         }
     return metrics
+
+
+def roll_back(result: RunResult) -> float:
+    """Largest distance (m) the car rolled against the direction of its gear before driving off."""
+    direction = -1.0 if result.scenario.start_gear < 0 else 1.0
+    travelled = np.cumsum(direction * result.signal("vehicle_speed")) * result.scenario.step_s
+    lowest = np.minimum.accumulate(travelled)
+    return float(max(0.0, -np.min(lowest))) if len(travelled) else 0.0

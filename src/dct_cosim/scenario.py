@@ -14,8 +14,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from dct_cosim.control.calibration import RPM, Calibration, ClutchLimits, DriveOff, Schedule, ShiftType, Synchronizer
+from dct_cosim.control.shifts import SEQUENCES
 from dct_cosim.control.tables import Table1D
-from dct_cosim.control.tcu import Calibration
 
 SCENARIO_DIR = Path(__file__).resolve().parents[2] / "scenarios"
 DEFAULT_SCENARIO = SCENARIO_DIR / "upshift_1_2.toml"
@@ -143,7 +144,7 @@ _PATH_PART = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
 
 
 def split_path(key: str) -> list[str | int]:
-    """'upshift.off_going_torque_ratio[2][0]' -> ['upshift', 'off_going_torque_ratio', 2, 0]."""
+    """'power_on_upshift.off_going_torque_ratio[2][0]' -> ['power_on_upshift', 'off_going_torque_ratio', 2, 0]."""
     parts: list[str | int] = []
     for name, index in _PATH_PART.findall(key):
         parts.append(int(index) if index else name)
@@ -258,88 +259,141 @@ def _curve(table: _Table, name: str) -> Table1D:
     return Table1D(times, values, name=name)
 
 
-def _check_hysteresis(schedule: _Table, calibration: Calibration) -> None:
+def _check_hysteresis(schedule: _Table, lines: Schedule) -> None:
     """The downshift from gear g+1 must come at a lower speed than the upshift from g into it,
     at every throttle: otherwise the schedule hunts between the two."""
-    for gear, up in calibration.upshift_kmh.items():
-        down = calibration.downshift_kmh.get(gear + 1)
+    for gear, up in lines.upshift_kmh.items():
+        down = lines.downshift_kmh.get(gear + 1)
         if down is None:
             continue
-        for throttle, up_speed, down_speed in zip(calibration.schedule_throttle, up.y, down.y, strict=True):
+        for throttle, up_speed, down_speed in zip(lines.throttle, up.y, down.y, strict=True):
             if not down_speed < up_speed:
                 raise schedule.error(f"downshift_kmh.{gear + 1}", f"speeds below upshift_kmh.{gear} (the "
                                      f"{gear}-{gear + 1} upshift at {up_speed} km/h, throttle {throttle}: "
                                      "a schedule without hysteresis hunts)", down_speed)
 
 
+def _gains(table: _Table, name: str) -> dict:
+    sub = table.get(name, "table")
+    result = {k: sub.get(k, "number", check=lambda v: v >= 0, expected="number >= 0 (a gain)")
+              for k in ("kp", "ki", "kd")}
+    result["derivative_filter_s"] = sub.get("derivative_filter_s", "number", default=0.01, check=_positive)
+    sub.finish()
+    return result
+
+
+def _rpm(table: _Table, name: str, low: float = 0.0, high: float = 20000.0) -> float:
+    return table.get(name, "number", check=_in(low, high), expected=f"an engine speed in rpm, {low:g}..{high:g}") * RPM
+
+
+def _shift_type(root: _Table, kind: str) -> tuple[ShiftType, _Table]:
+    """One [<shift type>] table: the torque-phase tables where the torque phase comes first,
+    a handover time where it follows the inertia phase."""
+    table = root.get(kind, "table")
+    torque_first = SEQUENCES[kind][0] == "torque_phase"
+    shift = ShiftType(
+        inertia_s=table.get("inertia_phase_design_s", "number", check=_in(0.05, 2.0),
+                            expected="a designed inertia phase in s, 0.05..2"),
+        speed_pid=_gains(table, "speed_pid"),
+        speed_margin=table.get("speed_margin", "number", check=_in(0.0, 0.2), expected="a fraction 0..0.2"),
+        torque_reduction=table.get("torque_reduction", "number", default=0.0, check=_in(0.0, 0.9),
+                                   expected="a share of the engine torque, 0..0.9"),
+        engine_assist=table.get("engine_assist", "number", default=0.0, check=_in(0.0, 1.0),
+                                expected="a share of the inertia torque, 0..1"),
+    )
+    if torque_first:
+        shift.off_going_torque = _curve(table, "off_going_torque_ratio")
+        shift.on_coming_torque = _curve(table, "on_coming_torque_ratio")
+        shift.torque_phase_timeout_s = table.get("torque_phase_timeout_s", "number", check=_in(0.01, 2.0))
+    else:
+        shift.handover_s = table.get("handover_s", "number", check=_in(0.01, 1.0),
+                                     expected="a handover time in s, 0.01..1")
+    return shift, table
+
+
 def load_calibration(path: Path | str, vehicle: Vehicle, overrides: dict[str, Any] | None = None) -> Calibration:
     """Read a calibration file (PID gains, tables, schedule) for a vehicle."""
     path = Path(path).resolve()
     root = _Table(_read_toml(path, overrides), path)
-    clutch = root.get("clutch", "table")
-    launch = root.get("launch", "table")
-    creep = root.get("creep", "table")
-    sync = root.get("synchronizer", "table")
-    up = root.get("upshift", "table")
-    down = root.get("downshift", "table")
-    schedule = root.get("schedule", "table")
-
-    def gains(table: _Table, name: str) -> dict:
-        sub = table.get(name, "table")
-        result = {k: sub.get(k, "number", check=lambda v: v >= 0, expected="number >= 0 (a gain)")
-                  for k in ("kp", "ki", "kd")}
-        result["derivative_filter_s"] = sub.get("derivative_filter_s", "number", default=0.01, check=_positive)
-        sub.finish()
-        return result
-
+    tables = {name: root.get(name, "table") for name in ("clutch", "drive_off", "launch", "creep", "hill_hold",
+                                                          "synchronizer", "shift", "schedule")}
+    clutch, drive_off, launch, creep = tables["clutch"], tables["drive_off"], tables["launch"], tables["creep"]
+    hill, sync, shift, schedule = tables["hill_hold"], tables["synchronizer"], tables["shift"], tables["schedule"]
     throttle = schedule.get("throttle", "numbers", check=lambda v: all(0 <= x <= 1 for x in v)
                             and all(b > a for a, b in zip(v, v[1:], strict=False)),
                             expected="increasing throttle values in 0..1")
+    launch_speed = _curve(launch, "engine_speed_rpm")
+    launch_speed = Table1D(launch_speed.x, launch_speed.y * RPM, name="launch.engine_speed_rpm")
     gear_ratios = {1: vehicle["i1"], 2: vehicle["i2"], 3: vehicle["i3"], 4: vehicle["i4"], 5: vehicle["i5"],
                    6: vehicle["i6"], -1: -vehicle["iR"]}
     final_drive = {g: vehicle["ia2"] if g in (3, 4) else vehicle["ia1"] for g in gear_ratios}
+    shift_types = {}
+    for kind in SEQUENCES:
+        shift_types[kind], tables[kind] = _shift_type(root, kind)
+    lines = Schedule(
+        throttle=throttle,
+        upshift_kmh=_gear_table(schedule, "upshift_kmh", throttle),
+        downshift_kmh=_gear_table(schedule, "downshift_kmh", throttle),
+        min_gear_time_s=schedule.get("min_gear_time_s", "number", check=_in(0.0, 10.0)),
+        kickdown_throttle=schedule.get("kickdown_throttle", "number", check=_in(0.0, 1.0)),
+        upshift_speed=_rpm(schedule, "upshift_rpm", 1000.0),
+        max_downshift_speed=_rpm(schedule, "max_downshift_rpm", 1000.0),
+        over_speed=_rpm(schedule, "over_speed_rpm", 1000.0),
+        min_drive_speed=_rpm(schedule, "min_drive_rpm"),
+        reserve_acceleration=schedule.get("reserve_acceleration_mps2", "number", check=_in(-5.0, 5.0)),
+        preselect_hold_s=schedule.get("preselect_hold_s", "number", check=_in(0.0, 10.0)),
+        preselect_max_speed=_rpm(schedule, "preselect_max_rpm", 1000.0),
+        preselect_acceleration=schedule.get("preselect_acceleration_mps2", "number", check=_in(0.0, 5.0)),
+    )
+    for gear in range(1, 6):
+        if gear not in lines.upshift_kmh:
+            raise schedule.error(f"upshift_kmh.{gear}", "a line for every gear 1..5", missing=True)
+    for gear in range(2, 7):
+        if gear not in lines.downshift_kmh:
+            raise schedule.error(f"downshift_kmh.{gear}", "a line for every gear 2..6", missing=True)
+    _check_hysteresis(schedule, lines)
     calibration = Calibration(
         gear_ratios=gear_ratios,
         final_drive=final_drive,
         tire_radius=vehicle["vehicle.r_tire"],
-        clutch_max=clutch.get("max_capacity_Nm", "number", check=_positive),
-        clamp_margin=clutch.get("clamp_margin", "number", check=_in(1.0, 5.0)),
-        clamp_offset=clutch.get("clamp_offset_Nm", "number", check=_in(0.0, 1000.0)),
-        clamp_rate=clutch.get("clamp_rate_Nm_per_s", "number", check=_positive),
-        lock_slip=clutch.get("lock_slip_rad_s", "number", check=_positive),
-        lock_hold_s=clutch.get("lock_hold_s", "number", check=_in(0.0, 1.0)),
-        slip_detect=clutch.get("slip_detect_rad_s", "number", check=_positive),
-        launch_pid=gains(launch, "pid"),
-        launch_max=launch.get("max_capacity_Nm", "number", check=_positive),
-        creep_pid=gains(creep, "pid"),
-        creep_max=creep.get("max_capacity_Nm", "number", check=_positive),
-        creep_speed_kmh=creep.get("target_speed_kmh", "number", check=_in(0.5, 20.0)),
-        creep_ramp_s=creep.get("target_ramp_s", "number", check=_positive),
-        sync_settle_s=sync.get("settle_s", "number", check=_in(0.0, 2.0)),
-        sync_slip=sync.get("slip_rad_s", "number", check=_positive),
-        up_off_torque=_curve(up, "off_going_torque_ratio"),
-        up_on_torque=_curve(up, "on_coming_torque_ratio"),
-        up_torque_timeout_s=up.get("torque_phase_timeout_s", "number", check=_positive),
-        up_off_release_s=up.get("off_going_release_s", "number", check=_positive),
-        up_inertia_time_s=up.get("inertia_phase_design_s", "number", check=_positive),
-        up_on_feed_forward=up.get("on_coming_feed_forward_ratio", "number", check=_in(0.0, 5.0)),
-        up_inertia_feed_forward=up.get("inertia_feed_forward_kgm2", "number", check=_in(0.0, 5.0),
-                                       expected="the engine-side inertia in kg.m2 (0..5)"),
-        up_pull_through=up.get("ratio_pull_through", "number", check=_in(0.0, 0.2),
-                               expected="a fraction of the new ratio, 0..0.2"),
-        up_pid=gains(up, "ratio_pid"),
-        down_off_torque=_curve(down, "off_going_torque_ratio"),
-        down_on_torque=_curve(down, "on_coming_torque_ratio"),
-        down_trigger_ratio=down.get("torque_phase_trigger_ratio", "number", check=_in(0.9, 1.2)),
-        down_inertia_timeout_s=down.get("inertia_phase_timeout_s", "number", check=_positive),
-        down_off_release_s=down.get("off_going_release_s", "number", check=_positive),
-        schedule_throttle=throttle,
-        upshift_kmh=_gear_table(schedule, "upshift_kmh", throttle),
-        downshift_kmh=_gear_table(schedule, "downshift_kmh", throttle),
-        min_gear_time_s=schedule.get("min_gear_time_s", "number", check=_in(0.0, 10.0)),
+        engine_inertia=vehicle.parameters.get("Ie", 0.2) + vehicle.parameters.get("I1", 0.06),
+        clutch=ClutchLimits(
+            max_capacity=clutch.get("max_capacity_Nm", "number", check=_positive),
+            clamp_margin=clutch.get("clamp_margin", "number", check=_in(1.0, 5.0)),
+            clamp_offset=clutch.get("clamp_offset_Nm", "number", check=_in(0.0, 1000.0)),
+            clamp_rate=clutch.get("clamp_rate_Nm_per_s", "number", check=_positive),
+            lock_slip=clutch.get("lock_slip_rad_s", "number", check=_positive),
+            lock_hold_s=clutch.get("lock_hold_s", "number", check=_in(0.0, 1.0)),
+            slip_detect=clutch.get("slip_detect_rad_s", "number", check=_positive)),
+        drive_off=DriveOff(
+            launch_throttle=drive_off.get("launch_throttle", "number", check=_in(0.0, 0.5)),
+            standstill_kmh=drive_off.get("standstill_kmh", "number", check=_in(0.0, 5.0)),
+            brake_hold=drive_off.get("brake_hold_Nm", "number", check=_positive),
+            declutch_speed=_rpm(drive_off, "declutch_rpm"),
+            vehicle_mass=drive_off.get("vehicle_mass_kg", "number", check=_positive),
+            launch_pid=_gains(launch, "pid"),
+            launch_max=launch.get("max_capacity_Nm", "number", check=_positive),
+            launch_feed_forward=launch.get("feed_forward_ratio", "number", check=_in(0.0, 2.0)),
+            launch_speed=launch_speed,
+            lockup_slip=_rpm(launch, "lockup_slip_rpm"),
+            lockup_s=launch.get("lockup_s", "number", check=_positive),
+            anti_stall_speed=_rpm(launch, "anti_stall_rpm", 200.0),
+            creep_pid=_gains(creep, "pid"),
+            creep_max=creep.get("max_capacity_Nm", "number", check=_positive),
+            creep_speed_kmh=creep.get("target_speed_kmh", "number", check=_in(0.5, 20.0)),
+            creep_ramp_s=creep.get("target_ramp_s", "number", check=_positive),
+            hill_hold_grade=hill.get("min_grade", "number", check=_in(0.0, 1.0)),
+            hill_hold_s=hill.get("hold_s", "number", check=_in(0.0, 30.0)),
+            hill_hold_release_s=hill.get("release_s", "number", check=_positive)),
+        sync=Synchronizer(settle_s=sync.get("settle_s", "number", check=_in(0.0, 2.0)),
+                          slip=sync.get("slip_rad_s", "number", check=_positive)),
+        shifts=shift_types,
+        schedule=lines,
+        power_on_torque=shift.get("power_on_torque_Nm", "number", check=_in(0.0, 200.0)),
+        shift_time_limit_s=shift.get("time_limit_s", "number", check=_in(0.1, 10.0)),
+        torque_restore_rate=shift.get("torque_restore_Nm_per_s", "number", check=_positive),
     )
-    _check_hysteresis(schedule, calibration)
-    for table in (clutch, launch, creep, sync, up, down, schedule, root):
+    for table in (*tables.values(), root):
         table.finish()
     return calibration
 
@@ -392,8 +446,8 @@ def load_scenario(path: Path | str = DEFAULT_SCENARIO, overrides: dict[str, Any]
     """Read and validate a scenario file, its vehicle and its calibration.
 
     `overrides` replaces values by dotted path before validation, e.g.
-    {'calibration.upshift.inertia_phase_design_s': 0.7, 'vehicle.plant.vehicle.m': 1500.0,
-    'scenario.road.extra_mass_kg': 200.0, 'calibration.upshift.on_coming_torque_ratio[1][0]': 0.3}.
+    {'calibration.power_on_upshift.inertia_phase_design_s': 0.7, 'vehicle.plant.vehicle.m': 1500.0,
+    'scenario.road.extra_mass_kg': 200.0, 'calibration.power_on_upshift.on_coming_torque_ratio[1][0]': 0.3}.
     """
     path = Path(path).resolve()
     parts = split_overrides(overrides)
@@ -432,7 +486,8 @@ def load_scenario(path: Path | str = DEFAULT_SCENARIO, overrides: dict[str, Any]
     start = root.get("start", "table", default=None)
     start_gear, start_speed = 1, 0.0
     if start is not None:
-        start_gear = start.get("gear", "integer", default=1, check=lambda v: 1 <= v <= 6, expected="a gear 1..6")
+        start_gear = start.get("gear", "integer", default=1, check=lambda v: v == -1 or 1 <= v <= 6,
+                               expected="a gear 1..6, or -1 for reverse")
         start_speed = start.get("vehicle_speed_kmh", "number", default=0.0, check=_in(0.0, 250.0),
                                 expected="a speed in km/h, 0..250")
         start.finish()
@@ -452,10 +507,9 @@ def load_scenario(path: Path | str = DEFAULT_SCENARIO, overrides: dict[str, Any]
             previous_time = shifts[-1][0] if shifts else -1.0
             if time_s <= previous_time:
                 raise item.error("time_s", f"a time after the previous shift's {previous_time} s", time_s)
+            if to_gear == previous_gear:
+                raise item.error("to_gear", f"a gear other than the previous request's {previous_gear}", to_gear)
             shifts.append((time_s, to_gear))
-            if previous_gear is not None and abs(to_gear - previous_gear) != 1:
-                raise item.error("to_gear", f"a neighbour of gear {previous_gear} (a DCT shifts between its "
-                                 "two shafts, one gear at a time)", to_gear)
     plant = root.get("plant", "table", default=None)
     overrides = {}
     if plant is not None:
@@ -463,9 +517,8 @@ def load_scenario(path: Path | str = DEFAULT_SCENARIO, overrides: dict[str, Any]
             overrides.update(_plant_values(plant, key))
         plant.finish()
     root.finish()
-    if shifts and abs(shifts[0][1] - start_gear) != 1:
-        raise ScenarioError(f"{path}: key 'shift[0].to_gear': expected a neighbour of the start gear {start_gear} "
-                            f"(a DCT shifts between its two shafts, one gear at a time), found {shifts[0][1]}")
+    if shifts and start_gear < 1:
+        raise ScenarioError(f"{path}: key 'shift': a run in reverse (start gear -1) takes no shift requests")
 
     vehicle = load_vehicle(vehicle_path, parts["vehicle"])
     calibration = load_calibration(calibration_path, vehicle, parts["calibration"])

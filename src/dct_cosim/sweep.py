@@ -7,12 +7,12 @@ A sweep file (TOML):
     design = "grid"                    # grid | list | random
     # runs = 64  seed = 1              # random designs: how many, and the seed
     [parameters]
-    "calibration.upshift.inertia_phase_design_s" = { values = [0.5, 0.65, 0.8] }   # grid, list
+    "calibration.power_on_upshift.inertia_phase_design_s" = { values = [0.5, 0.65, 0.8] }   # grid, list
     "calibration.launch.pid.kp" = { min = 0.05, max = 0.2 }                         # random
 
 Parameter names are dotted paths into the scenario, vehicle or calibration file
-(`scenario.road.extra_mass_kg`, `vehicle.plant.vehicle.m`, `calibration.upshift.ratio_pid.kp`,
-list items as `calibration.upshift.on_coming_torque_ratio[1][0]`).
+(`scenario.road.extra_mass_kg`, `vehicle.plant.vehicle.m`, `calibration.power_on_upshift.speed_pid.kp`,
+list items as `calibration.power_on_upshift.on_coming_torque_ratio[1][0]`).
 """
 
 from __future__ import annotations
@@ -36,7 +36,8 @@ import numpy as np
 from dct_cosim.results import figure_png, write_atomic
 from dct_cosim.scenario import ScenarioError, load_scenario, read_toml_file
 
-METRICS = ["completed", "shift_duration_s", "torque_phase_s", "inertia_phase_s", "peak_jerk_mps3", "vdv",
+METRICS = ["completed", "shift_duration_s", "torque_phase_s", "inertia_phase_s", "shift_peak_jerk_mps3", "shift_vdv",
+           "peak_jerk_mps3", "vdv", "max_tie_up_Nm",
            "clutch_energy_J", "clutch1_energy_J", "clutch2_energy_J", "engine_flare_rpm", "min_engine_speed_rpm",
            "max_output_torque_Nm", "min_output_torque_Nm", "torque_phase_min_output_torque_ratio", "lock_time_s",
            "fit_error", "wall_s"]
@@ -180,6 +181,7 @@ def flatten_metrics(metrics: dict) -> dict[str, float]:
     row["torque_phase_s"] = shift.get("torque_phase_s")
     row["inertia_phase_s"] = shift.get("inertia_phase_s")
     row["torque_phase_min_output_torque_ratio"] = shift.get("torque_phase_min_output_torque_ratio")
+    row["shift_vdv"] = shift.get("vdv")
     row["clutch_energy_J"] = metrics["clutch1_energy_J"] + metrics["clutch2_energy_J"]
     return {k: (float("nan") if v is None else float(v)) for k, v in row.items()}
 

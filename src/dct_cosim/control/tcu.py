@@ -1,12 +1,23 @@
-"""Transmission control unit: launch, creep, gear preselection, shift schedule, upshift and downshift.
+"""Transmission control unit: the state machine over the drive-off phases (drive_off.py) and the
+shift phases (shifts.py), with what every phase shares: clutch clamps and ramps, lock and
+synchronizer detection, preselection, engine torque requests and their withdrawal.
 
-The phases of the TCU form one explicit state machine; every transition is in `update`.
-The TCU sees only what a real one sees: speeds, clutch slip, the engine torque the engine
-controller reports, the vehicle speed, the synchronizer slip, the throttle and the clock.
+    standstill <-> creep <-> launch -> drive -> shift (phases of its type) -> drive
+                     ^                   |
+                     +--- 1st/R, slow ---+
 
-Sign conventions: clutch commands are torque capacities (N.m, >= 0); gear 0 is neutral,
--1 reverse; odd gears (1, 3, 5, R) sit on the solid shaft behind CL1, even gears on the
-hollow shaft behind CL2.
+A request for another gear during a shift (change of mind) aborts the shift if the on-coming
+clutch has taken nothing yet, or turns it round (a new shift back to the gear it came from).
+A target on the same shaft is reached through the gear between (6-4 as 6-5-4); a target on the
+other shaft is shifted to directly (6-3, 5-2, 4-1).
+
+The TCU sees only what a real one sees: speeds, clutch slips, the engine torque the engine
+controller reports, the vehicle speed and acceleration, the synchronizer slips, the pedals,
+the road inclination (an inclination sensor) and the clock.
+
+Sign conventions: clutch commands are torque capacities (N.m, >= 0); gear 0 is neutral, -1
+reverse; odd gears (1, 3, 5, R) sit on the solid shaft behind CL1, even gears on the hollow
+shaft behind CL2.
 """
 
 from __future__ import annotations
@@ -14,14 +25,23 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from dct_cosim.control.calibration import Calibration, ShiftType
+from dct_cosim.control.drive_off import DRIVE_OFF_PHASES, HillHold
 from dct_cosim.control.pid import PID
-from dct_cosim.control.tables import Table1D
+from dct_cosim.control.schedule import ShiftSchedule
+from dct_cosim.control.shifts import DONE, NEXT, SEQUENCES, SHIFT_PHASES, ShiftRecord, shift_type
 
 KMH = 1 / 3.6
 RAD_S_TO_RPM = 30 / math.pi
-
-
 NO_TORQUE_LIMIT = 1000.0  # N.m: an engine torque limit that never acts (the FMU input range)
+
+# what may follow each phase; a shift's own phases follow the sequence of its type (shifts.SEQUENCES)
+TRANSITIONS = {
+    "standstill": {"creep", "launch"},
+    "creep": {"standstill", "launch"},
+    "launch": {"drive", "creep"},
+    "drive": {"creep", "shift"},
+}
 
 
 @dataclass
@@ -34,108 +54,14 @@ class Commands:
     gear_even: float = 0.0
     engine_torque_max: float = NO_TORQUE_LIMIT   # torque intervention (spark retard): deliver at most this
     engine_torque_min: float = -NO_TORQUE_LIMIT  # torque request (throttle blip): deliver at least this
+    hold_brake: float = 0.0                      # hill hold: wheel brake torque added to the driver's
 
 
 @dataclass
-class ShiftRecord:
-    """Timing and quality of one shift, filled in as it happens."""
-
-    from_gear: int
-    to_gear: int
-    start_s: float
-    kind: str
-    inertia_start_s: float | None = None
-    torque_start_s: float | None = None
-    end_s: float | None = None
-    flare_rad_s: float = 0.0
-    flare_ratio: float = 0.0
-    output_torque_start: float = 0.0
-    torque_phase_min_output_torque: float = math.inf
-
-    def summary(self) -> dict:
-        first_phase = self.torque_start_s if self.kind == "upshift" else self.inertia_start_s
-        second_phase = self.inertia_start_s if self.kind == "upshift" else self.torque_start_s
-        end = self.end_s
-        torque_phase = inertia_phase = None
-        if self.kind == "upshift":
-            if second_phase is not None:
-                torque_phase = second_phase - first_phase
-                inertia_phase = (end - second_phase) if end is not None else None
-        else:
-            if second_phase is not None:
-                inertia_phase = second_phase - first_phase
-                torque_phase = (end - second_phase) if end is not None else None
-        result = {
-            "from_gear": self.from_gear,
-            "to_gear": self.to_gear,
-            "kind": self.kind,
-            "start_s": self.start_s,
-            "torque_phase_s": torque_phase,
-            "inertia_phase_s": inertia_phase,
-            "duration_s": (end - self.start_s) if end is not None else None,
-            "completed": end is not None,
-            "engine_flare_rpm": self.flare_rad_s * RAD_S_TO_RPM,
-            "engine_flare_ratio": self.flare_ratio,
-        }
-        if self.kind == "upshift" and self.output_torque_start > 0:
-            result["torque_phase_min_output_torque_ratio"] = (
-                self.torque_phase_min_output_torque / self.output_torque_start
-                if math.isfinite(self.torque_phase_min_output_torque) else None)
-        return result
-
-
-@dataclass
-class Calibration:
-    """All TCU calibration data (from the calibration file)."""
-
-    # plant data the TCU knows (gear ratios and final drives)
-    gear_ratios: dict[int, float]
-    final_drive: dict[int, float]
-    tire_radius: float
-    # clutch limits
-    clutch_max: float
-    clamp_margin: float
-    clamp_offset: float
-    clamp_rate: float
-    lock_slip: float
-    lock_hold_s: float
-    slip_detect: float
-    # launch and creep
-    launch_pid: dict
-    launch_max: float
-    creep_pid: dict
-    creep_max: float
-    creep_speed_kmh: float
-    creep_ramp_s: float
-    # synchronizers
-    sync_settle_s: float
-    sync_slip: float
-    # upshift
-    up_off_torque: Table1D
-    up_on_torque: Table1D
-    up_torque_timeout_s: float
-    up_off_release_s: float
-    up_inertia_time_s: float
-    up_on_feed_forward: float
-    up_inertia_feed_forward: float
-    up_pull_through: float
-    up_pid: dict
-    # downshift
-    down_off_torque: Table1D
-    down_on_torque: Table1D
-    down_trigger_ratio: float
-    down_inertia_timeout_s: float
-    down_off_release_s: float
-    # schedule
-    schedule_throttle: list[float]
-    upshift_kmh: dict[int, Table1D]
-    downshift_kmh: dict[int, Table1D]
-    min_gear_time_s: float
-    top_gear: int = 6
-
-    def overall_ratio(self, gear: int) -> float:
-        """Engine-side speed over output-shaft speed in `gear`."""
-        return self.gear_ratios[gear] * self.final_drive[gear]
+class DriverInputs:
+    throttle: float
+    brake: float
+    grade: float
 
 
 def shaft_of(gear: int) -> str:
@@ -145,253 +71,240 @@ def shaft_of(gear: int) -> str:
 class TransmissionController:
     """The TCU state machine."""
 
+    no_torque_request = -NO_TORQUE_LIMIT
+
     def __init__(self, calibration: Calibration, step: float, mode: str = "drive",
                  forced_shifts: list[tuple[float, int]] | None = None, schedule: bool = True,
-                 start_gear: int = 1, start_phase: str | None = None) -> None:
+                 start_gear: int = 1, start_phase: str | None = None, idle_gear: int | None = None) -> None:
         self.cal = calibration
         self.step = step
-        self.forced_shifts = sorted(forced_shifts or [])
-        self.use_schedule = schedule
+        self.mode = mode
+        self.schedule = ShiftSchedule(calibration, schedule, forced_shifts)
+        self.hill_hold = HillHold(calibration)
         self.gear = start_gear
-        self.phase = start_phase or ("creep" if mode == "creep" else "launch")
-        self.commands = Commands(gear_odd=start_gear if shaft_of(start_gear) == "odd" else 0,
-                                 gear_even=start_gear if shaft_of(start_gear) == "even" else 0)
+        self.gear_since = 0.0
         self.capacity = {"odd": 0.0, "even": 0.0}
-        if self.phase == "drive":
-            self.capacity[shaft_of(start_gear)] = calibration.clutch_max
-        self.preselected = {"odd": self.commands.gear_odd, "even": self.commands.gear_even}
+        self.preselected = {"odd": 0, "even": 0}
+        self.preselected[shaft_of(start_gear)] = start_gear
+        if idle_gear is None:
+            idle_gear = 2 if start_gear == 1 else 0
+        if idle_gear:
+            self.preselected[shaft_of(idle_gear)] = idle_gear
         self.preselect_time = {"odd": -math.inf, "even": -math.inf}
-        self.launch_pid = self._pid(calibration.launch_pid, calibration.launch_max)
-        self.creep_pid = self._pid(calibration.creep_pid, calibration.creep_max)
-        self.shift_pid = self._pid(calibration.up_pid, calibration.clutch_max)
+        drive_off = calibration.drive_off
+        self.launch_pid = self._pid(drive_off.launch_pid, drive_off.launch_max)
+        self.creep_pid = self._pid(drive_off.creep_pid, drive_off.creep_max)
+        self.torque_max, self.torque_min = NO_TORQUE_LIMIT, -NO_TORQUE_LIMIT
         self.lock_timer = 0.0
         self.lock_time_s: float | None = None
         self.shifts: list[ShiftRecord] = []
         self.shift: ShiftRecord | None = None
         self.target: int | None = None
-        self.phase_start = 0.0
-        self.off_capacity_at_phase = 0.0
-        self.gear_since = 0.0
-        self.target_ratio_from = 0.0
+        self.request: tuple[int, str] | None = None  # (gear to shift to now, why) set by drive
+        self.shift_calibration: ShiftType | None = None
+        self.inertia_last = False
+        self.commands = Commands(gear_odd=self.preselected["odd"], gear_even=self.preselected["even"])
+        start_phase = start_phase or "creep"
+        if start_phase == "drive":
+            self.capacity[shaft_of(start_gear)] = calibration.clutch.max_capacity
+        self.phase_name = start_phase
+        self.phase = DRIVE_OFF_PHASES[start_phase]()
+        self._entered = False
 
     def _pid(self, gains: dict, limit: float) -> PID:
         return PID(gains["kp"], gains["ki"], gains["kd"], self.step, 0.0, limit,
                    derivative_filter_s=gains.get("derivative_filter_s", 0.01))
 
-    # -- helpers -----------------------------------------------------------------------
-    def _shaft_speed(self, m, shaft: str) -> float:
+    # -- what the phases share ------------------------------------------------------------
+    @property
+    def on_shaft(self) -> str:
+        return shaft_of(self.gear)
+
+    @property
+    def idle_shaft(self) -> str:
+        return "even" if self.on_shaft == "odd" else "odd"
+
+    @property
+    def off_going(self) -> str:
+        return shaft_of(self.shift.from_gear)
+
+    @property
+    def on_coming(self) -> str:
+        return shaft_of(self.shift.to_gear)
+
+    @property
+    def direction(self) -> float:
+        """+1 in a forward gear, -1 in reverse: the sign of the car's speed when driven."""
+        return -1.0 if self.gear < 0 else 1.0
+
+    def shaft_speed(self, m, shaft: str) -> float:
         return m.solid_shaft_speed if shaft == "odd" else m.hollow_shaft_speed
 
-    def _slip(self, m, shaft: str) -> float:
+    def slip(self, m, shaft: str) -> float:
         return m.clutch1_slip_speed if shaft == "odd" else m.clutch2_slip_speed
 
-    def _speed_ratio(self, m) -> float:
-        """Actual overall ratio, clutch input side over output shaft (i_actual of Eq. 36)."""
-        return m.clutch_input_speed / max(m.output_shaft_speed, 1e-3)
+    def stopped(self, m) -> bool:
+        return abs(m.vehicle_speed) < self.cal.drive_off.standstill_kmh * KMH
 
-    def _sync_slip(self, m, shaft: str) -> float:
-        return m.sync_odd_slip_speed if shaft == "odd" else m.sync_even_slip_speed
+    def reference_torque(self, m) -> float:
+        """The torque the shift tables are ratios of: |engine torque|, at least the power-on threshold."""
+        return max(abs(m.engine_torque), self.cal.power_on_torque)
 
-    def _clamp_capacity(self, engine_torque: float) -> float:
-        cal = self.cal
-        return min(cal.clutch_max, cal.clamp_margin * max(engine_torque, 0.0) + cal.clamp_offset)
+    def clamp_capacity(self, m) -> float:
+        clutch = self.cal.clutch
+        return min(clutch.max_capacity, clutch.clamp_margin * abs(m.engine_torque) + clutch.clamp_offset)
 
-    def _ramp(self, shaft: str, target: float) -> float:
-        step = self.cal.clamp_rate * self.step
+    def ramp(self, shaft: str, target: float) -> float:
+        """Move a clutch's capacity towards `target` at the clamp rate."""
+        step = self.cal.clutch.clamp_rate * self.step
         current = self.capacity[shaft]
         self.capacity[shaft] = min(target, current + step) if target > current else max(target, current - step)
         return self.capacity[shaft]
 
-    def _preselect(self, shaft: str, gear: int, t: float) -> None:
-        if self.preselected[shaft] != gear:
-            self.preselected[shaft] = gear
-            self.preselect_time[shaft] = t
+    def preselect(self, shaft: str, gear: int, t: float, for_shift: bool = False) -> None:
+        """Select `gear` on the idle `shaft`; a preselection made for where the car is heading
+        stands at least its hold time (no flip-flop), one a shift needs is made at once."""
+        if self.preselected[shaft] == gear:
+            return
+        held = t - self.preselect_time[shaft] < self.cal.schedule.preselect_hold_s
+        if held and not for_shift and self.preselected[shaft] != 0:
+            return
+        self.preselected[shaft] = gear
+        self.preselect_time[shaft] = t
 
-    def _synchronized(self, m, shaft: str, t: float) -> bool:
-        return (t - self.preselect_time[shaft] >= self.cal.sync_settle_s
-                and abs(self._sync_slip(m, shaft)) < self.cal.sync_slip)
+    def synchronized(self, m, shaft: str, t: float) -> bool:
+        slip = m.sync_odd_slip_speed if shaft == "odd" else m.sync_even_slip_speed
+        return t - self.preselect_time[shaft] >= self.cal.sync.settle_s and abs(slip) < self.cal.sync.slip
 
-    def _locked(self, slip: float) -> bool:
-        if abs(slip) < self.cal.lock_slip:
+    def locked(self, slip: float) -> bool:
+        if abs(slip) < self.cal.clutch.lock_slip:
             self.lock_timer += self.step
         else:
             self.lock_timer = 0.0
-        return self.lock_timer >= self.cal.lock_hold_s
+        return self.lock_timer >= self.cal.clutch.lock_hold_s
 
-    def _scheduled_gear(self, m, throttle: float) -> int:
-        cal = self.cal
-        speed_kmh = m.vehicle_speed / KMH
-        gear = self.gear
-        if gear < cal.top_gear and gear in cal.upshift_kmh and speed_kmh > cal.upshift_kmh[gear](throttle):
-            return gear + 1
-        if gear > 1 and gear in cal.downshift_kmh and speed_kmh < cal.downshift_kmh[gear](throttle):
-            return gear - 1
-        return gear
+    def next_gear_towards(self, gear: int) -> int:
+        """The gear to shift to next on the way to `gear`: itself if it sits on the other shaft,
+        else the gear next to it on the other shaft (6-4 goes through 5)."""
+        if gear == self.gear or gear < 1 or self.gear < 1:
+            return self.gear
+        return gear if shaft_of(gear) != self.on_shaft else gear + (1 if gear < self.gear else -1)
 
-    def _next_gear_to_preselect(self, m, throttle: float) -> int:
-        """On the idle shaft, the neighbour gear the car is heading for."""
-        cal = self.cal
-        gear = self.gear
-        if gear <= 1:
-            return 2
-        if gear >= cal.top_gear:
-            return gear - 1
-        speed_kmh = m.vehicle_speed / KMH
-        up = cal.upshift_kmh[gear](throttle)
-        down = cal.downshift_kmh[gear](throttle)
-        return gear + 1 if speed_kmh > 0.5 * (up + down) else gear - 1
+    def _withdraw_torque_requests(self, m) -> None:
+        """After a shift the engine torque comes back at the restore rate, not in a step."""
+        rate = self.cal.torque_restore_rate * self.step
+        if self.torque_max < NO_TORQUE_LIMIT:
+            self.torque_max += rate
+            if self.torque_max > m.engine_torque + 20.0:
+                self.torque_max = NO_TORQUE_LIMIT
+        if self.torque_min > -NO_TORQUE_LIMIT:
+            self.torque_min -= rate
+            if self.torque_min < m.engine_torque - 20.0:
+                self.torque_min = -NO_TORQUE_LIMIT
 
     # -- the state machine ---------------------------------------------------------------
-    def update(self, t: float, m, throttle: float) -> Commands:
-        """One TCU sample: measurements `m` (plant outputs by name) -> commands."""
-        cal = self.cal
-        phase = self.phase
-        on_shaft = shaft_of(self.gear)
-        other = "even" if on_shaft == "odd" else "odd"
-        engine_torque = m.engine_torque
-        reference = max(engine_torque, 1.0)  # the torque the shift tables are ratios of
-        tau = t - self.phase_start
-
-        if phase == "creep":
-            # the target speed ramps up from rest, so the car approaches it from below
-            target = cal.creep_speed_kmh * KMH * min(1.0, t / cal.creep_ramp_s)
-            error = target - m.vehicle_speed
-            self.capacity[on_shaft] = self.creep_pid.update(error)
-            self.capacity[other] = 0.0
-
-        elif phase == "launch":
-            # Eq. (35): TCL1 = PID(we - w3), 0 <= TCL1 <= TCL1max, until CL1 locks
-            self.capacity[on_shaft] = self.launch_pid.update(m.engine_speed - self._shaft_speed(m, on_shaft))
-            self.capacity[other] = 0.0
-            self._preselect(other, 2, t)
-            if self._locked(self._slip(m, on_shaft)):
-                self.lock_time_s = t
-                self.phase = "drive"
-                self.gear_since = t
-
-        elif phase == "drive":
-            self._ramp(on_shaft, self._clamp_capacity(engine_torque))
-            self.capacity[other] = 0.0
-            target = self._desired_gear(t, m, throttle)
-            if target == self.gear:
-                self._preselect(other, self._next_gear_to_preselect(m, throttle), t)
-            elif shaft_of(target) == other:
-                if self.preselected[other] != target:
-                    self._preselect(other, target, t)
-                elif self._synchronized(m, other, t):
-                    self._start_shift(t, m, target)
-
-        elif phase == "upshift_torque":
-            off, on = self._clutches()
-            self.capacity[off] = reference * cal.up_off_torque(tau)
-            self.capacity[on] = reference * cal.up_on_torque(tau)
-            self.shift.torque_phase_min_output_torque = min(self.shift.torque_phase_min_output_torque,
-                                                            m.output_shaft_torque)
-            # the torque phase ends when the off-going clutch slips or, unloaded, has been released
-            slipping = abs(self._slip(m, off)) > cal.slip_detect
-            released = tau >= cal.up_off_torque.end and self.capacity[off] <= 0.0
-            if slipping or released or tau > cal.up_torque_timeout_s:
-                self._enter("upshift_inertia", t)
-                self.shift.inertia_start_s = t
-                self.off_capacity_at_phase = self.capacity[off]
-                self.target_ratio_from = self._speed_ratio(m)
-                self.shift_pid.reset(integral=0.0)
-
-        elif phase == "upshift_inertia":
-            off, on = self._clutches()
-            self.capacity[off] = self.off_capacity_at_phase * max(0.0, 1.0 - tau / cal.up_off_release_s)
-            # Eq. (36): on-coming by PID on the speed ratio against a designed ratio change
-            # aim a little past the new ratio so that the slip closes instead of creeping in
-            ratio_to = cal.overall_ratio(self.target) * (1.0 - cal.up_pull_through)
-            span = ratio_to - self.target_ratio_from
-            progress = min(tau / cal.up_inertia_time_s, 1.0)
-            designed = self.target_ratio_from + span * 0.5 * (1 - math.cos(math.pi * progress))
-            designed_rate = (span * 0.5 * math.pi / cal.up_inertia_time_s * math.sin(math.pi * progress)
-                             if progress < 1.0 else 0.0)
-            actual = self._speed_ratio(m)
-            # feed-forward: engine torque plus the torque that decelerates the engine-side inertia
-            # along the designed ratio; the PID corrects what the model misses.
-            inertia_torque = -cal.up_inertia_feed_forward * designed_rate * m.output_shaft_speed
-            feed_forward = cal.up_on_feed_forward * reference + inertia_torque
-            # actual above designed: the engine is too fast, more on-coming torque is needed
-            self.capacity[on] = self.shift_pid.update(actual - designed, feed_forward=feed_forward)
-            self._track_flare(m, off)
-            if self._locked(self._slip(m, on)):
-                self._finish_shift(t)
-
-        elif phase == "downshift_inertia":
-            off, on = self._clutches()
-            self.capacity[off] = reference * cal.down_off_torque(tau)
-            self.capacity[on] = 0.0
-            self._track_flare(m, on)
-            on_side = self._shaft_speed(m, on)
-            if m.clutch_input_speed >= cal.down_trigger_ratio * on_side or tau > cal.down_inertia_timeout_s:
-                self._enter("downshift_torque", t)
-                self.shift.torque_start_s = t
-                self.off_capacity_at_phase = self.capacity[off]
-
-        elif phase == "downshift_torque":
-            off, on = self._clutches()
-            self.capacity[off] = self.off_capacity_at_phase * max(0.0, 1.0 - tau / cal.down_off_release_s)
-            self.capacity[on] = reference * cal.down_on_torque(tau)
-            self._track_flare(m, on)
-            if self._locked(self._slip(m, on)):
-                self._finish_shift(t)
-
+    def update(self, t: float, m, throttle: float, brake: float = 0.0, grade: float = 0.0) -> Commands:
+        """One TCU sample: measurements `m` (plant outputs by name) and the pedals -> commands."""
+        inputs = DriverInputs(throttle, brake, grade)
+        if not self._entered:
+            self.phase.enter(self, t, m)
+            self._entered = True
+        if self.shift is None:
+            self._withdraw_torque_requests(m)
+            following = self.phase.update(self, t, m, inputs)
+            if following is not None:
+                self._leave_drive_off(t, m, following)
+        else:
+            self._change_of_mind(t, m, throttle)
+            if self.shift is not None:
+                result = self.phase.update(self, t, m)
+                if result == NEXT:
+                    self._enter_shift_phase(t, m, SEQUENCES[self.shift.kind].index(self.phase_name) + 1)
+                elif result == DONE:
+                    self._finish_shift(t, m)
         commands = self.commands
         commands.clutch1 = self.capacity["odd"]
         commands.clutch2 = self.capacity["even"]
         commands.gear_odd = self.preselected["odd"]
         commands.gear_even = self.preselected["even"]
+        commands.engine_torque_max = self.torque_max
+        commands.engine_torque_min = self.torque_min
+        commands.hold_brake = self.hill_hold.brake(t, self.capacity[self.on_shaft], self.gear)
         return commands
 
-    def _desired_gear(self, t: float, m, throttle: float) -> int:
-        if self.forced_shifts and t >= self.forced_shifts[0][0]:
-            return self.forced_shifts[0][1]
-        if self.use_schedule and t - self.gear_since >= self.cal.min_gear_time_s:
-            return self._scheduled_gear(m, throttle)
-        return self.gear
-
-    def _clutches(self) -> tuple[str, str]:
-        return shaft_of(self.gear), shaft_of(self.target)
-
-    def _enter(self, phase: str, t: float) -> None:
-        self.phase = phase
-        self.phase_start = t
+    def _go(self, name: str, t: float, m) -> None:
+        if name not in TRANSITIONS[self.phase_name]:  # pragma: no cover - a programming error
+            raise AssertionError(f"TCU: no transition {self.phase_name} -> {name}")
+        self.phase_name = name
+        self.phase = DRIVE_OFF_PHASES[name]()
         self.lock_timer = 0.0
+        self.phase.enter(self, t, m)
 
-    def _start_shift(self, t: float, m, target: int) -> None:
-        kind = "upshift" if target > self.gear else "downshift"
-        self.target = target
-        self.shift = ShiftRecord(self.gear, target, t, kind, output_torque_start=m.output_shaft_torque)
-        if self.forced_shifts and t >= self.forced_shifts[0][0]:
-            self.forced_shifts.pop(0)
-        if kind == "upshift":
-            self._enter("upshift_torque", t)
-            self.shift.torque_start_s = t
-        else:
-            self._enter("downshift_inertia", t)
-            self.shift.inertia_start_s = t
+    def _leave_drive_off(self, t: float, m, following: str) -> None:
+        if following == "shift":
+            step, reason = self.request
+            self._start_shift(t, m, step, reason)
+            return
+        if self.phase_name == "launch" and following == "drive":
+            self.lock_time_s = t if self.lock_time_s is None else self.lock_time_s
+            self.gear_since = t
+        self._go(following, t, m)
 
-    def _track_flare(self, m, shaft: str) -> None:
-        """Engine speed above the reference shaft (off-going in upshifts, on-coming in downshifts)."""
-        reference = self._shaft_speed(m, shaft)
-        flare = m.engine_speed - reference
-        if flare > self.shift.flare_rad_s:
-            self.shift.flare_rad_s = flare
-            self.shift.flare_ratio = flare / max(reference, 1e-6)
+    def _start_shift(self, t: float, m, to_gear: int, reason: str) -> None:
+        kind = shift_type(self.gear, to_gear, m.engine_torque, self.cal.power_on_torque)
+        self.shift = ShiftRecord(self.gear, to_gear, t, kind, reason=reason)
+        self.target = to_gear
+        self.shift_calibration = self.cal.shifts[kind]
+        self.inertia_last = SEQUENCES[kind][-1] == "inertia_phase"
+        self.request = None
+        self._enter_shift_phase(t, m, 0)
 
-    def _finish_shift(self, t: float) -> None:
-        off, on = self._clutches()
-        self.capacity[off] = 0.0
-        self.shift.end_s = t
-        self.shifts.append(self.shift)
-        self.shift = None
+    def _enter_shift_phase(self, t: float, m, index: int) -> None:
+        name = SEQUENCES[self.shift.kind][index]
+        self.phase_name = name
+        self.phase = SHIFT_PHASES[name]()
+        self.lock_timer = 0.0
+        self.shift.phases.append((name, t))
+        self.phase.enter(self, t, m)
+
+    def _finish_shift(self, t: float, m) -> None:
+        self.capacity[self.off_going] = 0.0
+        self._close_shift(t, "completed")
         self.gear = self.target
+        self.schedule.forced_done(self.gear)
         self.target = None
         self.gear_since = t
-        self.phase = "drive"
+        self.phase_name = "drive"
+        self.phase = DRIVE_OFF_PHASES["drive"]()
         self.lock_timer = 0.0
+
+    def _close_shift(self, t: float, outcome: str) -> None:
+        self.shift.end_s = t
+        self.shift.outcome = outcome
+        self.shifts.append(self.shift)
+        self.shift = None
+
+    def _change_of_mind(self, t: float, m, throttle: float) -> None:
+        """A request that reverses the shift under way: abort it while the on-coming clutch holds
+        nothing, else shift back to the gear it came from, from where the shift has got to."""
+        shift = self.shift
+        request = self.schedule.desired(t, m, throttle, shift.to_gear, shift.start_s)
+        back = request.gear <= shift.from_gear if shift.upshift else request.gear >= shift.from_gear
+        if not back or request.gear == shift.to_gear:
+            return
+        if self.capacity[self.on_coming] <= 0.0:
+            # nothing handed over yet: the off-going clutch simply stays (drive ramps it to its clamp)
+            self._close_shift(t, "aborted")
+            self.target = None
+            self.gear_since = t
+            self.phase_name = "drive"
+            self.phase = DRIVE_OFF_PHASES["drive"]()
+            self.lock_timer = 0.0
+            return
+        old_from = shift.from_gear
+        self._close_shift(t, "redirected")
+        self.gear = shift.to_gear
+        self._start_shift(t, m, old_from, f"change of mind ({request.reason})")
 
     def records(self) -> list[dict]:
         """Every shift so far, the one under way included."""
@@ -399,3 +312,8 @@ class TransmissionController:
         if self.shift is not None:
             done.append(self.shift.summary())
         return done
+
+    @property
+    def refusals(self) -> list[dict]:
+        """Requests the TCU refused (a forced downshift that would over-rev the engine), with why."""
+        return self.schedule.refusals

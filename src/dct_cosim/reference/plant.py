@@ -36,14 +36,15 @@ import numpy as np
 
 from dct_cosim.master import INPUTS, OUTPUTS
 from dct_cosim.plant import PlantError
+from dct_cosim.road import road_load
 
 SLIPPING, ENGAGED = 0, 1
 ODD, EVEN = 0, 1
 
 # state vector layout
 (TWIST_IN, W_E, W_1, W_ODD, W_EVEN, W_6, TWIST_OUT, W_W,
- E_ENGINE, E_CL1, E_CL2, E_DAMPER, E_ROAD, HEIGHT, E_SYNC) = range(15)
-N_STATES = 15
+ E_ENGINE, E_CL1, E_CL2, E_DAMPER, E_ROAD, HEIGHT, E_SYNC, TAU_BOOST, TAU_REDUCTION) = range(17)
+N_STATES = 17
 
 UNITS = {
     "engine_speed": "rad/s", "engine_torque": "N.m", "clutch_input_speed": "rad/s", "solid_shaft_speed": "rad/s",
@@ -121,6 +122,7 @@ class ReferencePlant:
         self.t_ambient = get("clutchThermal.T_ambient", 293.15)
         self.mu_ref = get("clutch1.mu_ref", 0.3)
         self.drag0, self.drag_slope = p["engine.T_drag_0"], p["engine.T_drag_slope"]
+        self.t_spark, self.t_air = get("engine.t_spark", 0.015), get("engine.t_air", 0.1)
         self.w_idle, self.k_idle, self.t_idle_max = p["engine.w_idle"], p["engine.k_idle"], p["engine.T_idle_max"]
         names = {1: "sync1", 2: "sync2", 3: "sync3", 4: "sync4", 5: "sync5", 6: "sync6", -1: "syncR"}
         self.cone = {g: get(f"{n}.tau_cone", 60.0) for g, n in names.items()}
@@ -130,6 +132,10 @@ class ReferencePlant:
 
     def engine_torque(self, w: float, throttle: float) -> float:
         """Te(w, throttle): full-load curve, closed-throttle drag and idle governor (Fig. 3)."""
+        return self._engine_torques(w, throttle)[0]
+
+    def _engine_torques(self, w: float, throttle: float) -> tuple[float, float, float]:
+        """(demand, full load, closed throttle) at speed w and pedal `throttle`."""
         throttle = min(max(throttle, 0.0), 1.0)
         full = float(np.interp(w, self.map_w, self.map_t))
         closed = -(self.drag0 + self.drag_slope * abs(w))
@@ -137,15 +143,11 @@ class ReferencePlant:
         by_speed = [float(np.interp(w, self.pedal_w, column)) for column in self.pedal_map.T]
         fraction = float(np.interp(throttle, self.pedal_p, by_speed))
         idle = min(max(self.k_idle * (self.w_idle - w), 0.0), self.t_idle_max)
-        return min(closed + fraction * (full - closed) + idle, full)
+        return min(closed + fraction * (full - closed) + idle, full), full, closed
 
     def road_load(self, v: float, grade: float) -> tuple[float, float]:
         """Eq. (8): TLoad = (f W + RA + RG) r; returns (torque, dissipated power)."""
-        cos_a = 1.0 / math.sqrt(1.0 + grade * grade)
-        sin_a = grade * cos_a
-        rolling = self.f_roll * self.mass * self.g * cos_a * math.tanh(v / self.v_roll)
-        aero = 0.5 * self.rho * self.c_d * self.area * v * abs(v)
-        return (rolling + aero + self.mass * self.g * sin_a) * self.r, (rolling + aero) * v
+        return road_load(self.mass, self.f_roll, self.c_d * self.area, self.rho, self.v_roll, self.r, v, grade, self.g)
 
     # -- equations of motion -----------------------------------------------------------------
     def _shaft_inertia(self, shaft: int) -> float:
@@ -156,7 +158,12 @@ class ReferencePlant:
         cap = (max(cap1, 0.0), max(cap2, 0.0))
         we, w1, w6, ww = x[W_E], x[W_1], x[W_6], x[W_W]
         shaft_speed = (x[W_ODD], x[W_EVEN])
-        te = self.engine_torque(we, throttle)
+        # torque intervention as the Modelica engine has it: a reduction with the spark
+        # retard's time constant, a request above the pedal with the air path's
+        demand, full, closed = self._engine_torques(we, throttle)
+        torque_max, torque_min = u[7], u[8]
+        boost, reduction = x[TAU_BOOST], x[TAU_REDUCTION]
+        te = max(min(demand + boost, full) - reduction, closed)
         t_in = self.ki * x[TWIST_IN] + self.ci * (we - w1)          # Eq. (6)
         t_out = self.ko * x[TWIST_OUT] + self.co * (w6 - ww)        # Eq. (7)
         t_load, road_power = self.road_load(ww * self.r, grade)     # Eq. (8)
@@ -205,6 +212,8 @@ class ReferencePlant:
                 g = self.gear[s]
                 cone = t_sync[s] / self.gear_ratio[g] if g is not None else 0.0
                 dx[W_ODD + s] = (t_cl[s] - cone) / self._shaft_inertia(s)
+        dx[TAU_BOOST] = (max(torque_min - demand, 0.0) - boost) / self.t_air
+        dx[TAU_REDUCTION] = (max(demand + boost - torque_max, 0.0) - reduction) / self.t_spark
         dx[TWIST_OUT] = w6 - ww
         dx[W_W] = (t_out - t_load) / self.I_vehicle                  # Eqs. (5), (13), (17), (21), (28)
         dx[E_ENGINE] = te * we
@@ -319,7 +328,8 @@ class ReferencePlant:
         self.x[W_1] = self.w_idle  # the clutch input side turns with the engine through its damper
         states = dict(start_states or {})
         names = {"engine.w": W_E, "clutchInput.w": W_1, "solidShaft.w": W_ODD, "hollowShaft.w": W_EVEN,
-                 "outputShaft.w": W_6, "vehicle.w": W_W}
+                 "outputShaft.w": W_6, "vehicle.w": W_W, "inputShaft.phi_rel": TWIST_IN,
+                 "halfShafts.phi_rel": TWIST_OUT}
         for name, value in states.items():
             if name in names:
                 self.x[names[name]] = value
@@ -327,7 +337,9 @@ class ReferencePlant:
         self.in_gear = [False, False]
         self.status = [SLIPPING, SLIPPING]
         self.sync_loss_jumps = 0.0
-        u = [0.0, 0.0, 0.0, (start_inputs or {}).get("gear_odd", 1.0), (start_inputs or {}).get("gear_even", 0.0), 0.0,
+        given = dict(start_inputs or {})
+        u = [0.0, given.get("clutch1_capacity", 0.0), given.get("clutch2_capacity", 0.0), given.get("gear_odd", 1.0),
+             given.get("gear_even", 0.0), 0.0,
              0.0, NO_TORQUE_LIMIT, -NO_TORQUE_LIMIT]
         self._select_gears(u)
         self.sync_loss_jumps = 0.0
@@ -342,10 +354,9 @@ class ReferencePlant:
         u = list(inputs)
         if not all(math.isfinite(v) for v in u):
             raise PlantError(f"reference plant: non-finite input at t={self.time:.6f} s")
-        brake, torque_max, torque_min = u[6:9]
-        if brake > 0.0 or torque_max < NO_TORQUE_LIMIT or torque_min > -NO_TORQUE_LIMIT:
-            raise PlantError(f"reference plant: wheel brakes and engine torque intervention are not in the paper's "
-                             f"model (t={self.time:.3f} s); use the FMU plant")
+        if u[6] > 0.0:
+            raise PlantError(f"reference plant: wheel brakes are not in the paper's model (t={self.time:.3f} s); "
+                             "use the FMU plant")
         self._select_gears(u)
         h = step_size / self.substeps
         for _ in range(self.substeps):

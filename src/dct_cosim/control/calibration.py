@@ -1,0 +1,120 @@
+"""TCU calibration data, as read from a calibration file (see scenarios/calibration/focus.toml).
+
+Grouped as the TCU uses it: clutch limits, drive-off (standstill, hill hold, creep, launch),
+synchronizers, one group per shift type, and the shift schedule.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from dct_cosim.control.tables import Table1D
+
+RPM = math.pi / 30  # rad/s per rpm
+
+
+@dataclass
+class ClutchLimits:
+    """What every phase shares: actuator limit, clamp of a locked clutch, lock detection."""
+
+    max_capacity: float      # N.m, actuator limit of each clutch
+    clamp_margin: float      # locked clutch: capacity = margin * |engine torque| + offset
+    clamp_offset: float      # N.m
+    clamp_rate: float        # N.m/s, how fast a locked clutch's capacity follows its clamp
+    lock_slip: float         # rad/s, |slip| below this counts as locked ...
+    lock_hold_s: float       # ... once it has stayed there this long
+    slip_detect: float       # rad/s, a clutch slipping this fast has broken away
+
+
+@dataclass
+class DriveOff:
+    """Standstill, hill hold, creep and launch."""
+
+    launch_throttle: float         # pedal above this starts a launch
+    launch_pid: dict               # PID on engine speed - designed engine speed (rad/s -> N.m)
+    launch_max: float              # N.m, TCL1max of Eq. (35)
+    launch_feed_forward: float     # share of the engine torque the clutch takes up front
+    launch_speed: Table1D          # designed engine speed (rad/s) against the pedal while slipping
+    lockup_slip: float             # rad/s: below this slip the launch closes the clutch ...
+    lockup_s: float                # ... along a smooth designed slip over this time
+    anti_stall_speed: float        # rad/s: below this the clutch opens to save the engine
+    creep_pid: dict                # PID on creep target - vehicle speed (m/s -> N.m)
+    creep_max: float               # N.m
+    creep_speed_kmh: float
+    creep_ramp_s: float            # the creep target rises from 0 over this time
+    brake_hold: float              # N.m of driver brake at standstill that opens the clutch
+    standstill_kmh: float          # the car counts as stopped below this speed
+    declutch_speed: float          # rad/s: in 1st or R below this engine speed, off the pedal, the clutch slips again
+    hill_hold_grade: float         # hill hold on grades steeper than this (rise over run)
+    hill_hold_s: float             # longest hold after the driver releases the brake
+    hill_hold_release_s: float     # the held brake is released over this time
+    vehicle_mass: float            # kg, the mass the TCU assumes (for the grade load)
+
+
+@dataclass
+class Synchronizer:
+    settle_s: float   # time for the sleeve to pass the dog teeth after synchronism
+    slip: float       # rad/s, synchronizer slip that counts as engaged
+
+
+@dataclass
+class ShiftType:
+    """One shift type: power_on_upshift, power_off_upshift, power_on_downshift, power_off_downshift.
+
+    A shift is a torque phase (handover of the load from the off-going to the on-coming clutch)
+    and an inertia phase (the engine brought to the new gear's speed); the type fixes the order.
+    """
+
+    inertia_s: float                # designed duration of the inertia phase
+    speed_pid: dict                 # PID on engine speed - designed speed (rad/s -> N.m)
+    speed_margin: float             # the designed speed ends this fraction past the new gear's (the slip closes)
+    off_going_torque: Table1D | None = None   # torque phase before the inertia phase: ratios of |engine torque|
+    on_coming_torque: Table1D | None = None   # ... against the time in the phase
+    torque_phase_timeout_s: float = 0.0
+    handover_s: float = 0.0         # torque phase after the inertia phase: both clutches ramp over this time
+    torque_reduction: float = 0.0   # engine torque cut in the inertia phase, a share of the torque at its start
+    engine_assist: float = 0.0      # share of the inertia torque asked of the engine (rev matching)
+
+
+@dataclass
+class Schedule:
+    """When to shift: speed thresholds against the pedal, with load adaption and protections."""
+
+    throttle: list[float]
+    upshift_kmh: dict[int, Table1D]     # shift up from gear N above these speeds
+    downshift_kmh: dict[int, Table1D]   # shift down from gear N below these speeds
+    min_gear_time_s: float
+    kickdown_throttle: float            # pedal at or above this: kick-down, no minimum gear time
+    upshift_speed: float                # rad/s: upshift at this engine speed whatever the schedule
+    max_downshift_speed: float          # rad/s: no downshift to a gear that would turn the engine faster
+    over_speed: float                   # rad/s: the wheels drive the engine past this: upshift in every mode
+    min_drive_speed: float              # rad/s: downshift when the engine falls below this (gear > 1)
+    reserve_acceleration: float         # m/s2: an upshift must leave at least this acceleration at the pedal
+    preselect_hold_s: float             # a preselection stands at least this long
+    preselect_max_speed: float          # rad/s: never spin the idle shaft faster than this
+    preselect_acceleration: float       # m/s2: accelerating faster than this, preselect the next gear up
+
+
+@dataclass
+class Calibration:
+    """All TCU calibration data (from the calibration file)."""
+
+    # plant data the TCU knows (gear ratios, final drives, tire, engine-side inertia)
+    gear_ratios: dict[int, float]
+    final_drive: dict[int, float]
+    tire_radius: float
+    engine_inertia: float               # kg.m2, engine and clutch input side
+    clutch: ClutchLimits
+    drive_off: DriveOff
+    sync: Synchronizer
+    shifts: dict[str, ShiftType]
+    schedule: Schedule
+    power_on_torque: float              # N.m: a shift is power-on above this engine torque
+    shift_time_limit_s: float           # a shift not done this long after it began has failed
+    torque_restore_rate: float          # N.m/s: an engine torque intervention is withdrawn this fast
+    top_gear: int = 6
+
+    def overall_ratio(self, gear: int) -> float:
+        """Engine-side speed over output-shaft speed in `gear` (negative in reverse)."""
+        return self.gear_ratios[gear] * self.final_drive[gear]

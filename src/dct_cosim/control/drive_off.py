@@ -1,0 +1,213 @@
+"""The phases in which one clutch works alone: standstill, creep, launch and drive (locked in
+gear), and the hill hold that keeps the brake on while the clutch takes up the load.
+
+Each phase has `enter` and `update`; `update` commands the clutch of the gear in use and
+returns the name of the phase to go to, or None to stay (drive returns "shift" when a shift
+is to begin). The controller (tcu.py) holds the table of transitions.
+"""
+
+from __future__ import annotations
+
+import math
+
+KMH = 1 / 3.6
+GRAVITY = 9.80665
+
+
+def _smooth(x: float) -> float:
+    """Half cosine from 0 to 1 over x in [0, 1]."""
+    x = min(max(x, 0.0), 1.0)
+    return 0.5 * (1.0 - math.cos(math.pi * x))
+
+
+class Standstill:
+    """Stopped with the brake pressed: the clutch open (no creep against the brake, no heat)."""
+
+    name = "standstill"
+
+    def enter(self, tcu, t: float, m) -> None:
+        tcu.hill_hold.arm(0.0)
+
+    def update(self, tcu, t: float, m, inputs) -> str | None:
+        drive_off = tcu.cal.drive_off
+        tcu.capacity[tcu.on_shaft] = 0.0
+        tcu.hill_hold.arm(inputs.brake)
+        if inputs.throttle > drive_off.launch_throttle and tcu.mode != "creep":
+            tcu.hill_hold.engage(t, inputs.grade * tcu.direction)
+            return "launch"
+        if inputs.brake < drive_off.brake_hold:
+            tcu.hill_hold.engage(t, inputs.grade * tcu.direction)
+            return "creep"
+        return None
+
+
+class Creep:
+    """Off the pedal: the clutch slips to hold the creep speed (PID on the speed error); the
+    brake takes the creep torque away, and stopped with the brake on the clutch opens."""
+
+    name = "creep"
+
+    def enter(self, tcu, t: float, m) -> None:
+        self.start = t
+        self.start_speed = max(tcu.direction * m.vehicle_speed, 0.0)
+        tcu.creep_pid.reset(integral=0.0)
+
+    def update(self, tcu, t: float, m, inputs) -> str | None:
+        drive_off = tcu.cal.drive_off
+        # the target speed ramps up from where the car is, so the car approaches it from below
+        target_speed = drive_off.creep_speed_kmh * KMH
+        progress = min((t - self.start) / drive_off.creep_ramp_s, 1.0)
+        target = self.start_speed + (target_speed - self.start_speed) * progress if self.start_speed < target_speed \
+            else target_speed
+        capacity = tcu.creep_pid.update(target - tcu.direction * m.vehicle_speed)
+        tcu.capacity[tcu.on_shaft] = capacity * max(0.0, 1.0 - inputs.brake / drive_off.brake_hold)
+        if inputs.throttle > drive_off.launch_throttle and tcu.mode != "creep":
+            return "launch"
+        if inputs.brake >= drive_off.brake_hold and tcu.stopped(m):
+            return "standstill"
+        return None
+
+
+class Launch:
+    """Launch control: the clutch takes up the engine torque as the engine speeds up from where
+    it was to the launch speed of the pedal (the feed-forward grows with the square of the way
+    there, so the engine settles at the launch speed without a jolt) and then holds it there
+    while the car picks up. Once the shaft has come close, the
+    lock-up: the engine's designed acceleration rises smoothly from zero to the shaft's over
+    `lockup_s`, which closes the slip just as the two accelerations meet, so the clutch torque
+    passes from Te to Te - Je*a without a step (no lock-up shock). The clutch capacity is a
+    feed-forward share of the engine torque minus the designed inertia torque plus a PID on the
+    engine speed error (Eq. (35) of the paper is the case of a launch speed equal to the
+    shaft's); it never drops below what the clutch held when the launch began (the car does not
+    roll back as the pedal goes down), and the anti-stall opens the clutch as the engine nears
+    stall."""
+
+    name = "launch"
+    ACCELERATION_FILTER_S = 0.05  # the shaft's acceleration, low-passed against driveline shuffle
+
+    def enter(self, tcu, t: float, m) -> None:
+        self.start = t
+        self.engine_start = m.engine_speed
+        self.floor = tcu.capacity[tcu.on_shaft]
+        self.lockup_start: float | None = None
+        self.designed_slip = 0.0
+        self.shaft_acceleration = 0.0
+        tcu.launch_pid.reset(integral=0.0)
+
+    def update(self, tcu, t: float, m, inputs) -> str | None:
+        cal, drive_off = tcu.cal, tcu.cal.drive_off
+        dt = tcu.step
+        on = tcu.on_shaft
+        shaft = tcu.shaft_speed(m, on)
+        slip = m.engine_speed - shaft
+        raw = tcu.direction * m.vehicle_acceleration / cal.tire_radius * abs(cal.overall_ratio(tcu.gear))
+        self.shaft_acceleration += dt / (self.ACCELERATION_FILTER_S + dt) * (raw - self.shaft_acceleration)
+        rising = max(self.shaft_acceleration, 0.0)
+        if self.lockup_start is None and shaft > 0.0 and (
+                slip < drive_off.lockup_slip or slip < 0.5 * rising * drive_off.lockup_s):
+            self.lockup_start, self.designed_slip = t, max(slip, 0.0)
+        take_up = 1.0
+        if self.lockup_start is None:
+            designed = max(drive_off.launch_speed(inputs.throttle), self.engine_start + 1.0)
+            designed_rate = 0.0
+            take_up = min(max((m.engine_speed - self.engine_start) / (designed - self.engine_start), 0.0), 1.0) ** 2
+        else:
+            x = (t - self.lockup_start) / drive_off.lockup_s
+            engine_rate = rising * _smooth(x)
+            closing = (rising - engine_rate) if x < 1.0 else self.designed_slip / 0.05
+            self.designed_slip = max(self.designed_slip - closing * dt, 0.0)
+            designed = shaft + self.designed_slip
+            designed_rate = engine_rate if x < 1.0 else rising
+        feed_forward = (drive_off.launch_feed_forward * take_up * max(m.engine_torque, 0.0)
+                        - cal.engine_inertia * designed_rate)
+        capacity = max(tcu.launch_pid.update(m.engine_speed - designed, feed_forward=feed_forward), self.floor)
+        # anti-stall: the clutch lets go of an engine pulled down towards stall
+        floor = drive_off.anti_stall_speed - 150 * math.pi / 30
+        if m.engine_speed < drive_off.anti_stall_speed:
+            capacity *= max(0.0, (m.engine_speed - floor) / (drive_off.anti_stall_speed - floor))
+        tcu.capacity[on] = capacity
+        if tcu.locked(slip):
+            return "drive"
+        if inputs.throttle < 0.5 * drive_off.launch_throttle:
+            return "creep"
+        return None
+
+
+class Drive:
+    """In gear, clutch locked at its clamp; the schedule picks the gear, the idle shaft gets the
+    gear the car is heading for; in 1st or reverse at low engine speed off the pedal the clutch
+    slips again (creep)."""
+
+    name = "drive"
+
+    def enter(self, tcu, t: float, m) -> None:
+        pass
+
+    def update(self, tcu, t: float, m, inputs) -> str | None:
+        drive_off = tcu.cal.drive_off
+        on = tcu.on_shaft
+        tcu.ramp(on, tcu.clamp_capacity(m))
+        tcu.capacity[tcu.idle_shaft] = 0.0
+        if tcu.gear in (1, -1) and m.engine_speed < drive_off.declutch_speed \
+                and inputs.throttle <= drive_off.launch_throttle:
+            return "creep"
+        request = tcu.schedule.desired(t, m, inputs.throttle, tcu.gear, tcu.gear_since)
+        step = tcu.next_gear_towards(request.gear)
+        idle = tcu.idle_shaft
+        if step == tcu.gear:
+            tcu.preselect(idle, tcu.schedule.preselect(m, inputs.brake, tcu.gear, tcu.preselected[idle]), t)
+            return None
+        if tcu.preselected[idle] != step:
+            tcu.preselect(idle, step, t, for_shift=True)
+            return None
+        if tcu.synchronized(m, idle, t):
+            tcu.request = (step, request.reason)
+            return "shift"
+        return None
+
+
+class HillHold:
+    """Keeps the driver's brake on after it is released on a grade, until the clutch can hold
+    the car (its capacity at the wheels covers the grade load) or for at most `hill_hold_s`,
+    then lets it off over `hill_hold_release_s`."""
+
+    def __init__(self, calibration) -> None:
+        self.cal = calibration
+        self.held = 0.0
+        self.since: float | None = None
+        self.release_start: float | None = None
+        self.grade = 0.0
+
+    def arm(self, brake: float) -> None:
+        """At standstill: remember the brake the driver holds the car with."""
+        self.held = max(self.held, brake) if brake > 0.0 else self.held
+
+    def engage(self, t: float, grade_uphill: float) -> None:
+        """The driver has left the brake (or pressed the pedal): hold if the car faces uphill."""
+        if grade_uphill > self.cal.drive_off.hill_hold_grade and self.held > 0.0:
+            self.since, self.release_start, self.grade = t, None, grade_uphill
+        else:
+            self.held = 0.0
+
+    def brake(self, t: float, clutch_capacity: float, gear: int) -> float:
+        """Brake torque the hold adds now (N.m at the wheels)."""
+        if self.since is None:
+            return 0.0
+        cal = self.cal
+        drive_off = cal.drive_off
+        if self.release_start is None:
+            sin_a = self.grade / math.sqrt(1.0 + self.grade * self.grade)
+            load = drive_off.vehicle_mass * GRAVITY * sin_a * cal.tire_radius
+            drive = clutch_capacity * abs(cal.overall_ratio(gear))
+            if drive >= load or t - self.since >= drive_off.hill_hold_s:
+                self.release_start = t
+        if self.release_start is None:
+            return self.held
+        left = 1.0 - (t - self.release_start) / drive_off.hill_hold_release_s
+        if left <= 0.0:
+            self.since, self.held = None, 0.0
+            return 0.0
+        return self.held * left
+
+
+DRIVE_OFF_PHASES = {phase.name: phase for phase in (Standstill, Creep, Launch, Drive)}

@@ -1,0 +1,216 @@
+"""The shift phases: a torque phase (the load handed from the off-going to the on-coming clutch)
+and an inertia phase (the engine brought to the new gear's speed), in the order each shift type
+needs:
+
+    power_on_upshift     torque phase, inertia phase        the on-coming clutch pulls the engine down
+    power_off_downshift  torque phase, inertia phase        the on-coming clutch (and the engine) pull it up
+    power_on_downshift   inertia phase, handover            the off-going clutch lets the engine flare up
+    power_off_upshift    inertia phase, handover            the off-going clutch lets the engine fall
+
+In the first two the on-coming clutch can take the load at once: its slip already has the sign
+of the torque it must carry. In the last two it cannot until the engine has crossed the new
+gear's speed, so the inertia phase comes first and the handover follows at synchronism.
+
+Each phase is a class with `enter` (what it remembers) and `update` (what it commands; it
+returns NEXT or DONE when its exit condition holds). The controller (tcu.py) owns the state
+they act on and the table of transitions.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from dct_cosim.control.pid import PID
+
+RAD_S_TO_RPM = 30 / math.pi
+NEXT, DONE = "next", "done"
+
+# the phases of each shift type, in order
+SEQUENCES = {
+    "power_on_upshift": ("torque_phase", "inertia_phase"),
+    "power_off_downshift": ("torque_phase", "inertia_phase"),
+    "power_on_downshift": ("inertia_phase", "handover"),
+    "power_off_upshift": ("inertia_phase", "handover"),
+}
+
+
+def shift_type(from_gear: int, to_gear: int, engine_torque: float, power_on_torque: float) -> str:
+    power = "power_on" if engine_torque > power_on_torque else "power_off"
+    return f"{power}_{'upshift' if to_gear > from_gear else 'downshift'}"
+
+
+@dataclass
+class ShiftRecord:
+    """Timing of one shift, filled in as it happens (its quality comes from the time series)."""
+
+    from_gear: int
+    to_gear: int
+    start_s: float
+    kind: str
+    phases: list[tuple[str, float]] = field(default_factory=list)   # (phase, start time)
+    end_s: float | None = None
+    outcome: str | None = None          # completed, redirected (a new request took over), aborted
+    reason: str = ""                    # what asked for it: schedule, kick-down, forced, rev limit, ...
+
+    @property
+    def upshift(self) -> bool:
+        return self.to_gear > self.from_gear
+
+    def phase_time(self, name: str) -> float | None:
+        """How long the phase `name` lasted (None if it never began or is under way)."""
+        for k, (phase, start) in enumerate(self.phases):
+            if phase == name:
+                end = self.phases[k + 1][1] if k + 1 < len(self.phases) else self.end_s
+                return None if end is None else end - start
+        return None
+
+    def summary(self) -> dict:
+        torque = self.phase_time("torque_phase")
+        if torque is None:
+            torque = self.phase_time("handover")
+        return {
+            "from_gear": self.from_gear,
+            "to_gear": self.to_gear,
+            "kind": self.kind,
+            "direction": "up" if self.upshift else "down",
+            "power": "on" if self.kind.startswith("power_on") else "off",
+            "skip": abs(self.to_gear - self.from_gear) > 1,
+            "reason": self.reason,
+            "start_s": self.start_s,
+            "phases": [{"phase": name, "start_s": start} for name, start in self.phases],
+            "torque_phase_s": torque,
+            "inertia_phase_s": self.phase_time("inertia_phase"),
+            "end_s": self.end_s,
+            "duration_s": (self.end_s - self.start_s) if self.end_s is not None else None,
+            "completed": self.outcome == "completed",
+            "outcome": self.outcome or "under way",
+        }
+
+
+class TorquePhase:
+    """Torque phase before the inertia phase (power-on upshift, power-off downshift): both
+    clutches follow feed-forward tables of |engine torque| (Fig. 4); it ends when the
+    off-going clutch breaks away or has been released."""
+
+    name = "torque_phase"
+
+    def enter(self, tcu, t: float, m) -> None:
+        self.start = t
+
+    def update(self, tcu, t: float, m) -> str | None:
+        shift = tcu.shift_calibration
+        tau = t - self.start
+        reference = tcu.reference_torque(m)
+        off, on = tcu.off_going, tcu.on_coming
+        tcu.capacity[off] = reference * shift.off_going_torque(tau)
+        tcu.capacity[on] = reference * shift.on_coming_torque(tau)
+        slipping = abs(tcu.slip(m, off)) > tcu.cal.clutch.slip_detect
+        released = tau >= shift.off_going_torque.end and tcu.capacity[off] <= 0.0
+        return NEXT if slipping or released or tau > shift.torque_phase_timeout_s else None
+
+
+class InertiaPhase:
+    """The engine speed follows a designed path (a half cosine in time) from where it is to the
+    on-coming shaft's speed, a `speed_margin` past it so that the slip closes. One clutch, the
+    carrier, does it:
+
+    - the on-coming clutch after a torque phase (power-on upshift: Eq. (36) in speed form,
+      the ratio error of the paper times the output speed; power-off downshift);
+    - the off-going clutch before the handover (power-on downshift, power-off upshift).
+
+    Its capacity is the torque that must come off the engine, u = Te - Je*dw_designed + PID(we -
+    w_designed), by the sign of its slip. What the carrier cannot give (a capacity would have to
+    be negative) the engine gives through a torque request, or, in a power-off upshift, the
+    on-coming clutch. A power-on upshift cuts the engine torque (spark retard) to shorten the
+    torque hump and the clutch heat; a power-off downshift asks the engine for a share of the
+    inertia torque (rev matching)."""
+
+    name = "inertia_phase"
+
+    def enter(self, tcu, t: float, m) -> None:
+        shift = tcu.shift_calibration
+        self.start = t
+        self.engine_start = m.engine_speed
+        self.gap = m.engine_speed - self._target(tcu, m)
+        self.carrier = tcu.on_coming if tcu.inertia_last else tcu.off_going
+        # sign of the carrier's slip while it acts: positive if the engine turns faster than its shaft
+        engine_rises = not tcu.shift.upshift
+        self.sign = -1.0 if engine_rises == (self.carrier == tcu.on_coming) else 1.0
+        limit = tcu.cal.clutch.max_capacity
+        self.pid = PID(shift.speed_pid["kp"], shift.speed_pid["ki"], shift.speed_pid["kd"], tcu.step, -limit, limit,
+                       derivative_filter_s=shift.speed_pid["derivative_filter_s"])
+        # a power-on upshift cuts the engine torque from the torque it makes now
+        self.torque_cap = (1.0 - shift.torque_reduction) * max(m.engine_torque, 0.0)
+
+    def _target(self, tcu, m) -> float:
+        margin = tcu.shift_calibration.speed_margin
+        on_speed = tcu.shaft_speed(m, tcu.on_coming)
+        return on_speed * (1.0 + margin if not tcu.shift.upshift else 1.0 - margin)
+
+    def update(self, tcu, t: float, m) -> str | None:
+        cal, shift = tcu.cal, tcu.shift_calibration
+        tau = t - self.start
+        progress = min(tau / shift.inertia_s, 1.0)
+        # the on-coming shaft speeds up or slows down with the car: follow it
+        shaft_acceleration = m.vehicle_acceleration / cal.tire_radius * abs(cal.overall_ratio(tcu.target))
+        designed = self._target(tcu, m) + self.gap * (1.0 - 0.5 * (1.0 - math.cos(math.pi * progress)))
+        designed_rate = shaft_acceleration - (self.gap * 0.5 * math.pi / shift.inertia_s * math.sin(math.pi * progress)
+                                              if progress < 1.0 else 0.0)
+        inertia_torque = cal.engine_inertia * designed_rate
+        correction = self.pid.update(m.engine_speed - designed)
+        # torque the clutches must take off the engine
+        demand = m.engine_torque - inertia_torque + correction
+        carrier = min(max(self.sign * demand, 0.0), cal.clutch.max_capacity)
+        tcu.capacity[self.carrier] = carrier
+        residual = demand - self.sign * carrier
+        other = tcu.on_coming if self.carrier == tcu.off_going else tcu.off_going
+        tcu.capacity[other] = 0.0
+        kind = tcu.shift.kind
+        if kind == "power_on_upshift" and shift.torque_reduction > 0.0:
+            tcu.torque_max = self.torque_cap
+        elif kind == "power_off_upshift" and residual > 0.0:
+            tcu.capacity[tcu.on_coming] = min(residual, cal.clutch.max_capacity)  # the drag alone is too slow
+        elif kind in ("power_on_downshift", "power_off_downshift"):
+            # rev matching: the engine supplies what the carrier cannot, and its share of the inertia torque
+            request = max(-residual if residual < 0.0 else 0.0, shift.engine_assist * inertia_torque)
+            tcu.torque_min = request if request > 0.0 else tcu.no_torque_request
+        if tcu.inertia_last:
+            return DONE if tcu.locked(tcu.slip(m, tcu.on_coming)) else None
+        # inertia phase first: it ends once the engine has crossed the on-coming shaft's speed
+        slip_on = tcu.slip(m, tcu.on_coming)
+        crossed = slip_on >= 0.0 if not tcu.shift.upshift else slip_on <= 0.0
+        return NEXT if crossed else None
+
+
+class Handover:
+    """Torque phase after the inertia phase (power-on downshift, power-off upshift): the engine
+    has reached the on-coming shaft's speed. The off-going clutch ramps out over `handover_s`;
+    the on-coming clutch takes at once what the off-going one leaves on the engine (so the
+    engine stops at the new speed instead of flaring on) and rises to its clamp as the
+    off-going one ramps out. Done when both ramps are over and the on-coming clutch is locked."""
+
+    name = "handover"
+
+    def enter(self, tcu, t: float, m) -> None:
+        self.start = t
+        self.off_start = tcu.capacity[tcu.off_going]
+        # the off-going clutch slips with the engine above its shaft in a downshift, below in an upshift
+        self.off_sign = -1.0 if tcu.shift.upshift else 1.0
+
+    def update(self, tcu, t: float, m) -> str | None:
+        shift = tcu.shift_calibration
+        x = min((t - self.start) / shift.handover_s, 1.0)
+        smooth = 0.5 * (1.0 - math.cos(math.pi * x))
+        off = self.off_start * (1.0 - smooth)
+        left_on_engine = abs(m.engine_torque - self.off_sign * off)
+        clamp = tcu.clamp_capacity(m)
+        tcu.capacity[tcu.off_going] = off
+        tcu.capacity[tcu.on_coming] = min(left_on_engine + max(clamp - abs(m.engine_torque), 0.0) * smooth,
+                                          tcu.cal.clutch.max_capacity)
+        tcu.torque_min = tcu.no_torque_request
+        locked = tcu.locked(tcu.slip(m, tcu.on_coming))
+        return DONE if x >= 1.0 and locked else None
+
+
+SHIFT_PHASES = {phase.name: phase for phase in (TorquePhase, InertiaPhase, Handover)}
