@@ -300,6 +300,8 @@ def _shift_type(root: _Table, kind: str) -> tuple[ShiftType, _Table]:
                                    expected="a share of the engine torque, 0..0.9"),
         engine_assist=table.get("engine_assist", "number", default=0.0, check=_in(0.0, 1.0),
                                 expected="a share of the inertia torque, 0..1"),
+        min_drive_share=table.get("min_drive_share", "number", default=0.0, check=_in(0.0, 0.9),
+                                  expected="a share of the engine torque, 0..0.9"),
     )
     if torque_first:
         shift.off_going_torque = _curve(table, "off_going_torque_ratio")
@@ -309,6 +311,20 @@ def _shift_type(root: _Table, kind: str) -> tuple[ShiftType, _Table]:
         shift.handover_s = table.get("handover_s", "number", check=_in(0.01, 1.0),
                                      expected="a handover time in s, 0.01..1")
     return shift, table
+
+
+def _full_load(vehicle: Vehicle) -> Table1D:
+    """The engine's full-load curve from the vehicle data (the torque limit an ECU reports)."""
+    def array(name: str) -> list[float]:
+        prefix = f"engine.fullLoad.{name}["
+        values = {int(k[len(prefix):-1]): v for k, v in vehicle.parameters.items() if k.startswith(prefix)}
+        return [values[i] for i in sorted(values)]
+
+    knots, values = array("knots"), array("values")
+    if not knots or len(knots) != len(values):
+        raise ScenarioError(f"{vehicle.path}: key 'plant.engine.fullLoad.knots': expected the engine's full-load "
+                            "curve (equal-length knots and values), found nothing")
+    return Table1D(knots, values, name="engine.fullLoad")
 
 
 def load_calibration(path: Path | str, vehicle: Vehicle, overrides: dict[str, Any] | None = None) -> Calibration:
@@ -336,6 +352,8 @@ def load_calibration(path: Path | str, vehicle: Vehicle, overrides: dict[str, An
         downshift_kmh=_gear_table(schedule, "downshift_kmh", throttle),
         min_gear_time_s=schedule.get("min_gear_time_s", "number", check=_in(0.0, 10.0)),
         kickdown_throttle=schedule.get("kickdown_throttle", "number", check=_in(0.0, 1.0)),
+        kickdown_max_speed=_rpm(schedule, "kickdown_max_rpm", 1000.0),
+        pedal_settle_rate=schedule.get("pedal_settle_per_s", "number", check=_positive),
         upshift_speed=_rpm(schedule, "upshift_rpm", 1000.0),
         max_downshift_speed=_rpm(schedule, "max_downshift_rpm", 1000.0),
         over_speed=_rpm(schedule, "over_speed_rpm", 1000.0),
@@ -357,6 +375,7 @@ def load_calibration(path: Path | str, vehicle: Vehicle, overrides: dict[str, An
         final_drive=final_drive,
         tire_radius=vehicle["vehicle.r_tire"],
         engine_inertia=vehicle.parameters.get("Ie", 0.2) + vehicle.parameters.get("I1", 0.06),
+        engine_full_load=_full_load(vehicle),
         clutch=ClutchLimits(
             max_capacity=clutch.get("max_capacity_Nm", "number", check=_positive),
             clamp_margin=clutch.get("clamp_margin", "number", check=_in(1.0, 5.0)),
@@ -392,6 +411,7 @@ def load_calibration(path: Path | str, vehicle: Vehicle, overrides: dict[str, An
         power_on_torque=shift.get("power_on_torque_Nm", "number", check=_in(0.0, 200.0)),
         shift_time_limit_s=shift.get("time_limit_s", "number", check=_in(0.1, 10.0)),
         torque_restore_rate=shift.get("torque_restore_Nm_per_s", "number", check=_positive),
+        jerk_target=shift.get("jerk_target_mps3", "number", check=_in(0.5, 100.0)),
     )
     for table in (*tables.values(), root):
         table.finish()

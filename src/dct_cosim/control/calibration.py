@@ -75,6 +75,7 @@ class ShiftType:
     handover_s: float = 0.0         # torque phase after the inertia phase: both clutches ramp over this time
     torque_reduction: float = 0.0   # engine torque cut in the inertia phase, a share of the torque at its start
     engine_assist: float = 0.0      # share of the inertia torque asked of the engine (rev matching)
+    min_drive_share: float = 0.0    # power-on downshift: the off-going clutch keeps this share of the pedal torque
 
 
 @dataclass
@@ -86,6 +87,8 @@ class Schedule:
     downshift_kmh: dict[int, Table1D]   # shift down from gear N below these speeds
     min_gear_time_s: float
     kickdown_throttle: float            # pedal at or above this: kick-down, no minimum gear time
+    kickdown_max_speed: float           # rad/s: a kick-down goes no lower than a gear that turns the engine faster
+    pedal_settle_rate: float            # 1/s: no downshift begins while the pedal moves faster (it is still going)
     upshift_speed: float                # rad/s: upshift at this engine speed whatever the schedule
     max_downshift_speed: float          # rad/s: no downshift to a gear that would turn the engine faster
     over_speed: float                   # rad/s: the wheels drive the engine past this: upshift in every mode
@@ -105,6 +108,7 @@ class Calibration:
     final_drive: dict[int, float]
     tire_radius: float
     engine_inertia: float               # kg.m2, engine and clutch input side
+    engine_full_load: Table1D           # N.m against rad/s: the most the engine can give (the ECU reports it)
     clutch: ClutchLimits
     drive_off: DriveOff
     sync: Synchronizer
@@ -113,6 +117,7 @@ class Calibration:
     power_on_torque: float              # N.m: a shift is power-on above this engine torque
     shift_time_limit_s: float           # a shift not done this long after it began has failed
     torque_restore_rate: float          # N.m/s: an engine torque intervention is withdrawn this fast
+    jerk_target: float                  # m/s3: inertia phases and handovers are stretched to stay below it
     top_gear: int = 6
 
     def overall_ratio(self, gear: int) -> float:

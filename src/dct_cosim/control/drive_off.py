@@ -160,7 +160,8 @@ class Drive:
         if tcu.preselected[idle] != step:
             tcu.preselect(idle, step, t, for_shift=True)
             return None
-        if tcu.synchronized(m, idle, t):
+        settling = step < tcu.gear and abs(inputs.pedal_rate) > tcu.cal.schedule.pedal_settle_rate
+        if tcu.synchronized(m, idle, t) and not settling:  # a tip-in under way may still ask for a lower gear
             tcu.request = (step, request.reason)
             return "shift"
         return None

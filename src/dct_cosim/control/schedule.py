@@ -85,7 +85,8 @@ class ShiftSchedule:
         speed_kmh = abs(m.vehicle_speed) / KMH
         wanted = gear
         while wanted > 1 and speed_kmh < schedule.downshift_kmh[wanted](throttle) \
-                and not self.over_revs(m, wanted - 1):
+                and not self.over_revs(m, wanted - 1) \
+                and not (kickdown and self.engine_speed_in(m, wanted - 1) > schedule.kickdown_max_speed):
             wanted -= 1
         if wanted < gear:
             return Request(wanted, "kick-down" if kickdown else "schedule")

@@ -122,26 +122,41 @@ class InertiaPhase:
     Its capacity is the torque that must come off the engine, u = Te - Je*dw_designed + PID(we -
     w_designed), by the sign of its slip. What the carrier cannot give (a capacity would have to
     be negative) the engine gives through a torque request, or, in a power-off upshift, the
-    on-coming clutch. A power-on upshift cuts the engine torque (spark retard) to shorten the
-    torque hump and the clutch heat; a power-off downshift asks the engine for a share of the
-    inertia torque (rev matching)."""
+    on-coming clutch. The engine helps: in a power-on upshift it is cut (spark retard) by the
+    inertia torque, up to `torque_reduction` of its torque, so that the output torque stays flat
+    instead of humping and the clutch heats less; in a downshift it is asked for
+    `engine_assist` of the inertia torque on top of its own (rev matching, less torque hole).
+    The designed time is stretched where the inertia torque the car would feel would change
+    faster than the jerk target (a skip shift, a high engine speed)."""
 
     name = "inertia_phase"
 
     def enter(self, tcu, t: float, m) -> None:
-        shift = tcu.shift_calibration
+        cal, shift = tcu.cal, tcu.shift_calibration
         self.start = t
-        self.engine_start = m.engine_speed
         self.gap = m.engine_speed - self._target(tcu, m)
         self.carrier = tcu.on_coming if tcu.inertia_last else tcu.off_going
         # sign of the carrier's slip while it acts: positive if the engine turns faster than its shaft
         engine_rises = not tcu.shift.upshift
         self.sign = -1.0 if engine_rises == (self.carrier == tcu.on_coming) else 1.0
-        limit = tcu.cal.clutch.max_capacity
+        limit = cal.clutch.max_capacity
         self.pid = PID(shift.speed_pid["kp"], shift.speed_pid["ki"], shift.speed_pid["kd"], tcu.step, -limit, limit,
                        derivative_filter_s=shift.speed_pid["derivative_filter_s"])
-        # a power-on upshift cuts the engine torque from the torque it makes now
-        self.torque_cap = (1.0 - shift.torque_reduction) * max(m.engine_torque, 0.0)
+        self.engine_torque = m.engine_torque  # what the pedal asks of the engine as the phase begins
+        self.duration = shift.inertia_s
+        kind = tcu.shift.kind
+        if kind != "power_on_upshift":  # there the engine's torque cut takes the inertia torque
+            carrier_gear = tcu.shift.to_gear if self.carrier == tcu.on_coming else tcu.shift.from_gear
+            ratio = abs(cal.overall_ratio(carrier_gear))
+            felt = 1.0 - shift.engine_assist if not tcu.shift.upshift else 1.0  # the engine's share is not felt
+            # peak jerk of a half-cosine speed change: Je |gap| pi^2 / (2 T^2) * ratio / (r m)
+            self.duration = max(self.duration, math.pi * math.sqrt(
+                felt * cal.engine_inertia * abs(self.gap) * ratio
+                / (2.0 * cal.tire_radius * cal.drive_off.vehicle_mass * cal.jerk_target)))
+        if kind == "power_on_downshift":
+            # what the engine can give beyond the share the off-going clutch keeps on the wheels
+            spare = cal.engine_full_load(self._target(tcu, m)) - shift.min_drive_share * max(m.engine_torque, 0.0)
+            self.duration = max(self.duration, 0.5 * math.pi * abs(self.gap) * cal.engine_inertia / max(spare, 1.0))
 
     def _target(self, tcu, m) -> float:
         margin = tcu.shift_calibration.speed_margin
@@ -150,14 +165,13 @@ class InertiaPhase:
 
     def update(self, tcu, t: float, m) -> str | None:
         cal, shift = tcu.cal, tcu.shift_calibration
-        tau = t - self.start
-        progress = min(tau / shift.inertia_s, 1.0)
+        progress = min((t - self.start) / self.duration, 1.0)
         # the on-coming shaft speeds up or slows down with the car: follow it
         shaft_acceleration = m.vehicle_acceleration / cal.tire_radius * abs(cal.overall_ratio(tcu.target))
         designed = self._target(tcu, m) + self.gap * (1.0 - 0.5 * (1.0 - math.cos(math.pi * progress)))
-        designed_rate = shaft_acceleration - (self.gap * 0.5 * math.pi / shift.inertia_s * math.sin(math.pi * progress)
-                                              if progress < 1.0 else 0.0)
-        inertia_torque = cal.engine_inertia * designed_rate
+        speed_change = (-self.gap * 0.5 * math.pi / self.duration * math.sin(math.pi * progress)
+                        if progress < 1.0 else 0.0)
+        inertia_torque = cal.engine_inertia * (shaft_acceleration + speed_change)
         correction = self.pid.update(m.engine_speed - designed)
         # torque the clutches must take off the engine
         demand = m.engine_torque - inertia_torque + correction
@@ -167,13 +181,16 @@ class InertiaPhase:
         other = tcu.on_coming if self.carrier == tcu.off_going else tcu.off_going
         tcu.capacity[other] = 0.0
         kind = tcu.shift.kind
+        change_torque = cal.engine_inertia * abs(speed_change)
         if kind == "power_on_upshift" and shift.torque_reduction > 0.0:
-            tcu.torque_max = self.torque_cap
+            cut = min(shift.torque_reduction * max(self.engine_torque, 0.0), change_torque)
+            tcu.torque_max = max(self.engine_torque, 0.0) - cut
         elif kind == "power_off_upshift" and residual > 0.0:
             tcu.capacity[tcu.on_coming] = min(residual, cal.clutch.max_capacity)  # the drag alone is too slow
         elif kind in ("power_on_downshift", "power_off_downshift"):
-            # rev matching: the engine supplies what the carrier cannot, and its share of the inertia torque
-            request = max(-residual if residual < 0.0 else 0.0, shift.engine_assist * inertia_torque)
+            # rev matching: the engine gives its share of the inertia torque on top of the pedal's
+            request = min(max(self.engine_torque, 0.0) + shift.engine_assist * change_torque,
+                          cal.engine_full_load(m.engine_speed))
             tcu.torque_min = request if request > 0.0 else tcu.no_torque_request
         if tcu.inertia_last:
             return DONE if tcu.locked(tcu.slip(m, tcu.on_coming)) else None
@@ -185,30 +202,48 @@ class InertiaPhase:
 
 class Handover:
     """Torque phase after the inertia phase (power-on downshift, power-off upshift): the engine
-    has reached the on-coming shaft's speed. The off-going clutch ramps out over `handover_s`;
-    the on-coming clutch takes at once what the off-going one leaves on the engine (so the
-    engine stops at the new speed instead of flaring on) and rises to its clamp as the
-    off-going one ramps out. Done when both ramps are over and the on-coming clutch is locked."""
+    has reached the on-coming shaft's speed. The off-going clutch ramps out and the on-coming one
+    rises to its clamp along half cosines over `handover_s` (longer where the change of the
+    wheels' torque would jerk beyond the target). In a power-on downshift the engine torque is
+    held to what the two clutches carry, so the engine stays at the new speed while the wheels'
+    torque rises; in a power-off upshift the on-coming clutch takes at once the drag the off-going
+    one leaves on the engine, so the engine does not sag below the new speed. Done when both
+    ramps are over and the on-coming clutch is locked."""
 
     name = "handover"
 
     def enter(self, tcu, t: float, m) -> None:
+        cal = tcu.cal
         self.start = t
         self.off_start = tcu.capacity[tcu.off_going]
+        self.on_start = tcu.capacity[tcu.on_coming]
         # the off-going clutch slips with the engine above its shaft in a downshift, below in an upshift
         self.off_sign = -1.0 if tcu.shift.upshift else 1.0
+        self.power_on = tcu.shift.kind == "power_on_downshift"
+        # the wheels' torque passes from what the off-going clutch carries to the engine torque in
+        # the new gear: a half cosine whose peak jerk stays below the target
+        before = self.off_start * abs(cal.overall_ratio(tcu.shift.from_gear))
+        after = abs(m.engine_torque) * abs(cal.overall_ratio(tcu.shift.to_gear))
+        step = abs(after - before) / (cal.tire_radius * cal.drive_off.vehicle_mass)
+        self.duration = max(tcu.shift_calibration.handover_s, 0.5 * math.pi * step / cal.jerk_target)
 
     def update(self, tcu, t: float, m) -> str | None:
-        shift = tcu.shift_calibration
-        x = min((t - self.start) / shift.handover_s, 1.0)
+        cal = tcu.cal
+        x = min((t - self.start) / self.duration, 1.0)
         smooth = 0.5 * (1.0 - math.cos(math.pi * x))
         off = self.off_start * (1.0 - smooth)
-        left_on_engine = abs(m.engine_torque - self.off_sign * off)
         clamp = tcu.clamp_capacity(m)
-        tcu.capacity[tcu.off_going] = off
-        tcu.capacity[tcu.on_coming] = min(left_on_engine + max(clamp - abs(m.engine_torque), 0.0) * smooth,
-                                          tcu.cal.clutch.max_capacity)
+        on = self.on_start + (clamp - self.on_start) * smooth
         tcu.torque_min = tcu.no_torque_request
+        if self.power_on:
+            # the engine gives what the clutches pass on, plus what keeps it turning with the car
+            shaft_acceleration = m.vehicle_acceleration / cal.tire_radius * abs(cal.overall_ratio(tcu.target))
+            tcu.torque_max = on + off + cal.engine_inertia * max(shaft_acceleration, 0.0) if x < 1.0 else \
+                tcu.torque_max
+        else:
+            on = max(on, abs(m.engine_torque - self.off_sign * off))
+        tcu.capacity[tcu.off_going] = off
+        tcu.capacity[tcu.on_coming] = min(on, cal.clutch.max_capacity)
         locked = tcu.locked(tcu.slip(m, tcu.on_coming))
         return DONE if x >= 1.0 and locked else None
 

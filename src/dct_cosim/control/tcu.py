@@ -62,6 +62,10 @@ class DriverInputs:
     throttle: float
     brake: float
     grade: float
+    pedal_rate: float = 0.0   # 1/s, low-passed
+
+
+PEDAL_RATE_FILTER_S = 0.02
 
 
 def shaft_of(gear: int) -> str:
@@ -96,6 +100,7 @@ class TransmissionController:
         self.creep_pid = self._pid(drive_off.creep_pid, drive_off.creep_max)
         self.torque_max, self.torque_min = NO_TORQUE_LIMIT, -NO_TORQUE_LIMIT
         self.lock_timer = 0.0
+        self.last_throttle, self.pedal_rate = 0.0, 0.0
         self.lock_time_s: float | None = None
         self.shifts: list[ShiftRecord] = []
         self.shift: ShiftRecord | None = None
@@ -205,7 +210,10 @@ class TransmissionController:
     # -- the state machine ---------------------------------------------------------------
     def update(self, t: float, m, throttle: float, brake: float = 0.0, grade: float = 0.0) -> Commands:
         """One TCU sample: measurements `m` (plant outputs by name) and the pedals -> commands."""
-        inputs = DriverInputs(throttle, brake, grade)
+        alpha = self.step / (PEDAL_RATE_FILTER_S + self.step)
+        self.pedal_rate += alpha * ((throttle - self.last_throttle) / self.step - self.pedal_rate)
+        self.last_throttle = throttle
+        inputs = DriverInputs(throttle, brake, grade, self.pedal_rate)
         if not self._entered:
             self.phase.enter(self, t, m)
             self._entered = True
