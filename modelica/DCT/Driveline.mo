@@ -68,6 +68,7 @@ model Driveline "Dry dual clutch transmission driveline after Liu et al. (2009),
 
   output Units.AngularVelocity engine_speed "Engine speed we";
   output Units.Torque engine_torque "Engine torque Te";
+  output Units.Torque engine_torque_demand "Torque the pedal and the idle governor ask of the engine (what an ECU reports as driver demand)";
   output Units.AngularVelocity clutch_input_speed "Clutch input side speed w1";
   output Units.AngularVelocity hollow_shaft_speed "Hollow shaft speed w2 (CL2 output)";
   output Units.AngularVelocity solid_shaft_speed "Solid shaft speed w3 (CL1 output)";
@@ -164,6 +165,7 @@ equation
 
   engine_speed = engine.w;
   engine_torque = engine.tau;
+  engine_torque_demand = engine.tau_demand;
   clutch_input_speed = clutchInput.w;
   hollow_shaft_speed = hollowShaft.w;
   solid_shaft_speed = solidShaft.w;
@@ -206,8 +208,5 @@ equation
   wheel_brake_torque = wheelBrakes.tau;
   stored_energy = engine.kinetic_energy + clutchInput.kinetic_energy + solidShaft.kinetic_energy
     + hollowShaft.kinetic_energy + outputShaft.kinetic_energy + vehicle.kinetic_energy
-    + vehicle.potential_energy + inputShaft.stored_energy + halfShafts.stored_energy
-    + clutch1.stored_energy + clutch2.stored_energy + sync1.stored_energy + sync3.stored_energy
-    + sync5.stored_energy + syncR.stored_energy + sync2.stored_energy + sync4.stored_energy
-    + sync6.stored_energy + wheelBrakes.stored_energy;
+    + vehicle.potential_energy + inputShaft.stored_energy + halfShafts.stored_energy;
 end Driveline;

@@ -393,6 +393,7 @@ def load_calibration(path: Path | str, vehicle: Vehicle, overrides: dict[str, An
             launch_pid=_gains(launch, "pid"),
             launch_max=launch.get("max_capacity_Nm", "number", check=_positive),
             launch_feed_forward=launch.get("feed_forward_ratio", "number", check=_in(0.0, 2.0)),
+            launch_rate=launch.get("take_up_rate_Nm_per_s", "number", check=_positive),
             launch_speed=launch_speed,
             lockup_slip=_rpm(launch, "lockup_slip_rpm"),
             lockup_s=launch.get("lockup_s", "number", check=_positive),

@@ -10,8 +10,7 @@ partial model PartialFriction "Event-free bristle (LuGre-type) friction between 
   Units.AngularVelocity w_stick "Part of the slip speed taken up by the bristles";
   Real bristle(start=0, nominal=1e-3) "Normalised bristle deflection: |.| < 1 while stuck, +-1 while slipping";
   Units.Torque tau "Torque transmitted from flange_a to flange_b";
-  Units.Power loss_power "Power dissipated by friction";
-  Units.Energy stored_energy "Elastic energy held by the bristles";
+  Units.Power loss_power "Power taken out of the mechanics (friction heat; the bristles' elastic energy, at most 0.5*tau_capacity*phi_breakaway, is counted with it)";
 equation
   slip_speed = flange_a.w - flange_b.w;
   // LuGre bristle law normalised by the capacity: elastic (true stiction, stiffness
@@ -24,6 +23,8 @@ equation
   tau = tau_capacity*noEvent(max(-1, min(1, bristle + t_damping*w_stick/phi_breakaway*w_damping^2/(w_damping^2 + slip_speed^2))));
   flange_a.tau = tau;
   flange_b.tau = -tau;
-  loss_power = tau*slip_speed - tau_capacity*bristle*w_stick;
-  stored_energy = 0.5*tau_capacity*phi_breakaway*bristle*bristle;
+  // all the power into the element leaves the mechanics here: counting the bristles' energy as
+  // stored would miss the work a changing capacity does on them (a synchronizer's dog teeth
+  // engaging, a clutch command) and leave the energy account open by a joule per engagement
+  loss_power = tau*slip_speed;
 end PartialFriction;

@@ -35,6 +35,7 @@ class DriveOff:
     launch_pid: dict               # PID on engine speed - designed engine speed (rad/s -> N.m)
     launch_max: float              # N.m, TCL1max of Eq. (35)
     launch_feed_forward: float     # share of the engine torque the clutch takes up front
+    launch_rate: float             # N.m/s: the clutch torque rises no faster while launching
     launch_speed: Table1D          # designed engine speed (rad/s) against the pedal while slipping
     lockup_slip: float             # rad/s: below this slip the launch closes the clutch ...
     lockup_s: float                # ... along a smooth designed slip over this time

@@ -32,6 +32,8 @@ class Standstill:
         drive_off = tcu.cal.drive_off
         tcu.capacity[tcu.on_shaft] = 0.0
         tcu.hill_hold.arm(inputs.brake)
+        if inputs.brake < tcu.hill_hold.held:  # the driver is letting go: the hold keeps what was there
+            tcu.hill_hold.engage(t, inputs.grade * tcu.direction)
         if inputs.throttle > drive_off.launch_throttle and tcu.mode != "creep":
             tcu.hill_hold.engage(t, inputs.grade * tcu.direction)
             return "launch"
@@ -60,7 +62,7 @@ class Creep:
         target = self.start_speed + (target_speed - self.start_speed) * progress if self.start_speed < target_speed \
             else target_speed
         capacity = tcu.creep_pid.update(target - tcu.direction * m.vehicle_speed)
-        tcu.capacity[tcu.on_shaft] = capacity * max(0.0, 1.0 - inputs.brake / drive_off.brake_hold)
+        tcu.capacity[tcu.on_shaft] = tcu.anti_stall(capacity * max(0.0, 1.0 - inputs.brake / drive_off.brake_hold), m)
         if inputs.throttle > drive_off.launch_throttle and tcu.mode != "creep":
             return "launch"
         if inputs.brake >= drive_off.brake_hold and tcu.stopped(m):
@@ -92,6 +94,7 @@ class Launch:
         self.lockup_start: float | None = None
         self.designed_slip = 0.0
         self.shaft_acceleration = 0.0
+        self.holding = False
         tcu.launch_pid.reset(integral=0.0)
 
     def update(self, tcu, t: float, m, inputs) -> str | None:
@@ -120,12 +123,13 @@ class Launch:
             designed_rate = engine_rate if x < 1.0 else rising
         feed_forward = (drive_off.launch_feed_forward * take_up * max(m.engine_torque, 0.0)
                         - cal.engine_inertia * designed_rate)
-        capacity = max(tcu.launch_pid.update(m.engine_speed - designed, feed_forward=feed_forward), self.floor)
-        # anti-stall: the clutch lets go of an engine pulled down towards stall
-        floor = drive_off.anti_stall_speed - 150 * math.pi / 30
-        if m.engine_speed < drive_off.anti_stall_speed:
-            capacity *= max(0.0, (m.engine_speed - floor) / (drive_off.anti_stall_speed - floor))
-        tcu.capacity[on] = capacity
+        error = m.engine_speed - designed
+        self.holding = self.holding or error >= 0.0 or self.lockup_start is not None
+        # the PID holds the engine once it has reached the launch speed; before, the take-up alone
+        capacity = tcu.launch_pid.update(error, feed_forward=feed_forward) if self.holding else feed_forward
+        # the clutch torque rises no faster than the take-up rate (the launch's jerk)
+        capacity = min(max(capacity, self.floor), tcu.capacity[on] + drive_off.launch_rate * dt)
+        tcu.capacity[on] = tcu.anti_stall(capacity, m)
         if tcu.locked(slip):
             return "drive"
         if inputs.throttle < 0.5 * drive_off.launch_throttle:
@@ -135,8 +139,8 @@ class Launch:
 
 class Drive:
     """In gear, clutch locked at its clamp; the schedule picks the gear, the idle shaft gets the
-    gear the car is heading for; in 1st or reverse at low engine speed off the pedal the clutch
-    slips again (creep)."""
+    gear the car is heading for; at low engine speed off the pedal the clutch slips again (creep,
+    in 1st)."""
 
     name = "drive"
 
@@ -148,10 +152,12 @@ class Drive:
         on = tcu.on_shaft
         tcu.ramp(on, tcu.clamp_capacity(m))
         tcu.capacity[tcu.idle_shaft] = 0.0
-        if tcu.gear in (1, -1) and m.engine_speed < drive_off.declutch_speed \
-                and inputs.throttle <= drive_off.launch_throttle:
+        if tcu.gear <= 2 and m.engine_speed < drive_off.declutch_speed and inputs.throttle <= drive_off.launch_throttle:
+            # slowing down off the pedal: the clutch lets the engine idle; from 2nd (braking hard,
+            # no time for a 2-1) the car coasts with the clutch open and 1st selected
+            tcu.declutch_to_first(t)
             return "creep"
-        request = tcu.schedule.desired(t, m, inputs.throttle, tcu.gear, tcu.gear_since)
+        request = tcu.schedule.desired(t, m, inputs.throttle, tcu.gear, tcu.gear_since, braking=inputs.brake > 0.0)
         step = tcu.next_gear_towards(request.gear)
         idle = tcu.idle_shaft
         if step == tcu.gear:
@@ -168,15 +174,18 @@ class Drive:
 
 
 class HillHold:
-    """Keeps the driver's brake on after it is released on a grade, until the clutch can hold
-    the car (its capacity at the wheels covers the grade load) or for at most `hill_hold_s`,
-    then lets it off over `hill_hold_release_s`."""
+    """Keeps the driver's brake on after it is released on a grade until the clutch can hold the
+    car (its capacity at the wheels covers the grade load with a margin for an unknown load), or,
+    once the driver presses the pedal, for at most `hill_hold_s`; then lets it off over
+    `hill_hold_release_s`. Off the pedal and with a clutch that cannot hold (creep on a steep
+    hill) the brake stays on: the car does not roll back."""
 
     def __init__(self, calibration) -> None:
         self.cal = calibration
         self.held = 0.0
         self.since: float | None = None
         self.release_start: float | None = None
+        self.pedal_since: float | None = None
         self.grade = 0.0
 
     def arm(self, brake: float) -> None:
@@ -184,23 +193,31 @@ class HillHold:
         self.held = max(self.held, brake) if brake > 0.0 else self.held
 
     def engage(self, t: float, grade_uphill: float) -> None:
-        """The driver has left the brake (or pressed the pedal): hold if the car faces uphill."""
+        """The driver lets go of the brake (or presses the pedal): hold if the car faces uphill."""
+        if self.since is not None:
+            return
         if grade_uphill > self.cal.drive_off.hill_hold_grade and self.held > 0.0:
-            self.since, self.release_start, self.grade = t, None, grade_uphill
+            self.since, self.release_start, self.grade, self.pedal_since = t, None, grade_uphill, None
         else:
             self.held = 0.0
 
-    def brake(self, t: float, clutch_capacity: float, gear: int) -> float:
+    LOAD_MARGIN = 1.3  # the car may carry more than the TCU assumes
+
+    def brake(self, t: float, clutch_capacity: float, gear: int, throttle: float) -> float:
         """Brake torque the hold adds now (N.m at the wheels)."""
         if self.since is None:
             return 0.0
         cal = self.cal
         drive_off = cal.drive_off
         if self.release_start is None:
+            if throttle <= drive_off.launch_throttle:
+                self.pedal_since = None
+            elif self.pedal_since is None:
+                self.pedal_since = t
             sin_a = self.grade / math.sqrt(1.0 + self.grade * self.grade)
-            load = drive_off.vehicle_mass * GRAVITY * sin_a * cal.tire_radius
+            load = self.LOAD_MARGIN * drive_off.vehicle_mass * GRAVITY * sin_a * cal.tire_radius
             drive = clutch_capacity * abs(cal.overall_ratio(gear))
-            if drive >= load or t - self.since >= drive_off.hill_hold_s:
+            if drive >= load or (self.pedal_since is not None and t - self.pedal_since >= drive_off.hill_hold_s):
                 self.release_start = t
         if self.release_start is None:
             return self.held

@@ -18,6 +18,7 @@ from dct_cosim.control.calibration import Calibration
 KMH = 1 / 3.6
 RAD_S_TO_RPM = 30 / math.pi
 GRAVITY = 9.80665
+BRISK_ACCELERATION = 0.8  # m/s2
 
 
 @dataclass
@@ -51,17 +52,22 @@ class ShiftSchedule:
 
     def reserve_allows(self, m, gear: int, new_gear: int) -> bool:
         """After the upshift, at the engine torque of now, could the car still accelerate by the
-        reserve? The road load comes from the drive force and the acceleration of now."""
+        reserve? The road load comes from the drive force and the acceleration of now, with the
+        mass the TCU assumes; a car that accelerates briskly (a trailer or passengers would make
+        that estimate wrong by their mass times the acceleration) may always shift up."""
         cal = self.cal
-        torque = m.engine_torque
+        if m.vehicle_acceleration > BRISK_ACCELERATION:
+            return True
+        torque = m.engine_torque_demand
         drive_now = torque * abs(cal.overall_ratio(gear)) / cal.tire_radius
         resistance = drive_now - self._effective_mass(gear) * m.vehicle_acceleration
         drive_new = torque * abs(cal.overall_ratio(new_gear)) / cal.tire_radius
         return (drive_new - resistance) / self._effective_mass(new_gear) >= cal.schedule.reserve_acceleration
 
     # -- the desired gear ----------------------------------------------------------------
-    def desired(self, t: float, m, throttle: float, gear: int, gear_since: float) -> Request:
-        """The gear to be in now (the current one if none other is wanted)."""
+    def desired(self, t: float, m, throttle: float, gear: int, gear_since: float, braking: bool = False) -> Request:
+        """The gear to be in now (the current one if none other is wanted). Kick-down and braking
+        skip the minimum gear time (a car braked hard needs its downshifts one after the other)."""
         cal, schedule = self.cal, self.cal.schedule
         if gear < 1:  # reverse and neutral are never shifted by the schedule
             return Request(gear, "")
@@ -80,7 +86,7 @@ class ShiftSchedule:
         if gear > 1 and engine < schedule.min_drive_speed and not self.over_revs(m, gear - 1):
             return Request(gear - 1, "low engine speed")
         kickdown = throttle >= schedule.kickdown_throttle
-        if t - gear_since < schedule.min_gear_time_s and not kickdown:
+        if t - gear_since < schedule.min_gear_time_s and not kickdown and not braking:
             return Request(gear, "")
         speed_kmh = abs(m.vehicle_speed) / KMH
         wanted = gear

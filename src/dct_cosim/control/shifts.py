@@ -142,7 +142,7 @@ class InertiaPhase:
         limit = cal.clutch.max_capacity
         self.pid = PID(shift.speed_pid["kp"], shift.speed_pid["ki"], shift.speed_pid["kd"], tcu.step, -limit, limit,
                        derivative_filter_s=shift.speed_pid["derivative_filter_s"])
-        self.engine_torque = m.engine_torque  # what the pedal asks of the engine as the phase begins
+        self.engine_torque = m.engine_torque_demand  # what the pedal asks of the engine (the ECU reports it)
         self.duration = shift.inertia_s
         kind = tcu.shift.kind
         if kind != "power_on_upshift":  # there the engine's torque cut takes the inertia torque
@@ -155,7 +155,7 @@ class InertiaPhase:
                 / (2.0 * cal.tire_radius * cal.drive_off.vehicle_mass * cal.jerk_target)))
         if kind == "power_on_downshift":
             # what the engine can give beyond the share the off-going clutch keeps on the wheels
-            spare = cal.engine_full_load(self._target(tcu, m)) - shift.min_drive_share * max(m.engine_torque, 0.0)
+            spare = cal.engine_full_load(self._target(tcu, m)) - shift.min_drive_share * max(self.engine_torque, 0.0)
             self.duration = max(self.duration, 0.5 * math.pi * abs(self.gap) * cal.engine_inertia / max(spare, 1.0))
 
     def _target(self, tcu, m) -> float:
@@ -176,6 +176,8 @@ class InertiaPhase:
         # torque the clutches must take off the engine
         demand = m.engine_torque - inertia_torque + correction
         carrier = min(max(self.sign * demand, 0.0), cal.clutch.max_capacity)
+        if tcu.inertia_last and self.sign * tcu.slip(m, self.carrier) < 0.0:
+            carrier = tcu.clamp_capacity(m)  # the engine has passed the new speed: close the clutch on it
         tcu.capacity[self.carrier] = carrier
         residual = demand - self.sign * carrier
         other = tcu.on_coming if self.carrier == tcu.off_going else tcu.off_going
@@ -223,7 +225,7 @@ class Handover:
         # the wheels' torque passes from what the off-going clutch carries to the engine torque in
         # the new gear: a half cosine whose peak jerk stays below the target
         before = self.off_start * abs(cal.overall_ratio(tcu.shift.from_gear))
-        after = abs(m.engine_torque) * abs(cal.overall_ratio(tcu.shift.to_gear))
+        after = abs(m.engine_torque_demand) * abs(cal.overall_ratio(tcu.shift.to_gear))
         step = abs(after - before) / (cal.tire_radius * cal.drive_off.vehicle_mass)
         self.duration = max(tcu.shift_calibration.handover_s, 0.5 * math.pi * step / cal.jerk_target)
 

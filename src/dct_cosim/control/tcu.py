@@ -157,7 +157,8 @@ class TransmissionController:
 
     def clamp_capacity(self, m) -> float:
         clutch = self.cal.clutch
-        return min(clutch.max_capacity, clutch.clamp_margin * abs(m.engine_torque) + clutch.clamp_offset)
+        torque = max(abs(m.engine_torque), m.engine_torque_demand)
+        return min(clutch.max_capacity, clutch.clamp_margin * torque + clutch.clamp_offset)
 
     def ramp(self, shaft: str, target: float) -> float:
         """Move a clutch's capacity towards `target` at the clamp rate."""
@@ -181,6 +182,24 @@ class TransmissionController:
         slip = m.sync_odd_slip_speed if shaft == "odd" else m.sync_even_slip_speed
         return t - self.preselect_time[shaft] >= self.cal.sync.settle_s and abs(slip) < self.cal.sync.slip
 
+    def anti_stall(self, capacity: float, m) -> float:
+        """The clutch lets go of an engine pulled down towards stall (below the anti-stall speed
+        its capacity falls to nothing over 150 rpm)."""
+        drive_off = self.cal.drive_off
+        if m.engine_speed >= drive_off.anti_stall_speed:
+            return capacity
+        floor = drive_off.anti_stall_speed - 150 * math.pi / 30
+        return capacity * max(0.0, (m.engine_speed - floor) / (drive_off.anti_stall_speed - floor))
+
+    def declutch_to_first(self, t: float) -> None:
+        """Open the clutch of a forward gear above 1st and select 1st (the car rolls on, the engine
+        idles): what a coast to a stop ends in."""
+        if self.gear > 1:
+            self.capacity[self.on_shaft] = 0.0
+            self.gear = 1
+            self.gear_since = t
+            self.preselect("odd", 1, t, for_shift=True)
+
     def locked(self, slip: float) -> bool:
         if abs(slip) < self.cal.clutch.lock_slip:
             self.lock_timer += self.step
@@ -200,11 +219,11 @@ class TransmissionController:
         rate = self.cal.torque_restore_rate * self.step
         if self.torque_max < NO_TORQUE_LIMIT:
             self.torque_max += rate
-            if self.torque_max > m.engine_torque + 20.0:
+            if self.torque_max >= m.engine_torque_demand:
                 self.torque_max = NO_TORQUE_LIMIT
         if self.torque_min > -NO_TORQUE_LIMIT:
             self.torque_min -= rate
-            if self.torque_min < m.engine_torque - 20.0:
+            if self.torque_min <= m.engine_torque_demand:
                 self.torque_min = -NO_TORQUE_LIMIT
 
     # -- the state machine ---------------------------------------------------------------
@@ -223,7 +242,7 @@ class TransmissionController:
             if following is not None:
                 self._leave_drive_off(t, m, following)
         else:
-            self._change_of_mind(t, m, throttle)
+            self._change_of_mind(t, m, throttle, brake)
             if self.shift is not None:
                 result = self.phase.update(self, t, m)
                 if result == NEXT:
@@ -237,7 +256,7 @@ class TransmissionController:
         commands.gear_even = self.preselected["even"]
         commands.engine_torque_max = self.torque_max
         commands.engine_torque_min = self.torque_min
-        commands.hold_brake = self.hill_hold.brake(t, self.capacity[self.on_shaft], self.gear)
+        commands.hold_brake = self.hill_hold.brake(t, self.capacity[self.on_shaft], self.gear, throttle)
         return commands
 
     def _go(self, name: str, t: float, m) -> None:
@@ -259,8 +278,11 @@ class TransmissionController:
         self._go(following, t, m)
 
     def _start_shift(self, t: float, m, to_gear: int, reason: str) -> None:
-        kind = shift_type(self.gear, to_gear, m.engine_torque, self.cal.power_on_torque)
+        kind = shift_type(self.gear, to_gear, m.engine_torque_demand, self.cal.power_on_torque)
         self.shift = ShiftRecord(self.gear, to_gear, t, kind, reason=reason)
+        # a shift begins with the engine free; its phases ask for what they need (a redirected
+        # shift must not inherit the torque cut of the one it replaces)
+        self.torque_max, self.torque_min = NO_TORQUE_LIMIT, -NO_TORQUE_LIMIT
         self.target = to_gear
         self.shift_calibration = self.cal.shifts[kind]
         self.inertia_last = SEQUENCES[kind][-1] == "inertia_phase"
@@ -292,11 +314,11 @@ class TransmissionController:
         self.shifts.append(self.shift)
         self.shift = None
 
-    def _change_of_mind(self, t: float, m, throttle: float) -> None:
+    def _change_of_mind(self, t: float, m, throttle: float, brake: float) -> None:
         """A request that reverses the shift under way: abort it while the on-coming clutch holds
         nothing, else shift back to the gear it came from, from where the shift has got to."""
         shift = self.shift
-        request = self.schedule.desired(t, m, throttle, shift.to_gear, shift.start_s)
+        request = self.schedule.desired(t, m, throttle, shift.to_gear, shift.start_s, braking=brake > 0.0)
         back = request.gear <= shift.from_gear if shift.upshift else request.gear >= shift.from_gear
         if not back or request.gear == shift.to_gear:
             return
