@@ -25,7 +25,8 @@ STALL_SPEED = 300 * 3.141592653589793 / 30  # rad/s: below this the engine has s
 INPUTS = ["throttle", "clutch1_capacity", "clutch2_capacity", "gear_odd", "gear_even", "grade", "brake_torque",
           "engine_torque_max", "engine_torque_min"]
 OUTPUTS = [
-    "engine_speed", "engine_torque", "engine_torque_demand", "clutch_input_speed", "solid_shaft_speed", "hollow_shaft_speed",
+    "engine_speed", "engine_torque", "engine_torque_demand", "clutch_input_speed", "solid_shaft_speed",
+    "hollow_shaft_speed",
     "transfer1_speed", "transfer2_speed", "output_shaft_speed", "wheel_speed", "vehicle_speed",
     "vehicle_acceleration", "input_shaft_torque", "output_shaft_torque", "clutch1_torque", "clutch2_torque",
     "clutch1_slip_speed", "clutch2_slip_speed", "sync_odd_slip_speed", "sync_even_slip_speed",

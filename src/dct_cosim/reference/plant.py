@@ -47,7 +47,8 @@ ODD, EVEN = 0, 1
 N_STATES = 17
 
 UNITS = {
-    "engine_speed": "rad/s", "engine_torque": "N.m", "engine_torque_demand": "N.m", "clutch_input_speed": "rad/s", "solid_shaft_speed": "rad/s",
+    "engine_torque_demand": "N.m",
+    "engine_speed": "rad/s", "engine_torque": "N.m", "clutch_input_speed": "rad/s", "solid_shaft_speed": "rad/s",
     "hollow_shaft_speed": "rad/s", "transfer1_speed": "rad/s", "transfer2_speed": "rad/s",
     "output_shaft_speed": "rad/s", "wheel_speed": "rad/s", "vehicle_speed": "m/s", "vehicle_acceleration": "m/s2",
     "input_shaft_torque": "N.m", "output_shaft_torque": "N.m", "clutch1_torque": "N.m", "clutch2_torque": "N.m",
@@ -224,8 +225,8 @@ class ReferencePlant:
         dx[HEIGHT] = ww * self.r * grade / math.sqrt(1.0 + grade * grade)
         sync_slip = self._sync_slips(x)
         dx[E_SYNC] = sum(t_sync[s] * sync_slip[s] for s in (ODD, EVEN))
-        return dx, {"sync_slip": sync_slip, "te": te, "demand": demand, "t_in": t_in, "t_out": t_out, "t_cl": t_cl, "cap": cap,
-                    "accel": dx[W_W] * self.r}
+        return dx, {"sync_slip": sync_slip, "te": te, "demand": demand, "t_in": t_in, "t_out": t_out, "t_cl": t_cl,
+                    "cap": cap, "accel": dx[W_W] * self.r}
 
     # -- phase switching -------------------------------------------------------------------------
     def _sync_slips(self, x: np.ndarray) -> list[float]:
@@ -386,7 +387,8 @@ class ReferencePlant:
         stored = (self.kinetic_energy() + 0.5 * self.ki * x[TWIST_IN] ** 2 + 0.5 * self.ko * x[TWIST_OUT] ** 2
                   + self.mass * self.g * x[HEIGHT])
         values = {
-            "engine_speed": x[W_E], "engine_torque": extra["te"], "engine_torque_demand": extra["demand"], "clutch_input_speed": x[W_1],
+            "engine_torque_demand": extra["demand"],
+            "engine_speed": x[W_E], "engine_torque": extra["te"], "clutch_input_speed": x[W_1],
             "solid_shaft_speed": x[W_ODD], "hollow_shaft_speed": x[W_EVEN], "transfer1_speed": self.ia1 * x[W_6],
             "transfer2_speed": self.ia2 * x[W_6], "output_shaft_speed": x[W_6], "wheel_speed": x[W_W],
             "vehicle_speed": x[W_W] * self.r, "vehicle_acceleration": extra["accel"],
