@@ -37,13 +37,17 @@ def test_default_run_writes_every_result(tmp_path, capsys, fmu):
 
 def test_failed_run_keeps_what_it_computed(tmp_path, capsys, fmu):
     fmu()
-    # 5 t up a 50 % grade with the throttle closed: the launch clutch stalls the engine,
-    # a real failure of the run
+    # 5 t up a 50 % grade with the throttle closed and the anti-stall calibrated out: the creep
+    # clutch stalls the engine, a real failure of the run
+    calibration = tmp_path / "no_anti_stall.toml"
+    text = (SCENARIO_DIR / "calibration" / "focus.toml").read_text()
+    assert "anti_stall_rpm = 700.0" in text
+    calibration.write_text(text.replace("anti_stall_rpm = 700.0", "anti_stall_rpm = 200.0"))
     scenario = tmp_path / "stall.toml"
     scenario.write_text(f"""
 name = "stall"
 vehicle = "{SCENARIO_DIR / 'vehicles' / 'focus.toml'}"
-calibration = "{SCENARIO_DIR / 'calibration' / 'focus.toml'}"
+calibration = "{calibration}"
 duration_s = 6.0
 schedule = false
 [driver]

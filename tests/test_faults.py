@@ -149,9 +149,9 @@ def test_a_schedule_without_hysteresis_is_refused(tmp_path):
     calibration = tmp_path / "calibration.toml"
     text = CALIBRATION.read_text()
     # the 2-1 downshift above the 1-2 upshift: the schedule would shift 1-2-1-2 at one speed
-    old = "2 = [12.9, 15.3, 18.4, 27.0, 44.2]"
+    old = "2 = [12.9, 15.3, 18.4, 27.0, 43.0]"
     assert old in text
-    calibration.write_text(text.replace(old, "2 = [12.9, 17.0, 18.4, 27.0, 44.2]"))
+    calibration.write_text(text.replace(old, "2 = [12.9, 17.0, 18.4, 27.0, 43.0]"))
     with pytest.raises(ScenarioError, match=r"'schedule.downshift_kmh.2': expected speeds below upshift_kmh.1.*hunts"):
         load_scenario(_scenario(tmp_path, lambda t: t.replace(str(CALIBRATION), str(calibration))))
 

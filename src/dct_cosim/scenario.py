@@ -300,6 +300,8 @@ def _shift_type(root: _Table, kind: str) -> tuple[ShiftType, _Table]:
                                    expected="a share of the engine torque, 0..0.9"),
         engine_assist=table.get("engine_assist", "number", default=0.0, check=_in(0.0, 1.0),
                                 expected="a share of the inertia torque, 0..1"),
+        engine_assist_lead_s=table.get("engine_assist_lead_s", "number", default=0.0, check=_in(0.0, 0.5),
+                                       expected="a lead time in s, 0..0.5"),
         min_drive_share=table.get("min_drive_share", "number", default=0.0, check=_in(0.0, 0.9),
                                   expected="a share of the engine torque, 0..0.9"),
     )
@@ -406,7 +408,8 @@ def load_calibration(path: Path | str, vehicle: Vehicle, overrides: dict[str, An
             hill_hold_s=hill.get("hold_s", "number", check=_in(0.0, 30.0)),
             hill_hold_release_s=hill.get("release_s", "number", check=_positive)),
         sync=Synchronizer(settle_s=sync.get("settle_s", "number", check=_in(0.0, 2.0)),
-                          slip=sync.get("slip_rad_s", "number", check=_positive)),
+                          slip=sync.get("slip_rad_s", "number", check=_positive),
+                          after_shift_s=sync.get("after_shift_s", "number", default=0.0, check=_in(0.0, 2.0))),
         shifts=shift_types,
         schedule=lines,
         power_on_torque=shift.get("power_on_torque_Nm", "number", check=_in(0.0, 200.0)),

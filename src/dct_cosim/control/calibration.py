@@ -57,6 +57,7 @@ class DriveOff:
 class Synchronizer:
     settle_s: float   # time for the sleeve to pass the dog teeth after synchronism
     slip: float       # rad/s, synchronizer slip that counts as engaged
+    after_shift_s: float = 0.0  # no new preselection this soon after a shift (its lock-up settles)
 
 
 @dataclass
@@ -76,6 +77,7 @@ class ShiftType:
     handover_s: float = 0.0         # torque phase after the inertia phase: both clutches ramp over this time
     torque_reduction: float = 0.0   # engine torque cut in the inertia phase, a share of the torque at its start
     engine_assist: float = 0.0      # share of the inertia torque asked of the engine (rev matching)
+    engine_assist_lead_s: float = 0.0   # ... asked this far ahead (the engine's air path lags)
     min_drive_share: float = 0.0    # power-on downshift: the off-going clutch keeps this share of the pedal torque
 
 
@@ -92,7 +94,7 @@ class Schedule:
     pedal_settle_rate: float            # 1/s: no downshift begins while the pedal moves faster (it is still going)
     upshift_speed: float                # rad/s: upshift at this engine speed whatever the schedule
     max_downshift_speed: float          # rad/s: no downshift to a gear that would turn the engine faster
-    over_speed: float                   # rad/s: the wheels drive the engine past this: upshift in every mode
+    over_speed: float                   # rad/s: off the pedal the wheels drive the engine past this: upshift, any mode
     min_drive_speed: float              # rad/s: downshift when the engine falls below this (gear > 1)
     reserve_acceleration: float         # m/s2: an upshift must leave at least this acceleration at the pedal
     preselect_hold_s: float             # a preselection stands at least this long

@@ -74,8 +74,8 @@ class ShiftSchedule:
         engine = m.engine_speed
         top = cal.top_gear
         # protections, in every mode
-        if gear < top and engine > schedule.over_speed:
-            return Request(gear + 1, "over-speed")
+        if gear < top and engine > schedule.over_speed and m.engine_torque_demand <= cal.power_on_torque:
+            return Request(gear + 1, "over-speed")  # the wheels drive the engine towards its limit
         request = self._forced(t, m, gear)
         if request is not None:
             return request

@@ -165,6 +165,7 @@ class InertiaPhase:
 
     def update(self, tcu, t: float, m) -> str | None:
         cal, shift = tcu.cal, tcu.shift_calibration
+        kind = tcu.shift.kind
         progress = min((t - self.start) / self.duration, 1.0)
         # the on-coming shaft speeds up or slows down with the car: follow it
         shaft_acceleration = m.vehicle_acceleration / cal.tire_radius * abs(cal.overall_ratio(tcu.target))
@@ -173,8 +174,11 @@ class InertiaPhase:
                         if progress < 1.0 else 0.0)
         inertia_torque = cal.engine_inertia * (shaft_acceleration + speed_change)
         correction = self.pid.update(m.engine_speed - designed)
-        # torque the clutches must take off the engine
-        demand = m.engine_torque - inertia_torque + correction
+        # torque the clutches must take off the engine; in a power-on downshift the off-going
+        # clutch is fed the torque the phase began with, so that a tip-in during it goes into the
+        # engine's speed change (the PID catches it) rather than straight to the wheels
+        engine = min(m.engine_torque, max(self.engine_torque, 0.0)) if kind == "power_on_downshift" else m.engine_torque
+        demand = engine - inertia_torque + correction
         carrier = min(max(self.sign * demand, 0.0), cal.clutch.max_capacity)
         if tcu.inertia_last and self.sign * tcu.slip(m, self.carrier) < 0.0:
             carrier = tcu.clamp_capacity(m)  # the engine has passed the new speed: close the clutch on it
@@ -182,7 +186,6 @@ class InertiaPhase:
         residual = demand - self.sign * carrier
         other = tcu.on_coming if self.carrier == tcu.off_going else tcu.off_going
         tcu.capacity[other] = 0.0
-        kind = tcu.shift.kind
         change_torque = cal.engine_inertia * abs(speed_change)
         if kind == "power_on_upshift" and shift.torque_reduction > 0.0:
             cut = min(shift.torque_reduction * max(self.engine_torque, 0.0), change_torque)
@@ -190,8 +193,12 @@ class InertiaPhase:
         elif kind == "power_off_upshift" and residual > 0.0:
             tcu.capacity[tcu.on_coming] = min(residual, cal.clutch.max_capacity)  # the drag alone is too slow
         elif kind in ("power_on_downshift", "power_off_downshift"):
-            # rev matching: the engine gives its share of the inertia torque on top of the pedal's
-            request = min(max(self.engine_torque, 0.0) + shift.engine_assist * change_torque,
+            # rev matching: the engine gives its share of the inertia torque on top of the pedal's,
+            # asked for `engine_assist_lead_s` ahead (the air path lags) so that it has gone by lock-up
+            ahead = min((t - self.start + shift.engine_assist_lead_s) / self.duration, 1.0)
+            change_ahead = (cal.engine_inertia * 0.5 * math.pi * abs(self.gap) / self.duration
+                            * math.sin(math.pi * ahead))
+            request = min(max(self.engine_torque, 0.0) + shift.engine_assist * change_ahead,
                           cal.engine_full_load(m.engine_speed))
             tcu.torque_min = request if request > 0.0 else tcu.no_torque_request
         if tcu.inertia_last:

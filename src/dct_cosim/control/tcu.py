@@ -169,10 +169,12 @@ class TransmissionController:
 
     def preselect(self, shaft: str, gear: int, t: float, for_shift: bool = False) -> None:
         """Select `gear` on the idle `shaft`; a preselection made for where the car is heading
-        stands at least its hold time (no flip-flop), one a shift needs is made at once."""
-        if self.preselected[shaft] == gear:
-            return
-        held = t - self.preselect_time[shaft] < self.cal.schedule.preselect_hold_s
+        stands at least its hold time (no flip-flop), and after a shift the gear just left stays
+        that long too (its synchronizer would jolt the car as the shift settles); one a shift
+        needs is made at once."""
+        if self.preselected[shaft] == gear or t - self.gear_since < self.cal.sync.after_shift_s:
+            return  # (the lock-up of the shift just done settles first)
+        held = t - max(self.preselect_time[shaft], self.gear_since) < self.cal.schedule.preselect_hold_s
         if held and not for_shift and self.preselected[shaft] != 0:
             return
         self.preselected[shaft] = gear
@@ -236,8 +238,10 @@ class TransmissionController:
         if not self._entered:
             self.phase.enter(self, t, m)
             self._entered = True
+        # an intervention no phase asks for any more is withdrawn at the restore rate (a phase that
+        # wants one sets it again below)
+        self._withdraw_torque_requests(m)
         if self.shift is None:
-            self._withdraw_torque_requests(m)
             following = self.phase.update(self, t, m, inputs)
             if following is not None:
                 self._leave_drive_off(t, m, following)
@@ -280,9 +284,6 @@ class TransmissionController:
     def _start_shift(self, t: float, m, to_gear: int, reason: str) -> None:
         kind = shift_type(self.gear, to_gear, m.engine_torque_demand, self.cal.power_on_torque)
         self.shift = ShiftRecord(self.gear, to_gear, t, kind, reason=reason)
-        # a shift begins with the engine free; its phases ask for what they need (a redirected
-        # shift must not inherit the torque cut of the one it replaces)
-        self.torque_max, self.torque_min = NO_TORQUE_LIMIT, -NO_TORQUE_LIMIT
         self.target = to_gear
         self.shift_calibration = self.cal.shifts[kind]
         self.inertia_last = SEQUENCES[kind][-1] == "inertia_phase"
