@@ -51,11 +51,7 @@ def test_fmu_agrees_with_the_reference_model(name, fmu_plant):
         for key in ("start_s", "torque_phase_s", "inertia_phase_s", "duration_s"):
             assert abs(a[key] - b[key]) <= 0.020, (key, a[key], b[key])
     total = fmu_metrics["clutch1_energy_J"] + fmu_metrics["clutch2_energy_J"]
-    # known difference: in the 5-4 the reference's ideal engaged/slipping switch leaves the
-    # on-coming CL2 slipping at about 1 rad/s under the handover's ramp instead of locking it
-    # (400 J against the FMU's 0.2 J); speeds and phase timings still agree
-    skip = {"downshift_5_4": {"clutch2_energy_J"}}.get(name, set())
-    for key in sorted({"clutch1_energy_J", "clutch2_energy_J"} - skip):
+    for key in ("clutch1_energy_J", "clutch2_energy_J"):
         # within 5 %; a clutch that takes almost no energy in the run is held to 2 % of the run's total
         allowed = max(0.05 * fmu_metrics[key], 0.02 * total)
         difference = abs(fmu_metrics[key] - reference_metrics[key])

@@ -25,6 +25,7 @@ from dct_cosim.control.pid import PID
 
 RAD_S_TO_RPM = 30 / math.pi
 NEXT, DONE = "next", "done"
+SLIP_CLOSING_S = 0.05  # s: a handover pulls the engine onto the on-coming shaft this fast
 
 # the phases of each shift type, in order
 SEQUENCES = {
@@ -244,11 +245,12 @@ class Handover:
         clamp = tcu.clamp_capacity(m)
         on = self.on_start + (clamp - self.on_start) * smooth
         tcu.torque_min = tcu.no_torque_request
-        if self.power_on:
-            # the engine gives what the clutches pass on, plus what keeps it turning with the car
+        if self.power_on and x < 1.0:
+            # the engine gives what the clutches pass on, plus what keeps it turning with the car,
+            # less what closes the slip left on the on-coming clutch within SLIP_CLOSING_S
             shaft_acceleration = m.vehicle_acceleration / cal.tire_radius * abs(cal.overall_ratio(tcu.target))
-            tcu.torque_max = on + off + cal.engine_inertia * max(shaft_acceleration, 0.0) if x < 1.0 else \
-                tcu.torque_max
+            closing = cal.engine_inertia * max(tcu.slip(m, tcu.on_coming), 0.0) / SLIP_CLOSING_S
+            tcu.torque_max = on + off + cal.engine_inertia * max(shaft_acceleration, 0.0) - closing
         else:
             on = max(on, abs(m.engine_torque - self.off_sign * off))
         tcu.capacity[tcu.off_going] = off

@@ -39,6 +39,7 @@ from dct_cosim.plant import PlantError
 from dct_cosim.road import road_load
 
 SLIPPING, ENGAGED = 0, 1
+STICK_BAND = 0.05  # rad/s: a slip this small counts as closed
 ODD, EVEN = 0, 1
 
 # state vector layout
@@ -281,13 +282,15 @@ class ReferencePlant:
                 self.status[s] = SLIPPING
 
     def _engage_where_slip_crossed_zero(self, u: Sequence[float], previous_slip: list[float]) -> None:
-        """A slipping clutch whose slip reached zero engages if its capacity can hold it."""
+        """A slipping clutch whose slip reached zero engages if its capacity can hold it. "Reached"
+        includes hovering within STICK_BAND of zero: the sign switch of Eq. (9) inside a Runge-Kutta
+        step can hold a slip that closes against a matched torque just off zero without crossing."""
         x = self.x
         cap = (max(u[1], 0.0), max(u[2], 0.0))
         for s in (ODD, EVEN):
             slip = x[W_1] - x[W_ODD + s]
             if (self.status[s] == SLIPPING and cap[s] > 0.0 and self.gear[s] is not None and self.in_gear[s]
-                    and (slip == 0.0 or slip * previous_slip[s] < 0.0) and ENGAGED not in self.status):
+                    and (abs(slip) < STICK_BAND or slip * previous_slip[s] < 0.0) and ENGAGED not in self.status):
                 # join I1 to the shaft, momentum kept
                 r = self.ratio[self.gear[s]]
                 j6 = self._output_inertia()
