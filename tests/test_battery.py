@@ -40,9 +40,7 @@ EXPECT = {
     "skip_4_1_forced": {"shifts": [(4, 1)]},
     "skip_6_4_forced": {"shifts": [(6, 5), (5, 4)]},            # same shaft: through the gear between
     "change_of_mind_3_4_3": {"outcomes": ["redirected", "completed"], "final_gear": 3},
-    # known short of the target: the 4-3 that turns the 3-4 round under a kick-down reaches 17.4
-    # m/s3 as the cut torque of the abandoned upshift and the kick-down's torque come back together
-    "change_of_mind_kickdown": {"outcomes_start": ["redirected", "completed"], "shift_jerk": 18.0},
+    "change_of_mind_kickdown": {"outcomes_start": ["redirected", "completed"]},
     "grade_hunting_10pct": {"max_shifts": 1},
     "tow_climb_12pct": {"max_shifts": 1},
     "hill_hold_creep_20pct": {"roll_back_m": 0.05},
@@ -84,7 +82,7 @@ def test_manoeuvre(path: Path, plant):
             assert shift["duration_s"] <= SHIFT_TIME_S, name
         elif shift["outcome"] == "under way":  # cut off by the end of the run
             assert result.time[-1] - shift["start_s"] < SHIFT_TIME_S, name
-        assert shift["peak_jerk_mps3"] <= expect.get("shift_jerk", SHIFT_JERK), name
+        assert shift["peak_jerk_mps3"] <= SHIFT_JERK, name
         assert shift["tie_up_Nm"] <= TIE_UP_NM, name
     assert metrics["min_engine_speed_rpm"] >= MIN_ENGINE_RPM
     assert metrics["max_engine_speed_rpm"] <= LIMIT_RPM

@@ -26,6 +26,7 @@ from dct_cosim.control.pid import PID
 RAD_S_TO_RPM = 30 / math.pi
 NEXT, DONE = "next", "done"
 SLIP_CLOSING_S = 0.05  # s: a handover pulls the engine onto the on-coming shaft this fast
+HANDOVER_MARGIN = 1.1  # a power-on handover ends with the on-coming clutch this far over the engine torque
 
 # the phases of each shift type, in order
 SEQUENCES = {
@@ -213,8 +214,8 @@ class InertiaPhase:
 class Handover:
     """Torque phase after the inertia phase (power-on downshift, power-off upshift): the engine
     has reached the on-coming shaft's speed. The off-going clutch ramps out and the on-coming one
-    rises to its clamp along half cosines over `handover_s` (longer where the change of the
-    wheels' torque would jerk beyond the target). In a power-on downshift the engine torque is
+    rises (to just over the engine torque, power on; to its clamp, power off) along half cosines
+    over `handover_s` (longer where the change of the wheels' torque would jerk beyond the target). In a power-on downshift the engine torque is
     held to what the two clutches carry, so the engine stays at the new speed while the wheels'
     torque rises; in a power-off upshift the on-coming clutch takes at once the drag the off-going
     one leaves on the engine, so the engine does not sag below the new speed. Done when both
@@ -242,8 +243,10 @@ class Handover:
         x = min((t - self.start) / self.duration, 1.0)
         smooth = 0.5 * (1.0 - math.cos(math.pi * x))
         off = self.off_start * (1.0 - smooth)
-        clamp = tcu.clamp_capacity(m)
-        on = self.on_start + (clamp - self.on_start) * smooth
+        # power on, the on-coming clutch rises to a little over the engine torque (the wheels' torque
+        # follows it, so its ramp is the shift's jerk); the clamp comes after lock-up, in drive
+        target = HANDOVER_MARGIN * abs(m.engine_torque_demand) if self.power_on else tcu.clamp_capacity(m)
+        on = self.on_start + (max(target, self.on_start) - self.on_start) * smooth
         tcu.torque_min = tcu.no_torque_request
         if self.power_on and x < 1.0:
             # the engine gives what the clutches pass on, plus what keeps it turning with the car,
