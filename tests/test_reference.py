@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import tomllib
 
 import numpy as np
@@ -10,7 +11,7 @@ from fmpy import read_csv, simulate_fmu
 
 from dct_cosim.compare import Trace, compare
 from dct_cosim.golden import CASES, GOLDEN_DIR, SIGNALS
-from dct_cosim.master import INPUTS, OUTPUTS, make_plant, run, start_states
+from dct_cosim.master import INPUTS, OUTPUTS, make_plant, run
 from dct_cosim.metrics import compute_metrics
 from dct_cosim.reference import ReferencePlant
 from dct_cosim.scenario import SCENARIO_DIR, load_scenario
@@ -71,8 +72,7 @@ def test_golden_traces_replayed_in_simulate_fmu(case, fmu):
     tolerances = tomllib.loads((GOLDEN_DIR / "tolerances.toml").read_text())
     step = float(inputs["time"][1] - inputs["time"][0])
     start = {name: float(inputs[name][0]) for name in ("gear_odd", "gear_even")}
-    scenario = load_scenario(SCENARIO_DIR / f"{case}.toml")
-    start.update(start_states(scenario))
+    start.update(json.loads((GOLDEN_DIR / f"{case}_start.json").read_text()))
     result = simulate_fmu(str(fmu()), start_values=start, input=inputs, output=SIGNALS, step_size=step,
                           output_interval=step, stop_time=float(inputs["time"][-1]))
     for name in SIGNALS:

@@ -1,7 +1,8 @@
 """Golden traces for regression, in the FMI cross-check layout.
 
 For each case, `tests/golden/` holds `<case>_in.csv` (the FMU inputs a closed-loop run
-applied, one row per communication step), `<case>_ref.csv` (FMU outputs of that run) and
+applied, one row per communication step), `<case>_ref.csv` (FMU outputs of that run),
+`<case>_start.json` (the states of its settled start, as FMU start values) and
 `tolerances.toml` (bands per signal, fractions of the signal's range). The regression test
 replays the inputs open loop into the FMU with fmpy's `simulate_fmu` and compares.
 
@@ -13,6 +14,7 @@ Regenerate on purpose, after a deliberate change of the model or its integrator:
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 import numpy as np
@@ -45,7 +47,9 @@ def update(cases: tuple[str, ...] = CASES, folder: Path = GOLDEN_DIR) -> list[Pa
         rows = slice(0, None, REFERENCE_EVERY)
         reference = np.column_stack([result.time[rows]] + [result.signal(s)[rows] for s in SIGNALS])
         write_atomic(folder / f"{case}_ref.csv", _csv(["time"] + SIGNALS, reference))
-        written += [folder / f"{case}_in.csv", folder / f"{case}_ref.csv"]
+        # the settled start the run began from (states as FMU start values), for the replay
+        write_atomic(folder / f"{case}_start.json", (json.dumps(result.start_values, indent=1) + "\n").encode())
+        written += [folder / f"{case}_in.csv", folder / f"{case}_ref.csv", folder / f"{case}_start.json"]
     return written
 
 

@@ -70,6 +70,7 @@ class RunResult:
     refusals: list[dict] = field(default_factory=list)  # requests the TCU refused, with why
     wall_s: float = 0.0
     model_defaults: list[str] = field(default_factory=list)  # FMU parameters the scenario did not set
+    start_values: dict[str, float] = field(default_factory=dict)  # the states of a settled start
 
     def signal(self, name: str) -> np.ndarray:
         if name in OUTPUTS:
@@ -87,12 +88,15 @@ def idle_gear_at_start(scenario: Scenario) -> int:
     return 0 if gear < 1 else gear + 1 if gear < top else gear - 1
 
 
-def start_states(scenario: Scenario, model_defaults: Mapping[str, float] | None = None) -> dict[str, float]:
+def start_states(scenario: Scenario, model_defaults: Mapping[str, float] | None = None,
+                 engine_torque: float | None = None) -> dict[str, float]:
     """A settled start for a scenario that begins moving in gear: speeds consistent with the gear,
     the idle shaft turning with its preselected gear (dog teeth in), and the shafts, the clutch
-    and the synchronizer pre-twisted to carry the road load of the start speed and grade, as in
-    steady driving. Without it the run starts with a jolt that is no part of the manoeuvre.
-    `model_defaults` are the plant's own parameter values for what the vehicle file leaves out."""
+    and the synchronizer pre-twisted to the torques they carry as the driveline accelerates as
+    one body under `engine_torque` against the road load of the start speed and grade (None:
+    steady, the road load alone). Without it the run starts with a jolt that is no part of the
+    manoeuvre. `model_defaults` are the plant's own parameter values for what the vehicle file
+    leaves out."""
     if scenario.start_speed_kmh <= 0.0:
         return {}
     cal = scenario.calibration
@@ -103,22 +107,38 @@ def start_states(scenario: Scenario, model_defaults: Mapping[str, float] | None 
     wheel = speed / cal.tire_radius
     ratio = cal.overall_ratio(gear)
     engine = wheel * ratio
+    on_shaft, idle = shaft_of(gear), idle_gear_at_start(scenario)
+    shaft_inertia = {"odd": p.get("I3", 0.015), "even": p.get("I2", 0.012)}
     states = {"vehicle.w": wheel, "outputShaft.w": wheel, "engine.w": engine, "clutchInput.w": engine}
-    states["solidShaft.w" if shaft_of(gear) == "odd" else "hollowShaft.w"] = engine
-    idle = idle_gear_at_start(scenario)
+    states["solidShaft.w" if on_shaft == "odd" else "hollowShaft.w"] = engine
+    idle_inertia = 0.0
     if idle:
         states["solidShaft.w" if shaft_of(idle) == "odd" else "hollowShaft.w"] = wheel * cal.overall_ratio(idle)
         states[f"{SYNC_NAMES[idle]}.dog"] = 1.0
+        idle_inertia = shaft_inertia[shaft_of(idle)] * cal.overall_ratio(idle) ** 2
     load = road_load_of(p, speed, scenario.grade[0][1])          # N.m at the wheels
-    engine_side = load / ratio                                   # N.m through the clutch
-    clutch = "clutch1" if shaft_of(gear) == "odd" else "clutch2"
+    vehicle_inertia = p.get("vehicle.J_wheels", 0.0) + (p["vehicle.m"] + p.get("vehicle.m_extra", 0.0)) \
+        * cal.tire_radius ** 2
+    output_inertia = p.get("I6", 0.1) + p.get("I4", 0.02) * p["ia1"] ** 2 + p.get("I5", 0.02) * p["ia2"] ** 2
+    engine_inertia, input_inertia = p.get("Ie", 0.2), p.get("I1", 0.06)
+    wheel_acceleration = 0.0
+    if engine_torque is not None:  # the whole driveline as one rigid body, at the wheel
+        inertia = ((engine_inertia + input_inertia + shaft_inertia[on_shaft]) * ratio ** 2 + idle_inertia
+                   + output_inertia + vehicle_inertia)
+        wheel_acceleration = (engine_torque * ratio - load) / inertia
+    engine_acceleration = wheel_acceleration * ratio
+    half_shafts = load + vehicle_inertia * wheel_acceleration
+    driving = load / ratio if engine_torque is None else engine_torque
+    input_shaft = driving - engine_inertia * engine_acceleration
+    clutch_torque = input_shaft - input_inertia * engine_acceleration
+    sync_torque = (clutch_torque - shaft_inertia[on_shaft] * engine_acceleration) * cal.gear_ratios[gear]
+    clutch = "clutch1" if on_shaft == "odd" else "clutch2"
     states.update({
         f"{SYNC_NAMES[gear]}.dog": 1.0,
-        "halfShafts.phi_rel": load / p.get("ko", 10000.0),
-        "inputShaft.phi_rel": engine_side / p.get("ki", 2000.0),
-        f"{clutch}.bristle": engine_side / cal.clutch.max_capacity,
-        f"{SYNC_NAMES[gear]}.bristle": engine_side * cal.gear_ratios[gear] / p.get(f"{SYNC_NAMES[gear]}.tau_dog",
-                                                                                   5000.0),
+        "halfShafts.phi_rel": half_shafts / p.get("ko", 10000.0),
+        "inputShaft.phi_rel": input_shaft / p.get("ki", 2000.0),
+        f"{clutch}.bristle": clutch_torque / cal.clutch.max_capacity,
+        f"{SYNC_NAMES[gear]}.bristle": sync_torque / p.get(f"{SYNC_NAMES[gear]}.tau_dog", 5000.0),
     })
     return states
 
@@ -203,14 +223,20 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
     bar = Progress(steps, sys.stderr.isatty() if progress is None else progress)
     signals = Signals()
     status, error, done = "ok", None, 0
+    begin: dict[str, float] = {}
     wall = clock.perf_counter()
     try:
-        # the plant starts with the commands the TCU starts with (a settled start has its clutch clamped)
-        first = plant.start(scenario.parameters, start_inputs={"gear_odd": tcu.commands.gear_odd,
-                                                               "gear_even": tcu.commands.gear_even,
-                                                               "clutch1_capacity": tcu.capacity["odd"],
-                                                               "clutch2_capacity": tcu.capacity["even"]},
-                            start_states=start_states(scenario, parameter_starts(plant)))
+        # the plant starts with the inputs of the first step (pedals, road, the TCU's commands)
+        throttle, brake = driver.update(0.0)
+        commands = {"throttle": throttle, "brake_torque": brake, "grade": grade(0.0),
+                    "gear_odd": tcu.commands.gear_odd, "gear_even": tcu.commands.gear_even,
+                    "clutch1_capacity": tcu.capacity["odd"], "clutch2_capacity": tcu.capacity["even"]}
+        defaults = parameter_starts(plant)
+        begin = start_states(scenario, defaults)
+        first = plant.start(scenario.parameters, start_inputs=commands, start_states=begin)
+        if begin:  # settle the start on the engine torque the plant makes at it
+            begin = start_states(scenario, defaults, engine_torque=float(first[OUTPUTS.index("engine_torque")]))
+            first = plant.start(scenario.parameters, start_inputs=commands, start_states=begin)
         outputs[0] = first
         signals.load(first)
         for k in range(steps):
@@ -257,4 +283,4 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
     defaults = sorted(name for name, variable in plant.variables.items()
                       if getattr(variable, "causality", None) == "parameter" and name not in given)
     return RunResult(scenario, time, outputs[:done + 1], inputs[:done + 1], units, tcu.records(),
-                     tcu.lock_time_s, status, error, list(tcu.refusals), wall, defaults)
+                     tcu.lock_time_s, status, error, list(tcu.refusals), wall, defaults, begin)

@@ -342,8 +342,8 @@ class ReferencePlant:
         self.status = [SLIPPING, SLIPPING]
         self.sync_loss_jumps = 0.0
         given = dict(start_inputs or {})
-        u = [0.0, given.get("clutch1_capacity", 0.0), given.get("clutch2_capacity", 0.0), given.get("gear_odd", 1.0),
-             given.get("gear_even", 0.0), 0.0,
+        u = [given.get("throttle", 0.0), given.get("clutch1_capacity", 0.0), given.get("clutch2_capacity", 0.0),
+             given.get("gear_odd", 1.0), given.get("gear_even", 0.0), given.get("grade", 0.0),
              0.0, NO_TORQUE_LIMIT, -NO_TORQUE_LIMIT]
         self._select_gears(u)
         self.sync_loss_jumps = 0.0
