@@ -215,9 +215,10 @@ class Handover:
     """Torque phase after the inertia phase (power-on downshift, power-off upshift): the engine
     has reached the on-coming shaft's speed. The off-going clutch ramps out and the on-coming one
     rises (to just over the engine torque, power on; to its clamp, power off) along half cosines
-    over `handover_s` (longer where the change of the wheels' torque would jerk beyond the target). In a power-on downshift the engine torque is
-    held to what the two clutches carry, so the engine stays at the new speed while the wheels'
-    torque rises; in a power-off upshift the on-coming clutch takes at once the drag the off-going
+    over `handover_s` (longer where the change of the wheels' torque would jerk beyond the
+    target). In a power-on downshift the engine torque is held to what the two clutches carry,
+    less what closes the slip, so the engine settles on the new speed while the wheels' torque
+    rises; in a power-off upshift the on-coming clutch takes at once the drag the off-going
     one leaves on the engine, so the engine does not sag below the new speed. Done when both
     ramps are over and the on-coming clutch is locked."""
 
