@@ -27,10 +27,12 @@ def _summary(metrics: dict) -> str:
     if metrics.get("lock_time_s") is not None:
         lines.append(f"  launch: CL1 locked at {metrics['lock_time_s']:.3f} s")
     for shift in metrics["shifts"]:
-        state = "" if shift["completed"] else " (not completed)"
-        lines.append(f"  shift {shift['from_gear']}-{shift['to_gear']} at {shift['start_s']:.3f} s: "
+        state = "" if shift["completed"] else f" ({shift['outcome']})"
+        lines.append(f"  shift {shift['from_gear']}-{shift['to_gear']} ({shift['kind'].replace('_', ' ')}"
+                     f"{', skip' if shift['skip'] else ''}) at {shift['start_s']:.3f} s: "
                      f"torque phase {_s(shift['torque_phase_s'])}, inertia phase {_s(shift['inertia_phase_s'])}, "
-                     f"total {_s(shift['duration_s'])}, flare {shift['engine_flare_rpm']:.0f} rpm{state}")
+                     f"total {_s(shift['duration_s'])}, jerk {shift.get('peak_jerk_mps3', 0.0):.1f} m/s3, "
+                     f"flare {shift.get('engine_flare_rpm', 0.0):.0f} rpm{state}")
     if "creep" in metrics:
         creep = metrics["creep"]
         lines.append(f"  creep: {creep['mean_speed_kmh']:.2f} km/h (target {creep['target_kmh']:.1f}), "
@@ -126,7 +128,7 @@ def _calibrate(args: argparse.Namespace) -> int:
           f"in {report['evaluations']} runs")
     for name, a, b in zip(report["parameters"], before["values"], after["values"], strict=True):
         print(f"  {name}: {a:.4g} -> {b:.4g}")
-    for metric in ("shift_duration_s", "peak_jerk_mps3", "clutch_energy_J", "engine_flare_rpm",
+    for metric in ("shift_duration_s", "shift_peak_jerk_mps3", "clutch_energy_J", "engine_flare_rpm",
                    "torque_phase_min_output_torque_ratio"):
         print(f"  {metric}: {before['metrics'][metric]:.4g} -> {after['metrics'][metric]:.4g}")
     print(f"  new calibration: {report['calibration_written']}")

@@ -481,7 +481,7 @@ def write_summary_plots(sweep: Sweep, table: Path, out: Path) -> None:
     rows = [r for r in read_table(table) if r["status"] == "ok"]
     if not rows:
         return
-    metrics = ["shift_duration_s", "peak_jerk_mps3", "vdv", "clutch_energy_J", "engine_flare_rpm",
+    metrics = ["shift_duration_s", "shift_peak_jerk_mps3", "shift_vdv", "clutch_energy_J", "engine_flare_rpm",
                "min_engine_speed_rpm"]
     metrics = [m for m in metrics if any(math.isfinite(float(r[m])) for r in rows)]
     figure, axes = plt.subplots(len(metrics), len(sweep.names), figsize=(3.2 * len(sweep.names), 2.4 * len(metrics)),
@@ -497,7 +497,7 @@ def write_summary_plots(sweep: Sweep, table: Path, out: Path) -> None:
     figure.tight_layout()
     write_atomic(out / "sweep_metrics.png", figure_png(figure, dpi=90))
 
-    trade = np.array([[float(r["shift_duration_s"]), float(r["peak_jerk_mps3"]), float(r["clutch_energy_J"])]
+    trade = np.array([[float(r["shift_duration_s"]), float(r["shift_peak_jerk_mps3"]), float(r["clutch_energy_J"])]
                       for r in rows])
     trade = trade[np.all(np.isfinite(trade), axis=1)]
     if len(trade):

@@ -22,7 +22,10 @@ switch of Eq. (9) (no bristle compliance, no stiction beyond the capacity); sync
 which the paper leaves out, brake a newly selected gear with their cone capacity like a
 slipping clutch and then become rigid switches (no dog-teeth compliance); the transfer
 shaft and gear inertias are lumped as in Eqs. (15) and (32). The engine map,
-idle governor and road load use the same data (the vehicle file) but are written here again.
+idle governor and road load use the same data (the vehicle file) but are written here again;
+so is the TCU's engine torque intervention (a limit with the spark retard's lag, a request with
+the air path's), which the paper's combined engine and clutch control implies. Wheel brakes,
+the rev limiter, fuel and clutch heat are not in the paper and not here.
 It is integrated with classical fourth-order Runge-Kutta at a fixed sub-step.
 """
 
