@@ -86,6 +86,29 @@ def batch(runs: int, workers: int) -> float:
     return runs / wall
 
 
+CYCLE_PROBE = """
+import json, resource, sys, time
+from dct_cosim.master import run
+from dct_cosim.scenario import load_scenario
+scenario = load_scenario(sys.argv[1])
+scenario.duration_s = float(sys.argv[2])
+start = time.perf_counter()
+result = run(scenario, progress=False)
+print(json.dumps({"wall_s": time.perf_counter() - start, "status": result.status,
+                  "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+"""
+
+
+def cycle_run(duration_s: float) -> dict:
+    """Wall time and peak memory of the WLTC 3b driven for `duration_s`, in a fresh process."""
+    import subprocess
+    import sys
+
+    text = subprocess.run([sys.executable, "-c", CYCLE_PROBE, str(SCENARIO_DIR / "wltc3b.toml"), str(duration_s)],
+                          check=True, capture_output=True, text=True).stdout
+    return json.loads(text)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--json", action="store_true", help="print JSON only")
@@ -124,6 +147,9 @@ def main() -> int:
                  stop_time=scenario.duration_s, output=SPEEDS)
     simulate_wall = time.perf_counter() - start
 
+    # a drive cycle, whole and a sixth of it: memory must not grow with the length of the run
+    cycles = {} if args.quick else {"wltc_300s": cycle_run(300.0), "wltc_1800s": cycle_run(1800.0)}
+
     rate_1 = batch(batch_runs, 1)
     rate_2 = batch(batch_runs, 2)
     peak = max(resource.getrusage(who).ru_maxrss for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
@@ -138,7 +164,10 @@ def main() -> int:
         "batch_runs_per_s_1proc": rate_1,
         "batch_runs_per_s_2proc": rate_2,
         "peak_rss_mb": peak / 1024,
+        "wltc_wall_s": cycles.get("wltc_1800s", {}).get("wall_s"),
+        "wltc_peak_rss_mb": cycles.get("wltc_1800s", {}).get("peak_rss_mb"),
         "detail": {
+            "wltc_300s_peak_rss_mb": cycles.get("wltc_300s", {}).get("peak_rss_mb"),
             "machine": f"{platform.machine()}, {platform.python_implementation()} {platform.python_version()}",
             "repeats": repeats,
             "reference_wall_s": reference_wall,
@@ -165,6 +194,10 @@ def main() -> int:
         print(f"  batch of {batch_runs}: {rate_1:.1f} runs/s on 1 process, {rate_2:.1f} on 2 "
               f"(scaling {detail['batch_scaling']:.2f})")
         print(f"  peak memory {figures['peak_rss_mb']:.0f} MB")
+        if cycles:
+            print(f"  WLTC 3b (1800 s at 1 ms, outputs kept every 10 ms): {figures['wltc_wall_s']:.1f} s wall, "
+                  f"peak memory {figures['wltc_peak_rss_mb']:.0f} MB ({detail['wltc_300s_peak_rss_mb']:.0f} MB "
+                  "for 300 s of it)")
     return 0
 
 

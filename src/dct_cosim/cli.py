@@ -67,7 +67,9 @@ def _run(args: argparse.Namespace) -> int:
     result = run(scenario, plant=plant, progress=None if not args.quiet else False)
     metrics = compute_metrics(result)
     with _deferred_signals() as received:  # what was computed is written whole, then the signal counts
-        write_results(result, out, metrics, plots=not args.no_plots, formats=args.format)
+        # a drive cycle's hundreds of thousands of rows go to NPZ only unless CSV is asked for
+        formats = args.format or (("npz",) if scenario.cycle is not None else ("csv", "npz"))
+        write_results(result, out, metrics, plots=not args.no_plots, formats=formats)
     print(_summary(metrics))
     if received:
         print(f"dct-cosim: interrupted ({received[0]}) after the results were written", file=sys.stderr)
@@ -146,8 +148,9 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("scenario", nargs="?", default=str(DEFAULT_SCENARIO), help="scenario TOML file")
     run.add_argument("--out", help="result folder (default: results/<scenario name>)")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
-    run.add_argument("--format", type=_formats, default=("csv", "npz"),
-                     help="time series files, comma-separated from csv, npz, mf4 (ASAM MDF4) (default: csv,npz)")
+    run.add_argument("--format", type=_formats, default=None,
+                     help="time series files, comma-separated from csv, npz, mf4 (ASAM MDF4) "
+                          "(default: csv,npz; npz for a drive cycle)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--plant", choices=("fmu", "reference"), default="fmu",
                      help="the Modelica FMU (default) or the paper's equations in Python")

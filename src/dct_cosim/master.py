@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from dct_cosim.build import build_fmu
-from dct_cosim.control.driver import Driver
+from dct_cosim.control.driver import Driver, SpeedFollower
 from dct_cosim.control.tables import Table1D
 from dct_cosim.control.tcu import KMH, TransmissionController, shaft_of
 from dct_cosim.plant import FmuPlant, PlantError
@@ -71,6 +71,11 @@ class RunResult:
     wall_s: float = 0.0
     model_defaults: list[str] = field(default_factory=list)  # FMU parameters the scenario did not set
     start_values: dict[str, float] = field(default_factory=dict)  # the states of a settled start
+
+    @property
+    def sample_s(self) -> float:
+        """Time between kept samples (the step, or the scenario's record step)."""
+        return float(self.time[1] - self.time[0]) if len(self.time) > 1 else self.scenario.step_s
 
     def signal(self, name: str) -> np.ndarray:
         if name in OUTPUTS:
@@ -166,10 +171,11 @@ class Progress:
 OVER_REV_MARGIN = 200 * math.pi / 30  # rad/s above the rev limiter that only the wheels can drive the engine to
 
 
-def wrong_outcome(scenario: Scenario, shifts: list[dict], outputs: np.ndarray, end_s: float) -> str | None:
+def wrong_outcome(scenario: Scenario, shifts: list[dict], time: np.ndarray, outputs: np.ndarray) -> str | None:
     """Why a run that ran to its end did not do what was asked, or None: a shift that did not
     complete within its time limit, an engine driven past its rev limit."""
     limit_s = scenario.calibration.shift_time_limit_s
+    end_s = float(time[-1]) if len(time) else 0.0
     for shift in shifts:
         if shift["outcome"] in ("redirected", "aborted"):
             continue
@@ -182,7 +188,7 @@ def wrong_outcome(scenario: Scenario, shifts: list[dict], outputs: np.ndarray, e
     engine = outputs[:, OUTPUTS.index("engine_speed")]
     if limit is not None and len(engine) and np.nanmax(engine) > limit + OVER_REV_MARGIN:
         k = int(np.nanargmax(engine))
-        return (f"engine over-revved to {engine[k] * 30 / math.pi:.0f} rpm at t={k * scenario.step_s:.3f} s "
+        return (f"engine over-revved to {engine[k] * 30 / math.pi:.0f} rpm at t={time[k]:.3f} s "
                 f"(rev limit {limit * 30 / math.pi:.0f} rpm): the wheels drove it")
     return None
 
@@ -211,9 +217,14 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
     plant = plant or make_plant()
     steps = int(round(scenario.duration_s / scenario.step_s))
     dt = scenario.step_s
-    outputs = np.full((steps + 1, len(OUTPUTS)), np.nan)
-    inputs = np.full((steps + 1, len(INPUTS)), np.nan)
-    driver = Driver(scenario.throttle, scenario.brake)
+    # outputs are kept every `every` steps (a drive cycle every 10 ms: an hour fits in memory)
+    every = max(int(round((scenario.record_step_s or dt) / dt)), 1)
+    outputs = np.full((steps // every + 2, len(OUTPUTS)), np.nan)
+    inputs = np.full((steps // every + 2, len(INPUTS)), np.nan)
+    if scenario.cycle is not None:
+        driver = SpeedFollower(scenario.cycle.time, scenario.cycle.speed, dt, scenario.follower)
+    else:
+        driver = Driver(scenario.throttle, scenario.brake)
     grade_times, grade_values = zip(*scenario.grade, strict=True)
     grade = Table1D(grade_times, grade_values, name="road.grade")
     start_phase = "drive" if scenario.start_speed_kmh > 0 else None
@@ -241,16 +252,18 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
         signals.load(first)
         for k in range(steps):
             t = k * dt
-            throttle, brake = driver.update(t)
+            throttle, brake = driver.update(t, signals.vehicle_speed)
             road_grade = grade(t)
             command = tcu.update(t, signals, throttle, brake, road_grade)
             row = (throttle, command.clutch1, command.clutch2, command.gear_odd, command.gear_even, road_grade,
                    max(brake, command.hold_brake), command.engine_torque_max, command.engine_torque_min)
-            inputs[k] = row
+            if k % every == 0:
+                inputs[k // every] = row
             # the plant keeps its own clock (t += dt), as other importers do, so that a replay of
             # the recorded inputs in another tool reproduces the run to round-off
             values = plant.step(row, dt)
-            outputs[k + 1] = values
+            if (k + 1) % every == 0:
+                outputs[(k + 1) // every] = values
             signals.load(values)
             done = k + 1
             if not math.isfinite(sum(signals.values)):
@@ -271,10 +284,15 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
         units = {name: plant.variables[name].unit or "1" for name in OUTPUTS + INPUTS}
         if own_plant:
             plant.close()
-    inputs[done] = inputs[done - 1] if done > 0 else inputs[done]
-    time = np.arange(done + 1) * dt
+    kept = done // every + 1
+    time = np.arange(kept) * every * dt
+    if done % every:  # a run that ended between two kept samples keeps its last state too
+        outputs[kept] = signals.values
+        time = np.append(time, done * dt)
+        kept += 1
+    inputs[kept - 1] = inputs[kept - 2] if kept > 1 else inputs[kept - 1]
     if status == "ok":
-        status, error = "failed", wrong_outcome(scenario, tcu.records(), outputs[:done + 1], done * dt)
+        status, error = "failed", wrong_outcome(scenario, tcu.records(), time, outputs[:kept])
         if error is None and tcu.refusals:
             status, error = "refused", "; ".join(refusal["reason"] for refusal in tcu.refusals)
         elif error is None:
@@ -282,5 +300,5 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
     given = scenario.parameters
     defaults = sorted(name for name, variable in plant.variables.items()
                       if getattr(variable, "causality", None) == "parameter" and name not in given)
-    return RunResult(scenario, time, outputs[:done + 1], inputs[:done + 1], units, tcu.records(),
+    return RunResult(scenario, time, outputs[:kept], inputs[:kept], units, tcu.records(),
                      tcu.lock_time_s, status, error, list(tcu.refusals), wall, defaults, begin)

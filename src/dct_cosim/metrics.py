@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 
+from dct_cosim.cycles import CO2_PER_FUEL, FUEL_DENSITY, outside_band
 from dct_cosim.master import RunResult
 
 RAD_S_TO_RPM = 30 / math.pi
@@ -30,7 +31,7 @@ def _lowpass(signal: np.ndarray, dt: float, cutoff_hz: float) -> np.ndarray:
 
 def jerk(result: RunResult) -> np.ndarray:
     """Longitudinal jerk (m/s3) of the low-passed vehicle acceleration."""
-    dt = result.scenario.step_s
+    dt = result.sample_s
     acceleration = _lowpass(result.signal("vehicle_acceleration"), dt, JERK_FILTER_HZ)
     return np.gradient(acceleration, dt) if len(acceleration) > 1 else np.zeros_like(acceleration)
 
@@ -100,7 +101,7 @@ def shift_quality(result: RunResult, shift: dict, jerk_signal: np.ndarray, until
     tie_up = float(np.max(np.minimum(np.abs(off_torque), np.abs(on_torque))[opposed])) if np.any(opposed) else 0.0
     quality = {
         "peak_jerk_mps3": float(np.max(np.abs(jerk_signal[window]))),
-        "vdv": vibration_dose_value(acceleration[window] - acceleration[first], result.scenario.step_s),
+        "vdv": vibration_dose_value(acceleration[window] - acceleration[first], result.sample_s),
         "clutch1_energy_J": float(result.signal("clutch1_loss")[last] - result.signal("clutch1_loss")[first]),
         "clutch2_energy_J": float(result.signal("clutch2_loss")[last] - result.signal("clutch2_loss")[first]),
         "engine_flare_rpm": flare * RAD_S_TO_RPM,
@@ -124,7 +125,7 @@ def shift_quality(result: RunResult, shift: dict, jerk_signal: np.ndarray, until
 def compute_metrics(result: RunResult) -> dict:
     """The metrics.json content of a run."""
     scenario = result.scenario
-    dt = scenario.step_s
+    dt = result.sample_s
     settle_s = SETTLE_S if scenario.start_speed_kmh > 0 else 0.0
     settled = result.time >= min(settle_s, result.time[-1])
     engine = result.signal("engine_speed")
@@ -181,12 +182,60 @@ def compute_metrics(result: RunResult) -> dict:
             "rms_speed_error_kmh": float(np.sqrt(np.mean(error**2))),
             "min_clutch1_slip_rad_s": float(np.min(np.abs(result.signal("clutch1_slip_speed")[settled]))),
         }
+    if scenario.cycle is not None:
+        metrics["cycle"] = cycle_metrics(result, shifts)
     return metrics
+
+
+def engaged_gear(result: RunResult) -> np.ndarray:
+    """The gear the car is driven in at each sample: the selected gear of the shaft whose clutch
+    holds more capacity, 0 while both are (nearly) open."""
+    odd, even = result.signal("clutch1_capacity"), result.signal("clutch2_capacity")
+    gear = np.where(odd >= even, result.signal("gear_odd"), result.signal("gear_even"))
+    return np.where(np.maximum(odd, even) < 1.0, 0, gear).astype(int)
+
+
+def cycle_metrics(result: RunResult, shifts: list[dict]) -> dict:
+    """How the run followed its drive cycle, and what it cost: trace error, share of time outside
+    the WLTP tolerance band, distance, fuel and CO2, shifts by type, time in each gear, clutch
+    energy and temperatures, the worst shift jerk."""
+    cycle = result.scenario.cycle
+    time, speed = result.time, result.signal("vehicle_speed")
+    trace = np.interp(time, cycle.time, cycle.speed)
+    error_kmh = (speed - trace) * 3.6
+    outside = outside_band(time, speed, cycle)
+    distance_km = float(np.sum(np.abs(speed)) * result.sample_s / 1000.0)
+    fuel_kg = float(result.signal("fuel_mass")[-1])
+    gear = engaged_gear(result)
+    kinds: dict[str, int] = {}
+    for shift in shifts:
+        if shift["completed"]:
+            kinds[shift["kind"]] = kinds.get(shift["kind"], 0) + 1
+    return {
+        "name": cycle.name,
+        "trace_rms_error_kmh": float(np.sqrt(np.mean(error_kmh**2))),
+        "trace_max_error_kmh": float(np.max(np.abs(error_kmh))),
+        "outside_tolerance_share": float(np.mean(outside)),
+        "outside_tolerance_s": float(np.sum(outside) * result.sample_s),
+        "distance_km": distance_km,
+        "fuel_l_per_100km": fuel_kg / FUEL_DENSITY / distance_km * 100.0 if distance_km > 0 else float("nan"),
+        "co2_g_per_km": fuel_kg * CO2_PER_FUEL * 1e3 / distance_km if distance_km > 0 else float("nan"),
+        "shifts": sum(kinds.values()),
+        "shifts_by_kind": kinds,
+        "time_in_gear_s": {str(g): float(np.sum(gear == g) * result.sample_s) for g in sorted(set(gear.tolist()))},
+        "clutch1_energy_kJ": float(result.signal("clutch1_loss")[-1] / 1e3),
+        "clutch2_energy_kJ": float(result.signal("clutch2_loss")[-1] / 1e3),
+        "peak_clutch_temperature_C": float(max(np.max(result.signal("clutch1_temperature")),
+                                               np.max(result.signal("clutch2_temperature"))) - 273.15),
+        "final_clutch_temperature_C": float(max(result.signal("clutch1_temperature")[-1],
+                                                result.signal("clutch2_temperature")[-1]) - 273.15),
+        "worst_shift_jerk_mps3": max((s.get("peak_jerk_mps3", 0.0) for s in shifts), default=0.0),
+    }
 
 
 def roll_back(result: RunResult) -> float:
     """Largest distance (m) the car rolled against the direction of its gear before driving off."""
     direction = -1.0 if result.scenario.start_gear < 0 else 1.0
-    travelled = np.cumsum(direction * result.signal("vehicle_speed")) * result.scenario.step_s
+    travelled = np.cumsum(direction * result.signal("vehicle_speed")) * result.sample_s
     lowest = np.minimum.accumulate(travelled)
     return float(max(0.0, -np.min(lowest))) if len(travelled) else 0.0

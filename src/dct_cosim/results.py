@@ -43,7 +43,8 @@ def _csv(header: list[str], columns: np.ndarray) -> bytes:
     return text.getvalue().encode()
 
 
-RESULT_FILES = {"timeseries.csv", "timeseries.npz", "timeseries.mf4", "inputs.csv", "metrics.json", "overview.png"}
+RESULT_FILES = {"timeseries.csv", "timeseries.npz", "timeseries.mf4", "inputs.csv", "metrics.json", "overview.png",
+                "cycle.png"}
 
 
 def check_output_folder(out_dir: Path | str) -> Path:
@@ -137,10 +138,12 @@ def _write_files(result: RunResult, out: Path, metrics: dict, plots: bool, forma
         written.append(write_mdf(result, out / "timeseries.mf4"))
 
     # the inputs as applied, in the FMI cross-check input layout: time, then FMU input names;
-    # each row holds from its time to the next (zero-order hold at the communication step)
-    path = out / "inputs.csv"
-    write_atomic(path, _csv(["time"] + INPUTS, np.column_stack([result.time, result.inputs])))
-    written.append(path)
+    # each row holds from its time to the next (zero-order hold at the communication step). A run
+    # that kept only every n-th step (a drive cycle) has no replayable inputs, so none are written.
+    if result.sample_s <= result.scenario.step_s * (1 + 1e-9):
+        path = out / "inputs.csv"
+        write_atomic(path, _csv(["time"] + INPUTS, np.column_stack([result.time, result.inputs])))
+        written.append(path)
 
     path = out / "metrics.json"
     write_atomic(path, (json.dumps(finite_json(metrics), indent=2, allow_nan=False, default=_json_default)
@@ -151,6 +154,10 @@ def _write_files(result: RunResult, out: Path, metrics: dict, plots: bool, forma
         path = out / "overview.png"
         write_atomic(path, plot_overview(result))
         written.append(path)
+        if result.scenario.cycle is not None:
+            path = out / "cycle.png"
+            write_atomic(path, plot_cycle(result))
+            written.append(path)
     return [path.name for path in written]
 
 
@@ -203,3 +210,41 @@ def plot_overview(result: RunResult) -> bytes:
     axes[0].set_title(title, fontsize=10)
     figure.tight_layout()
     return figure_png(figure, dpi=110)
+
+
+def plot_cycle(result: RunResult) -> bytes:
+    """A drive cycle: speed against the trace with the tolerance band, the gear, engine speed,
+    clutch temperatures and cumulative fuel."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from dct_cosim.cycles import BAND_KMH, FUEL_DENSITY
+    from dct_cosim.metrics import engaged_gear
+
+    t, cycle = result.time, result.scenario.cycle
+    figure, axes = plt.subplots(5, 1, figsize=(11, 12), sharex=True)
+    trace = cycle.speed * 3.6
+    axes[0].fill_between(cycle.time, trace - BAND_KMH, trace + BAND_KMH, color="0.85", lw=0, label="tolerance band")
+    axes[0].plot(cycle.time, trace, "k", lw=0.6, label=f"{cycle.name} trace")
+    axes[0].plot(t, result.signal("vehicle_speed") * 3.6, lw=0.8, label="vehicle speed")
+    axes[0].set_ylabel("speed [km/h]")
+    axes[1].step(t, engaged_gear(result), where="post", lw=0.8)
+    axes[1].set_ylabel("gear")
+    axes[2].plot(t, result.signal("engine_speed") * RAD_S_TO_RPM, lw=0.6)
+    axes[2].set_ylabel("engine [rpm]")
+    axes[3].plot(t, result.signal("clutch1_temperature") - 273.15, lw=0.8, label="CL1")
+    axes[3].plot(t, result.signal("clutch2_temperature") - 273.15, lw=0.8, label="CL2")
+    axes[3].set_ylabel("clutch [degC]")
+    axes[4].plot(t, result.signal("fuel_mass") / FUEL_DENSITY, lw=0.8)
+    axes[4].set_ylabel("fuel [l]")
+    axes[4].set_xlabel("time [s]")
+    for axis in axes:
+        axis.grid(True, lw=0.3)
+    axes[0].legend(loc="upper left", fontsize=8)
+    axes[3].legend(loc="upper left", fontsize=8)
+    title = result.scenario.name + ("" if result.status == "ok" else f" (FAILED: {result.error})")
+    axes[0].set_title(title, fontsize=10)
+    figure.tight_layout()
+    return figure_png(figure, dpi=100)

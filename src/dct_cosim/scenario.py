@@ -15,8 +15,10 @@ from pathlib import Path
 from typing import Any
 
 from dct_cosim.control.calibration import RPM, Calibration, ClutchLimits, DriveOff, Schedule, ShiftType, Synchronizer
+from dct_cosim.control.driver import FollowerGains
 from dct_cosim.control.shifts import SEQUENCES
 from dct_cosim.control.tables import Table1D
+from dct_cosim.cycles import Cycle, CycleError, load_cycle
 
 SCENARIO_DIR = Path(__file__).resolve().parents[2] / "scenarios"
 DEFAULT_SCENARIO = SCENARIO_DIR / "upshift_1_2.toml"
@@ -444,6 +446,9 @@ class Scenario:
     forced_shifts: list[tuple[float, int]] = field(default_factory=list)
     plant_overrides: dict[str, float] = field(default_factory=dict)
     brake: list[tuple[float, float]] = field(default_factory=lambda: [(0.0, 0.0)])
+    cycle: Cycle | None = None               # a speed trace the driver follows
+    follower: FollowerGains | None = None    # how that driver drives
+    record_step_s: float = 0.0               # outputs are kept every this long (0: every step)
 
     @property
     def parameters(self) -> dict[str, float]:
@@ -452,6 +457,22 @@ class Scenario:
         values["vehicle.m_extra"] = self.extra_mass_kg
         values.update(self.plant_overrides)
         return values
+
+
+CYCLE_RECORD_STEP = 0.01  # s: a drive cycle keeps its outputs every 10 ms (an hour stays in memory)
+
+
+def _follower(driver: _Table) -> FollowerGains:
+    """The [driver.follower] table: the speed-following driver's gains (all optional)."""
+    table = driver.get("follower", "table", default=None)
+    gains = FollowerGains()
+    if table is None:
+        return gains
+    for key in vars(gains):
+        setattr(gains, key, table.get(key, "number", default=getattr(gains, key), check=lambda v: v >= 0,
+                                      expected="a number >= 0"))
+    table.finish()
+    return gains
 
 
 def split_overrides(overrides: dict[str, Any] | None) -> dict[str, dict[str, Any]]:
@@ -480,14 +501,28 @@ def load_scenario(path: Path | str = DEFAULT_SCENARIO, overrides: dict[str, Any]
     description = root.get("description", "string", default="")
     vehicle_path = root.file("vehicle")
     calibration_path = root.file("calibration")
-    duration = root.get("duration_s", "number", check=_in(1e-3, 3600.0), expected="a duration in s (0, 3600]")
+    driver = root.get("driver", "table")
+    cycle, follower = None, None
+    if "cycle" in driver.data:
+        # a driver who follows a speed trace instead of pedal tables
+        try:
+            cycle = load_cycle(driver.get("cycle", "string", expected="a bundled cycle name or a .csv file"),
+                               relative_to=path.parent)
+        except CycleError as bad:
+            raise driver.error("cycle", "a bundled cycle name or a readable cycle .csv file", str(bad)) from bad
+        follower = _follower(driver)
+    duration = root.get("duration_s", "number", default=cycle.duration_s if cycle else ..., check=_in(1e-3, 3600.0),
+                        expected="a duration in s (0, 3600]")
     step = root.get("step_s", "number", default=1e-3, check=lambda v: 1e-5 <= v <= min(0.1, duration),
                     expected=f"a step in s [1e-5, {min(0.1, duration)}] (at most the duration)")
+    record = root.get("record_step_s", "number", default=CYCLE_RECORD_STEP if cycle else step,
+                      check=lambda v: step <= v <= 1.0 and abs(v / step - round(v / step)) < 1e-9,
+                      expected=f"a whole multiple of the step {step} s, at most 1 s")
     mode = root.get("mode", "string", default="drive", check=lambda v: v in ("drive", "creep"),
                     expected="'drive' or 'creep'")
     schedule = root.get("schedule", "boolean", default=True)
-    driver = root.get("driver", "table")
-    throttle = driver.get("throttle", "pairs", expected="a list of [time_s, throttle] pairs")
+    throttle = driver.get("throttle", "pairs", default=[(0.0, 0.0)] if cycle else ...,
+                          expected="a list of [time_s, throttle] pairs")
     for _time, value in throttle:
         if not 0.0 <= value <= 1.0:
             raise driver.error("throttle", "throttle values in 0..1", value)
@@ -495,6 +530,8 @@ def load_scenario(path: Path | str = DEFAULT_SCENARIO, overrides: dict[str, Any]
     for _time, value in brake:
         if not 0.0 <= value <= 10000.0:
             raise driver.error("brake", "brake torques at the wheels in 0..10000 N.m", value)
+    if cycle is not None and ("throttle" in driver.data or "brake" in driver.data):
+        raise driver.error("cycle", "either a cycle or throttle and brake tables, not both", "both")
     driver.finish()
     road = root.get("road", "table", default=None)
     grade = [(0.0, 0.0)]
@@ -547,4 +584,5 @@ def load_scenario(path: Path | str = DEFAULT_SCENARIO, overrides: dict[str, Any]
     vehicle = load_vehicle(vehicle_path, parts["vehicle"])
     calibration = load_calibration(calibration_path, vehicle, parts["calibration"])
     return Scenario(path, name, description, vehicle, calibration, calibration_path, duration, step, mode,
-                    schedule, throttle, grade, extra_mass, start_gear, start_speed, shifts, overrides, brake)
+                    schedule, throttle, grade, extra_mass, start_gear, start_speed, shifts, overrides, brake,
+                    cycle, follower, record)

@@ -8,7 +8,7 @@ A sweep file (TOML):
     # runs = 64  seed = 1              # random designs: how many, and the seed
     [parameters]
     "calibration.power_on_upshift.inertia_phase_design_s" = { values = [0.5, 0.65, 0.8] }   # grid, list
-    "calibration.launch.pid.kp" = { min = 0.05, max = 0.2 }                         # random
+    "calibration.launch.pid.kp" = { min = 0.5, max = 2.0 }                          # random
 
 Parameter names are dotted paths into the scenario, vehicle or calibration file
 (`scenario.road.extra_mass_kg`, `vehicle.plant.vehicle.m`, `calibration.power_on_upshift.speed_pid.kp`,
@@ -37,7 +37,7 @@ from dct_cosim.results import figure_png, write_atomic
 from dct_cosim.scenario import ScenarioError, load_scenario, read_toml_file
 
 METRICS = ["completed", "shift_duration_s", "torque_phase_s", "inertia_phase_s", "shift_peak_jerk_mps3", "shift_vdv",
-           "peak_jerk_mps3", "vdv", "max_tie_up_Nm",
+           "peak_jerk_mps3", "vdv", "max_tie_up_Nm", "fuel_l_per_100km", "cycle_shifts", "cycle_outside_share",
            "clutch_energy_J", "clutch1_energy_J", "clutch2_energy_J", "engine_flare_rpm", "min_engine_speed_rpm",
            "max_output_torque_Nm", "min_output_torque_Nm", "torque_phase_min_output_torque_ratio", "lock_time_s",
            "fit_error", "wall_s"]
@@ -182,6 +182,10 @@ def flatten_metrics(metrics: dict) -> dict[str, float]:
     row["inertia_phase_s"] = shift.get("inertia_phase_s")
     row["torque_phase_min_output_torque_ratio"] = shift.get("torque_phase_min_output_torque_ratio")
     row["shift_vdv"] = shift.get("vdv")
+    cycle = metrics.get("cycle", {})  # a drive cycle: what a shift-schedule study weighs
+    row["fuel_l_per_100km"] = cycle.get("fuel_l_per_100km")
+    row["cycle_shifts"] = cycle.get("shifts")
+    row["cycle_outside_share"] = cycle.get("outside_tolerance_share")
     row["clutch_energy_J"] = metrics["clutch1_energy_J"] + metrics["clutch2_energy_J"]
     return {k: (float("nan") if v is None else float(v)) for k, v in row.items()}
 

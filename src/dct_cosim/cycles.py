@@ -1,0 +1,80 @@
+"""Drive cycles: speed traces from files (scenarios/cycles), and how well a run followed one.
+
+A cycle file is a CSV of `time_s,speed_kmh` rows with `#` comment lines naming its source
+(scenarios/cycles/make_cycles.py writes the bundled ones). Fuel and CO2 use the density and
+carbon content of EN 228 petrol (0.745 kg/l, 3.17 kg CO2 per kg of fuel).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+CYCLE_DIR = Path(__file__).resolve().parents[2] / "scenarios" / "cycles"
+KMH = 1 / 3.6
+FUEL_DENSITY = 0.745       # kg/l, EN 228 petrol
+CO2_PER_FUEL = 3.17        # kg CO2 per kg of petrol
+BAND_KMH, BAND_S = 2.0, 1.0  # WLTP speed tolerance, UN GTR No. 15
+
+
+class CycleError(ValueError):
+    """A cycle file is missing or malformed."""
+
+
+@dataclass
+class Cycle:
+    name: str
+    path: Path
+    time: np.ndarray     # s, increasing
+    speed: np.ndarray    # m/s
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.time[-1])
+
+
+def load_cycle(name_or_path: str, relative_to: Path | None = None) -> Cycle:
+    """A bundled cycle by name (`wltc3b`, `ftp75`, `nedc`, `us06`, `hwfet`) or a CSV file."""
+    candidate = Path(name_or_path)
+    if candidate.suffix != ".csv":
+        path = CYCLE_DIR / f"{name_or_path}.csv"
+        if not path.is_file():
+            known = ", ".join(sorted(p.stem for p in CYCLE_DIR.glob("*.csv")))
+            raise CycleError(f"no bundled cycle '{name_or_path}' (bundled: {known}; or give a .csv file)")
+    else:
+        path = (relative_to / candidate) if relative_to and not candidate.is_absolute() else candidate
+    if not path.is_file():
+        raise CycleError(f"{path}: cycle file not found")
+    lines = [line for line in path.read_text().splitlines() if line.strip() and not line.startswith("#")]
+    if not lines or lines[0].replace(" ", "") != "time_s,speed_kmh":
+        raise CycleError(f"{path}: expected a header 'time_s,speed_kmh' after the comment lines")
+    rows = []
+    for number, line in enumerate(lines[1:], 2):
+        try:
+            t, v = (float(x) for x in line.split(","))
+        except ValueError as bad:
+            raise CycleError(f"{path}: row {number} ('{line}'): expected two numbers, time in s and speed in km/h") \
+                from bad
+        rows.append((t, v))
+    table = np.array(rows)
+    if len(table) < 2 or np.any(np.diff(table[:, 0]) <= 0) or np.any(table[:, 1] < 0) or \
+            not np.all(np.isfinite(table)):
+        raise CycleError(f"{path}: expected at least two rows, strictly increasing times and speeds >= 0")
+    return Cycle(path.stem, path, table[:, 0], table[:, 1] * KMH)
+
+
+def outside_band(time: np.ndarray, speed: np.ndarray, cycle: Cycle, band_kmh: float = BAND_KMH,
+                 band_s: float = BAND_S) -> np.ndarray:
+    """Where the speed lies outside the tolerance band: the trace's lowest and highest speed
+    within +-band_s, widened by band_kmh (UN GTR No. 15)."""
+    fine = np.arange(cycle.time[0], cycle.time[-1] + 0.05, 0.1)
+    trace = np.interp(fine, cycle.time, cycle.speed)
+    width = int(round(band_s / 0.1))
+    padded = np.pad(trace, width, mode="edge")
+    windows = np.lib.stride_tricks.sliding_window_view(padded, 2 * width + 1)
+    low, high = windows.min(axis=1), windows.max(axis=1)
+    lower = np.interp(time, fine, low) - band_kmh * KMH
+    upper = np.interp(time, fine, high) + band_kmh * KMH
+    return (speed < lower - 1e-9) | (speed > upper + 1e-9)

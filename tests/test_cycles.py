@@ -1,0 +1,137 @@
+"""Drive cycles: the cycle files, the speed-following driver against analytic traces, the
+tolerance-band metric, and WLTC class 3b and FTP-75 driven whole through the FMU."""
+
+from __future__ import annotations
+
+import math
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dct_cosim.cycles import CYCLE_DIR, Cycle, CycleError, load_cycle, outside_band
+from dct_cosim.master import make_plant, run
+from dct_cosim.metrics import compute_metrics
+from dct_cosim.scenario import SCENARIO_DIR, ScenarioError, load_scenario
+
+KMH = 1 / 3.6
+
+
+def _cycle_file(tmp_path: Path, name: str, time: np.ndarray, speed_kmh: np.ndarray) -> Path:
+    path = tmp_path / f"{name}.csv"
+    path.write_text("# made by the test\ntime_s,speed_kmh\n" + "".join(f"{t},{v}\n" for t, v in zip(time, speed_kmh,
+                                                                                                   strict=True)))
+    return path
+
+
+def _scenario(tmp_path: Path, cycle: Path, extra: str = "") -> Path:
+    path = tmp_path / f"{cycle.stem}.toml"
+    path.write_text(f'''name = "{cycle.stem}"
+vehicle = "{SCENARIO_DIR / 'vehicles' / 'focus.toml'}"
+calibration = "{SCENARIO_DIR / 'calibration' / 'focus.toml'}"
+[driver]
+cycle = "{cycle}"
+{extra}''')
+    return path
+
+
+def test_bundled_cycles_have_their_regulatory_length_and_distance():
+    expected = {"wltc3b": (1800, 23.27), "ftp75": (1874, 17.77), "nedc": (1179, 11.01), "us06": (600, 12.89),
+                "hwfet": (765, 16.5)}
+    for name, (duration, km) in expected.items():
+        cycle = load_cycle(name)
+        distance = float(np.trapezoid(cycle.speed, cycle.time) / 1000)
+        assert cycle.duration_s == duration, name
+        assert distance == pytest.approx(km, rel=0.01), name
+        assert cycle.path.read_text().startswith("#")  # every file names where it comes from
+
+
+def test_a_bad_cycle_is_named_with_its_file_and_key(tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("time_s,speed_kmh\n0,0\n1,5\n1,6\n")
+    with pytest.raises(CycleError, match="bad.csv.*strictly increasing"):
+        load_cycle(str(bad))
+    unknown = _scenario(tmp_path, Path("wltc9"))
+    with pytest.raises(ScenarioError, match=r"unknown.toml|wltc9.toml"):
+        load_scenario(unknown)
+    with pytest.raises(ScenarioError, match=r"key 'driver.cycle'.*no bundled cycle 'wltc9'"):
+        load_scenario(unknown)
+    both = _scenario(tmp_path, Path("nedc"), "throttle = [[0.0, 0.2]]\n")
+    with pytest.raises(ScenarioError, match=r"key 'driver.cycle'.*either a cycle or throttle"):
+        load_scenario(both)
+
+
+def test_the_tolerance_band_counts_a_late_car_exactly():
+    # a ramp at 1 m/s2: the band (+-2 km/h, +-1 s) lets a car lag by (2 + 3.6) / 3.6 = 1.56 s
+    time = np.arange(0.0, 60.0, 0.01)
+    trace_time = np.arange(0.0, 61.0)
+    ramp = np.clip(trace_time - 10.0, 0.0, 30.0)          # m/s: 10 s still, 30 s ramp, then 30 m/s
+    cycle = Cycle("ramp", Path("ramp.csv"), trace_time, ramp)
+    inside = np.interp(time - 1.5, trace_time, ramp)
+    late = np.interp(time - 1.6, trace_time, ramp)
+    assert not np.any(outside_band(time, inside, cycle))
+    share = float(np.mean(outside_band(time, late, cycle)))
+    # the car is below the band's floor v(t - 1) - 2 km/h from t = 11 + 2/3.6 (the band's floor
+    # leaves zero while the car still stands) to t = 41 + 0.6 - 2/3.6 (the car reaches the
+    # floor of the steady 30 m/s)
+    start, end = 11.0 + 2 / 3.6, 41.6 - 2 / 3.6
+    assert share == pytest.approx((end - start) / 60.0, abs=0.002)
+
+
+def test_the_driver_follows_a_constant_acceleration_ramp(tmp_path, fmu):
+    time = np.arange(0.0, 41.0)
+    speed = np.clip((time - 3.0) * 1.0 * 3.6, 0.0, 60.0)   # 1 m/s2 up to 60 km/h, then steady
+    scenario = load_scenario(_scenario(tmp_path, _cycle_file(tmp_path, "ramp", time, speed)))
+    with make_plant(fmu()) as plant:
+        result = run(scenario, plant=plant, progress=False)
+    metrics = compute_metrics(result)
+    assert result.status == "ok", result.error
+    follow = metrics["cycle"]
+    assert follow["outside_tolerance_share"] == 0.0
+    assert follow["trace_rms_error_kmh"] < 1.0 and follow["trace_max_error_kmh"] < 3.0
+    steady = result.time > 30.0
+    error = result.signal("vehicle_speed")[steady] / KMH - 60.0
+    assert np.max(np.abs(error)) < 1.0
+
+
+def test_the_driver_holds_a_steady_speed_up_a_grade(tmp_path, fmu):
+    time = np.arange(0.0, 61.0)
+    speed = np.clip((time - 3.0) * 3.6, 0.0, 50.0)
+    road = "[road]\ngrade = [[0.0, 0.0], [20.0, 0.0], [25.0, 0.06]]\n"
+    scenario = load_scenario(_scenario(tmp_path, _cycle_file(tmp_path, "hill", time, speed), road))
+    with make_plant(fmu()) as plant:
+        result = run(scenario, plant=plant, progress=False)
+    assert result.status == "ok", result.error
+    settled = result.time > 40.0
+    error = result.signal("vehicle_speed")[settled] / KMH - 50.0
+    assert np.max(np.abs(error)) < 1.0 and abs(float(np.mean(error))) < 0.3
+
+
+def _drive(name: str) -> dict:
+    result = run(load_scenario(SCENARIO_DIR / f"{name}.toml"), progress=False)
+    metrics = compute_metrics(result)
+    return {"status": result.status, "error": result.error, "metrics": metrics}
+
+
+def test_wltc_and_ftp75_are_driven_within_the_tolerance_and_the_limits(fmu):
+    fmu()
+    with ProcessPoolExecutor(max_workers=2) as pool:  # the two 30-minute cycles side by side
+        runs = dict(zip(("wltc3b", "ftp75"), pool.map(_drive, ("wltc3b", "ftp75")), strict=True))
+    for name, outcome in runs.items():
+        assert outcome["status"] == "ok", (name, outcome["error"])
+        metrics = outcome["metrics"]
+        cycle = metrics["cycle"]
+        assert cycle["outside_tolerance_share"] <= 0.02, name
+        assert all(s["completed"] for s in metrics["shifts"][:-1]), name
+        assert all(s["duration_s"] <= 1.2 and s["peak_jerk_mps3"] <= 15.0 for s in metrics["shifts"]
+                   if s["completed"]), name
+        assert 650.0 <= metrics["min_engine_speed_rpm"] and metrics["max_engine_speed_rpm"] <= 6830.0, name
+        assert abs(metrics["energy_J"]["imbalance_ratio"]) <= 1e-4, name
+        # a 1.4 t car with a 2.0 L petrol engine: 4.5-8.5 l/100 km on these cycles
+        assert 4.5 <= cycle["fuel_l_per_100km"] <= 8.5, name
+        assert cycle["shifts"] > 100 and math.isfinite(cycle["co2_g_per_km"]), name
+
+
+def test_every_bundled_cycle_is_a_file_of_this_folder():
+    assert {p.stem for p in CYCLE_DIR.glob("*.csv")} >= {"wltc3b", "ftp75", "nedc", "us06", "hwfet"}
