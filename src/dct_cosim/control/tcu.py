@@ -303,6 +303,10 @@ class TransmissionController:
         self._close_shift(t, "completed")
         self.gear = self.target
         self.schedule.forced_done(self.gear)
+        self._back_to_drive(t)
+
+    def _back_to_drive(self, t: float) -> None:
+        """A shift is over (done or aborted): in gear, the clutch ramps to its clamp."""
         self.target = None
         self.gear_since = t
         self.phase_name = "drive"
@@ -326,11 +330,7 @@ class TransmissionController:
         if self.capacity[self.on_coming] <= 0.0:
             # nothing handed over yet: the off-going clutch simply stays (drive ramps it to its clamp)
             self._close_shift(t, "aborted")
-            self.target = None
-            self.gear_since = t
-            self.phase_name = "drive"
-            self.phase = DRIVE_OFF_PHASES["drive"]()
-            self.lock_timer = 0.0
+            self._back_to_drive(t)
             return
         old_from = shift.from_gear
         self._close_shift(t, "redirected")
