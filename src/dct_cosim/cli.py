@@ -65,7 +65,12 @@ def _run(args: argparse.Namespace) -> int:
 
         plant = ReferencePlant(scenario.vehicle.parameters)
     result = run(scenario, plant=plant, progress=None if not args.quiet else False)
+    long_run = len(result.time) > 50_000 and not args.quiet  # a drive cycle: say what happens after the run
+    if long_run:
+        print(f"post-processing {len(result.time)} samples: metrics ...", file=sys.stderr, flush=True)
     metrics = compute_metrics(result)
+    if long_run:
+        print("post-processing: writing the results and plots ...", file=sys.stderr, flush=True)
     with _deferred_signals() as received:  # what was computed is written whole, then the signal counts
         # a drive cycle's hundreds of thousands of rows go to NPZ only unless CSV is asked for
         formats = args.format or (("npz",) if scenario.cycle is not None else ("csv", "npz"))
