@@ -92,20 +92,26 @@ class ShiftRecord:
 
 class TorquePhase:
     """Torque phase before the inertia phase (power-on upshift, power-off downshift): both
-    clutches follow feed-forward tables of |engine torque| (Fig. 4); it ends when the
-    off-going clutch breaks away or has been released."""
+    clutches follow feed-forward tables of |engine torque| (Fig. 4), the off-going one blended
+    down from its clamp over the first 50 ms; it ends when the off-going clutch breaks away or
+    has been released."""
 
     name = "torque_phase"
 
+    BLEND_S = 0.05  # the off-going clutch comes down from its clamp to the table over this time
+
     def enter(self, tcu, t: float, m) -> None:
         self.start = t
+        self.clamp = tcu.capacity[tcu.off_going]
 
     def update(self, tcu, t: float, m) -> str | None:
         shift = tcu.shift_calibration
         tau = t - self.start
         reference = tcu.reference_torque(m)
         off, on = tcu.off_going, tcu.on_coming
-        tcu.capacity[off] = reference * shift.off_going_torque(tau)
+        table = reference * shift.off_going_torque(tau)
+        # from the clamp, not in a step: a driveline still ringing may carry more than the table's start
+        tcu.capacity[off] = table + max(self.clamp - table, 0.0) * max(0.0, 1.0 - tau / self.BLEND_S)
         tcu.capacity[on] = reference * shift.on_coming_torque(tau)
         slipping = abs(tcu.slip(m, off)) > tcu.cal.clutch.slip_detect
         released = tau >= shift.off_going_torque.end and tcu.capacity[off] <= 0.0
