@@ -135,3 +135,21 @@ def test_wltc_and_ftp75_are_driven_within_the_tolerance_and_the_limits(fmu):
 
 def test_every_bundled_cycle_is_a_file_of_this_folder():
     assert {p.stem for p in CYCLE_DIR.glob("*.csv")} >= {"wltc3b", "ftp75", "nedc", "us06", "hwfet"}
+
+
+def test_a_cycle_run_writes_its_summary_plot_and_light_files(tmp_path, capsys, fmu):
+    from dct_cosim.cli import main
+
+    fmu()
+    time = np.arange(0.0, 21.0)
+    speed = np.clip((time - 2.0) * 5.0, 0.0, 40.0)
+    scenario = _scenario(tmp_path, _cycle_file(tmp_path, "short", time, speed))
+    out = tmp_path / "out"
+    assert main(["run", str(scenario), "--out", str(out), "--quiet"]) == 0
+    summary = capsys.readouterr().out
+    assert "short: " in summary and "outside the tolerance band" in summary and "l/100 km" in summary
+    assert (out / "cycle.png").stat().st_size > 0 and (out / "timeseries.npz").exists()
+    assert not (out / "timeseries.csv").exists()  # a cycle writes NPZ unless CSV is asked for
+    assert not (out / "inputs.csv").exists()       # kept every 10 ms: not a replayable input file
+    data = np.load(out / "timeseries.npz")
+    assert data["time"][1] - data["time"][0] == pytest.approx(0.01)

@@ -26,7 +26,19 @@ def _summary(metrics: dict) -> str:
              f"  simulated {metrics['simulated_s']:.3f} s in {metrics['wall_s']:.2f} s wall"]
     if metrics.get("lock_time_s") is not None:
         lines.append(f"  launch: CL1 locked at {metrics['lock_time_s']:.3f} s")
-    for shift in metrics["shifts"]:
+    cycle = metrics.get("cycle")
+    if cycle:
+        kinds = ", ".join(f"{n} {k.replace('_', ' ')}" for k, n in sorted(cycle["shifts_by_kind"].items()))
+        lines += [f"  {cycle['name']}: {cycle['distance_km']:.2f} km, trace error RMS "
+                  f"{cycle['trace_rms_error_kmh']:.2f} km/h, max {cycle['trace_max_error_kmh']:.2f} km/h, "
+                  f"outside the tolerance band {100 * cycle['outside_tolerance_share']:.2f} % of the time",
+                  f"  fuel {cycle['fuel_l_per_100km']:.2f} l/100 km, CO2 {cycle['co2_g_per_km']:.0f} g/km; "
+                  f"{cycle['shifts']} shifts ({kinds}); worst shift jerk {cycle['worst_shift_jerk_mps3']:.1f} m/s3",
+                  f"  clutch energy CL1 {cycle['clutch1_energy_kJ']:.0f} kJ, CL2 {cycle['clutch2_energy_kJ']:.0f} kJ; "
+                  f"clutch temperature peak {cycle['peak_clutch_temperature_C']:.0f} degC, final "
+                  f"{cycle['final_clutch_temperature_C']:.0f} degC"]
+    shifts = metrics["shifts"] if not cycle else []  # a cycle's hundreds of shifts are in metrics.json
+    for shift in shifts:
         state = "" if shift["completed"] else f" ({shift['outcome']})"
         lines.append(f"  shift {shift['from_gear']}-{shift['to_gear']} ({shift['kind'].replace('_', ' ')}"
                      f"{', skip' if shift['skip'] else ''}) at {shift['start_s']:.3f} s: "
