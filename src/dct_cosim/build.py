@@ -5,6 +5,11 @@ solve IR into a model kernel and a modelDescription.xml; gcc links the kernel wi
 model-independent runtime (`fmu/runtime/`) into the FMU's shared library. A build is
 skipped when a stamp of every input (sources, target, runtime, compiler versions) is
 unchanged.
+
+Binaries for other platforms come from `zig cc` (the PyPI package `ziglang`) on this one
+machine: `win64` (a DLL for x86_64 Windows) and `darwin64` (one universal Mach-O library with
+x86_64 and arm64 slices, joined here, since FMI 2.0 has a single darwin64 folder). FMI 2.0
+has no folder for aarch64 Linux, so none is built.
 """
 
 from __future__ import annotations
@@ -13,7 +18,9 @@ import hashlib
 import os
 import re
 import shutil
+import struct
 import subprocess
+import sys
 import tempfile
 import uuid
 import zipfile
@@ -28,6 +35,10 @@ DEFAULT_MODEL = "DCT.Driveline"
 RUMOCA_VERSION = "0.10.2"
 RUNTIME_SOURCES = ("solver.c", "fmi2_cosimulation.c")
 CFLAGS = ("-O2", "-std=c99", "-Wall", "-fPIC", "-shared")
+# FMI 2.0 platform folder: (zig targets, library suffix); linux64 is built with the C compiler
+CROSS_PLATFORMS = {"win64": (("x86_64-windows-gnu",), ".dll"),
+                   "darwin64": (("x86_64-macos", "aarch64-macos"), ".dylib")}
+PLATFORMS = ("linux64", *CROSS_PLATFORMS)
 
 
 class BuildError(RuntimeError):
@@ -63,6 +74,53 @@ def _compiler() -> str:
     if shutil.which(cc) is None:
         raise BuildError(f"C compiler {cc!r} not found: install it (Debian: apt-get install gcc)")
     return cc
+
+
+def _zig() -> list[str]:
+    """The zig C compiler of the `ziglang` package, for the other platforms' binaries."""
+    try:
+        import ziglang  # noqa: F401
+    except ImportError as error:
+        raise BuildError("binaries for other platforms need zig: pip install ziglang==0.17.1") from error
+    return [sys.executable, "-m", "ziglang", "cc"]
+
+
+def _universal_macho(slices: list[Path], out: Path) -> None:
+    """Join thin Mach-O libraries into one universal (fat) file, as lipo does: a big-endian
+    header, one (cputype, cpusubtype, offset, size, align) entry per slice, slices page-aligned."""
+    align = 14  # 16 KiB, what arm64 needs (and enough for x86_64)
+    entries, blobs, offset = [], [], 4096
+    for path in slices:
+        data = path.read_bytes()
+        cputype, cpusubtype = struct.unpack("<ii", data[4:12])
+        offset = (offset + (1 << align) - 1) // (1 << align) * (1 << align)
+        entries.append(struct.pack(">iiIII", cputype, cpusubtype, offset, len(data), align))
+        blobs.append((offset, data))
+        offset += len(data)
+    image = bytearray(struct.pack(">II", 0xCAFEBABE, len(entries)) + b"".join(entries))
+    for start, data in blobs:
+        image.extend(b"\0" * (start - len(image)))
+        image.extend(data)
+    out.write_bytes(bytes(image))
+
+
+def _cross_compile(platform: str, sources: list[Path], includes: list[str], out: Path) -> None:
+    """The FMU library for `platform` (win64, darwin64) with zig cc."""
+    targets, _ = CROSS_PLATFORMS[platform]
+    slices = []
+    for target in targets:
+        thin = out.with_name(f"{out.stem}-{target}{out.suffix}")
+        pic = [] if "windows" in target else ["-fPIC"]
+        command = [*_zig(), "-target", target, "-O2", "-std=c99", "-shared", *pic, *includes, *map(str, sources),
+                   "-o", str(thin)]
+        compiled = subprocess.run(command, capture_output=True, text=True, check=False)
+        if compiled.returncode != 0:
+            raise BuildError(f"zig cc for {target} failed:\n{compiled.stderr}")
+        slices.append(thin)
+    if len(slices) == 1:
+        os.replace(slices[0], out)
+    else:
+        _universal_macho(slices, out)
 
 
 def _rumoca():
@@ -139,8 +197,13 @@ def generate_sources(model: str, out_dir: Path, modelica_dir: Path = MODELICA_DI
 
 
 def build_fmu(model: str = DEFAULT_MODEL, out_dir: Path | str = BUILD_DIR, force: bool = False,
-              modelica_dir: Path | str = MODELICA_DIR) -> Path:
-    """Build `model` into out_dir/<Identifier>.fmu unless an up-to-date one exists; returns its path."""
+              modelica_dir: Path | str = MODELICA_DIR, platforms: tuple[str, ...] = ("linux64",)) -> Path:
+    """Build `model` into out_dir/<Identifier>.fmu unless an up-to-date one exists; returns its path.
+    `platforms` names the FMI binaries folders to fill (linux64 always; win64, darwin64 with zig)."""
+    unknown = sorted(set(platforms) - set(PLATFORMS))
+    if unknown:
+        raise BuildError(f"unknown platform {unknown[0]!r} (expected some of {', '.join(PLATFORMS)})")
+    extra = tuple(p for p in PLATFORMS[1:] if p in platforms)
     out_dir = Path(out_dir)
     modelica_dir = Path(modelica_dir)
     identifier = model_identifier(model)
@@ -156,7 +219,7 @@ def build_fmu(model: str = DEFAULT_MODEL, out_dir: Path | str = BUILD_DIR, force
             return fmu_path
         raise
     headers = _fmi_headers()
-    stamp = _stamp(model, cc, modelica_dir)
+    stamp = _stamp(model, cc, modelica_dir) + "".join(f"\n{p}" for p in extra)
     if not force and built == stamp:
         return fmu_path
 
@@ -180,9 +243,16 @@ def build_fmu(model: str = DEFAULT_MODEL, out_dir: Path | str = BUILD_DIR, force
         if compiled.returncode != 0:
             raise BuildError(f"C compilation of {identifier} failed:\n{compiled.stderr}")
 
+        members = [(description, "modelDescription.xml"), (library, f"binaries/linux64/{identifier}.so")]
+        for platform in extra:
+            _, suffix = CROSS_PLATFORMS[platform]
+            other = work_dir / "binaries" / platform / f"{identifier}{suffix}"
+            other.parent.mkdir(parents=True)
+            _cross_compile(platform, sources, [f"-I{work_dir}", f"-I{RUNTIME_DIR}", f"-I{headers}"], other)
+            members.append((other, f"binaries/{platform}/{identifier}{suffix}"))
+
         packed = work_dir / f"{identifier}.fmu"
-        members = [(description, "modelDescription.xml"), (library, f"binaries/linux64/{identifier}.so"),
-                   (kernel, "sources/model_kernel.c"), (guid_header, "sources/model_guid.h")]
+        members += [(kernel, "sources/model_kernel.c"), (guid_header, "sources/model_guid.h")]
         runtime = (*RUNTIME_SOURCES, "solver.h", "model_kernel.h")
         members += [(RUNTIME_DIR / name, f"sources/{name}") for name in runtime]
         with zipfile.ZipFile(packed, "w") as archive:
@@ -190,7 +260,7 @@ def build_fmu(model: str = DEFAULT_MODEL, out_dir: Path | str = BUILD_DIR, force
                 # fixed dates and modes: the same sources give the same FMU, byte for byte
                 info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
                 info.compress_type = zipfile.ZIP_DEFLATED
-                info.external_attr = (0o755 if name.endswith(".so") else 0o644) << 16
+                info.external_attr = (0o755 if name.startswith("binaries/") else 0o644) << 16
                 archive.writestr(info, source.read_bytes())
         os.replace(packed, fmu_path)
     stamp_path.write_text(stamp)

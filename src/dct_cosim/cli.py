@@ -15,7 +15,7 @@ from dct_cosim.scenario import DEFAULT_SCENARIO, ScenarioError
 
 
 def _build(args: argparse.Namespace) -> int:
-    path = build_fmu(args.model, force=args.force)
+    path = build_fmu(args.model, force=args.force, platforms=tuple(args.platforms.split(",")))
     print(path)
     return 0
 
@@ -160,6 +160,9 @@ def main(argv: list[str] | None = None) -> int:
     build = commands.add_parser("build", help="compile the Modelica model into an FMI 2.0 Co-Simulation FMU")
     build.add_argument("model", nargs="?", default=DEFAULT_MODEL, help="Modelica class (default: %(default)s)")
     build.add_argument("--force", action="store_true", help="rebuild even when nothing changed")
+    build.add_argument("--platforms", default="linux64",
+                       help="FMI binaries folders, comma-separated from linux64, win64, darwin64 (the last two "
+                            "with zig cc from the ziglang package; default: %(default)s)")
     build.set_defaults(handler=_build)
     run = commands.add_parser("run", help="run a scenario (default: the paper's 1-2 upshift)")
     run.add_argument("scenario", nargs="?", default=str(DEFAULT_SCENARIO), help="scenario TOML file")
