@@ -35,9 +35,10 @@ SPEEDS = ["engine_speed", "clutch_input_speed", "solid_shaft_speed", "hollow_sha
 class TimedPlant:
     """Wraps a plant and adds up the time spent inside its step (the FMU calls)."""
 
-    def __init__(self, plant) -> None:
+    def __init__(self, plant, keep: bool = False) -> None:
         self.plant = plant
         self.step_time = 0.0
+        self.durations: list[float] | None = [] if keep else None
 
     def __getattr__(self, name):
         return getattr(self.plant, name)
@@ -45,8 +46,22 @@ class TimedPlant:
     def step(self, inputs, step_size):
         start = time.perf_counter()
         values = self.plant.step(inputs, step_size)
-        self.step_time += time.perf_counter() - start
+        spent = time.perf_counter() - start
+        self.step_time += spent
+        if self.durations is not None:
+            self.durations.append(spent)
         return values
+
+
+def step_times(plant, paths: list[Path]) -> dict:
+    """p50, p99 and the worst of single doSteps (us) over whole scenarios: what a real-time master
+    must budget for one 1 ms communication step."""
+    timed = TimedPlant(plant, keep=True)
+    for path in paths:
+        run(load_scenario(path), plant=timed, progress=False)
+    durations = np.array(timed.durations) * 1e6
+    return {"steps": len(durations), "p50_us": float(np.percentile(durations, 50)),
+            "p99_us": float(np.percentile(durations, 99)), "max_us": float(np.max(durations))}
 
 
 def median_run(scenario, plant, repeats: int) -> tuple[float, float, object]:
@@ -124,6 +139,9 @@ def main() -> int:
         # accuracy over the whole run, or over the launch (first 3 s) in quick mode
         inputs = result.inputs[:3001] if args.quick else result.inputs
         loose = replay(plant, inputs, scenario.step_s)
+        # the whole drive and the battery of manoeuvres (quick mode: three of them)
+        battery = sorted((SCENARIO_DIR / "battery").glob("*.toml"))
+        worst = step_times(plant, battery[:3] if args.quick else [SCENARIO_DIR / "whole_drive.toml", *battery])
     with make_plant(tolerance=1e-8) as tight_plant:
         tight = replay(tight_plant, inputs, scenario.step_s)
     max_speed_error = float(np.max(np.abs(loose - tight)))
@@ -164,6 +182,9 @@ def main() -> int:
         "batch_runs_per_s_1proc": rate_1,
         "batch_runs_per_s_2proc": rate_2,
         "peak_rss_mb": peak / 1024,
+        "do_step_p50_us": worst["p50_us"],
+        "do_step_p99_us": worst["p99_us"],
+        "do_step_max_us": worst["max_us"],
         "wltc_wall_s": cycles.get("wltc_1800s", {}).get("wall_s"),
         "wltc_peak_rss_mb": cycles.get("wltc_1800s", {}).get("peak_rss_mb"),
         "detail": {
@@ -194,6 +215,8 @@ def main() -> int:
         print(f"  batch of {batch_runs}: {rate_1:.1f} runs/s on 1 process, {rate_2:.1f} on 2 "
               f"(scaling {detail['batch_scaling']:.2f})")
         print(f"  peak memory {figures['peak_rss_mb']:.0f} MB")
+        print(f"  single doStep over the whole drive and the battery ({worst['steps']} steps): p50 "
+              f"{worst['p50_us']:.0f} us, p99 {worst['p99_us']:.0f} us, max {worst['max_us']:.0f} us")
         if cycles:
             print(f"  WLTC 3b (1800 s at 1 ms, outputs kept every 10 ms): {figures['wltc_wall_s']:.1f} s wall, "
                   f"peak memory {figures['wltc_peak_rss_mb']:.0f} MB ({detail['wltc_300s_peak_rss_mb']:.0f} MB "
