@@ -10,14 +10,10 @@ from __future__ import annotations
 
 import math
 
+from dct_cosim.control.tables import half_cosine
+
 KMH = 1 / 3.6
 GRAVITY = 9.80665
-
-
-def _smooth(x: float) -> float:
-    """Half cosine from 0 to 1 over x in [0, 1]."""
-    x = min(max(x, 0.0), 1.0)
-    return 0.5 * (1.0 - math.cos(math.pi * x))
 
 
 class Standstill:
@@ -103,7 +99,7 @@ class Launch:
         on = tcu.on_shaft
         shaft = tcu.shaft_speed(m, on)
         slip = m.engine_speed - shaft
-        raw = tcu.direction * m.vehicle_acceleration / cal.tire_radius * abs(cal.overall_ratio(tcu.gear))
+        raw = tcu.shaft_acceleration(m, tcu.gear)
         self.shaft_acceleration += dt / (self.ACCELERATION_FILTER_S + dt) * (raw - self.shaft_acceleration)
         rising = max(self.shaft_acceleration, 0.0)
         if self.lockup_start is None and shaft > 0.0 and (
@@ -116,7 +112,7 @@ class Launch:
             take_up = min(max((m.engine_speed - self.engine_start) / (designed - self.engine_start), 0.0), 1.0) ** 2
         else:
             x = (t - self.lockup_start) / drive_off.lockup_s
-            engine_rate = rising * _smooth(x)
+            engine_rate = rising * half_cosine(x)
             closing = (rising - engine_rate) if x < 1.0 else self.designed_slip / 0.05
             self.designed_slip = max(self.designed_slip - closing * dt, 0.0)
             designed = shaft + self.designed_slip

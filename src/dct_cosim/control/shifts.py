@@ -22,6 +22,7 @@ import math
 from dataclasses import dataclass, field
 
 from dct_cosim.control.pid import PID
+from dct_cosim.control.tables import half_cosine
 
 RAD_S_TO_RPM = 30 / math.pi
 NEXT, DONE = "next", "done"
@@ -176,8 +177,8 @@ class InertiaPhase:
         kind = tcu.shift.kind
         progress = min((t - self.start) / self.duration, 1.0)
         # the on-coming shaft speeds up or slows down with the car: follow it
-        shaft_acceleration = m.vehicle_acceleration / cal.tire_radius * abs(cal.overall_ratio(tcu.target))
-        designed = self._target(tcu, m) + self.gap * (1.0 - 0.5 * (1.0 - math.cos(math.pi * progress)))
+        shaft_acceleration = tcu.shaft_acceleration(m, tcu.target)
+        designed = self._target(tcu, m) + self.gap * (1.0 - half_cosine(progress))
         speed_change = (-self.gap * 0.5 * math.pi / self.duration * math.sin(math.pi * progress)
                         if progress < 1.0 else 0.0)
         inertia_torque = cal.engine_inertia * (shaft_acceleration + speed_change)
@@ -248,7 +249,7 @@ class Handover:
     def update(self, tcu, t: float, m) -> str | None:
         cal = tcu.cal
         x = min((t - self.start) / self.duration, 1.0)
-        smooth = 0.5 * (1.0 - math.cos(math.pi * x))
+        smooth = half_cosine(x)
         off = self.off_start * (1.0 - smooth)
         # power on, the on-coming clutch rises to a little over the engine torque (the wheels' torque
         # follows it, so its ramp is the shift's jerk); the clamp comes after lock-up, in drive
@@ -258,7 +259,7 @@ class Handover:
         if self.power_on and x < 1.0:
             # the engine gives what the clutches pass on, plus what keeps it turning with the car,
             # less what closes the slip left on the on-coming clutch within SLIP_CLOSING_S
-            shaft_acceleration = m.vehicle_acceleration / cal.tire_radius * abs(cal.overall_ratio(tcu.target))
+            shaft_acceleration = tcu.shaft_acceleration(m, tcu.target)
             closing = cal.engine_inertia * max(tcu.slip(m, tcu.on_coming), 0.0) / SLIP_CLOSING_S
             tcu.torque_max = on + off + cal.engine_inertia * max(shaft_acceleration, 0.0) - closing
         else:

@@ -1,10 +1,17 @@
-"""Calibration look-up tables."""
+"""Calibration look-up tables, and the half-cosine profile the TCU's designed paths follow."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
+
+
+def half_cosine(x: float) -> float:
+    """Smooth step from 0 to 1 over x in [0, 1] (zero slope at both ends), held outside."""
+    x = min(max(x, 0.0), 1.0)
+    return 0.5 * (1.0 - math.cos(math.pi * x))
 
 
 class Table1D:

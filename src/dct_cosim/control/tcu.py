@@ -148,6 +148,11 @@ class TransmissionController:
     def slip(self, m, shaft: str) -> float:
         return m.clutch1_slip_speed if shaft == "odd" else m.clutch2_slip_speed
 
+    def shaft_acceleration(self, m, gear: int) -> float:
+        """How fast the clutch shaft of `gear` speeds up with the car (rad/s2, from the measured
+        vehicle acceleration)."""
+        return self.direction * m.vehicle_acceleration / self.cal.tire_radius * abs(self.cal.overall_ratio(gear))
+
     def stopped(self, m) -> bool:
         return abs(m.vehicle_speed) < self.cal.drive_off.standstill_kmh * KMH
 
