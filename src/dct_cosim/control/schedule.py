@@ -17,7 +17,6 @@ from dct_cosim.control.calibration import Calibration
 
 KMH = 1 / 3.6
 RAD_S_TO_RPM = 30 / math.pi
-GRAVITY = 9.80665
 BRISK_ACCELERATION = 0.8  # m/s2
 
 

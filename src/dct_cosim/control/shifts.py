@@ -24,7 +24,6 @@ from dataclasses import dataclass, field
 from dct_cosim.control.pid import PID
 from dct_cosim.control.tables import half_cosine
 
-RAD_S_TO_RPM = 30 / math.pi
 NEXT, DONE = "next", "done"
 SLIP_CLOSING_S = 0.05  # s: a handover pulls the engine onto the on-coming shaft this fast
 HANDOVER_MARGIN = 1.1  # a power-on handover ends with the on-coming clutch this far over the engine torque

@@ -32,7 +32,6 @@ from dct_cosim.control.schedule import ShiftSchedule
 from dct_cosim.control.shifts import DONE, NEXT, SEQUENCES, SHIFT_PHASES, ShiftRecord, shift_type
 
 KMH = 1 / 3.6
-RAD_S_TO_RPM = 30 / math.pi
 NO_TORQUE_LIMIT = 1000.0  # N.m: an engine torque limit that never acts (the FMU input range)
 
 # what may follow each phase; a shift's own phases follow the sequence of its type (shifts.SEQUENCES)
