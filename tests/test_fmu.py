@@ -177,36 +177,3 @@ def test_the_shipped_sources_rebuild_with_fmpy_to_the_same_results(fmu, tmp_path
             archive.write(path, path.relative_to(unpacked))
     time, inputs = launch_and_shift_inputs(stop=3.0)
     assert np.array_equal(_run_fmpy(fmu(), time, inputs), _run_fmpy(rebuilt, time, inputs))
-
-
-def test_libcosim_runs_the_fmu_like_fmpy(fmu):
-    # libcosim (the Open Simulation Platform engine) keeps time in integer nanoseconds, so its
-    # communication points differ from t += dt by round-off: the replay agrees to round-off
-    # amplified by the switching of clutches and dog teeth (issue: make it converge to 1e-4)
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimManipulator import CosimManipulator
-    from libcosimpy.CosimObserver import CosimObserver
-    from libcosimpy.CosimSlave import CosimLocalSlave
-
-    path = fmu().resolve()
-    refs = {v.name: v.valueReference for v in read_model_description(str(path)).modelVariables}
-    time, inputs = launch_and_shift_inputs(stop=5.0)
-    execution = CosimExecution.from_step_size(step_size=int(round((time[1] - time[0]) * 1e9)))
-    index = execution.add_local_slave(local_slave=CosimLocalSlave(fmu_path=str(path), instance_name="plant"))
-    override = CosimManipulator.create_override()
-    execution.add_manipulator(manipulator=override)
-    observer = CosimObserver.create_last_value()
-    execution.add_observer(observer=observer)
-    reals = [i for i, name in enumerate(DRIVELINE_INPUTS) if not name.startswith("gear_")]
-    integers = [i for i, name in enumerate(DRIVELINE_INPUTS) if name.startswith("gear_")]
-    replayed = []
-    for row in inputs:
-        override.slave_real_values(index, [refs[DRIVELINE_INPUTS[i]] for i in reals], [float(row[i]) for i in reals])
-        override.slave_integer_values(index, [refs[DRIVELINE_INPUTS[i]] for i in integers],
-                                      [int(row[i]) for i in integers])
-        execution.step()
-        replayed.append(observer.last_real_values(index, [refs[name] for name in OUTPUTS]))
-    reference = _run_fmpy(fmu(), time, inputs)
-    scale = np.maximum(np.ptp(reference, axis=0), 1e-12)
-    assert np.max(np.abs(np.array(replayed) - reference) / scale) < 1e-3
-    assert reference[-1, OUTPUTS.index("vehicle_speed")] > 1.0

@@ -1,4 +1,4 @@
-"""The FMU against the independent reference plant (the paper's equations), golden traces, Ecos replay."""
+"""The FMU against the independent reference plant (the paper's equations) and its golden traces."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from fmpy import read_csv, simulate_fmu
 
 from dct_cosim.compare import Trace, compare
 from dct_cosim.golden import CASES, GOLDEN_DIR, SIGNALS
-from dct_cosim.master import INPUTS, OUTPUTS, make_plant, run
+from dct_cosim.master import OUTPUTS, make_plant, run
 from dct_cosim.metrics import compute_metrics
 from dct_cosim.reference import ReferencePlant
 from dct_cosim.scenario import SCENARIO_DIR, load_scenario
@@ -80,30 +80,6 @@ def test_golden_traces_replayed_in_simulate_fmu(case, fmu):
         scale = np.ptp(reference[name]) or 1.0
         band = tolerances["signals"].get(name, tolerances["default"])
         assert np.max(np.abs(replay - reference[name])) <= band * scale, name
-
-
-def test_recorded_inputs_replayed_in_ecos_reproduce_the_run(fmu, fmu_plant):
-    ecospy = pytest.importorskip("ecospy")
-    scenario = load_scenario(SCENARIO_DIR / "upshift_1_2.toml")
-    recorded = run(scenario, plant=fmu_plant, progress=False)
-    structure = ecospy.EcosSimulationStructure()
-    structure.add_model("plant", str(fmu()))
-    simulation = ecospy.EcosSimulation(structure=structure, step_size=scenario.step_s)
-    simulation.init()
-    names = ["engine_speed", "clutch_input_speed", "hollow_shaft_speed", "vehicle_speed", "clutch2_torque"]
-    replayed = np.empty((len(recorded.time) - 1, len(names)))
-    for k, row in enumerate(recorded.inputs[:-1]):
-        for name, value in zip(INPUTS, row, strict=True):
-            if name.startswith("gear_"):
-                simulation.set_integer(f"plant::{name}", int(value))
-            else:
-                simulation.set_real(f"plant::{name}", float(value))
-        simulation.step(1)
-        replayed[k] = [simulation.get_real(f"plant::{name}") for name in names]
-    simulation.terminate()
-    original = np.column_stack([recorded.signal(name)[1:] for name in names])
-    scale = np.maximum(np.max(np.abs(original), axis=0), 1e-12)
-    assert np.max(np.abs(replayed - original) / scale) <= 1e-9
 
 
 def test_compare_reads_a_measured_log_through_a_column_mapping(tmp_path, fmu_plant):

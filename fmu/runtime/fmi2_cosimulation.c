@@ -37,11 +37,11 @@ typedef struct {
     unsigned int magic;
     int ny, np, nx;
     InstanceState state;
-    double time, h;
+    double time, h, span;
     int outputs_valid, jac_valid, jac_age, derivative_valid;
 } StateHeader;
 
-#define STATE_MAGIC 0x44435431u /* "DCT1" */
+#define STATE_MAGIC 0x44435432u /* "DCT2" */
 
 static void log_message(Instance *m, fmi2Status status, const char *category, const char *format, ...)
 {
@@ -104,6 +104,7 @@ static void load_start_values(Instance *m)
     model_update_parameters(s->p);
     s->time = 0.0;
     s->h = 0.0;
+    s->span = 0.0;
     s->steps = s->rejected = s->jacobians = s->evaluations = 0;
     solver_touch(s, 1);
     m->outputs_valid = 0;
@@ -438,7 +439,7 @@ static const unsigned char *get(const unsigned char *at, double *to, int n)
 static void state_write(const Instance *m, unsigned char *buffer)
 {
     const Solver *s = &m->solver;
-    StateHeader header = {STATE_MAGIC, MODEL_NY, MODEL_NP, MODEL_NX, m->state, s->time, s->h,
+    StateHeader header = {STATE_MAGIC, MODEL_NY, MODEL_NP, MODEL_NX, m->state, s->time, s->h, s->span,
                           m->outputs_valid, s->jac_valid, s->jac_age, s->derivative_valid};
     memcpy(buffer, &header, sizeof header);
     unsigned char *at = buffer + sizeof header;
@@ -468,6 +469,7 @@ static int state_read(Instance *m, const unsigned char *buffer, size_t size)
     m->state = header.state;
     s->time = header.time;
     s->h = header.h;
+    s->span = header.span;
     m->outputs_valid = header.outputs_valid;
     s->jac_valid = header.jac_valid;
     s->lu_h = -1.0;  /* the LU is not part of the state: refactor from the restored Jacobian */
@@ -590,7 +592,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     }
     s->message[0] = '\0';
     s->time = currentCommunicationPoint;
-    if (solver_advance(s, currentCommunicationPoint + communicationStepSize) != 0) {
+    if (solver_advance(s, communicationStepSize, currentCommunicationPoint + communicationStepSize) != 0) {
         char what[600];
         snprintf(what, sizeof what, "integration failed: %s", s->message[0] ? s->message : "unknown reason");
         return fail(m, "fmi2DoStep", what);

@@ -13,7 +13,10 @@
 #define JACOBIAN_MAX_AGE 50
 #define STRETCH 1.25
 #define NEWTON_STAGE_ITER 8
-#define NEWTON_STAGE_TOL 0.03
+/* a stage is converged when its estimated remaining error is 1 % of the tolerance: at 3 % a
+   poorly converged stage in a stiff stick-slip transition passed the error test (0.5 % of
+   a shaft torque's range off at a 1 ms step, against 0.02 % now, at no measurable cost) */
+#define NEWTON_STAGE_TOL 0.01
 
 int solver_init(Solver *s, int ny, int np, int nx)
 {
@@ -395,13 +398,23 @@ static int solve_stage(Solver *s, double time, const double *base, double dh, do
 #define TRBDF2_E2 (-0.33333333333333333)
 #define TRBDF2_E3 0.19526214587563495    /* 2 d / 3 */
 
-int solver_advance(Solver *s, double t_end)
+int solver_advance(Solver *s, double span, double t_end)
 {
     int nx = s->nx;
     if (nx == 0) {
         s->time = t_end;
         return solver_project(s, t_end, s->y);
     }
+    /* The internal steps are laid out over the span alone, counted from the step's start:
+       the sequence of steps, and so the result, does not depend on how the importer does its
+       time arithmetic (t += dt, t = k dt, integer nanoseconds), only on the step size. */
+    const double t_start = s->time;
+    double done = 0.0;
+    /* An importer that keeps time in integer nanoseconds (libcosim) hands over the same step
+       as a difference of two doubles, off by round-off from step to step: taken as the step
+       it is, so that a replay does not depend on which importer runs it. */
+    if (s->span > 0.0 && fabs(span - s->span) <= 1e-12 * s->span) span = s->span;
+    s->span = span;
     if (!s->derivative_valid) {
         if (evaluate(s, s->time, s->y, s->dx0) != 0) return -1;
         memcpy(s->y, s->y_work, (size_t)s->ny * sizeof(double));
@@ -409,17 +422,17 @@ int solver_advance(Solver *s, double t_end)
     }
     double *k1 = s->dx0, *k2 = s->k1, *k3 = s->k2, *Y2 = s->x_stage, *Y3 = s->x_new;
     double *base = s->dx1, *delta = s->err;
-    double h = s->h > 0.0 ? s->h : fmin(1e-4, t_end - s->time);
+    double h = s->h > 0.0 ? s->h : fmin(1e-4, span);
     if (s->h_max > 0.0 && h > s->h_max) h = s->h_max;
     /* the LU is kept across communication steps: refactored only for a new h or Jacobian */
     double factored_h = s->jac_valid ? s->lu_h : -1.0;
     int just_rejected = 0;
-    for (long substep = 0; s->time < t_end; ++substep) {
+    for (long substep = 0; done < span; ++substep) {
         if (substep > MAX_SUBSTEPS) {
-            snprintf(s->message, sizeof s->message, "more than %d internal steps in one communication step at t=%g", MAX_SUBSTEPS, s->time);
+            snprintf(s->message, sizeof s->message, "more than %d internal steps in one communication step at t=%g", MAX_SUBSTEPS, t_start + done);
             return -1;
         }
-        double remaining = t_end - s->time;
+        double remaining = span - done;
         int last = 0;
         /* land on the communication point: stretch the step by up to a quarter rather than
            leave a sliver, otherwise split what is left into equal steps */
@@ -430,13 +443,13 @@ int solver_advance(Solver *s, double t_end)
             h = remaining / ceil(remaining / h);
         }
         if (!s->jac_valid || s->jac_age >= JACOBIAN_MAX_AGE) {
-            if (jacobian(s, s->time) != 0) return -1;
+            if (jacobian(s, t_start + done) != 0) return -1;
             s->jac_age = 0;
             factored_h = -1.0;
         }
         if (h != factored_h) {
             if (factor_iteration_matrix(s, TRBDF2_D * h) != 0) {
-                snprintf(s->message, sizeof s->message, "singular iteration matrix at t=%g (h=%g)", s->time, h);
+                snprintf(s->message, sizeof s->message, "singular iteration matrix at t=%g (h=%g)", t_start + done, h);
                 return -1;
             }
             factored_h = h;
@@ -448,14 +461,14 @@ int solver_advance(Solver *s, double t_end)
             base[i] = x0[i] + TRBDF2_D * h * k1[i];
             Y2[i] = x0[i] + TRBDF2_GAMMA * h * k1[i];
         }
-        int ok = solve_stage(s, s->time + TRBDF2_GAMMA * h, base, TRBDF2_D * h, Y2, k2, delta) == 0;
+        int ok = solve_stage(s, t_start + done + TRBDF2_GAMMA * h, base, TRBDF2_D * h, Y2, k2, delta) == 0;
         /* BDF2 stage: Y3 = x0 + w h (k1 + k2) + d h f(Y3) */
         if (ok) {
             for (int i = 0; i < nx; ++i) {
                 base[i] = x0[i] + TRBDF2_W * h * (k1[i] + k2[i]);
                 Y3[i] = x0[i] + h * (k1[i] + (k2[i] - k1[i]) / (2.0 * TRBDF2_GAMMA));
             }
-            ok = solve_stage(s, s->time + h, base, TRBDF2_D * h, Y3, k3, delta) == 0;
+            ok = solve_stage(s, t_start + done + h, base, TRBDF2_D * h, Y3, k3, delta) == 0;
         }
         double err = INFINITY;
         if (ok) {
@@ -465,7 +478,7 @@ int solver_advance(Solver *s, double t_end)
             err = scaled_norm(s, Y3, delta);
         }
         if (err <= 1.0) {
-            s->time = last ? t_end : s->time + h;
+            done = last ? span : done + h;
             /* solve_stage left the projected algebraics of Y3 in y_work and f(Y3) in k3 */
             memcpy(s->y, s->y_work, (size_t)s->ny * sizeof(double));
             memcpy(k1, k3, (size_t)nx * sizeof(double));
@@ -488,14 +501,15 @@ int solver_advance(Solver *s, double t_end)
                 s->jac_valid = 0;
                 s->lu_h = -1.0;
             }
-            if (h < 1e-14 * fmax(1.0, fabs(s->time))) {
-                if (s->message[0] == '\0') snprintf(s->message, sizeof s->message, "step size underflow at t=%g", s->time);
+            if (h < 1e-14 * fmax(1.0, fabs(t_start + done))) {
+                if (s->message[0] == '\0') snprintf(s->message, sizeof s->message, "step size underflow at t=%g", t_start + done);
                 return -1;
             }
             s->message[0] = '\0';
         }
         if (s->h_max > 0.0 && h > s->h_max) h = s->h_max;
     }
+    s->time = t_end;
     /* the stages solved only what the derivatives need: the outputs at the accepted point */
     return solver_project(s, s->time, s->y);
 }

@@ -14,6 +14,7 @@ typedef struct {
     double *p;            /* parameters and inputs */
     double time;
     double h;             /* last accepted internal step, reused as the next guess */
+    double span;          /* last communication step (0: none yet) */
     double rtol, atol;    /* state i: error scale atol * nominal[i] + rtol * |x_i| */
     double *nominal;      /* per state, 1 unless the model says otherwise */
     double h_max;         /* 0: no limit besides the communication step */
@@ -38,8 +39,9 @@ int solver_init(Solver *s, int ny, int np, int nx);
 void solver_free(Solver *s);
 /* Solve the algebraic blocks of y for the given states in y[0..nx). Returns 0 on success. */
 int solver_project(Solver *s, double time, double *y);
-/* Integrate the accepted point from s->time to t_end. Returns 0 on success. */
-int solver_advance(Solver *s, double t_end);
+/* Integrate the accepted point over a span of time, ending at t_end (the importer's
+   communication point: s->time + span up to round-off). Returns 0 on success. */
+int solver_advance(Solver *s, double span, double t_end);
 /* Invalidate the cached derivative after inputs or states change, and the Jacobian too
    when parameters changed. */
 void solver_touch(Solver *s, int parameters_changed);

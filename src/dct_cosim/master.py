@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 import sys
 import time as clock
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -93,15 +93,25 @@ def idle_gear_at_start(scenario: Scenario) -> int:
     return 0 if gear < 1 else gear + 1 if gear < top else gear - 1
 
 
+def delivered_capacity(scenario: Scenario, model_defaults: Mapping[str, float], row: Sequence[float],
+                       outputs: np.ndarray) -> float:
+    """Torque capacity (N.m) the clutch of the start gear delivers under the inputs `row`, at the
+    friction coefficient the plant reports in `outputs` (the command is at the reference one)."""
+    clutch = "clutch1" if shaft_of(scenario.start_gear) == "odd" else "clutch2"
+    p = {**model_defaults, **scenario.parameters}
+    command = min(max(float(row[INPUTS.index(f"{clutch}_capacity")]), 0.0), scenario.calibration.clutch.max_capacity)
+    return command * float(outputs[OUTPUTS.index(f"{clutch}_friction_coefficient")]) / p.get(f"{clutch}.mu_ref", 0.3)
+
+
 def start_states(scenario: Scenario, model_defaults: Mapping[str, float] | None = None,
-                 engine_torque: float | None = None) -> dict[str, float]:
+                 engine_torque: float | None = None, clutch_capacity: float | None = None) -> dict[str, float]:
     """A settled start for a scenario that begins moving in gear: speeds consistent with the gear,
     the idle shaft turning with its preselected gear (dog teeth in), and the shafts, the clutch
     and the synchronizer pre-twisted to the torques they carry as the driveline accelerates as
     one body under `engine_torque` against the road load of the start speed and grade (None:
-    steady, the road load alone). Without it the run starts with a jolt that is no part of the
-    manoeuvre. `model_defaults` are the plant's own parameter values for what the vehicle file
-    leaves out."""
+    steady, the road load alone), its clutch holding that torque with `clutch_capacity` (None: the
+    actuator limit). Without it the run starts with a jolt that is no part of the manoeuvre.
+    `model_defaults` are the plant's own parameter values for what the vehicle file leaves out."""
     if scenario.start_speed_kmh <= 0.0:
         return {}
     cal = scenario.calibration
@@ -142,7 +152,7 @@ def start_states(scenario: Scenario, model_defaults: Mapping[str, float] | None 
         f"{SYNC_NAMES[gear]}.dog": 1.0,
         "halfShafts.phi_rel": half_shafts / p.get("ko", 10000.0),
         "inputShaft.phi_rel": input_shaft / p.get("ki", 2000.0),
-        f"{clutch}.bristle": clutch_torque / cal.clutch.max_capacity,
+        f"{clutch}.bristle": max(-1.0, min(1.0, clutch_torque / (clutch_capacity or cal.clutch.max_capacity))),
         f"{SYNC_NAMES[gear]}.bristle": sync_torque / p.get(f"{SYNC_NAMES[gear]}.tau_dog", 5000.0),
     })
     return states
@@ -237,26 +247,36 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
     begin: dict[str, float] = {}
     wall = clock.perf_counter()
     try:
-        # the plant starts with the inputs of the first step (pedals, road, the TCU's commands)
+        def step_inputs(t: float) -> tuple[float, ...]:
+            """The plant's inputs for the step from t: the driver's pedals, the road, the TCU's commands."""
+            throttle, brake = driver.update(t, signals.vehicle_speed)
+            road_grade = grade(t)
+            command = tcu.update(t, signals, throttle, brake, road_grade)
+            return (throttle, command.clutch1, command.clutch2, command.gear_odd, command.gear_even, road_grade,
+                    max(brake, command.hold_brake), command.engine_torque_max, command.engine_torque_min)
+
+        # A first start, on the TCU's initial commands, gives the outputs the first step's inputs
+        # are computed from; the plant then starts again on exactly those inputs (and, moving in
+        # gear, settled on the engine torque and clutch capacity of that start), so the recorded
+        # inputs replayed from the start values reproduce the run in any importer.
         throttle, brake = driver.update(0.0)
         commands = {"throttle": throttle, "brake_torque": brake, "grade": grade(0.0),
                     "gear_odd": tcu.commands.gear_odd, "gear_even": tcu.commands.gear_even,
                     "clutch1_capacity": tcu.capacity["odd"], "clutch2_capacity": tcu.capacity["even"]}
         defaults = parameter_starts(plant)
         begin = start_states(scenario, defaults)
-        first = plant.start(scenario.parameters, start_inputs=commands, start_states=begin)
-        if begin:  # settle the start on the engine torque the plant makes at it
-            begin = start_states(scenario, defaults, engine_torque=float(first[OUTPUTS.index("engine_torque")]))
-            first = plant.start(scenario.parameters, start_inputs=commands, start_states=begin)
+        signals.load(plant.start(scenario.parameters, start_inputs=commands, start_states=begin))
+        first_row = step_inputs(0.0)
+        if begin:
+            begin = start_states(scenario, defaults, engine_torque=signals.values[OUTPUTS.index("engine_torque")],
+                                 clutch_capacity=delivered_capacity(scenario, defaults, first_row, signals.values))
+        first = plant.start(scenario.parameters, start_inputs=dict(zip(INPUTS, first_row, strict=True)),
+                            start_states=begin)
         outputs[0] = first
         signals.load(first)
         for k in range(steps):
             t = k * dt
-            throttle, brake = driver.update(t, signals.vehicle_speed)
-            road_grade = grade(t)
-            command = tcu.update(t, signals, throttle, brake, road_grade)
-            row = (throttle, command.clutch1, command.clutch2, command.gear_odd, command.gear_even, road_grade,
-                   max(brake, command.hold_brake), command.engine_torque_max, command.engine_torque_min)
+            row = first_row if k == 0 else step_inputs(t)
             if k % every == 0:
                 inputs[k // every] = row
             # the plant keeps its own clock (t += dt), as other importers do, so that a replay of

@@ -1,0 +1,140 @@
+"""A closed-loop run replayed open loop: the same in every importer, converged in the communication step.
+
+The run is a kickdown 6-3 from 100 km/h: a settled start in gear, a skip shift with the 5th
+gear's sleeve leaving its dog teeth and the 3rd gear's synchronizing and engaging, and both
+clutches slipping, sticking and handing over. Agreement is measured per output against its
+range in the run, or against one unit of its resolution (`RESOLUTION`) for an output that
+hardly moves (the slip of a locked synchronizer, the loss of an idle one).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from fmpy import read_model_description, simulate_fmu
+
+from dct_cosim.master import INPUTS, OUTPUTS, RunResult, run
+from dct_cosim.plant import FmuPlant
+from dct_cosim.scenario import SCENARIO_DIR, load_scenario
+
+SCENARIO = "battery/kickdown_6_3"
+RESOLUTION = {"rad/s": 1.0, "N.m": 1.0, "J": 1.0, "K": 0.1, "m/s": 0.01, "m/s2": 0.1, "kg/s": 1e-4, "kg": 1e-4,
+              "1": 0.01}
+
+
+@pytest.fixture(scope="module")
+def closed_loop(fmu) -> RunResult:
+    result = run(load_scenario(SCENARIO_DIR / f"{SCENARIO}.toml"), progress=False)
+    assert result.status == "ok", result.error
+    assert any(shift["skip"] for shift in result.shifts)  # the run really did the 6-3 skip
+    return result
+
+
+def _start_values(result: RunResult) -> dict[str, float]:
+    """What an importer sets before initialisation: parameters, the first step's inputs, the settled states."""
+    first = {name: (int(value) if name.startswith("gear_") else float(value))
+             for name, value in zip(INPUTS, result.inputs[0], strict=True)}
+    return {**result.scenario.parameters, **first, **result.start_values}
+
+
+def _disagreement(result: RunResult, outputs: np.ndarray) -> tuple[float, str]:
+    """Largest difference from the closed-loop run over the output's range (or resolution), and where."""
+    floor = np.array([RESOLUTION.get(result.units[name], 1e-12) for name in OUTPUTS])
+    scale = np.maximum(np.ptp(result.outputs, axis=0), floor)
+    share = np.abs(outputs - result.outputs) / scale
+    k, j = np.unravel_index(np.argmax(share), share.shape)
+    return float(share[k, j]), f"{OUTPUTS[j]} at t={result.time[k]:.3f} s"
+
+
+def _replay_fmpy(fmu_path, result: RunResult, substeps: int = 1) -> np.ndarray:
+    """fmpy, the importer's own clock t += dt; each recorded step split into `substeps` equal ones."""
+    dt = result.scenario.step_s / substeps
+    with FmuPlant(fmu_path, INPUTS, OUTPUTS) as plant:
+        plant.start(result.scenario.parameters, start_inputs=dict(zip(INPUTS, result.inputs[0], strict=True)),
+                    start_states=result.start_values)
+        rows = [plant.read()]
+        for inputs in result.inputs[:-1]:
+            for _ in range(substeps):
+                outputs = plant.step(inputs, dt)
+            rows.append(outputs)
+    return np.array(rows)
+
+
+def test_fmpy_replays_the_run_exactly(fmu, closed_loop):
+    assert np.array_equal(_replay_fmpy(fmu(), closed_loop), closed_loop.outputs)
+
+
+def test_simulate_fmu_replays_the_run_with_its_own_time_arithmetic(fmu, closed_loop):
+    # simulate_fmu computes its communication points as t = k dt
+    signals = np.zeros(len(closed_loop.time), dtype=[("time", float)] + [(name, float) for name in INPUTS])
+    signals["time"] = closed_loop.time
+    for j, name in enumerate(INPUTS):
+        signals[name] = closed_loop.inputs[:, j]
+    step = closed_loop.scenario.step_s
+    replayed = simulate_fmu(str(fmu()), start_values=_start_values(closed_loop), input=signals, output=OUTPUTS,
+                            step_size=step, output_interval=step, stop_time=float(closed_loop.time[-1]))
+    outputs = np.column_stack([replayed[name] for name in OUTPUTS])
+    worst, where = _disagreement(closed_loop, outputs[:len(closed_loop.time)])
+    assert worst <= 1e-4, where
+
+
+def test_ecos_replays_the_run(fmu, closed_loop):
+    ecospy = pytest.importorskip("ecospy")
+    structure = ecospy.EcosSimulationStructure()
+    structure.add_model("plant", str(fmu()))
+    start = {f"plant::{name}": value for name, value in _start_values(closed_loop).items()}
+    structure.add_parameter_set("start", start)
+    simulation = ecospy.EcosSimulation(structure=structure, step_size=closed_loop.scenario.step_s)
+    simulation.init(parameter_set="start")
+    rows = [[simulation.get_real(f"plant::{name}") for name in OUTPUTS]]
+    for inputs in closed_loop.inputs[:-1]:
+        for name, value in zip(INPUTS, inputs, strict=True):
+            if name.startswith("gear_"):
+                simulation.set_integer(f"plant::{name}", int(value))
+            else:
+                simulation.set_real(f"plant::{name}", float(value))
+        simulation.step(1)
+        rows.append([simulation.get_real(f"plant::{name}") for name in OUTPUTS])
+    simulation.terminate()
+    worst, where = _disagreement(closed_loop, np.array(rows))
+    assert worst <= 1e-4, where
+
+
+def test_libcosim_replays_the_run_on_its_nanosecond_clock(fmu, closed_loop):
+    # libcosim keeps time in integer nanoseconds and hands each step over as a difference of two
+    # doubles: the FMU must not let that round-off steer its integrator
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    path = fmu().resolve()
+    refs = {v.name: v.valueReference for v in read_model_description(str(path)).modelVariables}
+    execution = CosimExecution.from_step_size(step_size=int(round(closed_loop.scenario.step_s * 1e9)))
+    index = execution.add_local_slave(local_slave=CosimLocalSlave(fmu_path=str(path), instance_name="plant"))
+    for name, value in _start_values(closed_loop).items():
+        if isinstance(value, int):
+            execution.integer_initial_value(index, refs[name], value)
+        else:
+            execution.real_initial_value(index, refs[name], value)
+    override = CosimManipulator.create_override()
+    execution.add_manipulator(manipulator=override)
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer=observer)
+    reals = [j for j, name in enumerate(INPUTS) if not name.startswith("gear_")]
+    integers = [j for j, name in enumerate(INPUTS) if name.startswith("gear_")]
+    rows = []
+    for inputs in closed_loop.inputs[:-1]:
+        override.slave_real_values(index, [refs[INPUTS[j]] for j in reals], [float(inputs[j]) for j in reals])
+        override.slave_integer_values(index, [refs[INPUTS[j]] for j in integers], [int(inputs[j]) for j in integers])
+        execution.step()
+        rows.append(observer.last_real_values(index, [refs[name] for name in OUTPUTS]))
+    worst, where = _disagreement(closed_loop, np.vstack([closed_loop.outputs[:1], np.array(rows)]))
+    assert worst <= 1e-4, where
+
+
+def test_a_tenth_of_the_communication_step_gives_the_same_run(fmu, closed_loop):
+    # the dog teeth, the cones and the clutches' stick and slip are resolved by the integrator's
+    # error control, not by where the communication points happen to fall
+    worst, where = _disagreement(closed_loop, _replay_fmpy(fmu(), closed_loop, substeps=10))
+    assert worst <= 1e-3, where
