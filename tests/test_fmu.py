@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import ctypes
 import shutil
 import zipfile
 
 import numpy as np
 import pytest
 from conftest import DRIVELINE_INPUTS, launch_and_shift_inputs
-from fmpy import read_model_description, simulate_fmu
+from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.build import build_platform_binary
 from fmpy.validation import validate_fmu
 
@@ -177,3 +178,63 @@ def test_the_shipped_sources_rebuild_with_fmpy_to_the_same_results(fmu, tmp_path
             archive.write(path, path.relative_to(unpacked))
     time, inputs = launch_and_shift_inputs(stop=3.0)
     assert np.array_equal(_run_fmpy(fmu(), time, inputs), _run_fmpy(rebuilt, time, inputs))
+
+
+def _piecewise_constant(pieces: list[tuple], stop: float) -> np.ndarray:
+    """fmpy input signal holding each row until the next: a repeated time stamp is a step."""
+    rows = []
+    for k, piece in enumerate(pieces):
+        if k:
+            rows.append((piece[0], *pieces[k - 1][1:]))
+        rows.append(piece)
+    rows.append((stop, *pieces[-1][1:]))
+    names = ["throttle", "clutch1_capacity", "clutch2_capacity", "gear_odd", "gear_even"]
+    types = [("time", float)] + [(n, float) for n in names[:3]] + [(n, np.int32) for n in names[3:]]
+    return np.array(rows, dtype=types)
+
+
+def test_model_exchange_agrees_with_co_simulation(fmu):
+    # a launch in 1st with capacity steps (stick and slip), the 2nd gear synchronized and a clutch
+    # swap, integrated by fmpy's CVode (Model Exchange) and by the FMU itself (Co-Simulation)
+    pieces = [(0.0, 0.0, 0.0, 0.0, 1, 0), (0.2, 0.35, 0.0, 0.0, 1, 0), (0.3, 0.35, 40.0, 0.0, 1, 0),
+              (0.6, 0.35, 80.0, 0.0, 1, 0), (1.0, 0.35, 120.0, 0.0, 1, 2), (2.0, 0.35, 60.0, 75.0, 1, 2),
+              (2.2, 0.35, 0.0, 150.0, 1, 2)]
+    stop = 3.0
+    signal = _piecewise_constant(pieces, stop)
+    runs = {kind: simulate_fmu(str(fmu()), fmi_type=kind, input=signal, output=OUTPUTS, stop_time=stop,
+                               step_size=1e-3, output_interval=1e-3, relative_tolerance=1e-7)
+            for kind in ("ModelExchange", "CoSimulation")}
+    # compare between the steps of the inputs (at a step the outputs of the two differ by which
+    # side of it they report)
+    grid = np.arange(0.0, stop, 1e-3)
+    grid = grid[np.min(np.abs(grid[:, None] - np.array([p[0] for p in pieces])[None, :]), axis=1) > 1e-9]
+    exchange, cosimulation = ({name: np.interp(grid, run["time"], run[name]) for name in OUTPUTS}
+                              for run in runs.values())
+    for name in OUTPUTS:
+        assert np.max(np.abs(exchange[name] - cosimulation[name])) <= 1e-4 * np.ptp(cosimulation[name]), name
+    assert cosimulation["vehicle_speed"][-1] > 1.0 and np.ptp(cosimulation["clutch2_torque"]) > 50.0
+
+
+def test_calls_of_the_other_interface_type_are_errors(fmu):
+    from fmpy.fmi2 import FMU2Model
+
+    path = str(fmu())
+    description = read_model_description(path)
+    model = FMU2Model(guid=description.guid, unzipDirectory=extract(path),
+                      modelIdentifier=description.modelExchange.modelIdentifier)
+    model.instantiate()
+    model.setupExperiment(startTime=0.0)
+    model.enterInitializationMode()
+    model.exitInitializationMode()
+    model.enterContinuousTimeMode()
+    states = np.zeros(len(description.derivatives))
+    model.getContinuousStates(states.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), len(states))
+    derivatives = np.zeros_like(states)
+    model.getDerivatives(derivatives.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), len(derivatives))
+    engine = [i for i, d in enumerate(description.derivatives) if d.variable.name == "der(engine.w)"][0]
+    assert states[engine] == pytest.approx(83.78) and np.all(np.isfinite(derivatives))
+    do_step = model.dll.fmi2DoStep
+    do_step.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int]
+    assert do_step(model.component, 0.0, 1e-3, 1) == 3  # fmi2Error: the importer integrates
+    model.terminate()
+    model.freeInstance()

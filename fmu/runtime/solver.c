@@ -360,6 +360,13 @@ static void iteration_solve(Solver *s, double *b)
     }
 }
 
+int solver_derivatives(Solver *s, double *dx)
+{
+    if (evaluate(s, s->time, s->y, dx) != 0) return -1;
+    memcpy(s->y, s->y_work, (size_t)s->ny * sizeof(double));
+    return 0;
+}
+
 /* Solve the implicit stage Y = base + dh f(Y) by simplified Newton from the guess in Y.
    On success f(Y) is left in k. Returns 0, or -1 when the iteration does not converge. */
 static int solve_stage(Solver *s, double time, const double *base, double dh, double *Y, double *k, double *delta)

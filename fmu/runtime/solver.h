@@ -42,6 +42,9 @@ int solver_project(Solver *s, double time, double *y);
 /* Integrate the accepted point over a span of time, ending at t_end (the importer's
    communication point: s->time + span up to round-off). Returns 0 on success. */
 int solver_advance(Solver *s, double span, double t_end);
+/* The state derivatives at s->time and the states in s->y[0..nx), for an importer's own
+   integrator (Model Exchange); the algebraics the derivatives need are left in s->y. */
+int solver_derivatives(Solver *s, double *dx);
 /* Invalidate the cached derivative after inputs or states change, and the Jacobian too
    when parameters changed. */
 void solver_touch(Solver *s, int parameters_changed);

@@ -1,4 +1,5 @@
-"""Compile a model of the Modelica library in `modelica/` into an FMI 2.0 Co-Simulation FMU.
+"""Compile a model of the Modelica library in `modelica/` into an FMI 2.0 FMU (Co-Simulation and
+Model Exchange).
 
 rumoca flattens the model and renders the project's own target (`fmu/target/`) over its
 solve IR into a model kernel and a modelDescription.xml; gcc links the kernel with the
@@ -33,7 +34,7 @@ RUNTIME_DIR = PROJECT_ROOT / "fmu" / "runtime"
 BUILD_DIR = PROJECT_ROOT / "fmu" / "build"
 DEFAULT_MODEL = "DCT.Driveline"
 RUMOCA_VERSION = "0.10.2"
-RUNTIME_SOURCES = ("solver.c", "fmi2_cosimulation.c")
+RUNTIME_SOURCES = ("solver.c", "fmi2_interface.c")
 CFLAGS = ("-O2", "-std=c99", "-Wall", "-fPIC", "-shared")
 # FMI 2.0 platform folder: (zig targets, library suffix); linux64 is built with the C compiler
 CROSS_PLATFORMS = {"win64": (("x86_64-windows-gnu",), ".dll"),

@@ -1,4 +1,6 @@
-/* FMI 2.0 Co-Simulation interface over a generated model kernel and the solver.
+/* FMI 2.0 interface over a generated model kernel and the solver: Co-Simulation (the FMU
+   integrates with its own solver) and Model Exchange (the importer integrates the states;
+   the model is event-free, so event mode has nothing to iterate).
    Every call checks the instance state and its arguments and logs through the callback
    before it returns fmi2Error. There is no global state: all data lives in the instance. */
 #include <math.h>
@@ -19,6 +21,7 @@ typedef enum { STATE_INSTANTIATED, STATE_INITIALIZATION, STATE_STEP, STATE_TERMI
 
 typedef struct {
     fmi2CallbackFunctions callbacks;
+    fmi2Type type;            /* Co-Simulation or Model Exchange */
     char *name;
     int logging_on;
     InstanceState state;
@@ -28,6 +31,8 @@ typedef struct {
     int *variable_of;         /* row of MODEL_VARIABLES by value reference, -1 if none */
     double *warned_value;     /* per input check: the value last warned about (NAN: none) */
     int outputs_valid;        /* algebraics agree with the current inputs and parameters */
+    double *derivatives;      /* Model Exchange: the state derivatives at the current point */
+    int derivatives_valid;
     double stop_time;
 } Instance;
 
@@ -108,6 +113,7 @@ static void load_start_values(Instance *m)
     s->steps = s->rejected = s->jacobians = s->evaluations = 0;
     solver_touch(s, 1);
     m->outputs_valid = 0;
+    m->derivatives_valid = 0;
     for (int k = 0; k < MODEL_NINPUT_CHECKS; ++k) m->warned_value[k] = NAN;
 }
 
@@ -129,6 +135,19 @@ static int parameters_valid(Instance *m, const char *function)
             return 0;
         }
     }
+    return 1;
+}
+
+static int refresh_derivatives(Instance *m, const char *function)
+{
+    if (m->derivatives_valid) return 1;
+    Solver *s = &m->solver;
+    s->message[0] = '\0';
+    if (solver_derivatives(s, m->derivatives) != 0) {
+        fail(m, function, s->message);
+        return 0;
+    }
+    m->derivatives_valid = 1;
     return 1;
 }
 
@@ -166,9 +185,9 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     (void)fmuResourceLocation; (void)visible;
     if (!functions || !functions->logger) return NULL;
     const char *name = instanceName ? instanceName : "";
-    if (fmuType != fmi2CoSimulation) {
+    if (fmuType != fmi2CoSimulation && fmuType != fmi2ModelExchange) {
         functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError",
-                          "fmi2Instantiate: this FMU supports Co-Simulation only");
+                          "fmi2Instantiate: unknown FMU type %d (Model Exchange 0, Co-Simulation 1)", (int)fmuType);
         return NULL;
     }
     if (!fmuGUID || strcmp(fmuGUID, MODEL_GUID) != 0) {
@@ -184,12 +203,15 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     m->type_of = calloc((size_t)(MODEL_NY + MODEL_NP), 1);
     m->variable_of = malloc((size_t)(MODEL_NY + MODEL_NP) * sizeof(int));
     m->warned_value = malloc((size_t)(MODEL_NINPUT_CHECKS + 1) * sizeof(double));
-    if (!m->name || !m->kind_of || !m->type_of || !m->variable_of || !m->warned_value
+    m->derivatives = calloc((size_t)MODEL_NX + 1, sizeof(double));
+    if (!m->name || !m->kind_of || !m->type_of || !m->variable_of || !m->warned_value || !m->derivatives
         || solver_init(&m->solver, MODEL_NY, MODEL_NP, MODEL_NX) != 0) {
         functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError", "fmi2Instantiate: out of memory");
-        free(m->name); free(m->kind_of); free(m->type_of); free(m->variable_of); free(m->warned_value); free(m);
+        free(m->name); free(m->kind_of); free(m->type_of); free(m->variable_of); free(m->warned_value);
+        free(m->derivatives); free(m);
         return NULL;
     }
+    m->type = fmuType;
     strcpy(m->name, name);
     memset(m->kind_of, KIND_LOCAL, (size_t)(MODEL_NY + MODEL_NP));
     for (int vr = 0; vr < MODEL_NY + MODEL_NP; ++vr) m->variable_of[vr] = -1;
@@ -217,6 +239,7 @@ void fmi2FreeInstance(fmi2Component c)
     free(m->type_of);
     free(m->variable_of);
     free(m->warned_value);
+    free(m->derivatives);
     free(m->name);
     free(m);
 }
@@ -288,8 +311,14 @@ fmi2Status fmi2Reset(fmi2Component c)
 static const char *const TYPE_NAME[] = {"Real", "Integer", "Boolean"};
 
 /* A value reference the model has, of the type the call is for. */
+static int is_derivative(fmi2ValueReference vr)
+{
+    return vr >= (fmi2ValueReference)(MODEL_NY + MODEL_NP) && vr < (fmi2ValueReference)(MODEL_NY + MODEL_NP + MODEL_NX);
+}
+
 static int reference_valid(Instance *m, const char *function, int type, fmi2ValueReference vr)
 {
+    if (is_derivative(vr) && type == TYPE_REAL) return 1;
     if (vr >= (fmi2ValueReference)(MODEL_NY + MODEL_NP)) {
         log_message(m, fmi2Error, "logStatusError", "%s: unknown value reference %u", function, vr);
         return 0;
@@ -313,10 +342,14 @@ static fmi2Status get_values(Instance *m, const char *function, int type, const 
     }
     if (m->state == STATE_STEP || m->state == STATE_INITIALIZATION) {
         if (!refresh_outputs(m, function)) return fmi2Error;
+        for (size_t i = 0; i < nvr; ++i) {
+            if (is_derivative(vr[i]) && !refresh_derivatives(m, function)) return fmi2Error;
+        }
     }
     const Solver *s = &m->solver;
     for (size_t i = 0; i < nvr; ++i) {
-        double value = vr[i] < (fmi2ValueReference)MODEL_NY ? s->y[vr[i]] : s->p[vr[i] - MODEL_NY];
+        double value = is_derivative(vr[i]) ? m->derivatives[vr[i] - MODEL_NY - MODEL_NP]
+            : vr[i] < (fmi2ValueReference)MODEL_NY ? s->y[vr[i]] : s->p[vr[i] - MODEL_NY];
         if (type == TYPE_REAL) reals[i] = value;
         else if (type == TYPE_INTEGER) integers[i] = (fmi2Integer)lround(value);
         else booleans[i] = value != 0.0 ? fmi2True : fmi2False;
@@ -335,6 +368,10 @@ static fmi2Status set_values(Instance *m, const char *function, int type, const 
     int parameters_changed = 0;
     for (size_t i = 0; i < nvr; ++i) {
         if (!reference_valid(m, function, type, vr[i])) return fmi2Error;
+        if (is_derivative(vr[i])) {
+            log_message(m, fmi2Error, "logStatusError", "%s: value reference %u is a state derivative: it cannot be set", function, vr[i]);
+            return fmi2Error;
+        }
         int kind = m->kind_of[vr[i]];
         /* Integer and Boolean parameters may size arrays: they are fixed after initialization */
         int settable = kind == KIND_INPUT
@@ -372,6 +409,7 @@ static fmi2Status set_values(Instance *m, const char *function, int type, const 
     }
     solver_touch(s, parameters_changed);
     m->outputs_valid = 0;
+    m->derivatives_valid = 0;
     return fmi2OK;
 }
 
@@ -473,6 +511,7 @@ static int state_read(Instance *m, const unsigned char *buffer, size_t size)
     m->outputs_valid = header.outputs_valid;
     s->jac_valid = header.jac_valid;
     s->lu_h = -1.0;  /* the LU is not part of the state: refactor from the restored Jacobian */
+    m->derivatives_valid = 0;
     s->jac_age = header.jac_age;
     s->derivative_valid = header.derivative_valid;
     return 1;
@@ -583,6 +622,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     (void)noSetFMUStatePriorToCurrentPoint;
     if (!check_instance(m, "fmi2DoStep", IN(STATE_STEP))) return fmi2Error;
     Solver *s = &m->solver;
+    if (m->type != fmi2CoSimulation) return reject(m, "fmi2DoStep", "a Model Exchange instance has no fmi2DoStep: the importer integrates");
     if (!(communicationStepSize > 0.0) || !isfinite(communicationStepSize))
         return reject(m, "fmi2DoStep", "communication step size must be positive and finite");
     if (fabs(currentCommunicationPoint - s->time) > 1e-9 * fmax(1.0, fabs(s->time))) {
@@ -642,13 +682,128 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2Stri
 
 /* ---- Model Exchange entry points: not supported, present so the library links for any importer ---- */
 
-fmi2Status fmi2EnterEventMode(fmi2Component c) { return reject((Instance *)c, "fmi2EnterEventMode", "Model Exchange is not supported"); }
-fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info) { (void)info; return reject((Instance *)c, "fmi2NewDiscreteStates", "Model Exchange is not supported"); }
-fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { return reject((Instance *)c, "fmi2EnterContinuousTimeMode", "Model Exchange is not supported"); }
-fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean a, fmi2Boolean *b, fmi2Boolean *d) { (void)a; (void)b; (void)d; return reject((Instance *)c, "fmi2CompletedIntegratorStep", "Model Exchange is not supported"); }
-fmi2Status fmi2SetTime(fmi2Component c, fmi2Real t) { (void)t; return reject((Instance *)c, "fmi2SetTime", "Model Exchange is not supported"); }
-fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx) { (void)x; (void)nx; return reject((Instance *)c, "fmi2SetContinuousStates", "Model Exchange is not supported"); }
-fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx) { (void)dx; (void)nx; return reject((Instance *)c, "fmi2GetDerivatives", "Model Exchange is not supported"); }
-fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t ni) { (void)z; (void)ni; return reject((Instance *)c, "fmi2GetEventIndicators", "Model Exchange is not supported"); }
-fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) { (void)x; (void)nx; return reject((Instance *)c, "fmi2GetContinuousStates", "Model Exchange is not supported"); }
-fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x[], size_t nx) { (void)x; (void)nx; return reject((Instance *)c, "fmi2GetNominalsOfContinuousStates", "Model Exchange is not supported"); }
+/* ---- Model Exchange ---- */
+
+/* Model Exchange calls: an instance of that type, after initialization (the FMI 2.0 event
+   and continuous-time modes are one here: the model has no events). */
+static Instance *me_instance(fmi2Component c, const char *function, unsigned allowed)
+{
+    Instance *m = (Instance *)c;
+    if (!check_instance(m, function, allowed)) return NULL;
+    if (m->type != fmi2ModelExchange) {
+        reject(m, function, "a Co-Simulation instance: the FMU integrates itself (fmi2DoStep)");
+        return NULL;
+    }
+    return m;
+}
+
+#define ME_ANY (IN(STATE_INITIALIZATION) | IN(STATE_STEP) | IN(STATE_TERMINATED) | IN(STATE_ERROR))
+
+fmi2Status fmi2EnterEventMode(fmi2Component c)
+{
+    return me_instance(c, "fmi2EnterEventMode", IN(STATE_STEP)) ? fmi2OK : fmi2Error;
+}
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *info)
+{
+    Instance *m = me_instance(c, "fmi2NewDiscreteStates", IN(STATE_STEP));
+    if (!m) return fmi2Error;
+    if (!info) return reject(m, "fmi2NewDiscreteStates", "null argument");
+    info->newDiscreteStatesNeeded = fmi2False;
+    info->terminateSimulation = fmi2False;
+    info->nominalsOfContinuousStatesChanged = fmi2False;
+    info->valuesOfContinuousStatesChanged = fmi2False;
+    info->nextEventTimeDefined = fmi2False;
+    info->nextEventTime = 0.0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c)
+{
+    return me_instance(c, "fmi2EnterContinuousTimeMode", IN(STATE_STEP)) ? fmi2OK : fmi2Error;
+}
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation)
+{
+    (void)noSetFMUStatePriorToCurrentPoint;
+    Instance *m = me_instance(c, "fmi2CompletedIntegratorStep", IN(STATE_STEP));
+    if (!m) return fmi2Error;
+    if (!enterEventMode || !terminateSimulation) return reject(m, "fmi2CompletedIntegratorStep", "null argument");
+    *enterEventMode = fmi2False;
+    *terminateSimulation = fmi2False;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real time)
+{
+    Instance *m = me_instance(c, "fmi2SetTime", IN(STATE_INSTANTIATED) | IN(STATE_INITIALIZATION) | IN(STATE_STEP));
+    if (!m) return fmi2Error;
+    if (!isfinite(time)) return reject(m, "fmi2SetTime", "time is not finite");
+    m->solver.time = time;
+    m->outputs_valid = 0;
+    m->derivatives_valid = 0;
+    return fmi2OK;
+}
+
+static int states_count_valid(Instance *m, const char *function, const void *array, size_t nx)
+{
+    if (nx != (size_t)MODEL_NX) {
+        char what[120];
+        snprintf(what, sizeof what, "%zu states given, the model has %d", nx, MODEL_NX);
+        reject(m, function, what);
+        return 0;
+    }
+    if (nx > 0 && !array) {
+        reject(m, function, "null argument");
+        return 0;
+    }
+    return 1;
+}
+
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t nx)
+{
+    Instance *m = me_instance(c, "fmi2SetContinuousStates", IN(STATE_STEP));
+    if (!m || !states_count_valid(m, "fmi2SetContinuousStates", x, nx)) return fmi2Error;
+    for (size_t i = 0; i < nx; ++i) {
+        if (!isfinite(x[i])) return reject(m, "fmi2SetContinuousStates", "a state is not finite");
+    }
+    memcpy(m->solver.y, x, nx * sizeof(double));
+    solver_touch(&m->solver, 0);
+    m->outputs_valid = 0;
+    m->derivatives_valid = 0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real dx[], size_t nx)
+{
+    Instance *m = me_instance(c, "fmi2GetDerivatives", IN(STATE_INITIALIZATION) | IN(STATE_STEP));
+    if (!m || !states_count_valid(m, "fmi2GetDerivatives", dx, nx)) return fmi2Error;
+    if (!refresh_derivatives(m, "fmi2GetDerivatives")) return fmi2Error;
+    memcpy(dx, m->derivatives, nx * sizeof(double));
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t ni)
+{
+    (void)z;
+    Instance *m = me_instance(c, "fmi2GetEventIndicators", ME_ANY);
+    if (!m) return fmi2Error;
+    return ni == 0 ? fmi2OK : reject(m, "fmi2GetEventIndicators", "the model has no event indicators");
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t nx)
+{
+    Instance *m = me_instance(c, "fmi2GetContinuousStates", ME_ANY);
+    if (!m || !states_count_valid(m, "fmi2GetContinuousStates", x, nx)) return fmi2Error;
+    memcpy(x, m->solver.y, nx * sizeof(double));
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x_nominal[], size_t nx)
+{
+    Instance *m = me_instance(c, "fmi2GetNominalsOfContinuousStates", IN(STATE_INSTANTIATED) | ME_ANY);
+    if (!m || !states_count_valid(m, "fmi2GetNominalsOfContinuousStates", x_nominal, nx)) return fmi2Error;
+    memcpy(x_nominal, m->solver.nominal, nx * sizeof(double));
+    return fmi2OK;
+}
