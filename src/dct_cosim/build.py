@@ -46,6 +46,15 @@ class BuildError(RuntimeError):
     """The FMU could not be built; the message says where and what to do."""
 
 
+def add_member(archive: zipfile.ZipFile, name: str, data: bytes, executable: bool = False) -> None:
+    """Add a file to an archive with a fixed date and mode: the same contents give the same
+    archive, byte for byte."""
+    info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
+    info.compress_type = zipfile.ZIP_DEFLATED
+    info.external_attr = (0o755 if executable else 0o644) << 16
+    archive.writestr(info, data)
+
+
 def model_identifier(model: str) -> str:
     """FMI modelIdentifier of a Modelica class name: its last segment (DCT.Driveline -> Driveline)."""
     return model.rsplit(".", 1)[-1]
@@ -258,11 +267,7 @@ def build_fmu(model: str = DEFAULT_MODEL, out_dir: Path | str = BUILD_DIR, force
         members += [(RUNTIME_DIR / name, f"sources/{name}") for name in runtime]
         with zipfile.ZipFile(packed, "w") as archive:
             for source, name in members:
-                # fixed dates and modes: the same sources give the same FMU, byte for byte
-                info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))
-                info.compress_type = zipfile.ZIP_DEFLATED
-                info.external_attr = (0o755 if name.startswith("binaries/") else 0o644) << 16
-                archive.writestr(info, source.read_bytes())
+                add_member(archive, name, source.read_bytes(), executable=name.startswith("binaries/"))
         os.replace(packed, fmu_path)
     stamp_path.write_text(stamp)
     return fmu_path

@@ -20,6 +20,19 @@ def _build(args: argparse.Namespace) -> int:
     return 0
 
 
+def _ssp(args: argparse.Namespace) -> int:
+    from dct_cosim.ssp import write_ssp
+
+    fmu = build_fmu(platforms=tuple(args.platforms.split(",")))
+    try:
+        path = write_ssp(fmu, Path(args.out) if args.out else fmu.with_suffix(".ssp"), args.vehicle)
+    except (ValueError, ScenarioError) as error:
+        print(f"dct-cosim: {error}", file=sys.stderr)
+        return 2
+    print(path)
+    return 0
+
+
 def _summary(metrics: dict) -> str:
     lines = [f"scenario {metrics['scenario']}: {metrics['status']}"
              + (f" ({metrics['error']})" if metrics["error"] else ""),
@@ -157,13 +170,20 @@ def _calibrate(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="dct-cosim", description="Dual clutch transmission co-simulation")
     commands = parser.add_subparsers(dest="command", required=True)
-    build = commands.add_parser("build", help="compile the Modelica model into an FMI 2.0 Co-Simulation FMU")
+    build = commands.add_parser("build", help="compile the Modelica model into an FMI 2.0 FMU "
+                                "(Co-Simulation and Model Exchange)")
     build.add_argument("model", nargs="?", default=DEFAULT_MODEL, help="Modelica class (default: %(default)s)")
     build.add_argument("--force", action="store_true", help="rebuild even when nothing changed")
     build.add_argument("--platforms", default="linux64",
                        help="FMI binaries folders, comma-separated from linux64, win64, darwin64 (the last two "
                             "with zig cc from the ziglang package; default: %(default)s)")
     build.set_defaults(handler=_build)
+    ssp = commands.add_parser("ssp", help="package the Driveline FMU as an SSP system with a parameter set per vehicle")
+    ssp.add_argument("--vehicle", action="append", type=Path,
+                     help="vehicle TOML file (repeat; default: every file in scenarios/vehicles; the first is bound)")
+    ssp.add_argument("--out", help="the .ssp to write (default: next to the FMU)")
+    ssp.add_argument("--platforms", default="linux64", help="FMI binaries folders of the FMU (as for build)")
+    ssp.set_defaults(handler=_ssp)
     run = commands.add_parser("run", help="run a scenario (default: the paper's 1-2 upshift)")
     run.add_argument("scenario", nargs="?", default=str(DEFAULT_SCENARIO), help="scenario TOML file")
     run.add_argument("--out", help="result folder (default: results/<scenario name>)")
