@@ -238,3 +238,31 @@ def test_calls_of_the_other_interface_type_are_errors(fmu):
     assert do_step(model.component, 0.0, 1e-3, 1) == 3  # fmi2Error: the importer integrates
     model.terminate()
     model.freeInstance()
+
+
+def test_output_dependencies_name_every_input_that_acts_at_once(fmu):
+    description = read_model_description(str(fmu()))
+    declared = {u.variable.name: {d.name for d in u.dependencies} for u in description.outputs}
+    assert "clutch1_capacity" in declared["clutch1_torque"] and "throttle" not in declared["clutch1_torque"]
+    assert declared["vehicle_speed"] == {"vehicle.w"}  # a state, no input acts on it at once
+    # completeness, measured: in a launch (clutch slipping, 1st engaged, 2nd preselected, brake
+    # dragging), change each input alone and read the outputs without a step
+    with FmuPlant(fmu(), INPUTS, list(declared)) as plant:
+        plant.start(start_inputs={"gear_odd": 1, "gear_even": 2})
+        base = [0.4, 60.0, 0.0, 1, 2, 0.05, 200.0, 150.0, -1000.0]
+        for _ in range(300):
+            before = plant.step(base, 1e-3)
+        moved_by = {}
+        for j, name in enumerate(INPUTS):
+            changed = list(base)
+            changed[j] = {"gear_odd": 3, "gear_even": 4, "throttle": 0.5, "grade": 0.1}.get(name, base[j] * 0.9 + 1.0)
+            plant.set_inputs(changed)
+            after = plant.read()
+            moved = {output for output, a, b in zip(declared, before, after, strict=True)
+                     if abs(a - b) > 1e-12 * (1.0 + abs(a))}
+            assert all(name in declared[output] for output in moved), (name, moved)
+            moved_by[name] = moved
+            plant.set_inputs(base)
+    # the probe did reach the direct paths
+    assert "clutch1_torque" in moved_by["clutch1_capacity"] and "engine_torque" in moved_by["throttle"]
+    assert "wheel_brake_torque" in moved_by["brake_torque"] and "vehicle_acceleration" in moved_by["grade"]

@@ -27,6 +27,8 @@ import uuid
 import zipfile
 from pathlib import Path
 
+from dct_cosim.dependencies import add_output_dependencies
+
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
 MODELICA_DIR = PROJECT_ROOT / "modelica"
 TARGET_DIR = PROJECT_ROOT / "fmu" / "target"
@@ -145,10 +147,13 @@ def _rumoca():
 
 
 def _stamp(model: str, cc: str | None, modelica_dir: Path) -> str:
-    """Two lines: a digest of the sources (model, target, runtime, rumoca) and one of the C
-    compiler, so that an FMU built from unchanged sources is usable where no compiler is."""
+    """Two lines: a digest of the sources (model, target, runtime, rumoca, the build's own code)
+    and one of the C compiler, so that an FMU built from unchanged sources is usable where no
+    compiler is."""
     digest = hashlib.sha256()
     digest.update(f"{model}\nrumoca {RUMOCA_VERSION}\n{' '.join(CFLAGS)}\n".encode())
+    for module in (Path(__file__), Path(__file__).with_name("dependencies.py")):
+        digest.update(module.read_bytes())
     for folder in (modelica_dir, TARGET_DIR, RUNTIME_DIR):
         for path in sorted(folder.rglob("*")):
             if path.is_file():
@@ -202,7 +207,7 @@ def generate_sources(model: str, out_dir: Path, modelica_dir: Path = MODELICA_DI
     kernel = out_dir / "model_kernel.c"
     description = out_dir / "modelDescription.xml"
     kernel.write_text(files["model_kernel.c"])
-    description.write_text(files["modelDescription.xml"].lstrip())
+    description.write_text(add_output_dependencies(files["modelDescription.xml"].lstrip(), files["model_kernel.c"]))
     return kernel, description
 
 

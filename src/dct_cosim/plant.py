@@ -171,6 +171,13 @@ class FmuPlant:
 
     def step(self, inputs: Sequence[float] | np.ndarray, step_size: float) -> np.ndarray:
         """Apply the inputs (in the order given at construction), advance one step, return the outputs."""
+        self.set_inputs(inputs)
+        self._check(self._do_step(self._fmu.component, self.time, step_size, 1), "step failed")
+        self.time += step_size
+        return self.read()
+
+    def set_inputs(self, inputs: Sequence[float] | np.ndarray) -> None:
+        """Apply the inputs (in the order given at construction) without advancing time."""
         values = self._input_values
         for k, i in enumerate(self._real_inputs):
             values[k] = inputs[i]
@@ -182,9 +189,6 @@ class FmuPlant:
                 integers[k] = int(round(inputs[i]))
             self._check(self._set_integer(component, self._integer_refs, len(integers), integers),
                         "fmi2SetInteger failed")
-        self._check(self._do_step(component, self.time, step_size, 1), "step failed")
-        self.time += step_size
-        return self.read()
 
     def close(self) -> None:
         """Free the instance and remove the extracted FMU."""

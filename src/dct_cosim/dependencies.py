@@ -1,0 +1,113 @@
+"""Structural dependencies of a model's outputs on its inputs and states, for the ModelStructure.
+
+The generated kernel solves the algebraic variables block by block in BLT order: each block's
+rows (`residual_<row>` functions) read states `y[i]` (i below MODEL_NX), algebraics solved by
+earlier blocks, parameters and inputs `p[j]`. An output depends on the inputs and states its
+block's rows read, directly or through the algebraics they read. What the analysis cannot
+place (a read of a slot no block solves) leaves that output's dependencies undeclared, which
+FMI reads as "depends on everything": never a dependency missed.
+"""
+
+from __future__ import annotations
+
+import re
+from functools import cache
+
+_ROW = re.compile(r"static (?:inline )?double residual(?:_slope)?_(\d+)\(double time, const double \*y, "
+                  r"const double \*p(?:, double \*slope)?\)\n\{(.*?)\n\}", re.S)
+_VARIABLE = re.compile(r'<ScalarVariable name="([^"]*)" valueReference="(\d+)" causality="(\w+)"')
+
+
+def _int_array(kernel: str, name: str) -> list[int]:
+    match = re.search(rf"const int {name}\[\] = \{{([^}}]*)\}};", kernel)
+    if match is None:
+        raise ValueError(f"the generated kernel has no {name}")
+    return [int(v) for v in match.group(1).split(",") if v.strip()]
+
+
+def _int_constant(kernel: str, name: str) -> int:
+    match = re.search(rf"const int {name} = (\d+);", kernel)
+    if match is None:
+        raise ValueError(f"the generated kernel has no {name}")
+    return int(match.group(1))
+
+
+def output_dependencies(kernel: str, ny: int, unknowns: list[int]) -> dict[int, tuple[set[int], set[int]] | None]:
+    """For each Y slot in `unknowns`: (states, P slots) it depends on, or None when not known."""
+    nx = _int_constant(kernel, "MODEL_NX")
+    nblocks = _int_constant(kernel, "MODEL_NBLOCKS")
+    starts, sizes = _int_array(kernel, "MODEL_BLOCK_START"), _int_array(kernel, "MODEL_BLOCK_SIZE")
+    rows, solved = _int_array(kernel, "MODEL_BLOCK_ROWS"), _int_array(kernel, "MODEL_BLOCK_UNKNOWNS")
+    reads: dict[int, tuple[set[int], set[int]]] = {}
+    for match in _ROW.finditer(kernel):
+        body = match.group(2)
+        y_reads = {int(i) for i in re.findall(r"\by\[(\d+)\]", body)}
+        p_reads = {int(i) for i in re.findall(r"\bp\[(\d+)\]", body)}
+        previous = reads.get(int(match.group(1)), (set(), set()))
+        reads[int(match.group(1))] = (previous[0] | y_reads, previous[1] | p_reads)
+    block_of = {}
+    for b in range(nblocks):
+        for k in range(starts[b], starts[b] + sizes[b]):
+            block_of[solved[k]] = b
+
+    @cache
+    def block_dependencies(b: int) -> tuple[frozenset[int], frozenset[int]] | None:
+        own = {solved[k] for k in range(starts[b], starts[b] + sizes[b])}
+        states: set[int] = set()
+        slots: set[int] = set()
+        for k in range(starts[b], starts[b] + sizes[b]):
+            if rows[k] not in reads:
+                return None
+            y_reads, p_reads = reads[rows[k]]
+            slots |= p_reads
+            for i in y_reads - own:
+                if i < nx:
+                    states.add(i)
+                elif i in block_of and block_of[i] < b:
+                    earlier = block_dependencies(block_of[i])
+                    if earlier is None:
+                        return None
+                    states |= earlier[0]
+                    slots |= earlier[1]
+                else:
+                    return None
+        return frozenset(states), frozenset(slots)
+
+    result: dict[int, tuple[set[int], set[int]] | None] = {}
+    for unknown in unknowns:
+        if unknown < nx:  # an output that is a state depends on that state alone
+            result[unknown] = ({unknown}, set())
+        elif unknown in block_of:
+            found = block_dependencies(block_of[unknown])
+            result[unknown] = None if found is None else (set(found[0]), set(found[1]))
+        else:
+            result[unknown] = None
+    return result
+
+
+def add_output_dependencies(description: str, kernel: str) -> str:
+    """The modelDescription text with `dependencies` on each output of ModelStructure/Outputs:
+    the indices of the inputs and states it depends on."""
+    ny = _int_constant(kernel, "MODEL_NY")
+    variables = [(name, int(vr), causality) for name, vr, causality in _VARIABLE.findall(description)]
+    index_of_vr = {vr: k + 1 for k, (_, vr, causality) in enumerate(variables) if causality != "parameter"}
+    inputs = {vr: k + 1 for k, (_, vr, causality) in enumerate(variables) if causality == "input"}
+    outputs_section = re.search(r"<Outputs>(.*?)</Outputs>", description, re.S)
+    if outputs_section is None:
+        return description
+    output_indices = [int(i) for i in re.findall(r'<Unknown index="(\d+)"/>', outputs_section.group(1))]
+    output_vrs = {index: variables[index - 1][1] for index in output_indices}
+    found = output_dependencies(kernel, ny, [vr for vr in output_vrs.values() if vr < ny])
+
+    def unknown(match: re.Match) -> str:
+        index = int(match.group(1))
+        dependencies = found.get(output_vrs[index])
+        if dependencies is None:
+            return match.group(0)
+        states, slots = dependencies
+        indices = sorted({index_of_vr[s] for s in states if s in index_of_vr}
+                         | {inputs[ny + j] for j in slots if ny + j in inputs})
+        return f'<Unknown index="{index}" dependencies="{" ".join(map(str, indices))}"/>'
+
+    body = re.sub(r'<Unknown index="(\d+)"/>', unknown, outputs_section.group(1))
+    return description[:outputs_section.start(1)] + body + description[outputs_section.end(1):]
