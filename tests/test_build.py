@@ -75,3 +75,23 @@ def test_an_undefined_name_is_reported_with_file_and_line(tmp_path):
     expected = rf"GearKinematics\.mo:{line}:\d+: Modelica error: unresolved reference 'tau_inn'"
     with pytest.raises(BuildError, match=expected):
         build_fmu("DCT.Examples.GearKinematics", out_dir=tmp_path / "build", modelica_dir=library)
+
+
+def test_a_model_without_units_has_a_valid_description(tmp_path):
+    from fmpy import read_model_description
+    from fmpy.validation import validate_fmu
+
+    library = tmp_path / "modelica" / "Plain"
+    library.mkdir(parents=True)
+    (library / "package.mo").write_text('package Plain "Models without units"\nend Plain;\n')
+    (library / "Decay.mo").write_text(
+        'within Plain;\nmodel Decay "First-order decay, no units anywhere"\n'
+        '  parameter Real k = 2 "Rate";\n  input Real u "Input";\n'
+        '  Real x(start=1) "State";\n  output Real y "Output";\n'
+        'equation\n  der(x) = -k*x + u;\n  y = x + u;\nend Decay;\n')
+    path = build_fmu("Plain.Decay", out_dir=tmp_path / "build", modelica_dir=tmp_path / "modelica")
+    assert validate_fmu(str(path)) == []
+    description = read_model_description(str(path))
+    assert description.unitDefinitions == []
+    (output,) = description.outputs
+    assert {d.name for d in output.dependencies} == {"x", "u"}  # through the state and directly
