@@ -36,7 +36,7 @@ RUNTIME_DIR = PROJECT_ROOT / "fmu" / "runtime"
 BUILD_DIR = PROJECT_ROOT / "fmu" / "build"
 DEFAULT_MODEL = "DCT.Driveline"
 RUMOCA_VERSION = "0.10.2"
-RUNTIME_SOURCES = ("solver.c", "fmi2_interface.c")
+RUNTIME_SOURCES = ("solver.c", "instance.c", "fmi2_interface.c")
 CFLAGS = ("-O2", "-std=c99", "-Wall", "-fPIC", "-shared")
 # FMI 2.0 platform folder: (zig targets, library suffix); linux64 is built with the C compiler
 CROSS_PLATFORMS = {"win64": (("x86_64-windows-gnu",), ".dll"),
@@ -268,7 +268,7 @@ def build_fmu(model: str = DEFAULT_MODEL, out_dir: Path | str = BUILD_DIR, force
 
         packed = work_dir / f"{identifier}.fmu"
         members += [(kernel, "sources/model_kernel.c"), (guid_header, "sources/model_guid.h")]
-        runtime = (*RUNTIME_SOURCES, "solver.h", "model_kernel.h")
+        runtime = (*RUNTIME_SOURCES, "solver.h", "instance.h", "model_kernel.h")
         members += [(RUNTIME_DIR / name, f"sources/{name}") for name in runtime]
         with zipfile.ZipFile(packed, "w") as archive:
             for source, name in members:
