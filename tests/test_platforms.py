@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from dct_cosim.build import PLATFORMS, _fmi_headers, build_fmu
+from dct_cosim.build import LAYOUTS, _fmi_headers, build_fmu
 from dct_cosim.master import INPUTS, make_plant, run
 from dct_cosim.scenario import SCENARIO_DIR, load_scenario
 
@@ -62,7 +62,7 @@ def _macho_exports(data: bytes) -> list[set[str]]:
 def fmu_everywhere(tmp_path_factory):
     pytest.importorskip("ziglang")
     out = tmp_path_factory.mktemp("platforms")
-    path = build_fmu(out_dir=out, platforms=PLATFORMS)
+    path = build_fmu(out_dir=out, platforms=LAYOUTS[2].platforms)
     folder = out / "extracted"
     with zipfile.ZipFile(path) as archive:
         archive.extractall(folder)
@@ -132,3 +132,32 @@ def test_the_windows_dll_under_wine_replays_like_the_linux_library(fmu_everywher
     # and the harness's Linux replay is the closed-loop run itself
     original = np.column_stack([recorded.signal(n)[1:] for n in SIGNALS])
     assert np.max(np.abs(a - original) / scale) <= 1e-9
+
+
+def test_the_fmi3_fmu_holds_a_library_per_architecture(tmp_path):
+    pytest.importorskip("ziglang")
+    path = build_fmu(out_dir=tmp_path, fmi_version=3, platforms=LAYOUTS[3].platforms)
+    folder = tmp_path / "extracted"
+    with zipfile.ZipFile(path) as archive:
+        archive.extractall(folder)
+    binaries = folder / "binaries"
+    assert sorted(p.name for p in binaries.iterdir()) == sorted(LAYOUTS[3].platforms)
+
+    def elf_exports(library: Path, machine: int) -> set[str]:
+        data = library.read_bytes()
+        assert data[:4] == b"\x7fELF" and struct.unpack("<H", data[18:20])[0] == machine
+        listed = subprocess.run([_needs("nm"), "-D", "--defined-only", str(library)], capture_output=True,
+                                text=True, check=True).stdout
+        return {line.split()[-1] for line in listed.splitlines() if line.split()[-1].startswith("fmi3")}
+
+    functions = elf_exports(binaries / "x86_64-linux" / "Driveline.so", 62)  # EM_X86_64
+    assert len(functions) >= 70 and {"fmi3InstantiateCoSimulation", "fmi3DoStep",
+                                     "fmi3GetContinuousStateDerivatives"} <= functions
+    assert elf_exports(binaries / "aarch64-linux" / "Driveline.so", 183) == functions  # EM_AARCH64
+    dll = (binaries / "x86_64-windows" / "Driveline.dll").read_bytes()
+    assert dll[:2] == b"MZ" and b"PE\0\0" in dll[:512] and all(name.encode() in dll for name in functions)
+    for folder_name, cputype in (("x86_64-darwin", 0x01000007), ("aarch64-darwin", 0x0100000C)):
+        data = (binaries / folder_name / "Driveline.dylib").read_bytes()
+        assert struct.unpack("<i", data[4:8])[0] == cputype  # one thin slice per folder in FMI 3.0
+        (names,) = _macho_exports(data)
+        assert {f"_{name}" for name in functions} <= names

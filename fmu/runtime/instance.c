@@ -259,10 +259,16 @@ static int is_derivative(unsigned int vr)
     return vr >= (unsigned int)(MODEL_NY + MODEL_NP) && vr < (unsigned int)(MODEL_NY + MODEL_NP + MODEL_NX);
 }
 
+/* The independent variable, time, follows the derivatives (FMI 3.0 declares it). */
+static int is_time(unsigned int vr)
+{
+    return vr == (unsigned int)(MODEL_NY + MODEL_NP + MODEL_NX);
+}
+
 /* A value reference the model has, of the type the call is for. */
 static int reference_valid(Instance *m, const char *function, int type, unsigned int vr)
 {
-    if (is_derivative(vr) && type == TYPE_REAL) return 1;
+    if ((is_derivative(vr) || is_time(vr)) && type == TYPE_REAL) return 1;
     if (vr >= (unsigned int)(MODEL_NY + MODEL_NP)) {
         instance_log(m, STATUS_ERROR, "logStatusError", "%s: unknown value reference %u", function, vr);
         return 0;
@@ -290,7 +296,8 @@ Status instance_get(Instance *m, const char *function, int type, const unsigned 
     }
     const Solver *s = &m->solver;
     for (size_t i = 0; i < nvr; ++i) {
-        values[i] = is_derivative(vr[i]) ? m->derivatives[vr[i] - MODEL_NY - MODEL_NP]
+        values[i] = is_time(vr[i]) ? s->time
+            : is_derivative(vr[i]) ? m->derivatives[vr[i] - MODEL_NY - MODEL_NP]
             : vr[i] < (unsigned int)MODEL_NY ? s->y[vr[i]] : s->p[vr[i] - MODEL_NY];
     }
     return STATUS_OK;
@@ -306,8 +313,9 @@ Status instance_set(Instance *m, const char *function, int type, const unsigned 
     int parameters_changed = 0;
     for (size_t i = 0; i < nvr; ++i) {
         if (!reference_valid(m, function, type, vr[i])) return STATUS_ERROR;
-        if (is_derivative(vr[i])) {
-            instance_log(m, STATUS_ERROR, "logStatusError", "%s: value reference %u is a state derivative: it cannot be set", function, vr[i]);
+        if (is_derivative(vr[i]) || is_time(vr[i])) {
+            instance_log(m, STATUS_ERROR, "logStatusError", "%s: value reference %u is %s: it cannot be set", function, vr[i],
+                         is_time(vr[i]) ? "time" : "a state derivative");
             return STATUS_ERROR;
         }
         int kind = m->kind_of[vr[i]];

@@ -59,7 +59,7 @@ Status instance_terminate(Instance *m, const char *function);
 Status instance_reset(Instance *m, const char *function);
 
 /* Values of one type (TYPE_*) by value reference, every one held as a double. The state
-   derivatives follow the Y and P slots (Model Exchange). */
+   derivatives follow the Y and P slots (Model Exchange), then time (read only). */
 Status instance_get(Instance *m, const char *function, int type, const unsigned int vr[], size_t nvr, double values[]);
 Status instance_set(Instance *m, const char *function, int type, const unsigned int vr[], size_t nvr,
                     const double values[]);

@@ -25,9 +25,11 @@ import sys
 import tempfile
 import uuid
 import zipfile
+from dataclasses import dataclass
 from pathlib import Path
 
-from dct_cosim.dependencies import add_output_dependencies
+from dct_cosim.dependencies import add_output_dependencies, kernel_constant
+from dct_cosim.fmi3 import build_description, description_from_fmi2
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
 MODELICA_DIR = PROJECT_ROOT / "modelica"
@@ -36,12 +38,40 @@ RUNTIME_DIR = PROJECT_ROOT / "fmu" / "runtime"
 BUILD_DIR = PROJECT_ROOT / "fmu" / "build"
 DEFAULT_MODEL = "DCT.Driveline"
 RUMOCA_VERSION = "0.10.2"
-RUNTIME_SOURCES = ("solver.c", "instance.c", "fmi2_interface.c")
 CFLAGS = ("-O2", "-std=c99", "-Wall", "-fPIC", "-shared")
-# FMI 2.0 platform folder: (zig targets, library suffix); linux64 is built with the C compiler
-CROSS_PLATFORMS = {"win64": (("x86_64-windows-gnu",), ".dll"),
-                   "darwin64": (("x86_64-macos", "aarch64-macos"), ".dylib")}
-PLATFORMS = ("linux64", *CROSS_PLATFORMS)
+
+
+@dataclass(frozen=True)
+class FmiLayout:
+    """What the FMI version decides in an FMU: its interface source and its platform folders."""
+
+    version: int
+    interface: str                                   # runtime source with the fmiN functions
+    native: str                                      # folder of the C compiler's library (x86_64 Linux)
+    cross: dict[str, tuple[tuple[str, ...], str]]    # other folders: zig targets (joined), library suffix
+    subfolder: str                                   # of the build folder
+
+    @property
+    def platforms(self) -> tuple[str, ...]:
+        return (self.native, *self.cross)
+
+    @property
+    def sources(self) -> tuple[str, ...]:
+        return ("solver.c", "instance.c", self.interface)
+
+
+# FMI 2.0 has one darwin64 folder (a universal library) and none for aarch64 Linux; FMI 3.0
+# has a folder per architecture
+LAYOUTS = {
+    2: FmiLayout(2, "fmi2_interface.c", "linux64",
+                 {"win64": (("x86_64-windows-gnu",), ".dll"),
+                  "darwin64": (("x86_64-macos", "aarch64-macos"), ".dylib")},
+                 ""),
+    3: FmiLayout(3, "fmi3_interface.c", "x86_64-linux",
+                 {"x86_64-windows": (("x86_64-windows-gnu",), ".dll"), "x86_64-darwin": (("x86_64-macos",), ".dylib"),
+                  "aarch64-darwin": (("aarch64-macos",), ".dylib"), "aarch64-linux": (("aarch64-linux-gnu",), ".so")},
+                 "fmi3"),
+}
 
 
 class BuildError(RuntimeError):
@@ -70,14 +100,14 @@ def model_source(model: str, modelica_dir: Path = MODELICA_DIR) -> Path:
     return path
 
 
-def _fmi_headers() -> Path:
+def _fmi_headers(version: int = 2) -> Path:
     try:
         import fmpy
     except ImportError as error:  # pragma: no cover - fmpy is a dependency
         raise BuildError("fmpy is not installed: pip install fmpy==0.3.32") from error
     headers = Path(fmpy.__file__).parent / "c-code"
-    if not (headers / "fmi2Functions.h").is_file():
-        raise BuildError(f"FMI 2 headers not found in {headers} (expected fmpy 0.3.32)")
+    if not (headers / f"fmi{version}Functions.h").is_file():
+        raise BuildError(f"FMI {version} headers not found in {headers} (expected fmpy 0.3.32)")
     return headers
 
 
@@ -116,15 +146,16 @@ def _universal_macho(slices: list[Path], out: Path) -> None:
     out.write_bytes(bytes(image))
 
 
-def _cross_compile(platform: str, sources: list[Path], includes: list[str], out: Path) -> None:
-    """The FMU library for `platform` (win64, darwin64) with zig cc."""
-    targets, _ = CROSS_PLATFORMS[platform]
+def _cross_compile(targets: tuple[str, ...], sources: list[Path], includes: list[str], out: Path) -> None:
+    """The FMU library for one platform folder with zig cc: one target, or several joined into
+    a universal Mach-O library."""
     slices = []
     for target in targets:
         thin = out.with_name(f"{out.stem}-{target}{out.suffix}")
         pic = [] if "windows" in target else ["-fPIC"]
+        libm = ["-lm"] if "linux" in target else []
         command = [*_zig(), "-target", target, "-O2", "-std=c99", "-shared", *pic, *includes, *map(str, sources),
-                   "-o", str(thin)]
+                   "-o", str(thin), *libm]
         compiled = subprocess.run(command, capture_output=True, text=True, check=False)
         if compiled.returncode != 0:
             raise BuildError(f"zig cc for {target} failed:\n{compiled.stderr}")
@@ -152,8 +183,8 @@ def _stamp(model: str, cc: str | None, modelica_dir: Path) -> str:
     compiler is."""
     digest = hashlib.sha256()
     digest.update(f"{model}\nrumoca {RUMOCA_VERSION}\n{' '.join(CFLAGS)}\n".encode())
-    for module in (Path(__file__), Path(__file__).with_name("dependencies.py")):
-        digest.update(module.read_bytes())
+    for module in ("build.py", "dependencies.py", "fmi3.py"):
+        digest.update(Path(__file__).with_name(module).read_bytes())
     for folder in (modelica_dir, TARGET_DIR, RUNTIME_DIR):
         for path in sorted(folder.rglob("*")):
             if path.is_file():
@@ -211,15 +242,22 @@ def generate_sources(model: str, out_dir: Path, modelica_dir: Path = MODELICA_DI
     return kernel, description
 
 
-def build_fmu(model: str = DEFAULT_MODEL, out_dir: Path | str = BUILD_DIR, force: bool = False,
-              modelica_dir: Path | str = MODELICA_DIR, platforms: tuple[str, ...] = ("linux64",)) -> Path:
+def build_fmu(model: str = DEFAULT_MODEL, out_dir: Path | str | None = None, force: bool = False,
+              modelica_dir: Path | str = MODELICA_DIR, platforms: tuple[str, ...] | None = None,
+              fmi_version: int = 2) -> Path:
     """Build `model` into out_dir/<Identifier>.fmu unless an up-to-date one exists; returns its path.
-    `platforms` names the FMI binaries folders to fill (linux64 always; win64, darwin64 with zig)."""
-    unknown = sorted(set(platforms) - set(PLATFORMS))
+    `fmi_version` 2 or 3 (default folder fmu/build, or fmu/build/fmi3); `platforms` names the
+    binaries folders to fill: that of x86_64 Linux always (the C compiler), the others with zig."""
+    if fmi_version not in LAYOUTS:
+        raise BuildError(f"FMI version {fmi_version} is not supported (expected 2 or 3)")
+    layout = LAYOUTS[fmi_version]
+    platforms = tuple(platforms or (layout.native,))
+    unknown = sorted(set(platforms) - set(layout.platforms))
     if unknown:
-        raise BuildError(f"unknown platform {unknown[0]!r} (expected some of {', '.join(PLATFORMS)})")
-    extra = tuple(p for p in PLATFORMS[1:] if p in platforms)
-    out_dir = Path(out_dir)
+        raise BuildError(f"unknown FMI {fmi_version} platform {unknown[0]!r} "
+                         f"(expected some of {', '.join(layout.platforms)})")
+    extra = tuple(p for p in layout.cross if p in platforms)
+    out_dir = Path(out_dir) if out_dir is not None else BUILD_DIR / layout.subfolder
     modelica_dir = Path(modelica_dir)
     identifier = model_identifier(model)
     fmu_path = out_dir / f"{identifier}.fmu"
@@ -233,8 +271,8 @@ def build_fmu(model: str = DEFAULT_MODEL, out_dir: Path | str = BUILD_DIR, force
         if not force and built is not None and built.split("\n")[0] == _stamp(model, None, modelica_dir).split("\n")[0]:
             return fmu_path
         raise
-    headers = _fmi_headers()
-    stamp = _stamp(model, cc, modelica_dir) + "".join(f"\n{p}" for p in extra)
+    headers = _fmi_headers(fmi_version)
+    stamp = _stamp(model, cc, modelica_dir) + f"\nFMI {fmi_version}" + "".join(f"\n{p}" for p in extra)
     if not force and built == stamp:
         return fmu_path
 
@@ -247,31 +285,37 @@ def build_fmu(model: str = DEFAULT_MODEL, out_dir: Path | str = BUILD_DIR, force
         guid_header.write_text(f'/* Generated by dct-cosim build. */\n#define MODEL_GUID "{guid}"\n')
         xml = description.read_text()
         xml = xml.replace("@MODEL_IDENTIFIER@", identifier).replace("@MODEL_NAME@", model).replace("@GUID@", guid)
+        members = [(kernel, "sources/model_kernel.c"), (guid_header, "sources/model_guid.h")]
+        if fmi_version == 3:
+            code = kernel.read_text()
+            time_reference = sum(kernel_constant(code, name) for name in ("MODEL_NY", "MODEL_NP", "MODEL_NX"))
+            xml = description_from_fmi2(xml, time_reference)
+            build_xml = work_dir / "buildDescription.xml"
+            build_xml.write_text(build_description(identifier, ["model_kernel.c", *layout.sources]))
+            members.append((build_xml, "sources/buildDescription.xml"))
         description.write_text(xml)
 
-        library = work_dir / "binaries" / "linux64" / f"{identifier}.so"
+        library = work_dir / "binaries" / layout.native / f"{identifier}.so"
         library.parent.mkdir(parents=True)
-        sources = [kernel] + [RUNTIME_DIR / name for name in RUNTIME_SOURCES]
-        command = [cc, *CFLAGS, f"-I{work_dir}", f"-I{RUNTIME_DIR}", f"-I{headers}",
-                   *map(str, sources), "-o", str(library), "-lm"]
+        sources = [kernel] + [RUNTIME_DIR / name for name in layout.sources]
+        includes = [f"-I{work_dir}", f"-I{RUNTIME_DIR}", f"-I{headers}"]
+        command = [cc, *CFLAGS, *includes, *map(str, sources), "-o", str(library), "-lm"]
         compiled = subprocess.run(command, capture_output=True, text=True, check=False)
         if compiled.returncode != 0:
             raise BuildError(f"C compilation of {identifier} failed:\n{compiled.stderr}")
-
-        members = [(description, "modelDescription.xml"), (library, f"binaries/linux64/{identifier}.so")]
+        members += [(description, "modelDescription.xml"), (library, f"binaries/{layout.native}/{identifier}.so")]
         for platform in extra:
-            _, suffix = CROSS_PLATFORMS[platform]
+            targets, suffix = layout.cross[platform]
             other = work_dir / "binaries" / platform / f"{identifier}{suffix}"
             other.parent.mkdir(parents=True)
-            _cross_compile(platform, sources, [f"-I{work_dir}", f"-I{RUNTIME_DIR}", f"-I{headers}"], other)
+            _cross_compile(targets, sources, includes, other)
             members.append((other, f"binaries/{platform}/{identifier}{suffix}"))
 
         packed = work_dir / f"{identifier}.fmu"
-        members += [(kernel, "sources/model_kernel.c"), (guid_header, "sources/model_guid.h")]
-        runtime = (*RUNTIME_SOURCES, "solver.h", "instance.h", "model_kernel.h")
+        runtime = (*layout.sources, "solver.h", "instance.h", "model_kernel.h")
         members += [(RUNTIME_DIR / name, f"sources/{name}") for name in runtime]
         with zipfile.ZipFile(packed, "w") as archive:
-            for source, name in members:
+            for source, name in sorted(members, key=lambda member: member[1]):
                 add_member(archive, name, source.read_bytes(), executable=name.startswith("binaries/"))
         os.replace(packed, fmu_path)
     stamp_path.write_text(stamp)

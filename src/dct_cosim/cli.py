@@ -15,7 +15,8 @@ from dct_cosim.scenario import DEFAULT_SCENARIO, ScenarioError
 
 
 def _build(args: argparse.Namespace) -> int:
-    path = build_fmu(args.model, force=args.force, platforms=tuple(args.platforms.split(",")))
+    platforms = tuple(args.platforms.split(",")) if args.platforms else None
+    path = build_fmu(args.model, force=args.force, platforms=platforms, fmi_version=args.fmi)
     print(path)
     return 0
 
@@ -23,7 +24,7 @@ def _build(args: argparse.Namespace) -> int:
 def _ssp(args: argparse.Namespace) -> int:
     from dct_cosim.ssp import write_ssp
 
-    fmu = build_fmu(platforms=tuple(args.platforms.split(",")))
+    fmu = build_fmu(platforms=tuple(args.platforms.split(",")) if args.platforms else None)
     try:
         path = write_ssp(fmu, Path(args.out) if args.out else fmu.with_suffix(".ssp"), args.vehicle)
     except (ValueError, ScenarioError) as error:
@@ -174,15 +175,18 @@ def main(argv: list[str] | None = None) -> int:
                                 "(Co-Simulation and Model Exchange)")
     build.add_argument("model", nargs="?", default=DEFAULT_MODEL, help="Modelica class (default: %(default)s)")
     build.add_argument("--force", action="store_true", help="rebuild even when nothing changed")
-    build.add_argument("--platforms", default="linux64",
-                       help="FMI binaries folders, comma-separated from linux64, win64, darwin64 (the last two "
-                            "with zig cc from the ziglang package; default: %(default)s)")
+    build.add_argument("--fmi", type=int, choices=(2, 3), default=2,
+                       help="FMI version (default: %(default)s; FMI 3.0 goes to fmu/build/fmi3)")
+    build.add_argument("--platforms",
+                       help="binaries folders, comma-separated: for FMI 2 from linux64, win64, darwin64 (universal); "
+                            "for FMI 3 from x86_64-linux, x86_64-windows, x86_64-darwin, aarch64-darwin, aarch64-linux "
+                            "(all but x86_64 Linux with zig cc from the ziglang package; default: x86_64 Linux only)")
     build.set_defaults(handler=_build)
     ssp = commands.add_parser("ssp", help="package the Driveline FMU as an SSP system with a parameter set per vehicle")
     ssp.add_argument("--vehicle", action="append", type=Path,
                      help="vehicle TOML file (repeat; default: every file in scenarios/vehicles; the first is bound)")
     ssp.add_argument("--out", help="the .ssp to write (default: next to the FMU)")
-    ssp.add_argument("--platforms", default="linux64", help="FMI binaries folders of the FMU (as for build)")
+    ssp.add_argument("--platforms", help="FMI 2 binaries folders of the FMU (as for build)")
     ssp.set_defaults(handler=_ssp)
     run = commands.add_parser("run", help="run a scenario (default: the paper's 1-2 upshift)")
     run.add_argument("scenario", nargs="?", default=str(DEFAULT_SCENARIO), help="scenario TOML file")

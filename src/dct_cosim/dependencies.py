@@ -25,7 +25,7 @@ def _int_array(kernel: str, name: str) -> list[int]:
     return [int(v) for v in match.group(1).split(",") if v.strip()]
 
 
-def _int_constant(kernel: str, name: str) -> int:
+def kernel_constant(kernel: str, name: str) -> int:
     match = re.search(rf"const int {name} = (\d+);", kernel)
     if match is None:
         raise ValueError(f"the generated kernel has no {name}")
@@ -34,8 +34,8 @@ def _int_constant(kernel: str, name: str) -> int:
 
 def output_dependencies(kernel: str, ny: int, unknowns: list[int]) -> dict[int, tuple[set[int], set[int]] | None]:
     """For each Y slot in `unknowns`: (states, P slots) it depends on, or None when not known."""
-    nx = _int_constant(kernel, "MODEL_NX")
-    nblocks = _int_constant(kernel, "MODEL_NBLOCKS")
+    nx = kernel_constant(kernel, "MODEL_NX")
+    nblocks = kernel_constant(kernel, "MODEL_NBLOCKS")
     starts, sizes = _int_array(kernel, "MODEL_BLOCK_START"), _int_array(kernel, "MODEL_BLOCK_SIZE")
     rows, solved = _int_array(kernel, "MODEL_BLOCK_ROWS"), _int_array(kernel, "MODEL_BLOCK_UNKNOWNS")
     reads: dict[int, tuple[set[int], set[int]]] = {}
@@ -88,7 +88,7 @@ def output_dependencies(kernel: str, ny: int, unknowns: list[int]) -> dict[int, 
 def add_output_dependencies(description: str, kernel: str) -> str:
     """The modelDescription text with `dependencies` on each output of ModelStructure/Outputs:
     the indices of the inputs and states it depends on."""
-    ny = _int_constant(kernel, "MODEL_NY")
+    ny = kernel_constant(kernel, "MODEL_NY")
     variables = [(name, int(vr), causality) for name, vr, causality in _VARIABLE.findall(description)]
     index_of_vr = {vr: k + 1 for k, (_, vr, causality) in enumerate(variables) if causality != "parameter"}
     inputs = {vr: k + 1 for k, (_, vr, causality) in enumerate(variables) if causality == "input"}
