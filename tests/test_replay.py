@@ -1,4 +1,5 @@
-"""A closed-loop run replayed open loop: the same in every importer, converged in the communication step.
+"""A closed-loop run replayed open loop: the same in every importer (Ecos in FMI 2.0 and 3.0), converged
+in the communication step.
 
 The run is a kickdown 6-3 from 100 km/h: a settled start in gear, a skip shift with the 5th
 gear's sleeve leaving its dog teeth and the 3rd gear's synchronizing and engaging, and both
@@ -13,6 +14,7 @@ import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
 
+from dct_cosim.build import build_fmu
 from dct_cosim.master import INPUTS, OUTPUTS, RunResult, run
 from dct_cosim.plant import FmuPlant
 from dct_cosim.scenario import SCENARIO_DIR, load_scenario
@@ -78,10 +80,11 @@ def test_simulate_fmu_replays_the_run_with_its_own_time_arithmetic(fmu, closed_l
     assert worst <= 1e-4, where
 
 
-def test_ecos_replays_the_run(fmu, closed_loop):
+@pytest.mark.parametrize("fmi_version", [2, 3])
+def test_ecos_replays_the_run(fmu, closed_loop, fmi_version):
     ecospy = pytest.importorskip("ecospy")
     structure = ecospy.EcosSimulationStructure()
-    structure.add_model("plant", str(fmu()))
+    structure.add_model("plant", str(fmu() if fmi_version == 2 else build_fmu(fmi_version=3)))
     start = {f"plant::{name}": value for name, value in _start_values(closed_loop).items()}
     structure.add_parameter_set("start", start)
     simulation = ecospy.EcosSimulation(structure=structure, step_size=closed_loop.scenario.step_s)
