@@ -339,11 +339,17 @@ Status instance_set(Instance *m, const char *function, int type, const unsigned 
             return STATUS_ERROR;
         }
     }
+    /* values equal to the ones held change nothing: the cached derivative and the outputs stay
+       valid (an importer that sets every input at every step pays nothing for those it holds) */
+    int changed = 0;
     for (size_t i = 0; i < nvr; ++i) {
-        if (vr[i] < (unsigned int)MODEL_NY) s->y[vr[i]] = values[i];
-        else s->p[vr[i] - MODEL_NY] = values[i];
+        double *slot = vr[i] < (unsigned int)MODEL_NY ? &s->y[vr[i]] : &s->p[vr[i] - MODEL_NY];
+        if (*slot == values[i]) continue;
+        *slot = values[i];
+        changed = 1;
         if (m->kind_of[vr[i]] == KIND_PARAMETER) parameters_changed = 1;
     }
+    if (!changed) return STATUS_OK;
     if (parameters_changed) {
         model_update_parameters(s->p);
         if (m->state == STATE_STEP && !parameters_valid(m, function)) {

@@ -161,10 +161,24 @@ def _write_files(result: RunResult, out: Path, metrics: dict, plots: bool, forma
     return [path.name for path in written]
 
 
-def figure_png(figure, dpi: int = 100) -> bytes:
-    """A matplotlib figure as PNG bytes (for write_atomic); the figure is closed."""
+def _pyplot():
+    """matplotlib's pyplot on the Agg backend, imported on first use."""
+    import matplotlib
+
+    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    return plt
+
+
+# Fixed margins rather than tight_layout, which draws the whole figure once more to measure it
+# (two thirds of the time of a plot)
+MARGINS = {"left": 0.1, "right": 0.97, "top": 0.96, "bottom": 0.05, "hspace": 0.1}
+
+
+def figure_png(figure, dpi: int = 100) -> bytes:
+    """A matplotlib figure as PNG bytes (for write_atomic); the figure is closed."""
+    plt = _pyplot()
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png", dpi=dpi)
     plt.close(figure)
@@ -179,11 +193,7 @@ def _json_default(value):
 
 def plot_overview(result: RunResult) -> bytes:
     """The paper-style figure: clutch torques, engine and clutch speeds, output torque, vehicle speed."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = _pyplot()
     t = result.time
     figure, axes = plt.subplots(4, 1, figsize=(8, 10), sharex=True)
     axes[0].plot(t, result.signal("clutch1_torque"), label="CL1 torque")
@@ -208,21 +218,17 @@ def plot_overview(result: RunResult) -> bytes:
         axis.legend(loc="best", fontsize=8)
     title = result.scenario.name + ("" if result.status == "ok" else f" (FAILED: {result.error})")
     axes[0].set_title(title, fontsize=10)
-    figure.tight_layout()
+    figure.subplots_adjust(**MARGINS)
     return figure_png(figure, dpi=110)
 
 
 def plot_cycle(result: RunResult) -> bytes:
     """A drive cycle: speed against the trace with the tolerance band, the gear, engine speed,
     clutch temperatures and cumulative fuel."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from dct_cosim.cycles import BAND_KMH, FUEL_DENSITY
     from dct_cosim.metrics import engaged_gear
 
+    plt = _pyplot()
     t, cycle = result.time, result.scenario.cycle
     figure, axes = plt.subplots(5, 1, figsize=(11, 12), sharex=True)
     trace = cycle.speed * 3.6
@@ -246,5 +252,5 @@ def plot_cycle(result: RunResult) -> bytes:
     axes[3].legend(loc="upper left", fontsize=8)
     title = result.scenario.name + ("" if result.status == "ok" else f" (FAILED: {result.error})")
     axes[0].set_title(title, fontsize=10)
-    figure.tight_layout()
+    figure.subplots_adjust(**{**MARGINS, "left": 0.07})
     return figure_png(figure, dpi=100)
