@@ -65,3 +65,16 @@ extra_mass_kg = 5000.0
     assert 0 < data["time"][-1] < 6.0
     assert data["time"][-1] == metrics["simulated_s"]
     assert (out / "overview.png").stat().st_size > 0
+
+
+def test_the_plot_process_draws_what_the_run_itself_would(fmu):
+    from dct_cosim.master import run
+    from dct_cosim.results import Plotter, plot_all
+    from dct_cosim.scenario import load_scenario
+
+    result = run(load_scenario(SCENARIO_DIR / "upshift_1_2_short.toml"), progress=False)
+    with Plotter() as plotter:
+        plotter.submit(result)
+        drawn = plotter.collect(result)
+    assert set(drawn) == {"overview.png"} and drawn == plot_all(result)
+    assert drawn["overview.png"][:8] == b"\x89PNG\r\n\x1a\n"

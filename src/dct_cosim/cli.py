@@ -77,14 +77,22 @@ def _s(value: float | None) -> str:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from dct_cosim.master import run
-    from dct_cosim.metrics import compute_metrics
-    from dct_cosim.results import check_output_folder, write_results
+    from dct_cosim.results import Plotter, check_output_folder
     from dct_cosim.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
     default_name = scenario.name + ("" if args.plant == "fmu" else "_reference")
     out = check_output_folder(Path(args.out) if args.out else Path("results") / default_name)
+    # the plots are drawn by a helper process that imports matplotlib while the run computes
+    with Plotter() if not args.no_plots else contextlib.nullcontext() as plotter:
+        return _run_and_write(args, scenario, out, plotter)
+
+
+def _run_and_write(args: argparse.Namespace, scenario, out: Path, plotter) -> int:
+    from dct_cosim.master import run
+    from dct_cosim.metrics import compute_metrics
+    from dct_cosim.results import write_results
+
     plant = None
     if args.plant == "reference":
         from dct_cosim.reference import ReferencePlant
@@ -100,7 +108,7 @@ def _run(args: argparse.Namespace) -> int:
     with _deferred_signals() as received:  # what was computed is written whole, then the signal counts
         # a drive cycle's hundreds of thousands of rows go to NPZ only unless CSV is asked for
         formats = args.format or (("npz",) if scenario.cycle is not None else ("csv", "npz"))
-        write_results(result, out, metrics, plots=not args.no_plots, formats=formats)
+        write_results(result, out, metrics, plots=not args.no_plots, formats=formats, plotter=plotter)
     print(_summary(metrics))
     if received:
         print(f"dct-cosim: interrupted ({received[0]}) after the results were written", file=sys.stderr)

@@ -6,11 +6,14 @@ a reader never sees half a file.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import math
+import multiprocessing
 import os
 import shutil
+import signal
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
@@ -107,17 +110,21 @@ FORMATS = ("csv", "npz", "mf4")
 
 
 def write_results(result: RunResult, out_dir: Path | str, metrics: dict, plots: bool = True,
-                  formats: tuple[str, ...] = ("csv", "npz")) -> list[Path]:
+                  formats: tuple[str, ...] = ("csv", "npz"), plotter: Plotter | None = None) -> list[Path]:
     """Write all result files of a run as one folder (see atomic_folder); returns their paths.
-    `formats` picks the time series files: CSV, NPZ and ASAM MDF4 (timeseries.mf4)."""
+    `formats` picks the time series files: CSV, NPZ and ASAM MDF4 (timeseries.mf4); the plots
+    are drawn by `plotter` when one is given, while the other files are written."""
     out = Path(out_dir)
     with atomic_folder(out) as work:
-        names = _write_files(result, work, metrics, plots, formats)
+        names = _write_files(result, work, metrics, plots, formats, plotter)
     return [out / name for name in names]
 
 
-def _write_files(result: RunResult, out: Path, metrics: dict, plots: bool, formats: tuple[str, ...]) -> list[str]:
+def _write_files(result: RunResult, out: Path, metrics: dict, plots: bool, formats: tuple[str, ...],
+                 plotter: Plotter | None) -> list[str]:
     written = []
+    if plots and plotter is not None:
+        plotter.submit(result)
     names = OUTPUTS + INPUTS
     table = np.column_stack([result.time, result.outputs, result.inputs])
     header = ["time [s]"] + [f"{name} [{result.units[name]}]" for name in names]
@@ -150,15 +157,86 @@ def _write_files(result: RunResult, out: Path, metrics: dict, plots: bool, forma
                         + "\n").encode())
     written.append(path)
 
-    if plots and len(result.time) > 1:
-        path = out / "overview.png"
-        write_atomic(path, plot_overview(result))
-        written.append(path)
-        if result.scenario.cycle is not None:
-            path = out / "cycle.png"
-            write_atomic(path, plot_cycle(result))
+    if plots:
+        for name, png in (plotter.collect(result) if plotter is not None else plot_all(result)).items():
+            path = out / name
+            write_atomic(path, png)
             written.append(path)
     return [path.name for path in written]
+
+
+def plot_all(result: RunResult) -> dict[str, bytes]:
+    """A run's plots as PNG bytes by file name: the overview, and for a drive cycle its own."""
+    if len(result.time) < 2:
+        return {}
+    pngs = {"overview.png": plot_overview(result)}
+    if result.scenario.cycle is not None:
+        pngs["cycle.png"] = plot_cycle(result)
+    return pngs
+
+
+def _serve_plots(connection) -> None:
+    """The plot process: import matplotlib at once, then draw the one run it is sent."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and ends this process
+    _pyplot()
+    try:
+        result = connection.recv()
+    except EOFError:
+        return
+    if result is not None:
+        try:
+            connection.send(("ok", plot_all(result)))
+        except Exception as error:  # reported to the parent, which draws the plots itself
+            connection.send(("error", f"{type(error).__name__}: {error}"))
+
+
+class Plotter:
+    """Draws a run's plots in a helper process. Started before the run, it imports matplotlib on
+    the other core while the run computes, and draws while the other result files are written:
+    plots then add little to a run's wall time instead of half of it."""
+
+    def __init__(self) -> None:
+        methods = multiprocessing.get_all_start_methods()
+        context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+        self._connection, child = context.Pipe()
+        self._process = context.Process(target=_serve_plots, args=(child,), name="dct-cosim-plots", daemon=True)
+        self._process.start()
+        child.close()
+        self._submitted = False
+
+    def submit(self, result: RunResult) -> None:
+        """Send the run to be drawn (once)."""
+        try:
+            self._connection.send(result)
+            self._submitted = True
+        except (BrokenPipeError, OSError):
+            self._submitted = False
+
+    def collect(self, result: RunResult) -> dict[str, bytes]:
+        """The plots of the submitted run; drawn here if the helper could not."""
+        if self._submitted:
+            try:
+                status, value = self._connection.recv()
+                if status == "ok":
+                    return value
+            except (EOFError, OSError):
+                pass
+        return plot_all(result)
+
+    def close(self) -> None:
+        with contextlib.suppress(BrokenPipeError, OSError):
+            if not self._submitted:
+                self._connection.send(None)
+        self._connection.close()
+        self._process.join(timeout=5)
+        if self._process.is_alive():
+            self._process.terminate()
+
+    def __enter__(self) -> Plotter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
 
 def _pyplot():
