@@ -45,16 +45,14 @@ class SpeedFollower:
     stands still the driver holds the car on the brake; the TCU launches it when the pedal comes."""
 
     def __init__(self, time: np.ndarray, speed: np.ndarray, step: float, gains: FollowerGains | None = None) -> None:
-        self.time, self.speed = np.asarray(time, float), np.asarray(speed, float)
+        self.trace = Table1D(time, speed, name="cycle.speed")
         self.step = step
         self.gains = gains or FollowerGains()
         self.integral = 0.0
 
     def reference(self, t: float) -> tuple[float, float]:
         """Trace speed (m/s) and acceleration (m/s2, over one second) at time t."""
-        speed = float(np.interp(t, self.time, self.speed))
-        acceleration = float(np.interp(t + 0.5, self.time, self.speed) - np.interp(t - 0.5, self.time, self.speed))
-        return speed, acceleration
+        return self.trace(t), self.trace(t + 0.5) - self.trace(t - 0.5)
 
     def update(self, t: float, vehicle_speed: float = 0.0) -> tuple[float, float]:
         g = self.gains

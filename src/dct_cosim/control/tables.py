@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from collections.abc import Sequence
 
 import numpy as np
@@ -34,12 +35,11 @@ class Table1D:
             return ys[0]
         if x >= xs[-1]:
             return ys[-1]
-        # tables are short: a linear scan beats numpy call overhead per sample
-        for i in range(1, len(xs)):
-            if x < xs[i]:
-                f = (x - xs[i - 1]) / (xs[i] - xs[i - 1])
-                return ys[i - 1] + f * (ys[i] - ys[i - 1])
-        return ys[-1]  # pragma: no cover - unreachable
+        # bisection on Python floats: a calibration table or an 1800-point drive cycle alike,
+        # without numpy's per-call overhead
+        i = bisect_right(xs, x)
+        f = (x - xs[i - 1]) / (xs[i] - xs[i - 1])
+        return ys[i - 1] + f * (ys[i] - ys[i - 1])
 
     @property
     def end(self) -> float:
