@@ -188,35 +188,19 @@ fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate)
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size)
 {
-    Instance *m = (Instance *)c;
-    if (!instance_check(m, "fmi2SerializedFMUstateSize", ANY_LIVE)) return fmi2Error;
-    if (!FMUstate || !size) return (fmi2Status)instance_reject(m, "fmi2SerializedFMUstateSize", "null argument");
-    *size = instance_state_size();
-    return fmi2OK;
+    return (fmi2Status)instance_serialized_size((Instance *)c, "fmi2SerializedFMUstateSize", FMUstate, size);
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size)
 {
-    Instance *m = (Instance *)c;
-    if (!instance_check(m, "fmi2SerializeFMUstate", ANY_LIVE)) return fmi2Error;
-    if (!FMUstate || !serializedState || size < instance_state_size())
-        return (fmi2Status)instance_reject(m, "fmi2SerializeFMUstate", "buffer too small or null");
-    memcpy(serializedState, FMUstate, instance_state_size());
-    return fmi2OK;
+    return (fmi2Status)instance_serialize((Instance *)c, "fmi2SerializeFMUstate", FMUstate,
+                                          (unsigned char *)serializedState, size);
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size, fmi2FMUstate *FMUstate)
 {
-    Instance *m = (Instance *)c;
-    if (!instance_check(m, "fmi2DeSerializeFMUstate", ANY_LIVE)) return fmi2Error;
-    if (!serializedState || !FMUstate) return (fmi2Status)instance_reject(m, "fmi2DeSerializeFMUstate", "null argument");
-    if (!instance_state_valid(serializedState, size))
-        return (fmi2Status)instance_reject(m, "fmi2DeSerializeFMUstate", "serialized state is not from this model");
-    void *buffer = *FMUstate ? *FMUstate : malloc(size);
-    if (!buffer) return (fmi2Status)instance_reject(m, "fmi2DeSerializeFMUstate", "out of memory");
-    memcpy(buffer, serializedState, size);
-    *FMUstate = buffer;
-    return fmi2OK;
+    return (fmi2Status)instance_deserialize((Instance *)c, "fmi2DeSerializeFMUstate",
+                                            (const unsigned char *)serializedState, size, FMUstate);
 }
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,

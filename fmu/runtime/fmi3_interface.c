@@ -330,35 +330,17 @@ fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size)
 {
-    Instance *m = (Instance *)instance;
-    if (!instance_check(m, "fmi3SerializedFMUStateSize", ANY_LIVE)) return fmi3Error;
-    if (!FMUState || !size) return reject(instance, "fmi3SerializedFMUStateSize", "null argument");
-    *size = instance_state_size();
-    return fmi3OK;
+    return (fmi3Status)instance_serialized_size((Instance *)instance, "fmi3SerializedFMUStateSize", FMUState, size);
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[], size_t size)
 {
-    Instance *m = (Instance *)instance;
-    if (!instance_check(m, "fmi3SerializeFMUState", ANY_LIVE)) return fmi3Error;
-    if (!FMUState || !serializedState || size < instance_state_size())
-        return reject(instance, "fmi3SerializeFMUState", "buffer too small or null");
-    memcpy(serializedState, FMUState, instance_state_size());
-    return fmi3OK;
+    return (fmi3Status)instance_serialize((Instance *)instance, "fmi3SerializeFMUState", FMUState, serializedState, size);
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size, fmi3FMUState *FMUState)
 {
-    Instance *m = (Instance *)instance;
-    if (!instance_check(m, "fmi3DeserializeFMUState", ANY_LIVE)) return fmi3Error;
-    if (!serializedState || !FMUState) return reject(instance, "fmi3DeserializeFMUState", "null argument");
-    if (!instance_state_valid(serializedState, size))
-        return reject(instance, "fmi3DeserializeFMUState", "serialized state is not from this model");
-    void *buffer = *FMUState ? *FMUState : malloc(size);
-    if (!buffer) return reject(instance, "fmi3DeserializeFMUState", "out of memory");
-    memcpy(buffer, serializedState, size);
-    *FMUState = buffer;
-    return fmi3OK;
+    return (fmi3Status)instance_deserialize((Instance *)instance, "fmi3DeserializeFMUState", serializedState, size, FMUState);
 }
 
 /* ---- configuration, clocks, discrete states (none in this model) ---- */

@@ -554,3 +554,31 @@ Status instance_set_state(Instance *m, const char *function, const void *state)
     m->derivatives_valid = 0;
     return STATUS_OK;
 }
+
+Status instance_serialized_size(Instance *m, const char *function, const void *state, size_t *size)
+{
+    if (!instance_check(m, function, ANY_LIVE)) return STATUS_ERROR;
+    if (!state || !size) return instance_reject(m, function, "null argument");
+    *size = instance_state_size();
+    return STATUS_OK;
+}
+
+Status instance_serialize(Instance *m, const char *function, const void *state, unsigned char *bytes, size_t size)
+{
+    if (!instance_check(m, function, ANY_LIVE)) return STATUS_ERROR;
+    if (!state || !bytes || size < instance_state_size()) return instance_reject(m, function, "buffer too small or null");
+    memcpy(bytes, state, instance_state_size());
+    return STATUS_OK;
+}
+
+Status instance_deserialize(Instance *m, const char *function, const unsigned char *bytes, size_t size, void **state)
+{
+    if (!instance_check(m, function, ANY_LIVE)) return STATUS_ERROR;
+    if (!bytes || !state) return instance_reject(m, function, "null argument");
+    if (!instance_state_valid(bytes, size)) return instance_reject(m, function, "serialized state is not from this model");
+    void *buffer = *state ? *state : malloc(size);
+    if (!buffer) return instance_reject(m, function, "out of memory");
+    memcpy(buffer, bytes, size);
+    *state = buffer;
+    return STATUS_OK;
+}

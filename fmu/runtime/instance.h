@@ -80,5 +80,9 @@ Status instance_get_state(Instance *m, const char *function, void **state);
 Status instance_set_state(Instance *m, const char *function, const void *state);
 /* 1 when a serialized buffer of `size` bytes is a state of this model. */
 int instance_state_valid(const void *buffer, size_t size);
+/* Serialization: the size of a state, a state into bytes, bytes into a (new or reused) state. */
+Status instance_serialized_size(Instance *m, const char *function, const void *state, size_t *size);
+Status instance_serialize(Instance *m, const char *function, const void *state, unsigned char *bytes, size_t size);
+Status instance_deserialize(Instance *m, const char *function, const unsigned char *bytes, size_t size, void **state);
 
 #endif
