@@ -266,3 +266,57 @@ def test_output_dependencies_name_every_input_that_acts_at_once(fmu):
     # the probe did reach the direct paths
     assert "clutch1_torque" in moved_by["clutch1_capacity"] and "engine_torque" in moved_by["throttle"]
     assert "wheel_brake_torque" in moved_by["brake_torque"] and "vehicle_acceleration" in moved_by["grade"]
+
+
+def test_the_structural_jacobian_pattern_holds_every_sensitivity(fmu):
+    # the solver perturbs the states whose derivatives share no row together (column
+    # compression): a sensitivity outside the pattern would be lost. Probed by Model Exchange at
+    # states of a launch (clutch slipping, then locked, 2nd synchronizing and engaged).
+    from fmpy.fmi2 import FMU2Model
+
+    from dct_cosim.dependencies import jacobian_pattern
+
+    path = str(fmu())
+    with zipfile.ZipFile(path) as archive:
+        pattern = jacobian_pattern(archive.read("sources/model_kernel.c").decode())
+    description = read_model_description(path)
+    states = [d.variable.derivative.name for d in description.derivatives]
+    assert pattern is not None and len(pattern) == len(states)
+    assert sum(len(row) for row in pattern) < 0.2 * len(states) ** 2  # sparse: what makes compression pay
+    time, inputs = launch_and_shift_inputs(stop=3.5)
+    snapshots = []
+    with FmuPlant(fmu(), DRIVELINE_INPUTS, states) as plant:
+        plant.start()
+        for k, row in enumerate(inputs):
+            values = plant.step(row, 1e-3)
+            if k in (400, 1100, 2000, 3100, 3400):
+                snapshots.append((row, values))
+    refs = {v.name: v.valueReference for v in description.modelVariables}
+    model = FMU2Model(guid=description.guid, unzipDirectory=extract(path),
+                      modelIdentifier=description.modelExchange.modelIdentifier)
+    model.instantiate()
+    model.setupExperiment(startTime=0.0)
+    model.enterInitializationMode()
+    model.exitInitializationMode()
+    model.enterContinuousTimeMode()
+    n = len(states)
+    pointer = ctypes.POINTER(ctypes.c_double)
+    for row, values in snapshots:
+        model.setReal([refs[name] for name in DRIVELINE_INPUTS if not name.startswith("gear_")],
+                      [float(v) for name, v in zip(DRIVELINE_INPUTS, row, strict=True) if not name.startswith("gear_")])
+        model.setInteger([refs["gear_odd"], refs["gear_even"]], [int(row[3]), int(row[4])])
+        base = np.array(values, dtype=float)
+        derivative = np.zeros(n)
+        model.setContinuousStates(base.ctypes.data_as(pointer), n)
+        model.getDerivatives(derivative.ctypes.data_as(pointer), n)
+        for j in range(n):
+            moved = base.copy()
+            moved[j] += 1e-6 * max(1.0, abs(moved[j]))
+            changed = np.zeros(n)
+            model.setContinuousStates(moved.ctypes.data_as(pointer), n)
+            model.getDerivatives(changed.ctypes.data_as(pointer), n)
+            sensitive = {i for i in range(n) if changed[i] != derivative[i]}
+            missing = [states[i] for i in sensitive if j not in pattern[i]]
+            assert not missing, f"d({', '.join(missing)})/d({states[j]}) is outside the pattern"
+    model.terminate()
+    model.freeInstance()

@@ -48,6 +48,11 @@ int model_project_affine(double time, double *y, const double *p);
 /* The same over the blocks the state derivatives need (MODEL_BLOCK_NEEDED) only. */
 int model_project_affine_needed(double time, double *y, const double *p);
 extern const unsigned char MODEL_BLOCK_NEEDED[];
+/* Structural pattern of the state Jacobian (written by the build after the kernel): the rows of
+   column j are MODEL_JACOBIAN_ROWS[MODEL_JACOBIAN_COLUMN_START[j] .. [j + 1]); not known when
+   MODEL_JACOBIAN_PATTERN is 0. */
+extern const int MODEL_JACOBIAN_PATTERN;
+extern const int MODEL_JACOBIAN_COLUMN_START[], MODEL_JACOBIAN_ROWS[];
 void model_update_parameters(double *p);
 
 #endif

@@ -18,6 +18,8 @@
    a shaft torque's range off at a 1 ms step, against 0.02 % now, at no measurable cost) */
 #define NEWTON_STAGE_TOL 0.01
 
+static void group_columns(Solver *s);
+
 int solver_init(Solver *s, int ny, int np, int nx)
 {
     memset(s, 0, sizeof(*s));
@@ -45,6 +47,11 @@ int solver_init(Solver *s, int ny, int np, int nx)
     s->d_start = calloc((size_t)nx + 1, sizeof(int));
     s->d_cols = calloc((size_t)nx * nx + 1, sizeof(int));
     s->decoupled = calloc((size_t)nx + 1, sizeof(int));
+    s->column_group = calloc((size_t)nx + 1, sizeof(int));
+    s->row_claimed = calloc((size_t)nx + 1, sizeof(int));
+    s->group_start = calloc((size_t)nx + 2, sizeof(int));
+    s->group_columns = calloc((size_t)nx + 1, sizeof(int));
+    s->jac_step = calloc((size_t)nx + 1, sizeof(double));
     s->x_scratch = calloc((size_t)nx + 1, sizeof(double));
     s->nominal = calloc((size_t)nx + 1, sizeof(double));
     for (int i = 0; i < nx; ++i) s->nominal[i] = 1.0;
@@ -55,10 +62,12 @@ int solver_init(Solver *s, int ny, int np, int nx)
     if (!s->y || !s->p || !s->y_work || !s->dx0 || !s->dx1 || !s->k1 || !s->k2 || !s->x_new
         || !s->x_stage || !s->err || !s->jac || !s->lu || !s->pivot || !s->nominal
         || !s->coupled || !s->decoupled || !s->x_scratch || !s->l_start || !s->u_start || !s->l_rows || !s->u_cols
-        || !s->d_start || !s->d_cols) {
+        || !s->d_start || !s->d_cols || !s->column_group || !s->row_claimed || !s->group_start || !s->group_columns
+        || !s->jac_step) {
         solver_free(s);
         return -1;
     }
+    group_columns(s);
     return 0;
 }
 
@@ -68,6 +77,7 @@ void solver_free(Solver *s)
     free(s->k2); free(s->x_new); free(s->x_stage); free(s->err); free(s->jac); free(s->lu);
     free(s->pivot); free(s->nominal); free(s->coupled); free(s->decoupled); free(s->x_scratch);
     free(s->l_start); free(s->u_start); free(s->l_rows); free(s->u_cols); free(s->d_start); free(s->d_cols);
+    free(s->column_group); free(s->row_claimed); free(s->group_start); free(s->group_columns); free(s->jac_step);
     memset(s, 0, sizeof(*s));
 }
 
@@ -237,17 +247,64 @@ static int evaluate(Solver *s, double time, const double *x, double *dx)
     return 0;
 }
 
+/* Group the columns of the state Jacobian that share no row of its structural pattern (Curtis,
+   Powell & Reid): perturbed together, one evaluation gives them all, and each entry is the same
+   difference a column of its own would give. Without a pattern every column is its own group. */
+static void group_columns(Solver *s)
+{
+    int nx = s->nx, assigned = 0, groups = 0;
+    int *group_of = s->column_group, *claimed = s->row_claimed;
+    for (int j = 0; j < nx; ++j) group_of[j] = MODEL_JACOBIAN_PATTERN ? -1 : j;
+    if (!MODEL_JACOBIAN_PATTERN) groups = nx;
+    while (MODEL_JACOBIAN_PATTERN && assigned < nx) {
+        for (int i = 0; i < nx; ++i) claimed[i] = 0;
+        for (int j = 0; j < nx; ++j) {
+            if (group_of[j] >= 0) continue;
+            int free_rows = 1;
+            for (int q = MODEL_JACOBIAN_COLUMN_START[j]; q < MODEL_JACOBIAN_COLUMN_START[j + 1] && free_rows; ++q)
+                free_rows = !claimed[MODEL_JACOBIAN_ROWS[q]];
+            if (!free_rows) continue;
+            for (int q = MODEL_JACOBIAN_COLUMN_START[j]; q < MODEL_JACOBIAN_COLUMN_START[j + 1]; ++q)
+                claimed[MODEL_JACOBIAN_ROWS[q]] = 1;
+            group_of[j] = groups;
+            ++assigned;
+        }
+        ++groups;
+    }
+    s->n_groups = 0;
+    for (int g = 0; g < groups; ++g) {
+        s->group_start[g] = s->n_groups;
+        for (int j = 0; j < nx; ++j) if (group_of[j] == g) s->group_columns[s->n_groups++] = j;
+    }
+    s->group_start[groups] = s->n_groups;
+    s->n_groups = groups;
+}
+
 static int jacobian(Solver *s, double time)
 {
     int nx = s->nx;
     s->jacobians++;
     memcpy(s->x_stage, s->y, (size_t)nx * sizeof(double));
-    for (int j = 0; j < nx; ++j) {
-        double xj = s->x_stage[j], dx = perturbation(xj);
-        s->x_stage[j] = xj + dx;
+    if (MODEL_JACOBIAN_PATTERN) memset(s->jac, 0, (size_t)nx * nx * sizeof(double));  /* structural zeros */
+    for (int g = 0; g < s->n_groups; ++g) {
+        for (int c = s->group_start[g]; c < s->group_start[g + 1]; ++c) {
+            int j = s->group_columns[c];
+            s->jac_step[j] = perturbation(s->x_stage[j]);
+            s->x_stage[j] += s->jac_step[j];
+        }
         if (evaluate(s, time, s->x_stage, s->dx1) != 0) return -1;
-        s->x_stage[j] = xj;
-        for (int i = 0; i < nx; ++i) s->jac[i * nx + j] = (s->dx1[i] - s->dx0[i]) / dx;
+        for (int c = s->group_start[g]; c < s->group_start[g + 1]; ++c) {
+            int j = s->group_columns[c];
+            s->x_stage[j] = s->y[j];
+            if (!MODEL_JACOBIAN_PATTERN) {
+                for (int i = 0; i < nx; ++i) s->jac[i * nx + j] = (s->dx1[i] - s->dx0[i]) / s->jac_step[j];
+                continue;
+            }
+            for (int q = MODEL_JACOBIAN_COLUMN_START[j]; q < MODEL_JACOBIAN_COLUMN_START[j + 1]; ++q) {
+                int i = MODEL_JACOBIAN_ROWS[q];
+                s->jac[i * nx + j] = (s->dx1[i] - s->dx0[i]) / s->jac_step[j];
+            }
+        }
     }
     s->jac_valid = 1;
     s->lu_h = -1.0;  /* a new Jacobian: classify the states and factor afresh */

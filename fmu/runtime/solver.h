@@ -26,6 +26,10 @@ typedef struct {
     int *u_start, *u_cols;     /* and columns right of the diagonal (U, by row) */
     int *d_start, *d_cols;     /* coupled states each decoupled state's row depends on */
     int n_coupled, n_decoupled;
+    int n_groups;              /* Jacobian columns perturbed together: group g holds */
+    int *group_start, *group_columns;  /* group_columns[group_start[g] .. group_start[g + 1]) */
+    double *jac_step;          /* the perturbation of each column */
+    int *column_group, *row_claimed;   /* scratch of the grouping */
     double factored_dh;
     double lu_h;          /* step size the LU was factored for (kept across steps), -1: none */
     double *x_scratch;

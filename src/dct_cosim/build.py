@@ -28,7 +28,7 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from dct_cosim.dependencies import add_output_dependencies, kernel_constant
+from dct_cosim.dependencies import add_output_dependencies, jacobian_pattern_source, kernel_constant
 from dct_cosim.fmi3 import build_description, description_from_fmi2
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
@@ -237,7 +237,7 @@ def generate_sources(model: str, out_dir: Path, modelica_dir: Path = MODELICA_DI
     files = {Path(item.path).name: item.content for item in result.files}
     kernel = out_dir / "model_kernel.c"
     description = out_dir / "modelDescription.xml"
-    kernel.write_text(files["model_kernel.c"])
+    kernel.write_text(files["model_kernel.c"] + jacobian_pattern_source(files["model_kernel.c"]))
     description.write_text(add_output_dependencies(files["modelDescription.xml"].lstrip(), files["model_kernel.c"]))
     return kernel, description
 

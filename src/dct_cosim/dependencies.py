@@ -11,6 +11,7 @@ FMI reads as "depends on everything": never a dependency missed.
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from functools import cache
 
 _ROW = re.compile(r"static (?:inline )?double residual(?:_slope)?_(\d+)\(double time, const double \*y, "
@@ -32,8 +33,9 @@ def kernel_constant(kernel: str, name: str) -> int:
     return int(match.group(1))
 
 
-def output_dependencies(kernel: str, ny: int, unknowns: list[int]) -> dict[int, tuple[set[int], set[int]] | None]:
-    """For each Y slot in `unknowns`: (states, P slots) it depends on, or None when not known."""
+def _slot_dependencies(kernel: str) -> Callable[[int], tuple[frozenset[int], frozenset[int]] | None]:
+    """A function giving, for a Y slot, the (states, P slots) its value depends on, or None when
+    the analysis cannot tell: a state depends on itself, an algebraic on what its block reads."""
     nx = kernel_constant(kernel, "MODEL_NX")
     nblocks = kernel_constant(kernel, "MODEL_NBLOCKS")
     starts, sizes = _int_array(kernel, "MODEL_BLOCK_START"), _int_array(kernel, "MODEL_BLOCK_SIZE")
@@ -73,16 +75,68 @@ def output_dependencies(kernel: str, ny: int, unknowns: list[int]) -> dict[int, 
                     return None
         return frozenset(states), frozenset(slots)
 
+    def dependencies(slot: int) -> tuple[frozenset[int], frozenset[int]] | None:
+        if slot < nx:
+            return frozenset({slot}), frozenset()
+        return block_dependencies(block_of[slot]) if slot in block_of else None
+
+    return dependencies
+
+
+def output_dependencies(kernel: str, ny: int, unknowns: list[int]) -> dict[int, tuple[set[int], set[int]] | None]:
+    """For each Y slot in `unknowns`: (states, P slots) it depends on, or None when not known."""
+    dependencies = _slot_dependencies(kernel)
     result: dict[int, tuple[set[int], set[int]] | None] = {}
     for unknown in unknowns:
-        if unknown < nx:  # an output that is a state depends on that state alone
-            result[unknown] = ({unknown}, set())
-        elif unknown in block_of:
-            found = block_dependencies(block_of[unknown])
-            result[unknown] = None if found is None else (set(found[0]), set(found[1]))
-        else:
-            result[unknown] = None
+        found = dependencies(unknown)
+        result[unknown] = None if found is None else (set(found[0]), set(found[1]))
     return result
+
+
+_DERIVATIVE = re.compile(r"\{\n\s*double r\[\d+\];\n(.*?)\n\s*out\[(\d+)\] = r\[\d+\];\n\s*\}", re.S)
+
+
+def jacobian_pattern(kernel: str) -> list[set[int]] | None:
+    """The states each state derivative depends on (the rows of the state Jacobian's
+    structural pattern), from model_derivatives, one block per derivative; None when the
+    kernel is not in that form or a read cannot be placed."""
+    nx = kernel_constant(kernel, "MODEL_NX")
+    signature = r"void model_derivatives\(double time, const double \*y, const double \*p, double \*out\)"
+    match = re.search(signature + r"\n\{(.*?)\n\}", kernel, re.S)
+    if match is None:
+        return None
+    dependencies = _slot_dependencies(kernel)
+    rows: dict[int, set[int]] = {}
+    for block in _DERIVATIVE.finditer(match.group(1)):
+        states: set[int] = set()
+        for slot in {int(i) for i in re.findall(r"\by\[(\d+)\]", block.group(1))}:
+            found = dependencies(slot)
+            if found is None:
+                return None
+            states |= found[0]
+        rows[int(block.group(2))] = states
+    if sorted(rows) != list(range(nx)):
+        return None
+    return [rows[i] for i in range(nx)]
+
+
+def jacobian_pattern_source(kernel: str) -> str:
+    """C definitions of the state Jacobian's structural pattern by column, for the solver's
+    column-compressed finite differences (MODEL_JACOBIAN_PATTERN 0: not known, use all columns)."""
+    nx = kernel_constant(kernel, "MODEL_NX")
+    pattern = jacobian_pattern(kernel)
+    starts, rows = [0], []
+    if pattern is not None:
+        for column in range(nx):
+            rows += [i for i in range(nx) if column in pattern[i]]
+            starts.append(len(rows))
+    else:
+        starts += [0] * nx
+    return ("\n/* Structural pattern of the state Jacobian by column (rows that may depend on each state),\n"
+            "   found by dct-cosim build from the data flow of the blocks above. */\n"
+            f"const int MODEL_JACOBIAN_PATTERN = {0 if pattern is None else 1};\n"
+            f"const int MODEL_JACOBIAN_COLUMN_START[] = {{ {', '.join(map(str, starts))} }};\n"
+            f"const int MODEL_JACOBIAN_ROWS[] = {{ {', '.join(map(str, rows or [0]))} }};\n")
 
 
 def add_output_dependencies(description: str, kernel: str) -> str:
