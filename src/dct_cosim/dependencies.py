@@ -1,11 +1,13 @@
-"""Structural dependencies of a model's outputs on its inputs and states, for the ModelStructure.
+"""Structural dependencies in a generated kernel: of the outputs on the inputs and states (for
+the ModelStructure) and of the state derivatives on the states (the Jacobian's pattern).
 
-The generated kernel solves the algebraic variables block by block in BLT order: each block's
-rows (`residual_<row>` functions) read states `y[i]` (i below MODEL_NX), algebraics solved by
-earlier blocks, parameters and inputs `p[j]`. An output depends on the inputs and states its
-block's rows read, directly or through the algebraics they read. What the analysis cannot
-place (a read of a slot no block solves) leaves that output's dependencies undeclared, which
-FMI reads as "depends on everything": never a dependency missed.
+The kernel solves the algebraic variables block by block in BLT order: each block's rows
+(`residual_<row>` functions) read states `y[i]` (i below MODEL_NX), algebraics solved by
+earlier blocks, parameters and inputs `p[j]`; each state derivative is computed in a block of
+model_derivatives of its own. A variable depends on the inputs and states its block's rows
+read, directly or through the algebraics they read. What the analysis cannot place (a read of
+a slot no block solves) leaves the dependencies undeclared, which reads as "depends on
+everything": never a dependency missed.
 """
 
 from __future__ import annotations
@@ -83,16 +85,6 @@ def _slot_dependencies(kernel: str) -> Callable[[int], tuple[frozenset[int], fro
     return dependencies
 
 
-def output_dependencies(kernel: str, ny: int, unknowns: list[int]) -> dict[int, tuple[set[int], set[int]] | None]:
-    """For each Y slot in `unknowns`: (states, P slots) it depends on, or None when not known."""
-    dependencies = _slot_dependencies(kernel)
-    result: dict[int, tuple[set[int], set[int]] | None] = {}
-    for unknown in unknowns:
-        found = dependencies(unknown)
-        result[unknown] = None if found is None else (set(found[0]), set(found[1]))
-    return result
-
-
 _DERIVATIVE = re.compile(r"\{\n\s*double r\[\d+\];\n(.*?)\n\s*out\[(\d+)\] = r\[\d+\];\n\s*\}", re.S)
 
 
@@ -151,11 +143,12 @@ def add_output_dependencies(description: str, kernel: str) -> str:
         return description
     output_indices = [int(i) for i in re.findall(r'<Unknown index="(\d+)"/>', outputs_section.group(1))]
     output_vrs = {index: variables[index - 1][1] for index in output_indices}
-    found = output_dependencies(kernel, ny, [vr for vr in output_vrs.values() if vr < ny])
+    dependencies_of = _slot_dependencies(kernel)
 
     def unknown(match: re.Match) -> str:
         index = int(match.group(1))
-        dependencies = found.get(output_vrs[index])
+        vr = output_vrs[index]
+        dependencies = dependencies_of(vr) if vr < ny else None
         if dependencies is None:
             return match.group(0)
         states, slots = dependencies
