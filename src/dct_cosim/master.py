@@ -94,7 +94,7 @@ def idle_gear_at_start(scenario: Scenario) -> int:
 
 
 def delivered_capacity(scenario: Scenario, model_defaults: Mapping[str, float], row: Sequence[float],
-                       outputs: np.ndarray) -> float:
+                       outputs: Sequence[float]) -> float:
     """Torque capacity (N.m) the clutch of the start gear delivers under the inputs `row`, at the
     friction coefficient the plant reports in `outputs` (the command is at the reference one)."""
     clutch = "clutch1" if shaft_of(scenario.start_gear) == "odd" else "clutch2"
