@@ -83,8 +83,13 @@ def _run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     default_name = scenario.name + ("" if args.plant == "fmu" else "_reference")
     out = check_output_folder(Path(args.out) if args.out else Path("results") / default_name)
-    # the plots are drawn by a helper process that imports matplotlib while the run computes
-    with Plotter() if not args.no_plots else contextlib.nullcontext() as plotter:
+    # the plots are drawn by a helper process that imports matplotlib while the run computes (or,
+    # where no process can be started, by this one after the run)
+    plotter = None
+    if not args.no_plots:
+        with contextlib.suppress(OSError):
+            plotter = Plotter()
+    with plotter or contextlib.nullcontext():
         return _run_and_write(args, scenario, out, plotter)
 
 
