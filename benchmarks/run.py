@@ -101,6 +101,22 @@ def batch(runs: int, workers: int) -> float:
     return runs / wall
 
 
+def sweep_overhead(repeats: int) -> float:
+    """Share of a sweep point's time (a 2 s upshift) that is not the run itself: loading the
+    scenario with its values, the metrics, the row."""
+    from dct_cosim.sweep import evaluate
+
+    base = str(SCENARIO_DIR / "upshift_1_2_short.toml")
+    evaluate(base, {})  # the worker's plant is loaded once
+    shares = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        row = evaluate(base, {})
+        total = time.perf_counter() - start
+        shares.append((total - row["wall_s"]) / total)
+    return statistics.median(shares)
+
+
 CYCLE_PROBE = """
 import json, resource, sys, time
 from dct_cosim.master import run
@@ -168,6 +184,7 @@ def main() -> int:
     # a drive cycle, whole and a sixth of it: memory must not grow with the length of the run
     cycles = {} if args.quick else {"wltc_300s": cycle_run(300.0), "wltc_1800s": cycle_run(1800.0)}
 
+    overhead = sweep_overhead(3 if args.quick else 10)
     rate_1 = batch(batch_runs, 1)
     rate_2 = batch(batch_runs, 2)
     peak = max(resource.getrusage(who).ru_maxrss for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN))
@@ -181,6 +198,7 @@ def main() -> int:
         "max_speed_error_rad_s": max_speed_error,
         "batch_runs_per_s_1proc": rate_1,
         "batch_runs_per_s_2proc": rate_2,
+        "sweep_overhead_share": overhead,
         "peak_rss_mb": peak / 1024,
         "do_step_p50_us": worst["p50_us"],
         "do_step_p99_us": worst["p99_us"],
@@ -213,7 +231,7 @@ def main() -> int:
               f"{figures['ratio_vs_simulate_fmu']:.1f} x the co-simulation")
         print(f"  FMU max speed error against tolerance 1e-8: {max_speed_error:.2e} rad/s")
         print(f"  batch of {batch_runs}: {rate_1:.1f} runs/s on 1 process, {rate_2:.1f} on 2 "
-              f"(scaling {detail['batch_scaling']:.2f})")
+              f"(scaling {detail['batch_scaling']:.2f}); per-point overhead {100 * overhead:.1f} % of a 2 s upshift")
         print(f"  peak memory {figures['peak_rss_mb']:.0f} MB")
         print(f"  single doStep over the whole drive and the battery ({worst['steps']} steps): p50 "
               f"{worst['p50_us']:.0f} us, p99 {worst['p99_us']:.0f} us, max {worst['max_us']:.0f} us")

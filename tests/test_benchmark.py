@@ -8,7 +8,8 @@ import sys
 from pathlib import Path
 
 KEYS = {"upshift_wall_s", "realtime_factor", "fmu_share", "ratio_vs_reference", "ratio_vs_simulate_fmu",
-        "max_speed_error_rad_s", "batch_runs_per_s_1proc", "batch_runs_per_s_2proc", "peak_rss_mb"}
+        "max_speed_error_rad_s", "batch_runs_per_s_1proc", "batch_runs_per_s_2proc", "sweep_overhead_share",
+        "peak_rss_mb"}
 
 
 def test_benchmark_quick_mode_reports_every_figure(fmu):
