@@ -78,3 +78,17 @@ def test_libcosim_runs_the_package_with_the_parameter_set_of_each_vehicle(fmu, p
     assert (default_mass, heavy_mass) == (1400.0, 2200.0)
     # the same launch torque moves the heavier car more slowly: a = F / m, roughly
     assert 0.5 < heavy_speed / default_speed < 0.8
+
+
+def test_the_ssp_command_writes_the_package_and_names_a_missing_vehicle_file(tmp_path, capsys, fmu):
+    from dct_cosim.cli import main
+
+    fmu()
+    out = tmp_path / "Driveline.ssp"
+    assert main(["ssp", "--out", str(out)]) == 0
+    with zipfile.ZipFile(out) as archive:
+        assert {"SystemStructure.ssd", "resources/focus.ssv"} <= set(archive.namelist())
+    missing = tmp_path / "no_such_car.toml"
+    assert main(["ssp", "--vehicle", str(missing), "--out", str(tmp_path / "other.ssp")]) == 2
+    assert str(missing) in capsys.readouterr().err
+    assert not (tmp_path / "other.ssp").exists()  # nothing half-written
