@@ -163,7 +163,7 @@ def test_model_description_declares_base_units_log_categories_and_tolerance(fmu)
     torque = next(u for u in description.unitDefinitions if u.name == "N.m").baseUnit
     assert (torque.kg, torque.m, torque.s) == (1, 2, -2)
     assert {c.name for c in description.logCategories} == {"logStatusError", "logStatusWarning", "logAll"}
-    assert float(description.defaultExperiment.tolerance) == 1e-4
+    assert float(description.defaultExperiment.tolerance) == 5e-5
 
 
 def test_the_shipped_sources_rebuild_with_fmpy_to_the_same_results(fmu, tmp_path):
