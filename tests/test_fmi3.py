@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import replay_start_values
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
@@ -48,8 +49,7 @@ def test_fmi3_co_simulation_replays_the_run_as_fmi2_does(fmu3, kickdown):
     slave = FMU3Slave(guid=description.guid, unzipDirectory=extract(str(fmu3)),
                       modelIdentifier=description.coSimulation.modelIdentifier)
     slave.instantiate()
-    start = {**kickdown.scenario.parameters, **dict(zip(INPUTS, kickdown.inputs[0], strict=True)),
-             **kickdown.start_values}
+    start = replay_start_values(kickdown)
     integers = [name for name in start if name.startswith("gear_")]
     reals = [name for name in start if name not in integers]
     slave.setFloat64([refs[n] for n in reals], [float(start[n]) for n in reals])

@@ -215,11 +215,10 @@ def test_model_exchange_agrees_with_co_simulation(fmu):
     assert cosimulation["vehicle_speed"][-1] > 1.0 and np.ptp(cosimulation["clutch2_torque"]) > 50.0
 
 
-def test_calls_of_the_other_interface_type_are_errors(fmu):
+def _exchange_model(path: str, description):
+    """A Model Exchange instance of the FMU, initialised, in continuous-time mode."""
     from fmpy.fmi2 import FMU2Model
 
-    path = str(fmu())
-    description = read_model_description(path)
     model = FMU2Model(guid=description.guid, unzipDirectory=extract(path),
                       modelIdentifier=description.modelExchange.modelIdentifier)
     model.instantiate()
@@ -227,6 +226,13 @@ def test_calls_of_the_other_interface_type_are_errors(fmu):
     model.enterInitializationMode()
     model.exitInitializationMode()
     model.enterContinuousTimeMode()
+    return model
+
+
+def test_calls_of_the_other_interface_type_are_errors(fmu):
+    path = str(fmu())
+    description = read_model_description(path)
+    model = _exchange_model(path, description)
     states = np.zeros(len(description.derivatives))
     model.getContinuousStates(states.ctypes.data_as(ctypes.POINTER(ctypes.c_double)), len(states))
     derivatives = np.zeros_like(states)
@@ -272,8 +278,6 @@ def test_the_structural_jacobian_pattern_holds_every_sensitivity(fmu):
     # the solver perturbs the states whose derivatives share no row together (column
     # compression): a sensitivity outside the pattern would be lost. Probed by Model Exchange at
     # states of a launch (clutch slipping, then locked, 2nd synchronizing and engaged).
-    from fmpy.fmi2 import FMU2Model
-
     from dct_cosim.dependencies import jacobian_pattern
 
     path = str(fmu())
@@ -292,13 +296,7 @@ def test_the_structural_jacobian_pattern_holds_every_sensitivity(fmu):
             if k in (400, 1100, 2000, 3100, 3400):
                 snapshots.append((row, values))
     refs = {v.name: v.valueReference for v in description.modelVariables}
-    model = FMU2Model(guid=description.guid, unzipDirectory=extract(path),
-                      modelIdentifier=description.modelExchange.modelIdentifier)
-    model.instantiate()
-    model.setupExperiment(startTime=0.0)
-    model.enterInitializationMode()
-    model.exitInitializationMode()
-    model.enterContinuousTimeMode()
+    model = _exchange_model(path, description)
     n = len(states)
     pointer = ctypes.POINTER(ctypes.c_double)
     for row, values in snapshots:

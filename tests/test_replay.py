@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import replay_start_values
 from fmpy import read_model_description, simulate_fmu
 
 from dct_cosim.build import build_fmu
@@ -30,13 +31,6 @@ def closed_loop(fmu) -> RunResult:
     assert result.status == "ok", result.error
     assert any(shift["skip"] for shift in result.shifts)  # the run really did the 6-3 skip
     return result
-
-
-def _start_values(result: RunResult) -> dict[str, float]:
-    """What an importer sets before initialisation: parameters, the first step's inputs, the settled states."""
-    first = {name: (int(value) if name.startswith("gear_") else float(value))
-             for name, value in zip(INPUTS, result.inputs[0], strict=True)}
-    return {**result.scenario.parameters, **first, **result.start_values}
 
 
 def _disagreement(result: RunResult, outputs: np.ndarray) -> tuple[float, str]:
@@ -73,7 +67,7 @@ def test_simulate_fmu_replays_the_run_with_its_own_time_arithmetic(fmu, closed_l
     for j, name in enumerate(INPUTS):
         signals[name] = closed_loop.inputs[:, j]
     step = closed_loop.scenario.step_s
-    replayed = simulate_fmu(str(fmu()), start_values=_start_values(closed_loop), input=signals, output=OUTPUTS,
+    replayed = simulate_fmu(str(fmu()), start_values=replay_start_values(closed_loop), input=signals, output=OUTPUTS,
                             step_size=step, output_interval=step, stop_time=float(closed_loop.time[-1]))
     outputs = np.column_stack([replayed[name] for name in OUTPUTS])
     worst, where = _disagreement(closed_loop, outputs[:len(closed_loop.time)])
@@ -85,7 +79,7 @@ def test_ecos_replays_the_run(fmu, closed_loop, fmi_version):
     ecospy = pytest.importorskip("ecospy")
     structure = ecospy.EcosSimulationStructure()
     structure.add_model("plant", str(fmu() if fmi_version == 2 else build_fmu(fmi_version=3)))
-    start = {f"plant::{name}": value for name, value in _start_values(closed_loop).items()}
+    start = {f"plant::{name}": value for name, value in replay_start_values(closed_loop).items()}
     structure.add_parameter_set("start", start)
     simulation = ecospy.EcosSimulation(structure=structure, step_size=closed_loop.scenario.step_s)
     simulation.init(parameter_set="start")
@@ -115,7 +109,7 @@ def test_libcosim_replays_the_run_on_its_nanosecond_clock(fmu, closed_loop):
     refs = {v.name: v.valueReference for v in read_model_description(str(path)).modelVariables}
     execution = CosimExecution.from_step_size(step_size=int(round(closed_loop.scenario.step_s * 1e9)))
     index = execution.add_local_slave(local_slave=CosimLocalSlave(fmu_path=str(path), instance_name="plant"))
-    for name, value in _start_values(closed_loop).items():
+    for name, value in replay_start_values(closed_loop).items():
         if isinstance(value, int):
             execution.integer_initial_value(index, refs[name], value)
         else:
