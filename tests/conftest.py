@@ -9,6 +9,7 @@ import pytest
 
 from dct_cosim.build import build_fmu
 
+HARNESS_DIR = Path(__file__).parent / "harness"  # small C programs that drive the FMU's C code
 DRIVELINE_INPUTS = ["throttle", "clutch1_capacity", "clutch2_capacity", "gear_odd", "gear_even", "grade"]
 
 

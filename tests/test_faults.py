@@ -111,6 +111,15 @@ def test_a_folder_with_other_files_is_never_replaced_by_results(tmp_path, capsys
     assert "holds files that are not a run's results" in capsys.readouterr().err and notes.read_text() == "mine"
 
 
+def _signals_as_in_a_shell() -> None:
+    """The child starts with the signals a shell gives a command: none blocked or ignored,
+    whatever libraries loaded by earlier tests did to this process's mask (a signal blocked
+    here stays blocked across exec, and the run then finishes without seeing it)."""
+    signal.pthread_sigmask(signal.SIG_SETMASK, set())
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, signal.SIG_DFL)
+
+
 @pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_an_interrupted_run_keeps_what_it_computed(tmp_path, signum, code, fmu):
     fmu()
@@ -118,7 +127,7 @@ def test_an_interrupted_run_keeps_what_it_computed(tmp_path, signum, code, fmu):
     assert "duration_s = 600.0" in long.read_text()
     out = tmp_path / "out"
     process = subprocess.Popen([sys.executable, "-m", "dct_cosim.cli", "run", str(long), "--out", str(out), "--quiet",
-                                "--no-plots"], stderr=subprocess.PIPE, text=True)
+                                "--no-plots"], stderr=subprocess.PIPE, text=True, preexec_fn=_signals_as_in_a_shell)
     time.sleep(4.0)
     process.send_signal(signum)
     _, error = process.communicate(timeout=60)

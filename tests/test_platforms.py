@@ -15,13 +15,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import HARNESS_DIR
 from fmpy import read_model_description
 
 from dct_cosim.build import LAYOUTS, _fmi_headers, build_fmu
 from dct_cosim.master import INPUTS, make_plant, run
 from dct_cosim.scenario import SCENARIO_DIR, load_scenario
 
-HARNESS = Path(__file__).parent / "harness" / "fmi2_replay.c"
+HARNESS = HARNESS_DIR / "fmi2_replay.c"
 SIGNALS = ["engine_speed", "clutch_input_speed", "hollow_shaft_speed", "vehicle_speed", "clutch1_torque",
            "clutch2_torque"]
 

@@ -5,6 +5,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "linear_algebra.h"
 #include "model_kernel.h"
 
 #define NEWTON_MAX_ITER 30
@@ -40,10 +41,10 @@ int solver_init(Solver *s, int ny, int np, int nx)
     s->lu = calloc((size_t)nx * nx + 1, sizeof(double));
     s->pivot = calloc((size_t)nx + 1, sizeof(int));
     s->coupled = calloc((size_t)nx + 1, sizeof(int));
-    s->l_start = calloc((size_t)nx + 1, sizeof(int));
-    s->u_start = calloc((size_t)nx + 1, sizeof(int));
-    s->l_rows = calloc((size_t)nx * nx + 1, sizeof(int));
-    s->u_cols = calloc((size_t)nx * nx + 1, sizeof(int));
+    s->lu_nonzeros.l_start = calloc((size_t)nx + 1, sizeof(int));
+    s->lu_nonzeros.u_start = calloc((size_t)nx + 1, sizeof(int));
+    s->lu_nonzeros.l_rows = calloc((size_t)nx * nx + 1, sizeof(int));
+    s->lu_nonzeros.u_cols = calloc((size_t)nx * nx + 1, sizeof(int));
     s->d_start = calloc((size_t)nx + 1, sizeof(int));
     s->d_cols = calloc((size_t)nx * nx + 1, sizeof(int));
     s->decoupled = calloc((size_t)nx + 1, sizeof(int));
@@ -61,7 +62,8 @@ int solver_init(Solver *s, int ny, int np, int nx)
     }
     if (!s->y || !s->p || !s->y_work || !s->dx0 || !s->dx1 || !s->k1 || !s->k2 || !s->x_new
         || !s->x_stage || !s->err || !s->jac || !s->lu || !s->pivot || !s->nominal
-        || !s->coupled || !s->decoupled || !s->x_scratch || !s->l_start || !s->u_start || !s->l_rows || !s->u_cols
+        || !s->coupled || !s->decoupled || !s->x_scratch || !s->lu_nonzeros.l_start || !s->lu_nonzeros.u_start
+        || !s->lu_nonzeros.l_rows || !s->lu_nonzeros.u_cols
         || !s->d_start || !s->d_cols || !s->column_group || !s->row_claimed || !s->group_start || !s->group_columns
         || !s->jac_step) {
         solver_free(s);
@@ -76,7 +78,8 @@ void solver_free(Solver *s)
     free(s->y); free(s->p); free(s->y_work); free(s->dx0); free(s->dx1); free(s->k1);
     free(s->k2); free(s->x_new); free(s->x_stage); free(s->err); free(s->jac); free(s->lu);
     free(s->pivot); free(s->nominal); free(s->coupled); free(s->decoupled); free(s->x_scratch);
-    free(s->l_start); free(s->u_start); free(s->l_rows); free(s->u_cols); free(s->d_start); free(s->d_cols);
+    free(s->lu_nonzeros.l_start); free(s->lu_nonzeros.u_start); free(s->lu_nonzeros.l_rows); free(s->lu_nonzeros.u_cols);
+    free(s->d_start); free(s->d_cols);
     free(s->column_group); free(s->row_claimed); free(s->group_start); free(s->group_columns); free(s->jac_step);
     memset(s, 0, sizeof(*s));
 }
@@ -86,49 +89,6 @@ void solver_touch(Solver *s, int parameters_changed)
     if (parameters_changed) s->jac_valid = 0;
     if (!s->jac_valid) s->lu_h = -1.0;
     s->derivative_valid = 0;
-}
-
-/* Dense LU with partial pivoting, in place, row-major n x n. */
-static int lu_factor(double *a, int *pivot, int n)
-{
-    for (int k = 0; k < n; ++k) {
-        int best = k;
-        double best_abs = fabs(a[k * n + k]);
-        for (int i = k + 1; i < n; ++i) {
-            double v = fabs(a[i * n + k]);
-            if (v > best_abs) { best = i; best_abs = v; }
-        }
-        if (!(best_abs > 0.0) || !isfinite(best_abs)) return -1;
-        pivot[k] = best;
-        if (best != k) {
-            for (int j = 0; j < n; ++j) {
-                double t = a[k * n + j]; a[k * n + j] = a[best * n + j]; a[best * n + j] = t;
-            }
-        }
-        double inv = 1.0 / a[k * n + k];
-        for (int i = k + 1; i < n; ++i) {
-            double f = a[i * n + k] * inv;
-            a[i * n + k] = f;
-            if (f != 0.0) {
-                for (int j = k + 1; j < n; ++j) a[i * n + j] -= f * a[k * n + j];
-            }
-        }
-    }
-    return 0;
-}
-
-static void lu_solve(const double *a, const int *pivot, int n, double *b)
-{
-    for (int k = 0; k < n; ++k) {
-        int pk = pivot[k];
-        if (pk != k) { double t = b[k]; b[k] = b[pk]; b[pk] = t; }
-        for (int i = k + 1; i < n; ++i) b[i] -= a[i * n + k] * b[k];
-    }
-    for (int i = n - 1; i >= 0; --i) {
-        double sum = b[i];
-        for (int j = i + 1; j < n; ++j) sum -= a[i * n + j] * b[j];
-        b[i] = sum / a[i * n + i];
-    }
 }
 
 static double perturbation(double v)
@@ -363,36 +323,10 @@ static int factor_iteration_matrix(Solver *s, double dh)
         if (1.0 - dh * s->jac[j * nx + j] == 0.0) return -1;
     }
     if (lu_factor(s->lu, s->pivot, nc) != 0) return -1;
-    /* the iteration matrix is sparse (shafts couple to their neighbours only): keep where the
-       factors are nonzero so that each solve skips the zeros (same result as the dense solve) */
-    int nl = 0, nu = 0;
-    for (int k = 0; k < nc; ++k) {
-        s->l_start[k] = nl;
-        for (int i = k + 1; i < nc; ++i) if (s->lu[i * nc + k] != 0.0) s->l_rows[nl++] = i;
-        s->u_start[k] = nu;
-        for (int j = k + 1; j < nc; ++j) if (s->lu[k * nc + j] != 0.0) s->u_cols[nu++] = j;
-    }
-    s->l_start[nc] = nl;
-    s->u_start[nc] = nu;
+    /* the iteration matrix is sparse (shafts couple to their neighbours only): each solve skips
+       the factors' zeros */
+    lu_find_nonzeros(s->lu, nc, &s->lu_nonzeros);
     return 0;
-}
-
-/* b <- (LU)^-1 b over the nonzeros of the factors kept by factor_iteration_matrix. */
-static void lu_solve_sparse(const Solver *s, double *b)
-{
-    int nc = s->n_coupled;
-    const double *a = s->lu;
-    for (int k = 0; k < nc; ++k) {
-        int pk = s->pivot[k];
-        if (pk != k) { double t = b[k]; b[k] = b[pk]; b[pk] = t; }
-        double bk = b[k];
-        for (int q = s->l_start[k]; q < s->l_start[k + 1]; ++q) b[s->l_rows[q]] -= a[s->l_rows[q] * nc + k] * bk;
-    }
-    for (int i = nc - 1; i >= 0; --i) {
-        double sum = b[i];
-        for (int q = s->u_start[i]; q < s->u_start[i + 1]; ++q) sum -= a[i * nc + s->u_cols[q]] * b[s->u_cols[q]];
-        b[i] = sum / a[i * nc + i];
-    }
 }
 
 /* b <- M^-1 b with the factorization above. */
@@ -401,7 +335,7 @@ static void iteration_solve(Solver *s, double *b)
     int nx = s->nx, nc = s->n_coupled;
     double *reduced = s->x_scratch;
     for (int a = 0; a < nc; ++a) reduced[a] = b[s->coupled[a]];
-    lu_solve_sparse(s, reduced);
+    lu_solve_nonzeros(s->lu, s->pivot, nc, &s->lu_nonzeros, reduced);
     for (int a = 0; a < nc; ++a) b[s->coupled[a]] = reduced[a];
     /* a decoupled state's row: (1 - dh J_jj) x_j - dh sum_k J_jk x_k = b_j over coupled k */
     double dh = s->factored_dh;

@@ -5,6 +5,8 @@
 
 #include <stddef.h>
 
+#include "linear_algebra.h"
+
 /* Relative and absolute tolerance when the importer gives none (fmi2SetupExperiment). 5e-5, not
    1e-4: the instant a synchronizer or clutch sticks is then found closely enough that 1 ms and
    0.1 ms communication steps agree within 3.4e-4 of every output's range in every manoeuvre
@@ -25,8 +27,7 @@ typedef struct {
     double *y_work, *dx0, *dx1, *k1, *k2, *x_new, *x_stage, *err, *jac, *lu;
     int *pivot;
     int *coupled, *decoupled;  /* states in the LU, and states solved by substitution */
-    int *l_start, *l_rows;     /* nonzeros of the LU: rows below each pivot (L, by column) */
-    int *u_start, *u_cols;     /* and columns right of the diagonal (U, by row) */
+    LuNonzeros lu_nonzeros;    /* where the factors of the iteration matrix are nonzero */
     int *d_start, *d_cols;     /* coupled states each decoupled state's row depends on */
     int n_coupled, n_decoupled;
     int n_groups;              /* Jacobian columns perturbed together: group g holds */

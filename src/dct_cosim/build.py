@@ -57,7 +57,7 @@ class FmiLayout:
 
     @property
     def sources(self) -> tuple[str, ...]:
-        return ("solver.c", "instance.c", self.interface)
+        return ("linear_algebra.c", "solver.c", "instance.c", self.interface)
 
 
 # FMI 2.0 has one darwin64 folder (a universal library) and none for aarch64 Linux; FMI 3.0
@@ -312,7 +312,7 @@ def build_fmu(model: str = DEFAULT_MODEL, out_dir: Path | str | None = None, for
             members.append((other, f"binaries/{platform}/{identifier}{suffix}"))
 
         packed = work_dir / f"{identifier}.fmu"
-        runtime = (*layout.sources, "solver.h", "instance.h", "model_kernel.h")
+        runtime = (*layout.sources, "linear_algebra.h", "solver.h", "instance.h", "model_kernel.h")
         members += [(RUNTIME_DIR / name, f"sources/{name}") for name in runtime]
         with zipfile.ZipFile(packed, "w") as archive:
             for source, name in sorted(members, key=lambda member: member[1]):
