@@ -245,6 +245,11 @@ static int jacobian(Solver *s, double time)
     int nx = s->nx;
     s->jacobians++;
     memcpy(s->x_stage, s->y, (size_t)nx * sizeof(double));
+    /* the differences are taken from f at the accepted point evaluated afresh: the cached one
+       comes from the stage equation, off by the Newton residual over d h, which a difference
+       over a 1e-8 perturbation would amplify (the buffer of the last stage's f is free here) */
+    double *f0 = s->k2;
+    if (evaluate(s, time, s->x_stage, f0) != 0) return -1;
     if (MODEL_JACOBIAN_PATTERN) memset(s->jac, 0, (size_t)nx * nx * sizeof(double));  /* structural zeros */
     for (int g = 0; g < s->n_groups; ++g) {
         for (int c = s->group_start[g]; c < s->group_start[g + 1]; ++c) {
@@ -257,12 +262,12 @@ static int jacobian(Solver *s, double time)
             int j = s->group_columns[c];
             s->x_stage[j] = s->y[j];
             if (!MODEL_JACOBIAN_PATTERN) {
-                for (int i = 0; i < nx; ++i) s->jac[i * nx + j] = (s->dx1[i] - s->dx0[i]) / s->jac_step[j];
+                for (int i = 0; i < nx; ++i) s->jac[i * nx + j] = (s->dx1[i] - f0[i]) / s->jac_step[j];
                 continue;
             }
             for (int q = MODEL_JACOBIAN_COLUMN_START[j]; q < MODEL_JACOBIAN_COLUMN_START[j + 1]; ++q) {
                 int i = MODEL_JACOBIAN_ROWS[q];
-                s->jac[i * nx + j] = (s->dx1[i] - s->dx0[i]) / s->jac_step[j];
+                s->jac[i * nx + j] = (s->dx1[i] - f0[i]) / s->jac_step[j];
             }
         }
     }
@@ -359,7 +364,10 @@ int solver_derivatives(Solver *s, double *dx)
 }
 
 /* Solve the implicit stage Y = base + dh f(Y) by simplified Newton from the guess in Y.
-   On success f(Y) is left in k. Returns 0, or -1 when the iteration does not converge. */
+   On success f(Y) is left in k, from the stage equation: (Y - base) / dh. Evaluating f(Y)
+   instead cost a quarter of all model evaluations and changed no result by more than the
+   iteration's own error (1 ms against 0.1 ms communication steps agree as closely either way).
+   Returns 0, or -1 when the iteration does not converge. */
 static int solve_stage(Solver *s, double time, const double *base, double dh, double *Y, double *k, double *delta)
 {
     int nx = s->nx;
@@ -382,7 +390,8 @@ static int solve_stage(Solver *s, double time, const double *base, double dh, do
         if (iter == NEWTON_STAGE_ITER - 1) return -1;
         previous = size;
     }
-    return evaluate(s, time, Y, k);
+    for (int i = 0; i < nx; ++i) k[i] = (Y[i] - base[i]) / dh;
+    return 0;
 }
 
 /* TR-BDF2 (Bank et al.; Hosea & Shampine 1996) as an ESDIRK: a trapezoidal stage to
@@ -477,8 +486,10 @@ int solver_advance(Solver *s, double span, double t_end)
         }
         if (err <= 1.0) {
             done = last ? span : done + h;
-            /* solve_stage left the projected algebraics of Y3 in y_work and f(Y3) in k3 */
+            /* the states Y3 with f(Y3) in k3, and as warm starts for the next projections the
+               algebraics of the stage's last Newton evaluation in y_work */
             memcpy(s->y, s->y_work, (size_t)s->ny * sizeof(double));
+            memcpy(s->y, Y3, (size_t)nx * sizeof(double));
             memcpy(k1, k3, (size_t)nx * sizeof(double));
             s->steps++;
             s->jac_age++;
