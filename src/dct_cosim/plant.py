@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import ctypes
 import itertools
+import operator
 import shutil
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -48,6 +49,23 @@ def _file_message(env, instance, status, category, message) -> None:
 
 
 _LOGGER = fmi2CallbackLoggerTYPE(_file_message)
+
+
+def _unconverted(function):
+    """The C function behind a ctypes function, called without converting its arguments (they
+    are ctypes objects already); returns the FMI status as an int."""
+    unchecked = ctypes.CFUNCTYPE(ctypes.c_int)(ctypes.cast(function, ctypes.c_void_p).value)
+    unchecked.argtypes = None
+    return unchecked
+
+
+def _picker(indices: Sequence[int]):
+    """A function that takes the entries at `indices` from a sequence, as a tuple."""
+    if not indices:
+        return lambda values: ()
+    if len(indices) == 1:
+        return lambda values: (values[indices[0]],)
+    return operator.itemgetter(*indices)
 
 
 class FmuPlant:
@@ -90,13 +108,20 @@ class FmuPlant:
                               instanceName=self.instance_name)
         self._fmu.instantiate(callbacks=self._callbacks, loggingOn=False)
         self._fresh = True  # nothing called since fmi2Instantiate: no reset needed
-        # the raw C functions for the per-step calls: fmpy's Python wrapper costs more than
-        # the FMU's own work at a 1 ms step; their status is checked here instead
+        # the raw C functions for the per-step calls, their status checked here: fmpy's Python
+        # wrapper, and even ctypes' conversion of each argument, cost more than the FMU's own
+        # work at a 1 ms step, so the calls take arguments prepared once as ctypes objects
         functions = self._fmu._functions
-        self._set_real = functions["fmi2SetReal"]
-        self._set_integer = functions["fmi2SetInteger"]
-        self._get_real = functions["fmi2GetReal"]
-        self._do_step = functions["fmi2DoStep"]
+        self._set_real = _unconverted(functions["fmi2SetReal"])
+        self._set_integer = _unconverted(functions["fmi2SetInteger"])
+        self._get_real = _unconverted(functions["fmi2GetReal"])
+        self._do_step = _unconverted(functions["fmi2DoStep"])
+        self._component = ctypes.c_void_p(self._fmu.component)
+        self._counts = {name: ctypes.c_size_t(len(array)) for name, array in (
+            ("real", self._input_values), ("integer", self._integer_values), ("output", self._output_values))}
+        self._pick_reals = _picker(self._real_inputs)
+        self._pick_integers = _picker(self._integer_inputs)
+        self._applied: tuple | None = None  # the inputs the instance holds (None: not known)
         self._initialized = False
         self.time = 0.0
 
@@ -137,6 +162,7 @@ class FmuPlant:
                 raise PlantError(f"{self.fmu_path.name}: {name!r} is not a state with a settable start value")
         self.messages.clear()
         self.time = start_time
+        self._applied = None
         try:
             # after any call since fmi2Instantiate (a start that failed half way too), back to
             # the instantiated state first
@@ -165,30 +191,32 @@ class FmuPlant:
 
     def read(self) -> np.ndarray:
         """Current values of the outputs."""
-        self._check(self._get_real(self._fmu.component, self._output_refs, len(self.outputs), self._output_values),
+        self._check(self._get_real(self._component, self._output_refs, self._counts["output"], self._output_values),
                     "fmi2GetReal failed")
         return np.frombuffer(self._output_values, dtype=np.float64).copy()
 
     def step(self, inputs: Sequence[float] | np.ndarray, step_size: float) -> np.ndarray:
         """Apply the inputs (in the order given at construction), advance one step, return the outputs."""
         self.set_inputs(inputs)
-        self._check(self._do_step(self._fmu.component, self.time, step_size, 1), "step failed")
+        self._check(self._do_step(self._component, ctypes.c_double(self.time), ctypes.c_double(step_size), 1),
+                    "step failed")
         self.time += step_size
         return self.read()
 
     def set_inputs(self, inputs: Sequence[float] | np.ndarray) -> None:
         """Apply the inputs (in the order given at construction) without advancing time."""
-        values = self._input_values
-        for k, i in enumerate(self._real_inputs):
-            values[k] = inputs[i]
-        component = self._fmu.component
-        self._check(self._set_real(component, self._input_refs, len(values), values), "fmi2SetReal failed")
-        if self._integer_inputs:
-            integers = self._integer_values
-            for k, i in enumerate(self._integer_inputs):
-                integers[k] = int(round(inputs[i]))
-            self._check(self._set_integer(component, self._integer_refs, len(integers), integers),
-                        "fmi2SetInteger failed")
+        reals, integers = self._pick_reals(inputs), self._pick_integers(inputs)
+        if (reals, integers) == self._applied:  # what the instance holds already: no call
+            return
+        self._applied = None  # until both calls succeeded
+        self._input_values[:] = reals
+        self._check(self._set_real(self._component, self._input_refs, self._counts["real"], self._input_values),
+                    "fmi2SetReal failed")
+        if integers:
+            self._integer_values[:] = [int(round(v)) for v in integers]
+            self._check(self._set_integer(self._component, self._integer_refs, self._counts["integer"],
+                                          self._integer_values), "fmi2SetInteger failed")
+        self._applied = (reals, integers)
 
     def close(self) -> None:
         """Free the instance and remove the extracted FMU."""
