@@ -1,7 +1,8 @@
 """The driveline FMU as a plant: one fmpy FMU2Slave instance, value references resolved once.
 
-Each communication step sets all inputs in one fmi2SetReal call and reads all outputs in
-one fmi2GetReal call, through ctypes buffers allocated once. The instance is reused across
+Each communication step sets all inputs in one fmi2SetReal call (and the gears in one
+fmi2SetInteger; neither when the instance holds those values already) and reads all outputs
+in one fmi2GetReal call, through ctypes buffers allocated once. The instance is reused across
 runs through fmi2Reset.
 """
 
