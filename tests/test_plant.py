@@ -166,6 +166,23 @@ def test_inputs_out_of_range_are_fmi_errors_naming_them(fmu):
             plant.step(_inputs(gear_odd=7), 1e-3)
 
 
+def test_inputs_reach_the_instance_after_every_start_though_the_plant_skips_repeated_ones(fmu):
+    # the plant leaves out the set calls for inputs the instance holds already: a start puts
+    # other values there, so the same inputs applied after it must be set again
+    with FmuPlant(fmu(), INPUTS, ["engine_torque_demand"]) as plant:
+        plant.start(VEHICLE.parameters, start_inputs={"throttle": 0.2})
+        idle_demand = plant.read()[0]
+        plant.set_inputs(_inputs(throttle=0.8))
+        full_demand = plant.read()[0]
+        assert full_demand > idle_demand + 10.0
+        plant.set_inputs(_inputs(throttle=0.8))  # the same again: nothing to set
+        assert plant.read()[0] == full_demand
+        plant.start(VEHICLE.parameters, start_inputs={"throttle": 0.2})
+        assert plant.read()[0] == idle_demand
+        plant.set_inputs(_inputs(throttle=0.8))
+        assert plant.read()[0] == full_demand
+
+
 def test_a_gear_input_that_is_no_gear_of_its_shaft_warns_and_selects_neutral(fmu):
     with FmuPlant(fmu(), INPUTS, ["sync_odd_slip_speed", "solid_shaft_speed"]) as plant:
         plant.start(VEHICLE.parameters, start_states=_moving_in_first(20.0))
