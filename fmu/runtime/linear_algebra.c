@@ -59,9 +59,13 @@ void lu_find_nonzeros(const double *lu, int n, LuNonzeros *z)
     int nl = 0, nu = 0;
     for (int k = 0; k < n; ++k) {
         z->l_start[k] = nl;
-        for (int i = k + 1; i < n; ++i) if (lu[i * n + k] != 0.0) z->l_rows[nl++] = i;
+        for (int i = k + 1; i < n; ++i) {
+            if (lu[i * n + k] != 0.0) { z->l_rows[nl] = i; z->l_values[nl++] = lu[i * n + k]; }
+        }
         z->u_start[k] = nu;
-        for (int j = k + 1; j < n; ++j) if (lu[k * n + j] != 0.0) z->u_cols[nu++] = j;
+        for (int j = k + 1; j < n; ++j) {
+            if (lu[k * n + j] != 0.0) { z->u_cols[nu] = j; z->u_values[nu++] = lu[k * n + j]; }
+        }
     }
     z->l_start[n] = nl;
     z->u_start[n] = nu;
@@ -73,11 +77,11 @@ void lu_solve_nonzeros(const double *lu, const int *pivot, int n, const LuNonzer
     for (int k = 0; k < n; ++k) {
         double bk = b[k];
         if (bk == 0.0) continue;
-        for (int q = z->l_start[k]; q < z->l_start[k + 1]; ++q) b[z->l_rows[q]] -= lu[z->l_rows[q] * n + k] * bk;
+        for (int q = z->l_start[k]; q < z->l_start[k + 1]; ++q) b[z->l_rows[q]] -= z->l_values[q] * bk;
     }
     for (int i = n - 1; i >= 0; --i) {
         double sum = b[i];
-        for (int q = z->u_start[i]; q < z->u_start[i + 1]; ++q) sum -= lu[i * n + z->u_cols[q]] * b[z->u_cols[q]];
+        for (int q = z->u_start[i]; q < z->u_start[i + 1]; ++q) sum -= z->u_values[q] * b[z->u_cols[q]];
         b[i] = sum / lu[i * n + i];
     }
 }

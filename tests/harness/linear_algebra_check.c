@@ -22,8 +22,10 @@ int main(void)
         double *a = malloc(sizeof(double) * n * n), *b = malloc(sizeof(double) * n), *c = malloc(sizeof(double) * n);
         int *pivot = malloc(sizeof(int) * n);
         LuNonzeros z = {malloc(sizeof(int) * (n + 1)), malloc(sizeof(int) * n * n),
-                        malloc(sizeof(int) * (n + 1)), malloc(sizeof(int) * n * n)};
-        if (!a || !b || !c || !pivot || !z.l_start || !z.l_rows || !z.u_start || !z.u_cols) return 2;
+                        malloc(sizeof(int) * (n + 1)), malloc(sizeof(int) * n * n),
+                        malloc(sizeof(double) * n * n), malloc(sizeof(double) * n * n)};
+        if (!a || !b || !c || !pivot || !z.l_start || !z.l_rows || !z.u_start || !z.u_cols || !z.l_values
+            || !z.u_values) return 2;
         for (int i = 0; i < n * n; ++i) if (scanf("%lf", &a[i]) != 1) return 2;
         for (int i = 0; i < n; ++i) if (scanf("%lf", &b[i]) != 1) return 2;
         memcpy(c, b, sizeof(double) * n);
@@ -36,7 +38,8 @@ int main(void)
             print_vector(b, n);
             print_vector(c, n);
         }
-        free(a); free(b); free(c); free(pivot); free(z.l_start); free(z.l_rows); free(z.u_start); free(z.u_cols);
+        free(a); free(b); free(c); free(pivot);
+        free(z.l_start); free(z.l_rows); free(z.u_start); free(z.u_cols); free(z.l_values); free(z.u_values);
     }
     return 0;
 }

@@ -57,7 +57,7 @@ class SpeedFollower:
     def update(self, t: float, vehicle_speed: float = 0.0) -> tuple[float, float]:
         g = self.gains
         target, acceleration = self.reference(t + g.preview_s)
-        now, _ = self.reference(t)
+        now = self.trace(t)
         if target < 0.05 and now < 0.05 and vehicle_speed < 0.5:
             self.integral = 0.0
             return 0.0, g.stop_brake_Nm
