@@ -14,11 +14,11 @@ typedef struct {
     unsigned int magic;
     int ny, np, nx;
     InstanceState state;
-    double time, h, span;
+    double time, h, h_after_inputs, span;
     int outputs_valid, jac_valid, jac_age, derivative_valid;
 } StateHeader;
 
-#define STATE_MAGIC 0x44435432u /* "DCT2" */
+#define STATE_MAGIC 0x44435433u /* "DCT3" */
 
 static const char *const TYPE_NAME[] = {"Real", "Integer", "Boolean"};
 
@@ -79,6 +79,7 @@ static void load_start_values(Instance *m)
     model_update_parameters(s->p);
     s->time = 0.0;
     s->h = 0.0;
+    s->h_after_inputs = 0.0;
     s->span = 0.0;
     s->steps = s->rejected = s->jacobians = s->evaluations = 0;
     solver_touch(s, 1);
@@ -518,7 +519,7 @@ Status instance_get_state(Instance *m, const char *function, void **state)
     unsigned char *buffer = *state ? (unsigned char *)*state : malloc(instance_state_size());
     if (!buffer) return instance_reject(m, function, "out of memory");
     const Solver *s = &m->solver;
-    StateHeader header = {STATE_MAGIC, MODEL_NY, MODEL_NP, MODEL_NX, m->state, s->time, s->h, s->span,
+    StateHeader header = {STATE_MAGIC, MODEL_NY, MODEL_NP, MODEL_NX, m->state, s->time, s->h, s->h_after_inputs, s->span,
                           m->outputs_valid, s->jac_valid, s->jac_age, s->derivative_valid};
     memcpy(buffer, &header, sizeof header);
     unsigned char *at = buffer + sizeof header;
@@ -545,6 +546,7 @@ Status instance_set_state(Instance *m, const char *function, const void *state)
     m->state = header.state;
     s->time = header.time;
     s->h = header.h;
+    s->h_after_inputs = header.h_after_inputs;
     s->span = header.span;
     m->outputs_valid = header.outputs_valid;
     s->jac_valid = header.jac_valid;

@@ -19,6 +19,7 @@ typedef struct {
     double *p;            /* parameters and inputs */
     double time;
     double h;             /* last accepted internal step, reused as the next guess */
+    double h_after_inputs;  /* the guess after the first step that followed an input change */
     double span;          /* last communication step (0: none yet) */
     double rtol, atol;    /* state i: error scale atol * nominal[i] + rtol * |x_i| */
     double *nominal;      /* per state, 1 unless the model says otherwise */
