@@ -1,6 +1,11 @@
 within DCT.Components;
 model Synchronizer "Gear synchronizer: cone friction until synchronous, then the dog teeth lock"
-  extends Interfaces.PartialFriction(phi_breakaway=2e-3);
+  // bristle nominal 3e-3, not the friction elements' 1e-3: locked, the bristles carry the gear's
+  // torque against the dog teeth's 5000 N.m, so 1e-3 resolved it to 0.25 mN.m and made the
+  // integrator follow their 1 ms relaxation after every clutch command of a shift; 3e-3 still
+  // resolves 0.75 mN.m (1e-2 let 1 ms and 0.1 ms communication steps differ by 1.1e-3 of a
+  // clutch torque's range in stop-and-go)
+  extends Interfaces.PartialFriction(phi_breakaway=2e-3, bristle(nominal=3e-3));
   parameter Units.Torque tau_cone(min=0) = 60 "Cone torque capacity while synchronizing";
   parameter Units.Torque tau_dog(min=0) = 5000 "Holding capacity of the engaged dog teeth";
   parameter Units.AngularVelocity w_dog(min=1e-6) = 1 "Slip speed below which the sleeve can enter the dog teeth";
