@@ -48,7 +48,9 @@ int solver_init(Solver *s, int ny, int np, int nx)
     s->lu_nonzeros.l_values = calloc((size_t)nx * nx + 1, sizeof(double));
     s->lu_nonzeros.u_values = calloc((size_t)nx * nx + 1, sizeof(double));
     s->d_start = calloc((size_t)nx + 1, sizeof(int));
-    s->d_cols = calloc((size_t)nx * nx + 1, sizeof(int));
+    s->d_states = calloc((size_t)nx * nx + 1, sizeof(int));
+    s->d_values = calloc((size_t)nx * nx + 1, sizeof(double));
+    s->d_diagonal = calloc((size_t)nx + 1, sizeof(double));
     s->decoupled = calloc((size_t)nx + 1, sizeof(int));
     s->column_group = calloc((size_t)nx + 1, sizeof(int));
     s->row_claimed = calloc((size_t)nx + 1, sizeof(int));
@@ -66,7 +68,7 @@ int solver_init(Solver *s, int ny, int np, int nx)
         || !s->x_stage || !s->err || !s->jac || !s->lu || !s->pivot || !s->nominal
         || !s->coupled || !s->decoupled || !s->x_scratch || !s->lu_nonzeros.l_start || !s->lu_nonzeros.u_start
         || !s->lu_nonzeros.l_rows || !s->lu_nonzeros.u_cols || !s->lu_nonzeros.l_values || !s->lu_nonzeros.u_values
-        || !s->d_start || !s->d_cols || !s->column_group || !s->row_claimed || !s->group_start || !s->group_columns
+        || !s->d_start || !s->d_states || !s->d_values || !s->d_diagonal || !s->column_group || !s->row_claimed || !s->group_start || !s->group_columns
         || !s->jac_step) {
         solver_free(s);
         return -1;
@@ -82,7 +84,7 @@ void solver_free(Solver *s)
     free(s->pivot); free(s->nominal); free(s->coupled); free(s->decoupled); free(s->x_scratch);
     free(s->lu_nonzeros.l_start); free(s->lu_nonzeros.u_start); free(s->lu_nonzeros.l_rows); free(s->lu_nonzeros.u_cols);
     free(s->lu_nonzeros.l_values); free(s->lu_nonzeros.u_values);
-    free(s->d_start); free(s->d_cols);
+    free(s->d_start); free(s->d_states); free(s->d_values); free(s->d_diagonal);
     free(s->column_group); free(s->row_claimed); free(s->group_start); free(s->group_columns); free(s->jac_step);
     memset(s, 0, sizeof(*s));
 }
@@ -308,7 +310,7 @@ static void classify_states(Solver *s)
     for (int q = 0; q < nq; ++q) {
         s->d_start[q] = nd;
         const double *row = &s->jac[s->decoupled[q] * nx];
-        for (int a = 0; a < nc; ++a) if (row[s->coupled[a]] != 0.0) s->d_cols[nd++] = a;
+        for (int a = 0; a < nc; ++a) if (row[s->coupled[a]] != 0.0) s->d_states[nd++] = s->coupled[a];
     }
     s->d_start[nq] = nd;
 }
@@ -319,16 +321,18 @@ static int factor_iteration_matrix(Solver *s, double dh)
 {
     if (s->lu_h < 0.0) classify_states(s);
     int nx = s->nx, nc = s->n_coupled, nq = s->n_decoupled;
-    s->factored_dh = dh;
     for (int a = 0; a < nc; ++a) {
         for (int b = 0; b < nc; ++b) {
             int i = s->coupled[a], j = s->coupled[b];
             s->lu[a * nc + b] = (i == j ? 1.0 : 0.0) - dh * s->jac[i * nx + j];
         }
     }
+    /* the decoupled states' rows, scaled by d h once per factorization */
     for (int q = 0; q < nq; ++q) {
-        int j = s->decoupled[q];
-        if (1.0 - dh * s->jac[j * nx + j] == 0.0) return -1;
+        const double *row = &s->jac[s->decoupled[q] * nx];
+        s->d_diagonal[q] = 1.0 - dh * row[s->decoupled[q]];
+        if (s->d_diagonal[q] == 0.0) return -1;
+        for (int d = s->d_start[q]; d < s->d_start[q + 1]; ++d) s->d_values[d] = dh * row[s->d_states[d]];
     }
     if (lu_factor(s->lu, s->pivot, nc) != 0) return -1;
     /* the iteration matrix is sparse (shafts couple to their neighbours only): each solve skips
@@ -340,22 +344,17 @@ static int factor_iteration_matrix(Solver *s, double dh)
 /* b <- M^-1 b with the factorization above. */
 static void iteration_solve(Solver *s, double *b)
 {
-    int nx = s->nx, nc = s->n_coupled;
+    int nc = s->n_coupled;
     double *reduced = s->x_scratch;
     for (int a = 0; a < nc; ++a) reduced[a] = b[s->coupled[a]];
     lu_solve_nonzeros(s->lu, s->pivot, nc, &s->lu_nonzeros, reduced);
     for (int a = 0; a < nc; ++a) b[s->coupled[a]] = reduced[a];
     /* a decoupled state's row: (1 - dh J_jj) x_j - dh sum_k J_jk x_k = b_j over coupled k */
-    double dh = s->factored_dh;
     for (int q = 0; q < s->n_decoupled; ++q) {
         int j = s->decoupled[q];
         double sum = b[j];
-        const double *row = &s->jac[j * nx];
-        for (int d = s->d_start[q]; d < s->d_start[q + 1]; ++d) {
-            int k = s->coupled[s->d_cols[d]];
-            sum += dh * row[k] * b[k];
-        }
-        b[j] = sum / (1.0 - dh * row[j]);
+        for (int d = s->d_start[q]; d < s->d_start[q + 1]; ++d) sum += s->d_values[d] * b[s->d_states[d]];
+        b[j] = sum / s->d_diagonal[q];
     }
 }
 

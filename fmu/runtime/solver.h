@@ -29,13 +29,13 @@ typedef struct {
     int *pivot;
     int *coupled, *decoupled;  /* states in the LU, and states solved by substitution */
     LuNonzeros lu_nonzeros;    /* where the factors of the iteration matrix are nonzero */
-    int *d_start, *d_cols;     /* coupled states each decoupled state's row depends on */
+    int *d_start, *d_states;   /* coupled states each decoupled state's row depends on, */
+    double *d_values, *d_diagonal;  /* d h times those entries of J, and 1 - d h J_jj */
     int n_coupled, n_decoupled;
     int n_groups;              /* Jacobian columns perturbed together: group g holds */
     int *group_start, *group_columns;  /* group_columns[group_start[g] .. group_start[g + 1]) */
     double *jac_step;          /* the perturbation of each column */
     int *column_group, *row_claimed;   /* scratch of the grouping */
-    double factored_dh;
     double lu_h;          /* step size the LU was factored for (kept across steps), -1: none */
     double *x_scratch;
     int jac_valid, jac_age, derivative_valid;
