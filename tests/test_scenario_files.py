@@ -145,3 +145,18 @@ def test_an_array_element_can_be_overridden_by_its_fmu_name(tmp_path):
     assert vehicle["engine.fullLoad.values[5]"] == 190.0
     with pytest.raises(ScenarioError, match=r"no value at 'plant.engine.fullLoad.values\[9\]'"):
         load_vehicle(VEHICLE, {"plant.engine.fullLoad.values[9]": 190.0})
+
+
+def test_values_given_to_one_load_do_not_reach_the_next_and_an_edited_file_is_read_again(tmp_path):
+    # the parsed files are kept by their text for sweeps: each load works on its own copy
+    key = "calibration.power_on_upshift.inertia_phase_design_s"
+    plain = load_scenario(SCENARIO_DIR / "upshift_1_2_short.toml")
+    design = plain.calibration.shifts["power_on_upshift"].inertia_s
+    changed = load_scenario(SCENARIO_DIR / "upshift_1_2_short.toml", {key: design + 0.3})
+    assert changed.calibration.shifts["power_on_upshift"].inertia_s == design + 0.3
+    again = load_scenario(SCENARIO_DIR / "upshift_1_2_short.toml")
+    assert again.calibration.shifts["power_on_upshift"].inertia_s == design
+    path = write(tmp_path, GOOD)
+    assert load_scenario(path).duration_s == 1.0
+    path.write_text(GOOD.replace("duration_s = 1.0", "duration_s = 2.5"))
+    assert load_scenario(path).duration_s == 2.5

@@ -6,6 +6,8 @@ expected and what was found. Paths inside a file are relative to that file.
 
 from __future__ import annotations
 
+import copy
+import functools
 import math
 import re
 import tomllib
@@ -130,9 +132,16 @@ def read_toml_file(path: Path, error: type[ValueError] = ScenarioError) -> dict:
         raise error(f"{path}: line {line}: not UTF-8 text (byte 0x{raw[bad.start]:02x}); save the file as UTF-8") \
             from bad
     try:
-        return tomllib.loads(text)
+        return copy.deepcopy(_parse_toml(text))
     except tomllib.TOMLDecodeError as bad:
         raise error(f"{path}: not valid TOML: {bad}") from bad
+
+
+@functools.lru_cache(maxsize=64)
+def _parse_toml(text: str) -> dict:
+    """Parsed TOML by the file's text: a sweep loads the same vehicle and calibration files for
+    every point, and parsing them was a quarter of a point's overhead (the caller gets a copy)."""
+    return tomllib.loads(text)
 
 
 def _read_toml(path: Path, overrides: dict[str, Any] | None = None) -> dict:
