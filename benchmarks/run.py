@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import re
 import resource
 import statistics
 import sys
@@ -23,7 +24,9 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from dct_cosim.master import INPUTS, make_plant, run  # noqa: E402
+from dct_cosim.build import build_fmu  # noqa: E402
+from dct_cosim.master import INPUTS, OUTPUTS, make_plant, run  # noqa: E402
+from dct_cosim.plant import FmuPlant  # noqa: E402
 from dct_cosim.reference import ReferencePlant  # noqa: E402
 from dct_cosim.scenario import SCENARIO_DIR, load_scenario  # noqa: E402
 from dct_cosim.sweep import Executor  # noqa: E402
@@ -62,6 +65,23 @@ def step_times(plant, paths: list[Path]) -> dict:
     durations = np.array(timed.durations) * 1e6
     return {"steps": len(durations), "p50_us": float(np.percentile(durations, 50)),
             "p99_us": float(np.percentile(durations, 99)), "max_us": float(np.max(durations))}
+
+
+def integration_counts(scenario) -> dict:
+    """What the FMU's integrator did over one run of the scenario, from the statistics it logs
+    when terminated: counts, the same on any machine and in any spell, where wall times are not."""
+    plant = FmuPlant(build_fmu(), INPUTS, OUTPUTS, logging=True)
+    try:
+        run(scenario, plant=plant, progress=False)
+    finally:
+        plant.close()
+    for message in plant.messages:
+        found = re.search(r"(\d+) internal steps \((\d+) rejected\), (\d+) Jacobians, (\d+) model evaluations", message)
+        if found:
+            steps, rejected, jacobians, evaluations = map(int, found.groups())
+            return {"fmu_evaluations": evaluations, "fmu_internal_steps": steps, "fmu_rejected_steps": rejected,
+                    "fmu_jacobians": jacobians}
+    raise RuntimeError(f"the FMU logged no integration statistics: {plant.messages}")
 
 
 def median_run(scenario, plant, repeats: int) -> tuple[float, float, object]:
@@ -161,6 +181,7 @@ def main() -> int:
     with make_plant(tolerance=1e-8) as tight_plant:
         tight = replay(tight_plant, inputs, scenario.step_s)
     max_speed_error = float(np.max(np.abs(loose - tight)))
+    counts = integration_counts(scenario)
 
     reference = ReferencePlant(scenario.vehicle.parameters)
     reference_wall, _, reference_result = median_run(scenario, reference, 1 if args.quick else 3)
@@ -169,8 +190,6 @@ def main() -> int:
                                           - replay(fine, inputs, scenario.step_s))))
 
     from fmpy import simulate_fmu
-
-    from dct_cosim.build import build_fmu
 
     table = np.zeros(len(result.time), dtype=[("time", float)] + [(name, float) for name in INPUTS])
     table["time"] = result.time
@@ -203,6 +222,7 @@ def main() -> int:
         "do_step_p50_us": worst["p50_us"],
         "do_step_p99_us": worst["p99_us"],
         "do_step_max_us": worst["max_us"],
+        **counts,
         "wltc_wall_s": cycles.get("wltc_1800s", {}).get("wall_s"),
         "wltc_peak_rss_mb": cycles.get("wltc_1800s", {}).get("peak_rss_mb"),
         "detail": {
@@ -230,6 +250,8 @@ def main() -> int:
         print(f"  fmpy simulate_fmu replaying the inputs: {simulate_wall:.3f} s, "
               f"{figures['ratio_vs_simulate_fmu']:.1f} x the co-simulation")
         print(f"  FMU max speed error against tolerance 1e-8: {max_speed_error:.2e} rad/s")
+        print(f"  FMU integration: {counts['fmu_evaluations']} model evaluations, {counts['fmu_internal_steps']} "
+              f"internal steps ({counts['fmu_rejected_steps']} rejected), {counts['fmu_jacobians']} Jacobians")
         print(f"  batch of {batch_runs}: {rate_1:.1f} runs/s on 1 process, {rate_2:.1f} on 2 "
               f"(scaling {detail['batch_scaling']:.2f}); per-point overhead {100 * overhead:.1f} % of a 2 s upshift")
         print(f"  peak memory {figures['peak_rss_mb']:.0f} MB")

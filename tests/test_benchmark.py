@@ -21,3 +21,7 @@ def test_benchmark_quick_mode_reports_every_figure(fmu):
     assert KEYS <= set(figures)
     assert all(isinstance(figures[key], float) and figures[key] > 0 for key in KEYS)
     assert figures["max_speed_error_rad_s"] < 0.5  # accuracy is a correctness property, not a timing
+    # the integrator's own counts, read from the statistics the FMU logs when terminated
+    counts = [figures[key] for key in ("fmu_evaluations", "fmu_internal_steps", "fmu_rejected_steps", "fmu_jacobians")]
+    assert all(isinstance(count, int) for count in counts)
+    assert counts[0] > counts[1] >= 10_000 > counts[2] and counts[3] > 0  # at least a step per 1 ms of 10 s

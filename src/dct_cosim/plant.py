@@ -73,7 +73,9 @@ class FmuPlant:
     """A co-simulation plant over an FMI 2.0 Co-Simulation FMU."""
 
     def __init__(self, fmu_path: str | Path, inputs: Sequence[str], outputs: Sequence[str],
-                 instance_name: str = "plant", tolerance: float | None = None) -> None:
+                 instance_name: str = "plant", tolerance: float | None = None, logging: bool = False) -> None:
+        """`logging`: the FMU also logs what it does (its integration statistics when the
+        instance is terminated, in `messages`), not only its errors and warnings."""
         self.fmu_path = Path(fmu_path)
         self.model_description = read_model_description(str(self.fmu_path))
         self.variables = {v.name: v for v in self.model_description.modelVariables}
@@ -107,7 +109,7 @@ class FmuPlant:
         self._fmu = FMU2Slave(guid=self.model_description.guid, unzipDirectory=self._unzip_dir,
                               modelIdentifier=self.model_description.coSimulation.modelIdentifier,
                               instanceName=self.instance_name)
-        self._fmu.instantiate(callbacks=self._callbacks, loggingOn=False)
+        self._fmu.instantiate(callbacks=self._callbacks, loggingOn=logging)
         self._fresh = True  # nothing called since fmi2Instantiate: no reset needed
         # the raw C functions for the per-step calls, their status checked here: fmpy's Python
         # wrapper, and even ctypes' conversion of each argument, cost more than the FMU's own
