@@ -48,3 +48,15 @@ def replay_start_values(result) -> dict[str, float]:
     first = {name: (int(value) if name.startswith("gear_") else float(value))
              for name, value in zip(INPUTS, result.inputs[0], strict=True)}
     return {**result.scenario.parameters, **first, **result.start_values}
+
+
+def ecos_step(simulation, names, values, outputs) -> list[float]:
+    """One step of an Ecos simulation of the model "plant": the inputs set by name (gear
+    selections as integers), a step, the outputs read back."""
+    for name, value in zip(names, values, strict=True):
+        if name.startswith("gear_"):
+            simulation.set_integer(f"plant::{name}", int(value))
+        else:
+            simulation.set_real(f"plant::{name}", float(value))
+    simulation.step(1)
+    return [simulation.get_real(f"plant::{name}") for name in outputs]

@@ -8,7 +8,7 @@ import zipfile
 
 import numpy as np
 import pytest
-from conftest import DRIVELINE_INPUTS, launch_and_shift_inputs
+from conftest import DRIVELINE_INPUTS, ecos_step, launch_and_shift_inputs
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.build import build_platform_binary
 from fmpy.validation import validate_fmu
@@ -65,13 +65,7 @@ def test_ecos_gives_the_same_outputs_as_fmpy(fmu):
     simulation.init()
     ecos = np.empty_like(reference)
     for k, row in enumerate(inputs):
-        for name, value in zip(DRIVELINE_INPUTS, row, strict=True):
-            if name.startswith("gear_"):
-                simulation.set_integer(f"plant::{name}", int(value))
-            else:
-                simulation.set_real(f"plant::{name}", float(value))
-        simulation.step(1)
-        ecos[k] = [simulation.get_real(f"plant::{name}") for name in OUTPUTS]
+        ecos[k] = ecos_step(simulation, DRIVELINE_INPUTS, row, OUTPUTS)
     simulation.terminate()
     scale = np.maximum(np.max(np.abs(reference), axis=0), 1e-12)
     assert np.max(np.abs(ecos - reference) / scale) <= 1e-9

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import replay_start_values
+from conftest import ecos_step, replay_start_values
 from fmpy import read_model_description, simulate_fmu
 
 from dct_cosim.build import build_fmu
@@ -85,13 +85,7 @@ def test_ecos_replays_the_run(fmu, closed_loop, fmi_version):
     simulation.init(parameter_set="start")
     rows = [[simulation.get_real(f"plant::{name}") for name in OUTPUTS]]
     for inputs in closed_loop.inputs[:-1]:
-        for name, value in zip(INPUTS, inputs, strict=True):
-            if name.startswith("gear_"):
-                simulation.set_integer(f"plant::{name}", int(value))
-            else:
-                simulation.set_real(f"plant::{name}", float(value))
-        simulation.step(1)
-        rows.append([simulation.get_real(f"plant::{name}") for name in OUTPUTS])
+        rows.append(ecos_step(simulation, INPUTS, inputs, OUTPUTS))
     simulation.terminate()
     worst, where = _disagreement(closed_loop, np.array(rows))
     assert worst <= 1e-4, where

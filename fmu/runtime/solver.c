@@ -424,7 +424,8 @@ int solver_advance(Solver *s, double span, double t_end)
        it is, so that a replay does not depend on which importer runs it. */
     if (s->span > 0.0 && fabs(span - s->span) <= 1e-12 * s->span) span = s->span;
     s->span = span;
-    const int inputs_changed = !s->derivative_valid;
+    /* 1 until the first internal step after an input change is accepted */
+    int first_after_inputs = !s->derivative_valid;
     if (!s->derivative_valid) {
         if (evaluate(s, s->time, s->y, s->dx0) != 0) return -1;
         memcpy(s->y, s->y_work, (size_t)s->ny * sizeof(double));
@@ -437,8 +438,7 @@ int solver_advance(Solver *s, double span, double t_end)
        that the smooth end of the last step says nothing about: begin at the size the step after
        the last input change was accepted with (as the controller proposed to go on from it),
        rather than at the end's and be rejected down to it at every communication step. */
-    int first_after_inputs = inputs_changed;
-    if (inputs_changed && s->h_after_inputs > 0.0 && s->h_after_inputs < h) h = s->h_after_inputs;
+    if (first_after_inputs && s->h_after_inputs > 0.0 && s->h_after_inputs < h) h = s->h_after_inputs;
     if (s->h_max > 0.0 && h > s->h_max) h = s->h_max;
     /* the LU is kept across communication steps: refactored only for a new h or Jacobian */
     double factored_h = s->jac_valid ? s->lu_h : -1.0;
