@@ -167,20 +167,24 @@ def test_inputs_out_of_range_are_fmi_errors_naming_them(fmu):
 
 
 def test_inputs_reach_the_instance_after_every_start_though_the_plant_skips_repeated_ones(fmu):
-    # the plant leaves out the set calls for inputs the instance holds already: a start puts
-    # other values there, so the same inputs applied after it must be set again
-    with FmuPlant(fmu(), INPUTS, ["engine_torque_demand"]) as plant:
+    # the plant leaves out the set calls for inputs the instance holds already, the Real and the
+    # Integer ones each on their own: a start puts other values there, so the same inputs applied
+    # after it must be set again
+    with FmuPlant(fmu(), INPUTS, ["engine_torque_demand", "gear_odd_valid"]) as plant:
         plant.start(VEHICLE.parameters, start_inputs={"throttle": 0.2})
-        idle_demand = plant.read()[0]
-        plant.set_inputs(_inputs(throttle=0.8))
-        full_demand = plant.read()[0]
-        assert full_demand > idle_demand + 10.0
-        plant.set_inputs(_inputs(throttle=0.8))  # the same again: nothing to set
-        assert plant.read()[0] == full_demand
+        idle_demand, valid = plant.read()
+        assert valid == 1.0
+        plant.set_inputs(_inputs(throttle=0.8, gear_odd=2))  # 2 is no gear of the solid shaft
+        full_demand, valid = plant.read()
+        assert full_demand > idle_demand + 10.0 and valid == 0.0
+        plant.set_inputs(_inputs(throttle=0.8, gear_odd=2))  # the same again: nothing to set
+        assert list(plant.read()) == [full_demand, 0.0]
+        plant.set_inputs(_inputs(throttle=0.5, gear_odd=2))  # a new throttle, the same gear
+        assert idle_demand < plant.read()[0] < full_demand and plant.read()[1] == 0.0
         plant.start(VEHICLE.parameters, start_inputs={"throttle": 0.2})
-        assert plant.read()[0] == idle_demand
-        plant.set_inputs(_inputs(throttle=0.8))
-        assert plant.read()[0] == full_demand
+        assert list(plant.read()) == [idle_demand, 1.0]
+        plant.set_inputs(_inputs(throttle=0.5, gear_odd=2))
+        assert idle_demand < plant.read()[0] < full_demand and plant.read()[1] == 0.0
 
 
 def test_a_gear_input_that_is_no_gear_of_its_shaft_warns_and_selects_neutral(fmu):

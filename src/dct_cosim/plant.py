@@ -1,7 +1,7 @@
 """The driveline FMU as a plant: one fmpy FMU2Slave instance, value references resolved once.
 
-Each communication step sets all inputs in one fmi2SetReal call (and the gears in one
-fmi2SetInteger; neither when the instance holds those values already) and reads all outputs
+Each communication step sets the Real inputs in one fmi2SetReal call and the gears in one
+fmi2SetInteger, each only when the instance does not hold those values already, and reads all outputs
 in one fmi2GetReal call, through ctypes buffers allocated once. The instance is reused across
 runs through fmi2Reset.
 """
@@ -104,6 +104,7 @@ class FmuPlant:
         self._input_values = (fmi2Real * len(self._real_inputs))()
         self._integer_values = (fmi2Integer * len(self._integer_inputs))()
         self._output_values = (fmi2Real * len(self.outputs))()
+        self._output_view = np.frombuffer(self._output_values, dtype=np.float64)  # read() returns copies
         self._unzip_dir = extract(str(self.fmu_path))
         self._callbacks = self._make_callbacks()
         self._fmu = FMU2Slave(guid=self.model_description.guid, unzipDirectory=self._unzip_dir,
@@ -124,7 +125,10 @@ class FmuPlant:
             ("real", self._input_values), ("integer", self._integer_values), ("output", self._output_values))}
         self._pick_reals = _picker(self._real_inputs)
         self._pick_integers = _picker(self._integer_inputs)
-        self._applied: tuple | None = None  # the inputs the instance holds (None: not known)
+        # the Real and the Integer inputs the instance holds (None: not known)
+        self._applied_reals: tuple | None = None
+        self._applied_integers: tuple | None = None
+        self._step_size = ctypes.c_double(0.0)  # the last step's size, as the call takes it
         self._initialized = False
         self.time = 0.0
 
@@ -165,7 +169,7 @@ class FmuPlant:
                 raise PlantError(f"{self.fmu_path.name}: {name!r} is not a state with a settable start value")
         self.messages.clear()
         self.time = start_time
-        self._applied = None
+        self._applied_reals = self._applied_integers = None
         try:
             # after any call since fmi2Instantiate (a start that failed half way too), back to
             # the instantiated state first
@@ -188,38 +192,48 @@ class FmuPlant:
         self.time = start_time
         return self.read()
 
-    def _check(self, status: int, what: str) -> None:
-        if status > 1:  # worse than fmi2Warning
-            raise self._error(what, FMICallException(function=what, status=status))
+    def _failure(self, what: str, status: int) -> PlantError:
+        """The error for an FMI call that returned `status`, worse than fmi2Warning (> 1)."""
+        return self._error(what, FMICallException(function=what, status=status))
 
     def read(self) -> np.ndarray:
         """Current values of the outputs."""
-        self._check(self._get_real(self._component, self._output_refs, self._counts["output"], self._output_values),
-                    "fmi2GetReal failed")
-        return np.frombuffer(self._output_values, dtype=np.float64).copy()
+        status = self._get_real(self._component, self._output_refs, self._counts["output"], self._output_values)
+        if status > 1:
+            raise self._failure("fmi2GetReal failed", status)
+        return self._output_view.copy()
 
     def step(self, inputs: Sequence[float] | np.ndarray, step_size: float) -> np.ndarray:
         """Apply the inputs (in the order given at construction), advance one step, return the outputs."""
         self.set_inputs(inputs)
-        self._check(self._do_step(self._component, ctypes.c_double(self.time), ctypes.c_double(step_size), 1),
-                    "step failed")
+        if step_size != self._step_size.value:
+            self._step_size = ctypes.c_double(step_size)
+        status = self._do_step(self._component, ctypes.c_double(self.time), self._step_size, 1)
+        if status > 1:
+            raise self._failure("step failed", status)
         self.time += step_size
         return self.read()
 
     def set_inputs(self, inputs: Sequence[float] | np.ndarray) -> None:
-        """Apply the inputs (in the order given at construction) without advancing time."""
-        reals, integers = self._pick_reals(inputs), self._pick_integers(inputs)
-        if (reals, integers) == self._applied:  # what the instance holds already: no call
-            return
-        self._applied = None  # until both calls succeeded
-        self._input_values[:] = reals
-        self._check(self._set_real(self._component, self._input_refs, self._counts["real"], self._input_values),
-                    "fmi2SetReal failed")
-        if integers:
+        """Apply the inputs (in the order given at construction) without advancing time; the Real
+        and the Integer ones each only when the instance does not hold them already."""
+        reals = self._pick_reals(inputs)
+        if reals != self._applied_reals:
+            self._applied_reals = None  # until the call succeeded
+            self._input_values[:] = reals
+            status = self._set_real(self._component, self._input_refs, self._counts["real"], self._input_values)
+            if status > 1:
+                raise self._failure("fmi2SetReal failed", status)
+            self._applied_reals = reals
+        integers = self._pick_integers(inputs)
+        if integers and integers != self._applied_integers:
+            self._applied_integers = None
             self._integer_values[:] = [int(round(v)) for v in integers]
-            self._check(self._set_integer(self._component, self._integer_refs, self._counts["integer"],
-                                          self._integer_values), "fmi2SetInteger failed")
-        self._applied = (reals, integers)
+            status = self._set_integer(self._component, self._integer_refs, self._counts["integer"],
+                                       self._integer_values)
+            if status > 1:
+                raise self._failure("fmi2SetInteger failed", status)
+            self._applied_integers = integers
 
     def close(self) -> None:
         """Free the instance and remove the extracted FMU."""
