@@ -78,22 +78,15 @@ def test_get_and_set_state_reproduce_a_step_exactly(fmu):
         plant.start()
         for row in inputs[:1000]:
             plant.step(row, 1e-3)
-        fmu2 = plant._fmu
-        saved_time = plant.time
-        saved = fmu2.getFMUstate()
-        serialized = fmu2.serializeFMUstate(saved)
+        saved = plant.save_state()
         first = [plant.step(row, 1e-3) for row in inputs[1000:1100]]
-        fmu2.setFMUstate(saved)
-        plant.time = saved_time
+        plant.restore_state(saved)
         again = [plant.step(row, 1e-3) for row in inputs[1000:1100]]
-        restored = fmu2.deSerializeFMUstate(serialized)
-        fmu2.setFMUstate(restored)
-        plant.time = saved_time
-        from_bytes = [plant.step(row, 1e-3) for row in inputs[1000:1100]]
-        fmu2.freeFMUstate(saved)
-        fmu2.freeFMUstate(restored)
+        plant.restore_state(saved)  # the same state twice: it was copied, not consumed
+        third = [plant.step(row, 1e-3) for row in inputs[1000:1100]]
+    assert not np.array_equal(inputs[999], inputs[1099])  # the restored state's inputs are not the last ones
     assert np.array_equal(np.array(first), np.array(again))
-    assert np.array_equal(np.array(first), np.array(from_bytes))
+    assert np.array_equal(np.array(first), np.array(third))
 
 
 def test_two_instances_stepped_alternately_match_each_alone(fmu):

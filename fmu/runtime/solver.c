@@ -463,7 +463,10 @@ int solver_advance(Solver *s, double span, double t_end)
             s->jac_age = 0;
             factored_h = -1.0;
         }
-        if (h != factored_h) {
+        /* an h off the factored one by round-off only (what is left of a communication step,
+           span - done, is that h to the last bits) keeps the LU: it is an approximation of the
+           iteration matrix anyway; refactoring for those cost 1 100 of 3 800 factorizations */
+        if (!(fabs(h - factored_h) <= 1e-9 * factored_h)) {
             if (factor_iteration_matrix(s, TRBDF2_D * h) != 0) {
                 snprintf(s->message, sizeof s->message, "singular iteration matrix at t=%g (h=%g)", t_start + done, h);
                 return -1;

@@ -235,6 +235,32 @@ class FmuPlant:
                 raise self._failure("fmi2SetInteger failed", status)
             self._applied_integers = integers
 
+    def save_state(self) -> tuple[float, bytes]:
+        """The instance's whole state (fmi2GetFMUstate, serialized) and the plant's time."""
+        try:
+            state = self._fmu.getFMUstate()
+            try:
+                return self.time, bytes(self._fmu.serializeFMUstate(state))
+            finally:
+                self._fmu.freeFMUstate(state)
+        except FMICallException as error:
+            raise self._error("saving the FMU state failed", error) from error
+
+    def restore_state(self, saved: tuple[float, bytes]) -> None:
+        """Back to a state from save_state: the instance holds that state's inputs again, so the
+        next step sets its inputs whatever they are."""
+        time, data = saved
+        try:
+            state = self._fmu.deSerializeFMUstate(data)
+            try:
+                self._fmu.setFMUstate(state)
+            finally:
+                self._fmu.freeFMUstate(state)
+        except FMICallException as error:
+            raise self._error("restoring the FMU state failed", error) from error
+        self.time = time
+        self._applied_reals = self._applied_integers = None
+
     def close(self) -> None:
         """Free the instance and remove the extracted FMU."""
         if self._fmu is not None:
