@@ -198,7 +198,10 @@ static int evaluate(Solver *s, double time, const double *x, double *dx)
     memcpy(s->y_work, x, (size_t)s->nx * sizeof(double));
     if (project(s, time, s->y_work, 1) != 0) return -1;
     model_derivatives(time, s->y_work, s->p, dx);
-    for (int i = 0; i < s->nx; ++i) {
+    /* a NaN or an infinity anywhere makes the sum non-finite: one test in the common case */
+    double total = 0.0;
+    for (int i = 0; i < s->nx; ++i) total += dx[i];
+    for (int i = 0; i < s->nx && !isfinite(total); ++i) {
         if (!isfinite(dx[i])) {
             snprintf(s->message, sizeof s->message, "derivative of state %d is not finite at t=%g", i, time);
             for (int v = 0; v < MODEL_NVARIABLES; ++v) {
