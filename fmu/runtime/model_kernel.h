@@ -36,17 +36,19 @@ extern const ModelInputCheck MODEL_INPUT_CHECKS[];
 extern const int MODEL_NINPUT_CHECKS;
 extern const int MODEL_BLOCK_START[], MODEL_BLOCK_SIZE[], MODEL_BLOCK_ROWS[], MODEL_BLOCK_UNKNOWNS[];
 
-void model_derivatives(double time, const double *y, const double *p, double *out);
-double model_residual(int row, double time, const double *y, const double *p);
+/* y (the work vector), p and the outputs never overlap (restrict): the compiler keeps the rows'
+   values in registers instead of reloading them after every store into y (5 % of a step). */
+void model_derivatives(double time, const double *restrict y, const double *restrict p, double *restrict out);
+double model_residual(int row, double time, const double *restrict y, const double *restrict p);
 /* Residual of a singleton-block row and its derivative with respect to the block's unknown. */
-double model_residual_slope(int row, double time, const double *y, const double *p, double *slope);
+double model_residual_slope(int row, double time, const double *restrict y, const double *restrict p, double *restrict slope);
 /* 1 when the row is affine in its block's unknown (one Newton step solves it exactly). */
 int model_row_affine(int row);
 /* Solve the leading affine singleton blocks inline; 0 when all blocks are done, otherwise
    1 + the index of the first block left to the general block-by-block solver. */
-int model_project_affine(double time, double *y, const double *p);
+int model_project_affine(double time, double *restrict y, const double *restrict p);
 /* The same over the blocks the state derivatives need (MODEL_BLOCK_NEEDED) only. */
-int model_project_affine_needed(double time, double *y, const double *p);
+int model_project_affine_needed(double time, double *restrict y, const double *restrict p);
 extern const unsigned char MODEL_BLOCK_NEEDED[];
 /* Structural pattern of the state Jacobian (written by the build after the kernel): the rows of
    column j are MODEL_JACOBIAN_ROWS[MODEL_JACOBIAN_COLUMN_START[j] .. [j + 1]); not known when

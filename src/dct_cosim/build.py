@@ -39,9 +39,11 @@ BUILD_DIR = PROJECT_ROOT / "fmu" / "build"
 DEFAULT_MODEL = "DCT.Driveline"
 RUMOCA_VERSION = "0.10.2"
 # -O3 (no fast-math: IEEE arithmetic, the same results as -O2 bit for bit in every replay
-# measured) runs the FMU 14 % faster than -O2; gcc and zig cc get the same level
-OPTIMIZATION = "-O3"
-CFLAGS = (OPTIMIZATION, "-std=c99", "-Wall", "-fPIC", "-shared")
+# measured) runs the FMU 14 % faster than -O2; -fno-math-errno lets sqrt be one instruction
+# instead of a call that may set errno, which nothing reads (5 % faster, results bit for bit);
+# gcc and zig cc get the same flags
+OPTIMIZATION = ("-O3", "-fno-math-errno")
+CFLAGS = (*OPTIMIZATION, "-std=c99", "-Wall", "-fPIC", "-shared")
 
 
 @dataclass(frozen=True)
@@ -157,8 +159,8 @@ def _cross_compile(targets: tuple[str, ...], sources: list[Path], includes: list
         thin = out.with_name(f"{out.stem}-{target}{out.suffix}")
         pic = [] if "windows" in target else ["-fPIC"]
         libm = ["-lm"] if "linux" in target else []
-        command = [*_zig(), "-target", target, OPTIMIZATION, "-std=c99", "-shared", *pic, *includes, *map(str, sources),
-                   "-o", str(thin), *libm]
+        command = [*_zig(), "-target", target, *OPTIMIZATION, "-std=c99", "-shared", *pic, *includes,
+                   *map(str, sources), "-o", str(thin), *libm]
         compiled = subprocess.run(command, capture_output=True, text=True, check=False)
         if compiled.returncode != 0:
             raise BuildError(f"zig cc for {target} failed:\n{compiled.stderr}")

@@ -16,8 +16,9 @@ import re
 from collections.abc import Callable
 from functools import cache
 
-_ROW = re.compile(r"static (?:inline )?double residual(?:_slope)?_(\d+)\(double time, const double \*y, "
-                  r"const double \*p(?:, double \*slope)?\)\n\{(.*?)\n\}", re.S)
+_POINTER = r"\*(?:restrict )?"  # the kernel's pointer parameters may be restrict-qualified
+_ROW = re.compile(rf"static (?:inline )?double residual(?:_slope)?_(\d+)\(double time, const double {_POINTER}y, "
+                  rf"const double {_POINTER}p(?:, double {_POINTER}slope)?\)\n\{{(.*?)\n\}}", re.S)
 _VARIABLE = re.compile(r'<ScalarVariable name="([^"]*)" valueReference="(\d+)" causality="(\w+)"')
 
 
@@ -93,7 +94,8 @@ def jacobian_pattern(kernel: str) -> list[set[int]] | None:
     structural pattern), from model_derivatives, one block per derivative; None when the
     kernel is not in that form or a read cannot be placed."""
     nx = kernel_constant(kernel, "MODEL_NX")
-    signature = r"void model_derivatives\(double time, const double \*y, const double \*p, double \*out\)"
+    signature = (rf"void model_derivatives\(double time, const double {_POINTER}y, const double {_POINTER}p, "
+                 rf"double {_POINTER}out\)")
     match = re.search(signature + r"\n\{(.*?)\n\}", kernel, re.S)
     if match is None:
         return None
