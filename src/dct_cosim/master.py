@@ -234,7 +234,7 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
     if scenario.cycle is not None:
         driver = SpeedFollower(scenario.cycle.time, scenario.cycle.speed, dt, scenario.follower)
     else:
-        driver = Driver(scenario.throttle, scenario.brake)
+        driver = Driver(scenario.throttle, scenario.brake, dt)
     grade_times, grade_values = zip(*scenario.grade, strict=True)
     grade = Table1D(grade_times, grade_values, name="road.grade")
     start_phase = "drive" if scenario.start_speed_kmh > 0 else None

@@ -7,21 +7,28 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dct_cosim.control.tables import Table1D
+from dct_cosim.control.tables import StepSampler, Table1D
 
 
 class Driver:
     """Throttle (0..1) and wheel brake torque (N.m) versus time, piecewise linear between the
-    scenario's breakpoints."""
+    scenario's breakpoints (read a block of `step`s at a time)."""
 
-    def __init__(self, throttle: Sequence[Sequence[float]], brake: Sequence[Sequence[float]] = ((0.0, 0.0),)) -> None:
+    def __init__(self, throttle: Sequence[Sequence[float]], brake: Sequence[Sequence[float]] = ((0.0, 0.0),),
+                 step: float = 1e-3) -> None:
         times, values = zip(*throttle, strict=True)
         self.throttle = Table1D(times, values, name="driver.throttle")
         times, values = zip(*brake, strict=True)
         self.brake = Table1D(times, values, name="driver.brake")
+        self._pedals = StepSampler(self.pedals, step)
+
+    def pedals(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Throttle and brake torque at each of `times`."""
+        return (np.minimum(np.maximum(self.throttle.sample(times), 0.0), 1.0),
+                np.maximum(self.brake.sample(times), 0.0))
 
     def update(self, t: float, vehicle_speed: float = 0.0) -> tuple[float, float]:
-        return min(max(self.throttle(t), 0.0), 1.0), max(self.brake(t), 0.0)
+        return self._pedals(t)
 
 
 @dataclass
@@ -49,15 +56,18 @@ class SpeedFollower:
         self.step = step
         self.gains = gains or FollowerGains()
         self.integral = 0.0
+        self._references = StepSampler(self.references, step)
 
-    def reference(self, t: float) -> tuple[float, float]:
-        """Trace speed (m/s) and acceleration (m/s2, over one second) at time t."""
-        return self.trace(t), self.trace(t + 0.5) - self.trace(t - 0.5)
+    def references(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """At each of `times`: the trace speed (m/s) and acceleration (m/s2, over one second)
+        `preview_s` ahead, and the trace speed then."""
+        ahead = times + self.gains.preview_s
+        return (self.trace.sample(ahead), self.trace.sample(ahead + 0.5) - self.trace.sample(ahead - 0.5),
+                self.trace.sample(times))
 
     def update(self, t: float, vehicle_speed: float = 0.0) -> tuple[float, float]:
         g = self.gains
-        target, acceleration = self.reference(t + g.preview_s)
-        now = self.trace(t)
+        target, acceleration, now = self._references(t)
         if target < 0.05 and now < 0.05 and vehicle_speed < 0.5:
             self.integral = 0.0
             return 0.0, g.stop_brake_Nm

@@ -1,10 +1,11 @@
-"""Calibration look-up tables, and the half-cosine profile the TCU's designed paths follow."""
+"""Calibration look-up tables, their sampling at a run's steps, and the half-cosine profile the
+TCU's designed paths follow."""
 
 from __future__ import annotations
 
 import math
 from bisect import bisect_right
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -41,7 +42,49 @@ class Table1D:
         f = (x - xs[i - 1]) / (xs[i] - xs[i - 1])
         return ys[i - 1] + f * (ys[i] - ys[i - 1])
 
+    def sample(self, x: np.ndarray) -> np.ndarray:
+        """The table at every point of `x` in one vectorised evaluation: the same numbers, bit for
+        bit, as calling it at each point."""
+        x = np.asarray(x, dtype=float)
+        xs, ys = self.x, self.y
+        if len(xs) == 1:
+            return np.full(x.shape, ys[0])
+        i = np.clip(np.searchsorted(xs, x, side="right"), 1, len(xs) - 1)
+        f = (x - xs[i - 1]) / (xs[i] - xs[i - 1])
+        between = ys[i - 1] + f * (ys[i] - ys[i - 1])
+        return np.where(x <= xs[0], ys[0], np.where(x >= xs[-1], ys[-1], between))
+
     @property
     def end(self) -> float:
         """Last breakpoint."""
         return self._xs[-1]
+
+
+class StepSampler:
+    """A function of time read at a run's steps, t = k * step: evaluated for a block of steps at
+    once (one vectorised call in place of a table bisection a step, which is a tenth of the
+    controller's time) and read back by t. A time off that grid is evaluated on its own; the
+    numbers are the same either way.
+
+    `function` maps an array of times to a tuple of arrays; a call returns the tuple of values at t.
+    """
+
+    def __init__(self, function: Callable[[np.ndarray], tuple[np.ndarray, ...]], step: float,
+                 block: int = 1000) -> None:
+        if not step > 0.0 or block < 1:
+            raise ValueError("a step sampler needs a positive step and block")
+        self.function, self.step, self.block = function, step, block
+        self._first = 0
+        self._values: list[tuple[float, ...]] = []
+
+    def __call__(self, t: float) -> tuple[float, ...]:
+        k = round(t / self.step)
+        if k * self.step != t:  # off the grid
+            return tuple(float(column[0]) for column in self.function(np.array([t])))
+        index = k - self._first
+        if not 0 <= index < len(self._values):
+            # the block from k on: the times as the run computes them, k * step
+            self._first, index = k, 0
+            columns = self.function(np.arange(k, k + self.block) * self.step)
+            self._values = list(zip(*(column.tolist() for column in columns), strict=True))
+        return self._values[index]
