@@ -50,7 +50,7 @@ void lu_solve(const double *lu, const int *pivot, int n, double *b)
     for (int i = n - 1; i >= 0; --i) {
         double sum = b[i];
         for (int j = i + 1; j < n; ++j) sum -= lu[i * n + j] * b[j];
-        b[i] = sum / lu[i * n + i];
+        b[i] = sum * (1.0 / lu[i * n + i]);  /* as lu_solve_nonzeros, to the last bit */
     }
 }
 
@@ -63,6 +63,7 @@ void lu_find_nonzeros(const double *lu, int n, LuNonzeros *z)
             if (lu[i * n + k] != 0.0) { z->l_rows[nl] = i; z->l_values[nl++] = lu[i * n + k]; }
         }
         z->u_start[k] = nu;
+        z->inverse_diagonal[k] = 1.0 / lu[k * n + k];
         for (int j = k + 1; j < n; ++j) {
             if (lu[k * n + j] != 0.0) { z->u_cols[nu] = j; z->u_values[nu++] = lu[k * n + j]; }
         }
@@ -82,6 +83,6 @@ void lu_solve_nonzeros(const double *lu, const int *pivot, int n, const LuNonzer
     for (int i = n - 1; i >= 0; --i) {
         double sum = b[i];
         for (int q = z->u_start[i]; q < z->u_start[i + 1]; ++q) sum -= z->u_values[q] * b[z->u_cols[q]];
-        b[i] = sum / lu[i * n + i];
+        b[i] = sum * z->inverse_diagonal[i];
     }
 }

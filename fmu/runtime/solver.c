@@ -47,6 +47,7 @@ int solver_init(Solver *s, int ny, int np, int nx)
     s->lu_nonzeros.u_cols = calloc((size_t)nx * nx + 1, sizeof(int));
     s->lu_nonzeros.l_values = calloc((size_t)nx * nx + 1, sizeof(double));
     s->lu_nonzeros.u_values = calloc((size_t)nx * nx + 1, sizeof(double));
+    s->lu_nonzeros.inverse_diagonal = calloc((size_t)nx + 1, sizeof(double));
     s->d_start = calloc((size_t)nx + 1, sizeof(int));
     s->d_states = calloc((size_t)nx * nx + 1, sizeof(int));
     s->d_values = calloc((size_t)nx * nx + 1, sizeof(double));
@@ -68,6 +69,7 @@ int solver_init(Solver *s, int ny, int np, int nx)
         || !s->x_stage || !s->err || !s->jac || !s->lu || !s->pivot || !s->nominal
         || !s->coupled || !s->decoupled || !s->x_scratch || !s->lu_nonzeros.l_start || !s->lu_nonzeros.u_start
         || !s->lu_nonzeros.l_rows || !s->lu_nonzeros.u_cols || !s->lu_nonzeros.l_values || !s->lu_nonzeros.u_values
+        || !s->lu_nonzeros.inverse_diagonal
         || !s->d_start || !s->d_states || !s->d_values || !s->d_diagonal || !s->column_group || !s->row_claimed || !s->group_start || !s->group_columns
         || !s->jac_step) {
         solver_free(s);
@@ -83,7 +85,7 @@ void solver_free(Solver *s)
     free(s->k2); free(s->x_new); free(s->x_stage); free(s->err); free(s->jac); free(s->lu);
     free(s->pivot); free(s->nominal); free(s->coupled); free(s->decoupled); free(s->x_scratch);
     free(s->lu_nonzeros.l_start); free(s->lu_nonzeros.u_start); free(s->lu_nonzeros.l_rows); free(s->lu_nonzeros.u_cols);
-    free(s->lu_nonzeros.l_values); free(s->lu_nonzeros.u_values);
+    free(s->lu_nonzeros.l_values); free(s->lu_nonzeros.u_values); free(s->lu_nonzeros.inverse_diagonal);
     free(s->d_start); free(s->d_states); free(s->d_values); free(s->d_diagonal);
     free(s->column_group); free(s->row_claimed); free(s->group_start); free(s->group_columns); free(s->jac_step);
     memset(s, 0, sizeof(*s));

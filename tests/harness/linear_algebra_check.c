@@ -23,9 +23,9 @@ int main(void)
         int *pivot = malloc(sizeof(int) * n);
         LuNonzeros z = {malloc(sizeof(int) * (n + 1)), malloc(sizeof(int) * n * n),
                         malloc(sizeof(int) * (n + 1)), malloc(sizeof(int) * n * n),
-                        malloc(sizeof(double) * n * n), malloc(sizeof(double) * n * n)};
+                        malloc(sizeof(double) * n * n), malloc(sizeof(double) * n * n), malloc(sizeof(double) * n)};
         if (!a || !b || !c || !pivot || !z.l_start || !z.l_rows || !z.u_start || !z.u_cols || !z.l_values
-            || !z.u_values) return 2;
+            || !z.u_values || !z.inverse_diagonal) return 2;
         for (int i = 0; i < n * n; ++i) if (scanf("%lf", &a[i]) != 1) return 2;
         for (int i = 0; i < n; ++i) if (scanf("%lf", &b[i]) != 1) return 2;
         memcpy(c, b, sizeof(double) * n);
@@ -40,6 +40,7 @@ int main(void)
         }
         free(a); free(b); free(c); free(pivot);
         free(z.l_start); free(z.l_rows); free(z.u_start); free(z.u_cols); free(z.l_values); free(z.u_values);
+        free(z.inverse_diagonal);
     }
     return 0;
 }
