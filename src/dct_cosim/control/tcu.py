@@ -100,6 +100,7 @@ class TransmissionController:
         self.torque_max, self.torque_min = NO_TORQUE_LIMIT, -NO_TORQUE_LIMIT
         self.lock_timer = 0.0
         self.last_throttle, self.pedal_rate = 0.0, 0.0
+        self.pedal_alpha = step / (PEDAL_RATE_FILTER_S + step)  # the pedal rate's low-pass, one sample
         self.lock_time_s: float | None = None
         self.shifts: list[ShiftRecord] = []
         self.shift: ShiftRecord | None = None
@@ -121,12 +122,15 @@ class TransmissionController:
 
     # -- what the phases share ------------------------------------------------------------
     @property
-    def on_shaft(self) -> str:
-        return shaft_of(self.gear)
+    def gear(self) -> int:
+        """The gear the car is in; setting it sets the shafts too (read at every step)."""
+        return self._gear
 
-    @property
-    def idle_shaft(self) -> str:
-        return "even" if self.on_shaft == "odd" else "odd"
+    @gear.setter
+    def gear(self, gear: int) -> None:
+        self._gear = gear
+        self.on_shaft = shaft_of(gear)  # the shaft of the gear the car is in
+        self.idle_shaft = "even" if self.on_shaft == "odd" else "odd"  # the other shaft
 
     @property
     def off_going(self) -> str:
@@ -235,8 +239,7 @@ class TransmissionController:
     # -- the state machine ---------------------------------------------------------------
     def update(self, t: float, m, throttle: float, brake: float = 0.0, grade: float = 0.0) -> Commands:
         """One TCU sample: measurements `m` (plant outputs by name) and the pedals -> commands."""
-        alpha = self.step / (PEDAL_RATE_FILTER_S + self.step)
-        self.pedal_rate += alpha * ((throttle - self.last_throttle) / self.step - self.pedal_rate)
+        self.pedal_rate += self.pedal_alpha * ((throttle - self.last_throttle) / self.step - self.pedal_rate)
         self.last_throttle = throttle
         inputs = DriverInputs(throttle, brake, grade, self.pedal_rate)
         if not self._entered:
@@ -244,7 +247,8 @@ class TransmissionController:
             self._entered = True
         # an intervention no phase asks for any more is withdrawn at the restore rate (a phase that
         # wants one sets it again below)
-        self._withdraw_torque_requests(m)
+        if self.torque_max < NO_TORQUE_LIMIT or self.torque_min > -NO_TORQUE_LIMIT:
+            self._withdraw_torque_requests(m)
         if self.shift is None:
             following = self.phase.update(self, t, m, inputs)
             if following is not None:
