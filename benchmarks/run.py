@@ -56,15 +56,25 @@ class TimedPlant:
         return values
 
 
-def step_times(plant, paths: list[Path]) -> dict:
+def step_times(plant, paths: list[Path], repeats: int = 2) -> dict:
     """p50, p99 and the worst of single doSteps (us) over whole scenarios: what a real-time master
-    must budget for one 1 ms communication step."""
-    timed = TimedPlant(plant, keep=True)
+    must budget for one 1 ms communication step. Each scenario runs `repeats` times, the same
+    steps each time (a run is deterministic), and each step counts with its least time: the work
+    of the step, not the machine's interruptions (a shared 2-core machine preempts a process
+    for milliseconds now and then); the single worst time measured is reported too."""
+    least, raw_max = [], 0.0
     for path in paths:
-        run(load_scenario(path), plant=timed, progress=False)
-    durations = np.array(timed.durations) * 1e6
+        runs = []
+        for _ in range(repeats):
+            timed = TimedPlant(plant, keep=True)
+            run(load_scenario(path), plant=timed, progress=False)
+            runs.append(np.array(timed.durations) * 1e6)
+        least.append(np.min(runs, axis=0))
+        raw_max = max(raw_max, float(np.max(runs)))
+    durations = np.concatenate(least)
     return {"steps": len(durations), "p50_us": float(np.percentile(durations, 50)),
-            "p99_us": float(np.percentile(durations, 99)), "max_us": float(np.max(durations))}
+            "p99_us": float(np.percentile(durations, 99)), "max_us": float(np.max(durations)),
+            "raw_max_us": raw_max}
 
 
 def integration_counts(scenario) -> dict:
@@ -222,6 +232,7 @@ def main() -> int:
         "do_step_p50_us": worst["p50_us"],
         "do_step_p99_us": worst["p99_us"],
         "do_step_max_us": worst["max_us"],
+        "do_step_max_measured_us": worst["raw_max_us"],
         **counts,
         "wltc_wall_s": cycles.get("wltc_1800s", {}).get("wall_s"),
         "wltc_peak_rss_mb": cycles.get("wltc_1800s", {}).get("peak_rss_mb"),
@@ -255,8 +266,9 @@ def main() -> int:
         print(f"  batch of {batch_runs}: {rate_1:.1f} runs/s on 1 process, {rate_2:.1f} on 2 "
               f"(scaling {detail['batch_scaling']:.2f}); per-point overhead {100 * overhead:.1f} % of a 2 s upshift")
         print(f"  peak memory {figures['peak_rss_mb']:.0f} MB")
-        print(f"  single doStep over the whole drive and the battery ({worst['steps']} steps): p50 "
-              f"{worst['p50_us']:.0f} us, p99 {worst['p99_us']:.0f} us, max {worst['max_us']:.0f} us")
+        print(f"  single doStep over the whole drive and the battery ({worst['steps']} steps, each its least of two "
+              f"runs): p50 {worst['p50_us']:.0f} us, p99 {worst['p99_us']:.0f} us, max {worst['max_us']:.0f} us "
+              f"(the single worst time measured {worst['raw_max_us']:.0f} us)")
         if cycles:
             print(f"  WLTC 3b (1800 s at 1 ms, outputs kept every 10 ms): {figures['wltc_wall_s']:.1f} s wall, "
                   f"peak memory {figures['wltc_peak_rss_mb']:.0f} MB ({detail['wltc_300s_peak_rss_mb']:.0f} MB "
