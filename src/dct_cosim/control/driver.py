@@ -14,8 +14,7 @@ class Driver:
     """Throttle (0..1) and wheel brake torque (N.m) versus time, piecewise linear between the
     scenario's breakpoints (read a block of `step`s at a time)."""
 
-    def __init__(self, throttle: Sequence[Sequence[float]], brake: Sequence[Sequence[float]] = ((0.0, 0.0),),
-                 step: float = 1e-3) -> None:
+    def __init__(self, throttle: Sequence[Sequence[float]], brake: Sequence[Sequence[float]], step: float) -> None:
         times, values = zip(*throttle, strict=True)
         self.throttle = Table1D(times, values, name="driver.throttle")
         times, values = zip(*brake, strict=True)

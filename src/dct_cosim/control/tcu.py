@@ -247,8 +247,7 @@ class TransmissionController:
             self._entered = True
         # an intervention no phase asks for any more is withdrawn at the restore rate (a phase that
         # wants one sets it again below)
-        if self.torque_max < NO_TORQUE_LIMIT or self.torque_min > -NO_TORQUE_LIMIT:
-            self._withdraw_torque_requests(m)
+        self._withdraw_torque_requests(m)
         if self.shift is None:
             following = self.phase.update(self, t, m, inputs)
             if following is not None:
