@@ -78,15 +78,21 @@ def test_get_and_set_state_reproduce_a_step_exactly(fmu):
         plant.start()
         for row in inputs[:1000]:
             plant.step(row, 1e-3)
-        saved = plant.save_state()
+        saved = plant.save_state()  # serialized
+        in_memory = plant._fmu.getFMUstate()  # and kept by the FMU, as an importer may
         first = [plant.step(row, 1e-3) for row in inputs[1000:1100]]
         plant.restore_state(saved)
         again = [plant.step(row, 1e-3) for row in inputs[1000:1100]]
         plant.restore_state(saved)  # the same state twice: it was copied, not consumed
         third = [plant.step(row, 1e-3) for row in inputs[1000:1100]]
+        plant._fmu.setFMUstate(in_memory)  # behind the plant's back: its time and input record go back by hand
+        plant._fmu.freeFMUstate(in_memory)
+        plant.time, plant._applied_reals, plant._applied_integers = saved[0], None, None
+        from_memory = [plant.step(row, 1e-3) for row in inputs[1000:1100]]
     assert not np.array_equal(inputs[999], inputs[1099])  # the restored state's inputs are not the last ones
     assert np.array_equal(np.array(first), np.array(again))
     assert np.array_equal(np.array(first), np.array(third))
+    assert np.array_equal(np.array(first), np.array(from_memory))
 
 
 def test_two_instances_stepped_alternately_match_each_alone(fmu):
