@@ -14,11 +14,11 @@ typedef struct {
     unsigned int magic;
     int ny, np, nx;
     InstanceState state;
-    double time, h, h_after_inputs, span;
+    double time, h, h_after_inputs, span, newton_error_factor;
     int outputs_valid, jac_valid, jac_age, derivative_valid;
 } StateHeader;
 
-#define STATE_MAGIC 0x44435433u /* "DCT3" */
+#define STATE_MAGIC 0x44435434u /* "DCT4" */
 
 static const char *const TYPE_NAME[] = {"Real", "Integer", "Boolean"};
 
@@ -81,6 +81,7 @@ static void load_start_values(Instance *m)
     s->h = 0.0;
     s->h_after_inputs = 0.0;
     s->span = 0.0;
+    s->newton_error_factor = 0.0;
     s->steps = s->rejected = s->jacobians = s->evaluations = 0;
     solver_touch(s, 1);
     m->outputs_valid = 0;
@@ -520,6 +521,7 @@ Status instance_get_state(Instance *m, const char *function, void **state)
     if (!buffer) return instance_reject(m, function, "out of memory");
     const Solver *s = &m->solver;
     StateHeader header = {STATE_MAGIC, MODEL_NY, MODEL_NP, MODEL_NX, m->state, s->time, s->h, s->h_after_inputs, s->span,
+                          s->newton_error_factor,
                           m->outputs_valid, s->jac_valid, s->jac_age, s->derivative_valid};
     memcpy(buffer, &header, sizeof header);
     unsigned char *at = buffer + sizeof header;
@@ -548,6 +550,7 @@ Status instance_set_state(Instance *m, const char *function, const void *state)
     s->h = header.h;
     s->h_after_inputs = header.h_after_inputs;
     s->span = header.span;
+    s->newton_error_factor = header.newton_error_factor;
     m->outputs_valid = header.outputs_valid;
     s->jac_valid = header.jac_valid;
     s->lu_h = -1.0;  /* the LU is not part of the state: refactor from the restored Jacobian */

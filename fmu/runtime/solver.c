@@ -18,6 +18,14 @@
    poorly converged stage in a stiff stick-slip transition passed the error test (0.5 % of
    a shaft torque's range off at a 1 ms step, against 0.02 % now, at no measurable cost) */
 #define NEWTON_STAGE_TOL 0.01
+/* A stage whose first increment, times the error factor of the rate measured last (grown by
+   the power 0.8 at each use, Hairer & Wanner's safeguard, so that a stale rate does not stay),
+   is within 0.3 x the stage tolerance is converged after one model evaluation instead of two.
+   At 1 x (Hairer & Wanner's own test) the energy integrals, which add up every stage's residual,
+   drifted by 1.2e-3 of their range between 1 ms and 0.1 ms communication steps; at 0.3 x they
+   stay where two iterations put them (5.3e-4 over ten manoeuvres), for 16 % fewer evaluations. */
+#define FIRST_ITERATION_SAFETY 0.3
+#define RATE_AGING 0.8
 
 static void group_columns(Solver *s);
 
@@ -379,6 +387,7 @@ static int solve_stage(Solver *s, double time, const double *base, double dh, do
 {
     int nx = s->nx;
     double previous = 0.0;
+    double error_factor = s->newton_error_factor > 0.0 ? pow(s->newton_error_factor, RATE_AGING) : 0.0;
     for (int iter = 0; iter < NEWTON_STAGE_ITER; ++iter) {
         if (evaluate(s, time, Y, k) != 0) return -1;
         for (int i = 0; i < nx; ++i) delta[i] = base[i] + dh * k[i] - Y[i];
@@ -388,10 +397,15 @@ static int solve_stage(Solver *s, double time, const double *base, double dh, do
         if (!isfinite(size)) return -1;
         /* an increment far below the tolerance is converged whatever its rate (round-off) */
         if (size <= 0.01 * NEWTON_STAGE_TOL) break;
+        if (iter == 0 && error_factor > 0.0 && error_factor * size <= FIRST_ITERATION_SAFETY * NEWTON_STAGE_TOL) {
+            s->newton_error_factor = error_factor;
+            break;
+        }
         if (iter > 0) {
             /* the first rates after a poor guess can be large; only divergence stops early */
             double rate = size / previous;
             if (rate >= 2.0) return -1;
+            if (rate < 1.0) s->newton_error_factor = rate / (1.0 - rate);
             if (rate < 1.0 && rate / (1.0 - rate) * size <= NEWTON_STAGE_TOL) break;
         }
         if (iter == NEWTON_STAGE_ITER - 1) return -1;

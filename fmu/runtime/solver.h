@@ -38,6 +38,9 @@ typedef struct {
     int *column_group, *row_claimed;   /* scratch of the grouping */
     double lu_h;          /* step size the LU was factored for (kept across steps), -1: none */
     double *x_scratch;
+    /* rate / (1 - rate) of the last stage iteration that measured its convergence rate: the
+       remaining error per unit of increment (0: none measured yet) */
+    double newton_error_factor;
     int jac_valid, jac_age, derivative_valid;
     /* counters (exposed for benchmarks and tests) */
     long steps, rejected, jacobians, evaluations;
