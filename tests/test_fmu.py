@@ -87,7 +87,8 @@ def test_get_and_set_state_reproduce_a_step_exactly(fmu):
         third = [plant.step(row, 1e-3) for row in inputs[1000:1100]]
         plant._fmu.setFMUstate(in_memory)  # behind the plant's back: its time and input record go back by hand
         plant._fmu.freeFMUstate(in_memory)
-        plant.time, plant._applied_reals, plant._applied_integers = saved[0], None, None
+        plant.time = saved[0]
+        plant._forget_inputs()
         from_memory = [plant.step(row, 1e-3) for row in inputs[1000:1100]]
     assert not np.array_equal(inputs[999], inputs[1099])  # the restored state's inputs are not the last ones
     assert np.array_equal(np.array(first), np.array(again))

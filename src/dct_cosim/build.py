@@ -116,7 +116,8 @@ def _fmi_headers(version: int = 2) -> Path:
     return headers
 
 
-def _compiler() -> str:
+def c_compiler() -> str:
+    """The C compiler of the native libraries: $CC, else gcc."""
     cc = os.environ.get("CC", "gcc")
     if shutil.which(cc) is None:
         raise BuildError(f"C compiler {cc!r} not found: install it (Debian: apt-get install gcc)")
@@ -270,7 +271,7 @@ def build_fmu(model: str = DEFAULT_MODEL, out_dir: Path | str | None = None, for
     model_source(model, modelica_dir)
     built = stamp_path.read_text() if fmu_path.is_file() and stamp_path.is_file() else None
     try:
-        cc = _compiler()
+        cc = c_compiler()
     except BuildError:
         # no compiler here: an FMU built from these very sources is still good
         if not force and built is not None and built.split("\n")[0] == _stamp(model, None, modelica_dir).split("\n")[0]:

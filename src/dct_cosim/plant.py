@@ -1,16 +1,15 @@
 """The driveline FMU as a plant: one fmpy FMU2Slave instance, value references resolved once.
 
 Each communication step sets the Real inputs in one fmi2SetReal call and the gears in one
-fmi2SetInteger, each only when the instance does not hold those values already, and reads all outputs
-in one fmi2GetReal call, through ctypes buffers allocated once. The instance is reused across
-runs through fmi2Reset.
+fmi2SetInteger, each only when the instance does not hold those values already, steps, and reads
+all outputs in one fmi2GetReal call: the four calls made from C in one call from Python
+(`stepper`), through buffers allocated once. The instance is reused across runs through fmi2Reset.
 """
 
 from __future__ import annotations
 
 import ctypes
 import itertools
-import operator
 import shutil
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -28,6 +27,8 @@ from fmpy.fmi2 import (
     fmi2Real,
     fmi2ValueReference,
 )
+
+from dct_cosim import stepper
 
 _STATUS = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 
@@ -50,23 +51,6 @@ def _file_message(env, instance, status, category, message) -> None:
 
 
 _LOGGER = fmi2CallbackLoggerTYPE(_file_message)
-
-
-def _unconverted(function):
-    """The C function behind a ctypes function, called without converting its arguments (they
-    are ctypes objects already); returns the FMI status as an int."""
-    unchecked = ctypes.CFUNCTYPE(ctypes.c_int)(ctypes.cast(function, ctypes.c_void_p).value)
-    unchecked.argtypes = None
-    return unchecked
-
-
-def _picker(indices: Sequence[int]):
-    """A function that takes the entries at `indices` from a sequence, as a tuple."""
-    if not indices:
-        return lambda values: ()
-    if len(indices) == 1:
-        return lambda values: (values[indices[0]],)
-    return operator.itemgetter(*indices)
 
 
 class FmuPlant:
@@ -92,19 +76,10 @@ class FmuPlant:
                 raise PlantError(f"{self.fmu_path.name}: {name!r} is not an input")
         # Real inputs go in one fmi2SetReal per step, Integer inputs (gear selections) in one
         # fmi2SetInteger
-        self._real_inputs = [i for i, name in enumerate(self.inputs) if self.variables[name].type == "Real"]
-        self._integer_inputs = [i for i, name in enumerate(self.inputs) if self.variables[name].type == "Integer"]
-        if len(self._real_inputs) + len(self._integer_inputs) != len(self.inputs):
+        real_slots = [i for i, name in enumerate(self.inputs) if self.variables[name].type == "Real"]
+        integer_slots = [i for i, name in enumerate(self.inputs) if self.variables[name].type == "Integer"]
+        if len(real_slots) + len(integer_slots) != len(self.inputs):
             raise PlantError(f"{self.fmu_path.name}: inputs must be Real or Integer variables")
-        self._input_refs = (fmi2ValueReference * len(self._real_inputs))(
-            *self._refs([self.inputs[i] for i in self._real_inputs]))
-        self._integer_refs = (fmi2ValueReference * len(self._integer_inputs))(
-            *self._refs([self.inputs[i] for i in self._integer_inputs]))
-        self._output_refs = (fmi2ValueReference * len(self.outputs))(*self._refs(self.outputs))
-        self._input_values = (fmi2Real * len(self._real_inputs))()
-        self._integer_values = (fmi2Integer * len(self._integer_inputs))()
-        self._output_values = (fmi2Real * len(self.outputs))()
-        self._output_view = np.frombuffer(self._output_values, dtype=np.float64)  # read() returns copies
         self._unzip_dir = extract(str(self.fmu_path))
         self._callbacks = self._make_callbacks()
         self._fmu = FMU2Slave(guid=self.model_description.guid, unzipDirectory=self._unzip_dir,
@@ -112,25 +87,43 @@ class FmuPlant:
                               instanceName=self.instance_name)
         self._fmu.instantiate(callbacks=self._callbacks, loggingOn=logging)
         self._fresh = True  # nothing called since fmi2Instantiate: no reset needed
-        # the raw C functions for the per-step calls, their status checked here: fmpy's Python
-        # wrapper, and even ctypes' conversion of each argument, cost more than the FMU's own
-        # work at a 1 ms step, so the calls take arguments prepared once as ctypes objects
+        # the per-step calls go through the C stepper (fmpy's Python wrappers, and even four
+        # ctypes calls, cost more than the FMU's own work at a 1 ms step); its buffers live here
+        self._buffers = {
+            "real_slots": (ctypes.c_int * len(real_slots))(*real_slots),
+            "integer_slots": (ctypes.c_int * len(integer_slots))(*integer_slots),
+            "real_refs": (fmi2ValueReference * len(real_slots))(*self._refs([self.inputs[i] for i in real_slots])),
+            "integer_refs": (fmi2ValueReference * len(integer_slots))(
+                *self._refs([self.inputs[i] for i in integer_slots])),
+            "output_refs": (fmi2ValueReference * len(self.outputs))(*self._refs(self.outputs)),
+            "inputs": (fmi2Real * len(self.inputs))(),
+            "reals": (fmi2Real * len(real_slots))(),
+            "integers": (fmi2Integer * len(integer_slots))(),
+            "outputs": (fmi2Real * len(self.outputs))(),
+        }
         functions = self._fmu._functions
-        self._set_real = _unconverted(functions["fmi2SetReal"])
-        self._set_integer = _unconverted(functions["fmi2SetInteger"])
-        self._get_real = _unconverted(functions["fmi2GetReal"])
-        self._do_step = _unconverted(functions["fmi2DoStep"])
-        self._component = ctypes.c_void_p(self._fmu.component)
-        self._counts = {name: ctypes.c_size_t(len(array)) for name, array in (
-            ("real", self._input_values), ("integer", self._integer_values), ("output", self._output_values))}
-        self._pick_reals = _picker(self._real_inputs)
-        self._pick_integers = _picker(self._integer_inputs)
-        # the Real and the Integer inputs the instance holds (None: not known)
-        self._applied_reals: tuple | None = None
-        self._applied_integers: tuple | None = None
+        self._stepper = stepper.Stepper(
+            component=self._fmu.component, n_reals=len(real_slots), n_integers=len(integer_slots),
+            n_outputs=len(self.outputs),
+            **{name: ctypes.cast(functions[f"fmi2{call}"], ctypes.c_void_p).value for name, call in (
+                ("set_real", "SetReal"), ("set_integer", "SetInteger"), ("do_step", "DoStep"),
+                ("get_real", "GetReal"))},
+            **{name: ctypes.cast(array, stepper.FIELD_TYPES[name]) for name, array in self._buffers.items()})
+        self._stepper_ref = ctypes.byref(self._stepper)
+        self._set_inputs, self._get_outputs, self._step = stepper.functions()
+        self._inputs = self._buffers["inputs"]
+        self._output_view = np.frombuffer(self._buffers["outputs"], dtype=np.float64)  # read() returns copies
         self._step_size = ctypes.c_double(0.0)  # the last step's size, as the call takes it
         self._initialized = False
-        self.time = 0.0
+
+    @property
+    def time(self) -> float:
+        """The instance's time: the start time, advanced by each step."""
+        return self._stepper.time
+
+    @time.setter
+    def time(self, value: float) -> None:
+        self._stepper.time = value
 
     def _refs(self, names: Sequence[str]) -> list[int]:
         return [self.variables[name].valueReference for name in names]
@@ -169,7 +162,7 @@ class FmuPlant:
                 raise PlantError(f"{self.fmu_path.name}: {name!r} is not a state with a settable start value")
         self.messages.clear()
         self.time = start_time
-        self._applied_reals = self._applied_integers = None
+        self._forget_inputs()
         try:
             # after any call since fmi2Instantiate (a start that failed half way too), back to
             # the instantiated state first
@@ -192,48 +185,52 @@ class FmuPlant:
         self.time = start_time
         return self.read()
 
-    def _failure(self, what: str, status: int) -> PlantError:
-        """The error for an FMI call that returned `status`, worse than fmi2Warning (> 1)."""
-        return self._error(what, FMICallException(function=what, status=status))
+    def _failure(self, status: int) -> PlantError:
+        """The error for a stepper call that returned `status`, worse than fmi2Warning (> 1)."""
+        call = self._stepper.failed_call
+        if call == stepper.INTEGER_INPUT:
+            slot = self._stepper.failed_slot
+            return PlantError(f"{self.fmu_path.name}: Integer input {self.inputs[slot]!r} = {self._inputs[slot]!r} "
+                              f"at t={self.time:.6f} s is no integer")
+        what = {"fmi2DoStep": "step failed"}.get(stepper.FAILED_CALLS[call], f"{stepper.FAILED_CALLS[call]} failed")
+        return self._error(what, FMICallException(function=stepper.FAILED_CALLS[call], status=status))
+
+    def _forget_inputs(self) -> None:
+        """The instance's inputs are not known (a start, a restored state): the next step sets them all."""
+        self._stepper.holds_reals = self._stepper.holds_integers = 0
+
+    def _fill_inputs(self, inputs: Sequence[float] | np.ndarray) -> None:
+        """The inputs into the stepper's buffer (in the order given at construction)."""
+        try:
+            self._inputs[:] = inputs
+        except (TypeError, ValueError) as error:
+            raise PlantError(f"{self.fmu_path.name}: expected {len(self.inputs)} numbers for the inputs "
+                             f"{', '.join(self.inputs)}, got {inputs!r}") from error
 
     def read(self) -> np.ndarray:
         """Current values of the outputs."""
-        status = self._get_real(self._component, self._output_refs, self._counts["output"], self._output_values)
+        status = self._get_outputs(self._stepper_ref)
         if status > 1:
-            raise self._failure("fmi2GetReal failed", status)
+            raise self._failure(status)
         return self._output_view.copy()
 
     def step(self, inputs: Sequence[float] | np.ndarray, step_size: float) -> np.ndarray:
         """Apply the inputs (in the order given at construction), advance one step, return the outputs."""
-        self.set_inputs(inputs)
+        self._fill_inputs(inputs)
         if step_size != self._step_size.value:
             self._step_size = ctypes.c_double(step_size)
-        status = self._do_step(self._component, ctypes.c_double(self.time), self._step_size, 1)
+        status = self._step(self._stepper_ref, self._step_size)
         if status > 1:
-            raise self._failure("step failed", status)
-        self.time += step_size
-        return self.read()
+            raise self._failure(status)
+        return self._output_view.copy()
 
     def set_inputs(self, inputs: Sequence[float] | np.ndarray) -> None:
         """Apply the inputs (in the order given at construction) without advancing time; the Real
         and the Integer ones each only when the instance does not hold them already."""
-        reals = self._pick_reals(inputs)
-        if reals != self._applied_reals:
-            self._applied_reals = None  # until the call succeeded
-            self._input_values[:] = reals
-            status = self._set_real(self._component, self._input_refs, self._counts["real"], self._input_values)
-            if status > 1:
-                raise self._failure("fmi2SetReal failed", status)
-            self._applied_reals = reals
-        integers = self._pick_integers(inputs)
-        if integers and integers != self._applied_integers:
-            self._applied_integers = None
-            self._integer_values[:] = [int(round(v)) for v in integers]
-            status = self._set_integer(self._component, self._integer_refs, self._counts["integer"],
-                                       self._integer_values)
-            if status > 1:
-                raise self._failure("fmi2SetInteger failed", status)
-            self._applied_integers = integers
+        self._fill_inputs(inputs)
+        status = self._set_inputs(self._stepper_ref)
+        if status > 1:
+            raise self._failure(status)
 
     def save_state(self) -> tuple[float, bytes]:
         """The instance's whole state (fmi2GetFMUstate, serialized) and the plant's time."""
@@ -259,7 +256,7 @@ class FmuPlant:
         except FMICallException as error:
             raise self._error("restoring the FMU state failed", error) from error
         self.time = time
-        self._applied_reals = self._applied_integers = None
+        self._forget_inputs()
 
     def close(self) -> None:
         """Free the instance and remove the extracted FMU."""
