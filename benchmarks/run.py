@@ -205,10 +205,18 @@ def main() -> int:
     table["time"] = result.time
     for i, name in enumerate(INPUTS):
         table[name] = result.inputs[:, i]
-    start = time.perf_counter()
-    simulate_fmu(str(build_fmu()), input=table, step_size=scenario.step_s, output_interval=scenario.step_s,
-                 stop_time=scenario.duration_s, output=SPEEDS)
-    simulate_wall = time.perf_counter() - start
+    pairs = []  # (co-simulation, simulate_fmu) run back to back, so that both meet the same spell of the machine
+    with make_plant() as plant:
+        for _ in range(1 if args.quick else 5):
+            start = time.perf_counter()
+            run(scenario, plant=plant, progress=False)
+            ours = time.perf_counter() - start
+            start = time.perf_counter()
+            simulate_fmu(str(build_fmu()), input=table, step_size=scenario.step_s, output_interval=scenario.step_s,
+                         stop_time=scenario.duration_s, output=SPEEDS)
+            pairs.append((ours, time.perf_counter() - start))
+    simulate_wall = statistics.median(theirs for _, theirs in pairs)
+    simulate_ratio = statistics.median(theirs / ours for ours, theirs in pairs)
 
     # a drive cycle, whole and a sixth of it: memory must not grow with the length of the run
     cycles = {} if args.quick else {"wltc_300s": cycle_run(300.0), "wltc_1800s": cycle_run(1800.0)}
@@ -223,7 +231,7 @@ def main() -> int:
         "realtime_factor": scenario.duration_s / wall,
         "fmu_share": fmu_share,
         "ratio_vs_reference": reference_wall / wall,
-        "ratio_vs_simulate_fmu": simulate_wall / wall,
+        "ratio_vs_simulate_fmu": simulate_ratio,
         "max_speed_error_rad_s": max_speed_error,
         "batch_runs_per_s_1proc": rate_1,
         "batch_runs_per_s_2proc": rate_2,
