@@ -290,7 +290,8 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
                 raise PlantError(f"non-finite plant outputs at t={t + dt:.6f} s")
             if signals.engine_stalled > 0.5 or signals.engine_speed < STALL_SPEED:
                 raise PlantError(f"engine stalled at t={t + dt:.3f} s ({signals.engine_speed * 30 / np.pi:.0f} rpm)")
-            bar.update(done, t + dt)
+            if bar.enabled:
+                bar.update(done, t + dt)
     except PlantError as failure:
         status, error = "failed", str(failure)
     except (KeyboardInterrupt, Interrupted) as stop:

@@ -216,7 +216,10 @@ class FmuPlant:
 
     def step(self, inputs: Sequence[float] | np.ndarray, step_size: float) -> np.ndarray:
         """Apply the inputs (in the order given at construction), advance one step, return the outputs."""
-        self._fill_inputs(inputs)
+        try:
+            self._inputs[:] = inputs
+        except (TypeError, ValueError):
+            self._fill_inputs(inputs)  # says what was expected
         if step_size != self._step_size.value:
             self._step_size = ctypes.c_double(step_size)
         status = self._step(self._stepper_ref, self._step_size)

@@ -75,12 +75,16 @@ class StepSampler:
             raise ValueError("a step sampler needs a positive step and block")
         self.function, self.step, self.block = function, step, block
         self._first = 0
+        self._k = -1  # the step read last
         self._values: list[tuple[float, ...]] = []
 
     def __call__(self, t: float) -> tuple[float, ...]:
-        k = round(t / self.step)
-        if k * self.step != t:  # off the grid
-            return tuple(float(column[0]) for column in self.function(np.array([t])))
+        k = self._k + 1  # a run reads step after step
+        if k * self.step != t:
+            k = round(t / self.step)
+            if k * self.step != t:  # off the grid
+                return tuple(float(column[0]) for column in self.function(np.array([t])))
+        self._k = k
         index = k - self._first
         if not 0 <= index < len(self._values):
             # the block from k on: the times as the run computes them, k * step
