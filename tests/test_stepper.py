@@ -1,6 +1,9 @@
-"""The C stepper under the plant: the same FMI calls as fmpy's own, bad inputs named, one library per source."""
+"""The C stepper under the plant: the same FMI calls as fmpy's own, bad inputs and outputs named, one library per
+source."""
 
 from __future__ import annotations
+
+import ctypes
 
 import numpy as np
 import pytest
@@ -65,6 +68,30 @@ def test_a_gear_that_is_no_integer_and_the_wrong_number_of_inputs_are_named(fmu)
         # a failed step leaves the plant usable: the good inputs go through, and time goes on
         assert plant.step([0.3, 0.0, 0.0, 1, 0, 0.0], 1e-3)[0] > 0.0
         assert plant.time == pytest.approx(2e-3)
+
+
+# fmi2GetReal's signature, for an instance that misbehaves
+GET_REAL = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t,
+                            ctypes.POINTER(ctypes.c_double))
+
+
+def test_an_output_that_is_not_finite_fails_the_step_and_names_the_output(fmu):
+    # an FMU that hands out a NaN with fmi2OK: its own fmi2GetReal, then a NaN in one output
+    with FmuPlant(fmu(), DRIVELINE_INPUTS, OUTPUTS) as plant:
+        plant.start()
+        real_get = ctypes.CFUNCTYPE(ctypes.c_int)(plant._stepper.get_real)
+        real_get.argtypes = GET_REAL._argtypes_
+
+        def one_nan(component, refs, count, values):
+            status = real_get(component, refs, count, values)
+            values[1] = float("nan")
+            return status
+
+        misbehaving = GET_REAL(one_nan)
+        plant.step([0.3, 0.0, 0.0, 1, 0, 0.0], 1e-3)
+        plant._stepper.get_real = ctypes.cast(misbehaving, ctypes.c_void_p).value
+        with pytest.raises(PlantError, match=r"non-finite plant outputs at t=0.002000 s \(clutch_input_speed = nan\)"):
+            plant.step([0.3, 0.0, 0.0, 1, 0, 0.0], 1e-3)
 
 
 def test_one_library_per_source_compiled_once(tmp_path, monkeypatch):

@@ -286,8 +286,6 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
                 outputs[(k + 1) // every] = values
             signals.load(values)
             done = k + 1
-            if not math.isfinite(sum(signals.values)):
-                raise PlantError(f"non-finite plant outputs at t={t + dt:.6f} s")
             if signals.engine_stalled > 0.5 or signals.engine_speed < STALL_SPEED:
                 raise PlantError(f"engine stalled at t={t + dt:.3f} s ({signals.engine_speed * 30 / np.pi:.0f} rpm)")
             if bar.enabled:

@@ -192,6 +192,10 @@ class FmuPlant:
             slot = self._stepper.failed_slot
             return PlantError(f"{self.fmu_path.name}: Integer input {self.inputs[slot]!r} = {self._inputs[slot]!r} "
                               f"at t={self.time:.6f} s is no integer")
+        if call == stepper.OUTPUT_NOT_FINITE:
+            slot = self._stepper.failed_slot
+            return PlantError(f"{self.fmu_path.name}: non-finite plant outputs at t={self.time:.6f} s "
+                              f"({self.outputs[slot]} = {float(self._output_view[slot])!r})")
         what = {"fmi2DoStep": "step failed"}.get(stepper.FAILED_CALLS[call], f"{stepper.FAILED_CALLS[call]} failed")
         return self._error(what, FMICallException(function=stepper.FAILED_CALLS[call], status=status))
 
@@ -215,7 +219,8 @@ class FmuPlant:
         return self._output_view.copy()
 
     def step(self, inputs: Sequence[float] | np.ndarray, step_size: float) -> np.ndarray:
-        """Apply the inputs (in the order given at construction), advance one step, return the outputs."""
+        """Apply the inputs (in the order given at construction), advance one step, return the outputs
+        (PlantError if the FMU fails or an output is not finite)."""
         try:
             self._inputs[:] = inputs
         except (TypeError, ValueError):

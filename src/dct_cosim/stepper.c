@@ -14,7 +14,7 @@ typedef int (*DoStepFunction)(void *component, double time, double step_size, in
 typedef int (*GetRealFunction)(void *component, const unsigned int *refs, size_t count, double *values);
 
 /* The call that failed (Stepper.failed_call). */
-enum { CALL_NONE, CALL_SET_REAL, CALL_SET_INTEGER, CALL_DO_STEP, CALL_GET_REAL, CALL_INTEGER_INPUT };
+enum { CALL_NONE, CALL_SET_REAL, CALL_SET_INTEGER, CALL_DO_STEP, CALL_GET_REAL, CALL_INTEGER_INPUT, CALL_OUTPUT_NOT_FINITE };
 
 #define FMI2_ERROR 3
 
@@ -33,7 +33,7 @@ typedef struct {
     double *outputs;
     int holds_reals, holds_integers;        /* 0: what the instance holds is not known */
     int failed_call;                        /* CALL_*: which call the last failure came from */
-    int failed_slot;                        /* the input of a CALL_INTEGER_INPUT failure */
+    int failed_slot;                        /* the input (CALL_INTEGER_INPUT) or output (CALL_OUTPUT_NOT_FINITE) */
     double time;                            /* the instance's time, advanced by each step */
 } Stepper;
 
@@ -80,11 +80,21 @@ int stepper_set_inputs(Stepper *s)
     return 0;
 }
 
-/* Every output into outputs. */
+/* Every output into outputs; an output that is not finite is an error (the plant has failed,
+   whatever status the FMU gave). */
 int stepper_get_outputs(Stepper *s)
 {
     int status = s->get_real(s->component, s->output_refs, (size_t)s->n_outputs, s->outputs);
-    return status > 1 ? fail(s, CALL_GET_REAL, status) : 0;
+    if (status > 1) return fail(s, CALL_GET_REAL, status);
+    double total = 0.0;  /* a NaN or an infinity anywhere makes the sum non-finite: one test */
+    for (int i = 0; i < s->n_outputs; ++i) total += s->outputs[i];
+    for (int i = 0; i < s->n_outputs && !isfinite(total); ++i) {
+        if (!isfinite(s->outputs[i])) {
+            s->failed_slot = i;
+            return fail(s, CALL_OUTPUT_NOT_FINITE, FMI2_ERROR);
+        }
+    }
+    return 0;
 }
 
 /* Inputs, one step of step_size from the stepper's time, outputs. */

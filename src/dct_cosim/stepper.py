@@ -19,8 +19,9 @@ from dct_cosim.build import BUILD_DIR, CFLAGS, BuildError, c_compiler
 SOURCE = Path(__file__).with_name("stepper.c")
 
 # Stepper.failed_call: the call a failure came from
-FAILED_CALLS = {1: "fmi2SetReal", 2: "fmi2SetInteger", 3: "fmi2DoStep", 4: "fmi2GetReal", 5: "an Integer input"}
-INTEGER_INPUT = 5
+FAILED_CALLS = {1: "fmi2SetReal", 2: "fmi2SetInteger", 3: "fmi2DoStep", 4: "fmi2GetReal", 5: "an Integer input",
+                6: "an output"}
+INTEGER_INPUT, OUTPUT_NOT_FINITE = 5, 6
 
 _int_p = ctypes.POINTER(ctypes.c_int)
 _uint_p = ctypes.POINTER(ctypes.c_uint)
