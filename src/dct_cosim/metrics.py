@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.signal import lfilter
 
 from dct_cosim.cycles import CO2_PER_FUEL, FUEL_DENSITY, outside_band
 from dct_cosim.master import RunResult
@@ -13,20 +14,17 @@ RAD_S_TO_RPM = 30 / math.pi
 JERK_FILTER_HZ = 10.0  # jerk is taken from the acceleration low-passed at this frequency
 
 
+def _first_order(x: np.ndarray, alpha: float) -> np.ndarray:
+    """y[k] = y[k-1] + alpha (x[k] - y[k-1]) from y[0] = x[0] (scipy's lfilter runs the recursion in C)."""
+    return lfilter([alpha], [1.0, alpha - 1.0], x, zi=[(1.0 - alpha) * x[0]])[0]
+
+
 def _lowpass(signal: np.ndarray, dt: float, cutoff_hz: float) -> np.ndarray:
-    """Second-order critically damped low-pass, run forward and backward (zero phase)."""
+    """Second-order critically damped low-pass: a first-order one run forward and backward (zero phase)."""
     if len(signal) < 3:
         return signal.copy()
     alpha = dt / (dt + 1 / (2 * math.pi * cutoff_hz))
-
-    def once(x: np.ndarray) -> np.ndarray:
-        y = np.empty_like(x)
-        y[0] = x[0]
-        for k in range(1, len(x)):
-            y[k] = y[k - 1] + alpha * (x[k] - y[k - 1])
-        return y
-
-    return once(once(signal)[::-1])[::-1]
+    return _first_order(_first_order(signal, alpha)[::-1], alpha)[::-1]
 
 
 def jerk(result: RunResult) -> np.ndarray:
