@@ -14,7 +14,7 @@ def test_the_first_order_filter_is_its_recursion():
     y[0] = x[0]
     for k in range(1, len(x)):
         y[k] = y[k - 1] + alpha * (x[k] - y[k - 1])
-    assert np.max(np.abs(_first_order(x, alpha) - y)) <= 1e-13
+    assert np.array_equal(_first_order(x, alpha), y)  # the same arithmetic, bit for bit
     # a unit step from rest: 1 - (1 - alpha)^k
     step = _first_order(np.r_[0.0, np.ones(99)], alpha)
     assert np.allclose(step[1:], 1.0 - (1.0 - alpha) ** np.arange(1, 100), rtol=0, atol=1e-14)

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import math
+from itertools import accumulate
 
 import numpy as np
-from scipy.signal import lfilter
 
 from dct_cosim.cycles import CO2_PER_FUEL, FUEL_DENSITY, outside_band
 from dct_cosim.master import RunResult
@@ -15,8 +15,9 @@ JERK_FILTER_HZ = 10.0  # jerk is taken from the acceleration low-passed at this 
 
 
 def _first_order(x: np.ndarray, alpha: float) -> np.ndarray:
-    """y[k] = y[k-1] + alpha (x[k] - y[k-1]) from y[0] = x[0] (scipy's lfilter runs the recursion in C)."""
-    return lfilter([alpha], [1.0, alpha - 1.0], x, zi=[(1.0 - alpha) * x[0]])[0]
+    """y[k] = y[k-1] + alpha (x[k] - y[k-1]) from y[0] = x[0], on Python floats: a loop over numpy's
+    elements is ten times slower, and scipy.signal's lfilter takes 0.7 s to import."""
+    return np.fromiter(accumulate(x.tolist(), lambda y, v: y + alpha * (v - y)), dtype=float, count=len(x))
 
 
 def _lowpass(signal: np.ndarray, dt: float, cutoff_hz: float) -> np.ndarray:
