@@ -454,7 +454,7 @@ def test_a_shift_that_never_completes_fails_the_run(tmp_path, fmu):
                     + '\n[plant]\n"clutch2.tau_capacity_max" = 20.0\n')
     with make_plant(fmu()) as plant:
         result = run(load_scenario(weak), plant=plant, progress=False)
-    assert result.status == "failed" and "shift 1-2" in result.error and "did not complete" in result.error
+    assert result.status == "failed" and "shift 1-2" in result.error and "has not completed" in result.error
 
 
 @settings(max_examples=200, deadline=None, derandomize=True,

@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from dct_cosim.results import finite_json, write_atomic
-from dct_cosim.scenario import ScenarioError, load_scenario, read_toml_file, set_path, split_path
+from dct_cosim.scenario import ScenarioError, dump_toml, load_scenario, read_toml_file, set_path, split_path
 from dct_cosim.sweep import Executor, SweepError, Target, load_target
 
 PENALTY = 100.0
@@ -128,29 +128,6 @@ def objective(problem: CalibrationProblem, row: dict[str, Any]) -> float:
 
 def _overrides(problem: CalibrationProblem, x: np.ndarray) -> dict[str, float]:
     return {f"calibration.{name}": float(v) for name, v in zip(problem.names, x, strict=True)}
-
-
-def dump_toml(data: dict, prefix: str = "") -> str:
-    """A small TOML writer for calibration data: tables, numbers, strings and nested lists."""
-    def value(v: Any) -> str:
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, (int, float)):
-            return repr(v)
-        if isinstance(v, str):
-            return json.dumps(v)
-        if isinstance(v, list):
-            return "[" + ", ".join(value(x) for x in v) + "]"
-        raise TypeError(f"cannot write {type(v).__name__} to TOML")
-
-    lines = [f"{json.dumps(k) if not k.replace('_', '').isalnum() else k} = {value(v)}"
-             for k, v in data.items() if not isinstance(v, dict)]
-    text = "\n".join(lines) + ("\n" if lines else "")
-    for key, sub in data.items():
-        if isinstance(sub, dict):
-            name = f"{prefix}{key}"
-            text += f"\n[{name}]\n" + dump_toml(sub, f"{name}.")
-    return text
 
 
 class CalibrationFailed(SweepError):

@@ -3,7 +3,6 @@ driver and the transmission controller acting between steps."""
 
 from __future__ import annotations
 
-import math
 import sys
 import time as clock
 from collections.abc import Mapping, Sequence
@@ -14,6 +13,7 @@ import numpy as np
 
 from dct_cosim.build import build_fmu
 from dct_cosim.control.driver import Driver, SpeedFollower
+from dct_cosim.control.monitor import InvariantViolation, Monitor
 from dct_cosim.control.tables import Table1D
 from dct_cosim.control.tcu import KMH, TransmissionController, shaft_of
 from dct_cosim.plant import FmuPlant, PlantError
@@ -178,31 +178,6 @@ class Progress:
             sys.stderr.write("\n")
 
 
-OVER_REV_MARGIN = 200 * math.pi / 30  # rad/s above the rev limiter that only the wheels can drive the engine to
-
-
-def wrong_outcome(scenario: Scenario, shifts: list[dict], time: np.ndarray, outputs: np.ndarray) -> str | None:
-    """Why a run that ran to its end did not do what was asked, or None: a shift that did not
-    complete within its time limit, an engine driven past its rev limit."""
-    limit_s = scenario.calibration.shift_time_limit_s
-    end_s = float(time[-1]) if len(time) else 0.0
-    for shift in shifts:
-        if shift["outcome"] in ("redirected", "aborted"):
-            continue
-        late = shift["duration_s"] > limit_s if shift["completed"] else end_s - shift["start_s"] >= limit_s
-        if late:
-            took = f"took {shift['duration_s']:.3f} s" if shift["completed"] else "did not complete"
-            return (f"shift {shift['from_gear']}-{shift['to_gear']} started at t={shift['start_s']:.3f} s "
-                    f"{took} (time limit {limit_s:g} s)")
-    limit = scenario.parameters.get("engine.w_limit")
-    engine = outputs[:, OUTPUTS.index("engine_speed")]
-    if limit is not None and len(engine) and np.nanmax(engine) > limit + OVER_REV_MARGIN:
-        k = int(np.nanargmax(engine))
-        return (f"engine over-revved to {engine[k] * 30 / math.pi:.0f} rpm at t={time[k]:.3f} s "
-                f"(rev limit {limit * 30 / math.pi:.0f} rpm): the wheels drove it")
-    return None
-
-
 def parameter_starts(plant) -> dict[str, float]:
     """The plant's parameter values before any are set (the FMU's start values)."""
     values = {}
@@ -241,6 +216,9 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
     tcu = TransmissionController(scenario.calibration, dt, mode=scenario.mode, forced_shifts=scenario.forced_shifts,
                                  schedule=scenario.schedule, start_gear=scenario.start_gear, start_phase=start_phase,
                                  idle_gear=idle_gear_at_start(scenario) if start_phase else None)
+    launch_gears = (1, 2, -1) if scenario.start_gear in (1, 2, -1) or scenario.start_speed_kmh > 0 \
+        else (1, 2, -1, scenario.start_gear)  # a scenario that starts the car in a higher gear asks for it
+    monitor = Monitor(scenario.calibration, dt, launch_gears, scenario.parameters.get("engine.w_limit"))
     bar = Progress(steps, sys.stderr.isatty() if progress is None else progress)
     signals = Signals()
     status, error, done = "ok", None, 0
@@ -274,6 +252,7 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
                             start_states=begin)
         outputs[0] = first
         signals.load(first)
+        monitor.check_energy(0.0, signals)
         for k in range(steps):
             t = k * dt
             row = first_row if k == 0 else step_inputs(t)
@@ -288,9 +267,10 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
             done = k + 1
             if signals.engine_stalled > 0.5 or signals.engine_speed < STALL_SPEED:
                 raise PlantError(f"engine stalled at t={t + dt:.3f} s ({signals.engine_speed * 30 / np.pi:.0f} rpm)")
+            monitor.check(t + dt, tcu, signals)
             if bar.enabled:
                 bar.update(done, t + dt)
-    except PlantError as failure:
+    except (PlantError, InvariantViolation) as failure:
         status, error = "failed", str(failure)
     except (KeyboardInterrupt, Interrupted) as stop:
         # Ctrl-C or SIGTERM: keep what was computed, say so
@@ -310,12 +290,8 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
         time = np.append(time, done * dt)
         kept += 1
     inputs[kept - 1] = inputs[kept - 2] if kept > 1 else inputs[kept - 1]
-    if status == "ok":
-        status, error = "failed", wrong_outcome(scenario, tcu.records(), time, outputs[:kept])
-        if error is None and tcu.refusals:
-            status, error = "refused", "; ".join(refusal["reason"] for refusal in tcu.refusals)
-        elif error is None:
-            status = "ok"
+    if status == "ok" and tcu.refusals:
+        status, error = "refused", "; ".join(refusal["reason"] for refusal in tcu.refusals)
     given = scenario.parameters
     defaults = sorted(name for name, variable in plant.variables.items()
                       if getattr(variable, "causality", None) == "parameter" and name not in given)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import copy
 import functools
+import json
 import math
 import re
 import tomllib
@@ -16,7 +17,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from dct_cosim.control.calibration import RPM, Calibration, ClutchLimits, DriveOff, Schedule, ShiftType, Synchronizer
+from dct_cosim.control.calibration import (
+    RPM,
+    Calibration,
+    ClutchLimits,
+    DriveOff,
+    Limits,
+    Schedule,
+    ShiftType,
+    Synchronizer,
+)
 from dct_cosim.control.driver import FollowerGains
 from dct_cosim.control.shifts import SEQUENCES
 from dct_cosim.control.tables import Table1D
@@ -142,6 +152,29 @@ def _parse_toml(text: str) -> dict:
     """Parsed TOML by the file's text: a sweep loads the same vehicle and calibration files for
     every point, and parsing them was a quarter of a point's overhead (the caller gets a copy)."""
     return tomllib.loads(text)
+
+
+def dump_toml(data: dict, prefix: str = "") -> str:
+    """A small TOML writer for calibration data: tables, numbers, strings and nested lists."""
+    def value(v: Any) -> str:
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, (int, float)):
+            return repr(v)
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, list):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        raise TypeError(f"cannot write {type(v).__name__} to TOML")
+
+    lines = [f"{json.dumps(k) if not k.replace('_', '').isalnum() else k} = {value(v)}"
+             for k, v in data.items() if not isinstance(v, dict)]
+    text = "\n".join(lines) + ("\n" if lines else "")
+    for key, sub in data.items():
+        if isinstance(sub, dict):
+            name = f"{prefix}{key}"
+            text += f"\n[{name}]\n" + dump_toml(sub, f"{name}.")
+    return text
 
 
 def _read_toml(path: Path, overrides: dict[str, Any] | None = None) -> dict:
@@ -428,6 +461,13 @@ def load_calibration(path: Path | str, vehicle: Vehicle, overrides: dict[str, An
         torque_restore_rate=shift.get("torque_restore_Nm_per_s", "number", check=_positive),
         jerk_target=shift.get("jerk_target_mps3", "number", check=_in(0.5, 100.0)),
     )
+    limits = root.get("limits", "table", default=None)
+    if limits is not None:
+        tables["limits"] = limits
+        calibration.limits = Limits(
+            facing_temperature=limits.get("facing_temperature_C", "number", check=_in(50.0, 1000.0)) + 273.15,
+            engagement_energy_J=limits.get("engagement_energy_kJ", "number", check=_positive) * 1e3,
+            tie_up_Nm=limits.get("tie_up_Nm", "number", check=_positive))
     for table in (*tables.values(), root):
         table.finish()
     return calibration

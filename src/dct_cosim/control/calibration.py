@@ -7,7 +7,7 @@ synchronizers, one group per shift type, and the shift schedule.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from dct_cosim.control.tables import Table1D
 
@@ -103,6 +103,15 @@ class Schedule:
 
 
 @dataclass
+class Limits:
+    """What no run may exceed (the run-time monitor, monitor.py, fails a run that does)."""
+
+    facing_temperature: float = 823.15     # K: no clutch friction interface hotter
+    engagement_energy_J: float = 150e3     # J of slip energy one engagement may put into a clutch
+    tie_up_Nm: float = 20.0                # N.m the two clutches may carry against each other
+
+
+@dataclass
 class Calibration:
     """All TCU calibration data (from the calibration file)."""
 
@@ -121,6 +130,7 @@ class Calibration:
     shift_time_limit_s: float           # a shift not done this long after it began has failed
     torque_restore_rate: float          # N.m/s: an engine torque intervention is withdrawn this fast
     jerk_target: float                  # m/s3: inertia phases and handovers are stretched to stay below it
+    limits: Limits = field(default_factory=Limits)
     top_gear: int = 6
 
     def overall_ratio(self, gear: int) -> float:

@@ -344,6 +344,17 @@ class TransmissionController:
         self.gear = shift.to_gear
         self._start_shift(t, m, old_from, f"change of mind ({request.reason})")
 
+    def believed_gear(self, shaft: str) -> int:
+        """The gear the TCU takes to be engaged on `shaft`: in a shift the gear it comes from on the
+        off-going shaft and the one it goes to on the on-coming shaft, else the gear the car is in
+        on its shaft and the preselection on the idle one."""
+        if self.shift is not None:
+            if shaft == self.off_going:
+                return self.shift.from_gear
+            if shaft == self.on_coming:
+                return self.shift.to_gear
+        return self.gear if shaft == self.on_shaft else self.preselected[shaft]
+
     def records(self) -> list[dict]:
         """Every shift so far, the one under way included."""
         done = [record.summary() for record in self.shifts]

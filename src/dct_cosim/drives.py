@@ -1,0 +1,154 @@
+"""Random drives: seeded scenarios of what a driver does between scripts (pedal moves of any size
+and speed, braking to a stop or not, tip-ins in shifts, grades, loads, a trailer, reverse), and
+the criteria a production TCU is held to on any of them.
+
+A drive is a scenario document (the same TOML a user writes), so a drive that fails is kept as a
+regression scenario by writing it out (`write_drive`). `random_drive(seed)` draws one; the
+hypothesis strategies of the tests draw the same kind of document and shrink a failure to the
+smallest drive that shows it.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from dataclasses import dataclass
+from pathlib import Path
+
+from dct_cosim.results import write_atomic
+from dct_cosim.scenario import SCENARIO_DIR, dump_toml
+
+RPM = math.pi / 30
+
+# what every drive is held to (the manoeuvre battery's criteria, scenarios/battery)
+SHIFT_TIME_S = 1.2          # every shift completes within this
+MIN_ENGINE_RPM = 650.0      # the engine never falls below this
+SHIFT_JERK = 15.0           # m/s3, peak jerk inside every shift window (beyond what the driver's brake makes)
+TIE_UP_NM = 20.0            # N.m the off-going clutch may carry against the on-coming one
+ENERGY = 1e-4               # the energy account closes to this share of the throughput
+LIMIT_RPM = 6800.0 + 30.0   # the rev limiter's full cut, plus its hysteresis band
+BRAKE_RATE = 2000.0         # N.m/s: a driver's brake moving faster than this makes its own jerk
+
+
+@dataclass(frozen=True)
+class DriveRanges:
+    """What a random drive is drawn from."""
+
+    duration_s: float = 25.0
+    pedal_moves: tuple[int, int] = (6, 9)          # pedal moves per drive
+    move_s: tuple[float, float] = (0.15, 0.6)      # how long a pedal move takes
+    brake_Nm: tuple[float, float] = (400.0, 2500.0)
+    brake_share: float = 0.35                      # share of pedal moves that are a braking phase instead
+    grade: tuple[float, float] = (-0.06, 0.12)
+    extra_mass_kg: tuple[float, float] = (0.0, 800.0)
+    moving_start_share: float = 0.3                # share of drives that start moving in gear
+    reverse_share: float = 0.05                    # share of drives that are a parking manoeuvre in reverse
+
+
+def _pairs(points: list[tuple[float, float]]) -> list[list[float]]:
+    return [[round(t, 3), round(v, 3)] for t, v in points]
+
+
+def random_drive(seed: int, ranges: DriveRanges = DriveRanges(), vehicle: str = "",
+                 calibration: str = "") -> dict:
+    """The scenario document of random drive `seed`: pedal moves of random size and speed at
+    random times, braking phases (the pedal released), a grade, an extra mass and a start at
+    rest or moving in gear. `vehicle` and `calibration` are the paths written into it (default:
+    the bundled Focus files, absolute)."""
+    rng = random.Random(seed)
+    duration = ranges.duration_s
+    reverse = rng.random() < ranges.reverse_share
+    throttle: list[tuple[float, float]] = [(0.0, 0.0)]
+    brake: list[tuple[float, float]] = [(0.0, 0.0)]
+    moves = rng.randint(*ranges.pedal_moves)
+    times = sorted(rng.uniform(0.3, duration - 0.8) for _ in range(moves))
+    pedal, braking = 0.0, 0.0
+    for t in times:
+        t = max(t, throttle[-1][0] + 0.01, brake[-1][0] + 0.01)
+        length = rng.uniform(*ranges.move_s)
+        if rng.random() < ranges.brake_share:
+            # lift off (if on the pedal), then brake; the brake stays until the next move
+            if pedal > 0.0:
+                throttle += [(t, pedal), (t + length, 0.0)]
+                t += length
+            pedal = 0.0
+            level = rng.uniform(*ranges.brake_Nm)
+            brake += [(t, braking), (t + length, level)]
+            braking = level
+        else:
+            if braking > 0.0:
+                brake += [(t, braking), (t + length, 0.0)]
+                t += length
+                braking = 0.0
+            level = rng.choice((0.0, rng.uniform(0.05, 1.0), rng.uniform(0.05, 1.0), 1.0)) if not reverse \
+                else rng.uniform(0.0, 0.35)
+            throttle += [(t, pedal), (t + length, level)]
+            pedal = level
+    grade = round(rng.uniform(*ranges.grade), 3)
+    start: dict[str, float] = {}
+    if reverse:
+        start = {"gear": -1}
+    elif rng.random() < ranges.moving_start_share:
+        gear = rng.randint(2, 6)
+        lowest, highest = {2: (15, 40), 3: (25, 60), 4: (35, 80), 5: (45, 100), 6: (55, 120)}[gear]
+        start = {"gear": gear, "vehicle_speed_kmh": round(rng.uniform(lowest, highest), 1)}
+    here = SCENARIO_DIR
+    document: dict = {
+        "name": f"random_drive_{seed}",
+        "description": f"Random drive {seed}: {moves} pedal moves, grade {grade * 100:.1f} %",
+        "vehicle": vehicle or str(here / "vehicles" / "focus.toml"),
+        "calibration": calibration or str(here / "calibration" / "focus.toml"),
+        "duration_s": duration,
+        "driver": {"throttle": _pairs(throttle), "brake": _pairs(brake)},
+        "road": {"grade": [[0.0, grade]], "extra_mass_kg": round(rng.uniform(*ranges.extra_mass_kg), 1)},
+    }
+    if start:
+        document["start"] = start
+    return document
+
+
+def write_drive(document: dict, path: Path | str) -> Path:
+    """Write a drive's scenario document as a TOML scenario file (atomically)."""
+    path = Path(path)
+    write_atomic(path, dump_toml(document).encode())
+    return path
+
+
+def brake_moving(result, window) -> bool:
+    """Did the driver's brake move faster than BRAKE_RATE inside `window` (a mask of samples)?"""
+    import numpy as np
+
+    brake = result.signal("brake_torque")[window]
+    if len(brake) < 2:
+        return False
+    return bool(np.max(np.abs(np.diff(brake))) / result.sample_s > BRAKE_RATE)
+
+
+def violations(result, metrics: dict) -> list[str]:
+    """What a run did that a production TCU must not: its status, a shift too slow, too jerky or
+    tied up, the engine out of its range, the energy account open. Empty for a good run."""
+    import numpy as np
+
+    found = []
+    if result.status != "ok":
+        found.append(f"status {result.status}: {result.error}")
+    time = result.time
+    for shift in metrics["shifts"]:
+        name = f"{shift['from_gear']}-{shift['to_gear']} at {shift['start_s']:.2f} s"
+        if shift["outcome"] == "completed" and shift["duration_s"] > SHIFT_TIME_S:
+            found.append(f"shift time: {name} took {shift['duration_s']:.2f} s")
+        end = shift["end_s"] if shift["end_s"] is not None else time[-1]
+        window = (time >= shift["start_s"]) & (time <= end + 0.15)
+        if shift.get("peak_jerk_mps3", 0.0) > SHIFT_JERK and not brake_moving(result, window):
+            found.append(f"shift jerk: {name} {shift['peak_jerk_mps3']:.1f} m/s3")
+        if shift.get("tie_up_Nm", 0.0) > TIE_UP_NM:
+            found.append(f"tie-up: {name} {shift['tie_up_Nm']:.1f} N.m")
+    if metrics["min_engine_speed_rpm"] < MIN_ENGINE_RPM:
+        found.append(f"engine speed: {metrics['min_engine_speed_rpm']:.0f} rpm")
+    if metrics["max_engine_speed_rpm"] > LIMIT_RPM:
+        found.append(f"engine over-rev: {metrics['max_engine_speed_rpm']:.0f} rpm")
+    if abs(metrics["energy_J"]["imbalance_ratio"]) > ENERGY:
+        found.append(f"energy account: {metrics['energy_J']['imbalance_ratio']:.1e}")
+    if not np.all(np.isfinite(result.outputs)):
+        found.append("non-finite outputs")
+    return found
