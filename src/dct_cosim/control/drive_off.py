@@ -27,6 +27,7 @@ class Standstill:
     def update(self, tcu, t: float, m, inputs) -> str | None:
         drive_off = tcu.cal.drive_off
         tcu.capacity[tcu.on_shaft] = 0.0
+        tcu.select_drive_off_gear(m, t, needed=True)
         tcu.hill_hold.arm(inputs.brake)
         if inputs.brake < tcu.hill_hold.held:  # the driver is letting go: the hold keeps what was there
             tcu.hill_hold.engage(t, inputs.grade * tcu.direction)
@@ -57,9 +58,19 @@ class Creep:
         progress = min((t - self.start) / drive_off.creep_ramp_s, 1.0)
         target = self.start_speed + (target_speed - self.start_speed) * progress if self.start_speed < target_speed \
             else target_speed
-        capacity = tcu.creep_pid.update(target - tcu.direction * m.vehicle_speed)
-        tcu.capacity[tcu.on_shaft] = tcu.anti_stall(capacity * max(0.0, 1.0 - inputs.brake / drive_off.brake_hold), m)
-        if inputs.throttle > drive_off.launch_throttle and tcu.mode != "creep":
+        error = target - tcu.direction * m.vehicle_speed
+        launching = inputs.throttle > drive_off.launch_throttle and tcu.mode != "creep"
+        if launching:  # rolling, the car drives off in the gear for its speed
+            gear = tcu.drive_off_gear(m, inputs.throttle)
+            if gear != tcu.gear:
+                tcu.select_gear(t, gear)
+        tcu.select_drive_off_gear(m, t, needed=launching or error > 0.0)
+        tcu.release(tcu.idle_shaft)  # the clutch of a gear just left (a declutch) lets go without a jolt
+        capacity = tcu.creep_pid.update(error) * max(0.0, 1.0 - inputs.brake / drive_off.brake_hold)
+        # the creep torque comes at the smooth rate (the brake let go, the car picks up without a jolt)
+        rising = tcu.capacity[tcu.on_shaft] + tcu.smooth_rate(tcu.gear) * tcu.step
+        tcu.capacity[tcu.on_shaft] = tcu.engage(min(capacity, rising), m, t)
+        if launching:
             return "launch"
         if inputs.brake >= drive_off.brake_hold and tcu.stopped(m):
             return "standstill"
@@ -125,7 +136,7 @@ class Launch:
         capacity = tcu.launch_pid.update(error, feed_forward=feed_forward) if self.holding else feed_forward
         # the clutch torque rises no faster than the take-up rate (the launch's jerk)
         capacity = min(max(capacity, self.floor), tcu.capacity[on] + drive_off.launch_rate * dt)
-        tcu.capacity[on] = tcu.anti_stall(capacity, m)
+        tcu.capacity[on] = tcu.engage(capacity, m, t)
         if tcu.locked(slip):
             return "drive"
         if inputs.throttle < 0.5 * drive_off.launch_throttle:
@@ -148,12 +159,18 @@ class Drive:
         on = tcu.on_shaft
         tcu.ramp(on, tcu.clamp_capacity(m))
         tcu.capacity[tcu.idle_shaft] = 0.0
-        if tcu.gear <= 2 and m.engine_speed < drive_off.declutch_speed and inputs.throttle <= drive_off.launch_throttle:
+        off_pedal = inputs.throttle <= drive_off.launch_throttle
+        if tcu.gear <= 2 and m.engine_speed < drive_off.declutch_speed and off_pedal:
             # slowing down off the pedal: the clutch lets the engine idle; from 2nd (braking hard,
             # no time for a 2-1) the car coasts with the clutch open and 1st selected
             tcu.declutch_to_first(t)
             return "creep"
-        request = tcu.schedule.desired(t, m, inputs.throttle, tcu.gear, tcu.gear_since, braking=inputs.brake > 0.0)
+        braking = inputs.brake > 0.0
+        request = tcu.schedule.desired(t, m, inputs.throttle, tcu.gear, tcu.gear_since, braking=braking)
+        if request.gear == 1 and tcu.gear == 2 and braking and off_pedal:
+            # braking towards a stop: 1st would be declutched again moments after a 2-1; coast in neutral
+            tcu.declutch_to_first(t)
+            return "creep"
         step = tcu.next_gear_towards(request.gear)
         idle = tcu.idle_shaft
         if step == tcu.gear:

@@ -101,6 +101,16 @@ class ShiftSchedule:
             wanted += 1
         return Request(wanted, "schedule" if wanted != gear else "")
 
+    def gear_for(self, m, throttle: float) -> int:
+        """The forward gear the shift lines give the car's speed at `throttle` (from 1st up, as if
+        no gear were engaged), never one that would turn the engine past its downshift limit."""
+        speed_kmh = abs(m.vehicle_speed) / KMH
+        gear = 1
+        while gear < self.cal.top_gear and (speed_kmh > self.cal.schedule.upshift_kmh[gear](throttle)
+                                            or self.over_revs(m, gear)):
+            gear += 1
+        return gear
+
     def _forced(self, t: float, m, gear: int) -> Request | None:
         """The scenario's [[shift]] requests, checked against the engine limit: one that would
         over-rev the engine is refused and said so."""

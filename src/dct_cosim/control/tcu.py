@@ -32,6 +32,7 @@ from dct_cosim.control.schedule import ShiftSchedule
 from dct_cosim.control.shifts import DONE, NEXT, SEQUENCES, SHIFT_PHASES, ShiftRecord, shift_type
 
 KMH = 1 / 3.6
+SYNC_BRIDGE = 300 * math.pi / 30  # rad/s a rolling car's synchronizer is given to bridge unasked
 NO_TORQUE_LIMIT = 1000.0  # N.m: an engine torque limit that never acts (the FMU input range)
 
 # what may follow each phase; a shift's own phases follow the sequence of its type (shifts.SEQUENCES)
@@ -201,14 +202,70 @@ class TransmissionController:
         floor = drive_off.anti_stall_speed - 150 * math.pi / 30
         return capacity * max(0.0, (m.engine_speed - floor) / (drive_off.anti_stall_speed - floor))
 
+    def smooth_rate(self, gear: int) -> float:
+        """N.m/s: how fast a clutch of `gear` may change its torque for the wheels' torque to change
+        at the jerk target."""
+        cal = self.cal
+        ratio = abs(cal.overall_ratio(gear)) if gear else 1.0
+        return cal.jerk_target * cal.tire_radius * cal.drive_off.vehicle_mass / ratio
+
+    def release(self, shaft: str) -> None:
+        """Let a clutch go no faster than the smooth rate of its gear."""
+        if self.capacity[shaft] > 0.0:
+            rate = self.smooth_rate(self.preselected[shaft])
+            self.capacity[shaft] = max(self.capacity[shaft] - rate * self.step, 0.0)
+
     def declutch_to_first(self, t: float) -> None:
-        """Open the clutch of a forward gear above 1st and select 1st (the car rolls on, the engine
-        idles): what a coast to a stop ends in."""
-        if self.gear > 1:
-            self.capacity[self.on_shaft] = 0.0
+        """Open the clutch of a forward gear above 1st and take 1st as the gear the car is in (the
+        car rolls on, the engine idles): what a coast to a stop ends in. 1st is selected when it
+        is needed or its synchronizer has little to do (`select_drive_off_gear`)."""
+        if self.gear > 1:  # its clutch is let go in creep (release)
             self.gear = 1
             self.gear_since = t
-            self.preselect("odd", 1, t, for_shift=True)
+
+    def select_gear(self, t: float, gear: int) -> None:
+        """Make `gear` the gear the car is in, its clutch and the one of the gear it leaves open:
+        nothing drives through either shaft, so the gear is selected at once, past any hold."""
+        self.capacity[self.on_shaft] = 0.0
+        self.gear = gear
+        self.gear_since = t
+        self.capacity[self.on_shaft] = 0.0
+        self._select(self.on_shaft, gear, t)
+
+    def _select(self, shaft: str, gear: int, t: float) -> None:
+        if self.preselected[shaft] != gear:
+            self.preselected[shaft] = gear
+            self.preselect_time[shaft] = t
+
+    def select_drive_off_gear(self, m, t: float, needed: bool) -> None:
+        """With its clutch open, bring the gear the car is in onto its shaft: at once if it is
+        `needed` (a clutch is to take it up) or the car stands, else once its synchronizer has
+        no more than SYNC_BRIDGE to bridge (a shaft spun up or down by more would jolt the
+        rolling car); until then the shaft is in neutral, so no other gear drags on the car."""
+        shaft = self.on_shaft
+        if self.preselected[shaft] == self.gear:
+            return
+        geared = m.output_shaft_speed * self.cal.overall_ratio(self.gear)
+        if needed or self.stopped(m) or abs(geared - self.shaft_speed(m, shaft)) < SYNC_BRIDGE:
+            self._select(shaft, self.gear, t)
+        else:
+            self._select(shaft, 0, t)
+
+    def drive_off_gear(self, m, throttle: float) -> int:
+        """The gear to drive off or re-engage in: reverse stays reverse; forwards the gear the
+        schedule gives the speed and the pedal (1st from a stop or rolling backwards)."""
+        if self.gear < 0:
+            return self.gear
+        return self.schedule.gear_for(m, throttle) if m.vehicle_speed > 0.0 else 1
+
+    def in_gear(self, m, t: float) -> bool:
+        """Is the gear the car is in selected on its shaft and its synchronizer engaged?"""
+        return self.preselected[self.on_shaft] == self.gear and self.synchronized(m, self.on_shaft, t)
+
+    def engage(self, capacity: float, m, t: float) -> float:
+        """The capacity a drive-off phase may give its clutch: none until its gear is in, and never
+        more than the anti-stall leaves."""
+        return self.anti_stall(capacity, m) if self.in_gear(m, t) else 0.0
 
     def locked(self, slip: float) -> bool:
         if abs(slip) < self.cal.clutch.lock_slip:
