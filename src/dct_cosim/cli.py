@@ -181,6 +181,39 @@ def _calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _drives(args: argparse.Namespace) -> int:
+    import json
+
+    from dct_cosim.drives import DriveRanges, failure_table, run_drives, write_drive
+    from dct_cosim.results import write_atomic
+
+    out = Path(args.out or "results/drives")
+    if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not (out / "drives.json").is_file())):
+        print(f"dct-cosim: --out {out}: exists and is not a folder of random drives (no drives.json); "
+              "choose another", file=sys.stderr)
+        return 2
+    seeds = list(range(args.first, args.first + args.count))
+    outcomes = []
+    for outcome in run_drives(seeds, args.workers or 1, DriveRanges(duration_s=args.duration)):
+        outcomes.append(outcome)
+        if outcome.violations and not args.quiet:
+            print(f"drive {outcome.seed}: {'; '.join(outcome.violations)}")
+    out.mkdir(parents=True, exist_ok=True)
+    failed = [o for o in outcomes if o.violations]
+    for outcome in failed:  # each failure kept as a scenario a user can run again
+        write_drive(outcome.document, out / f"{outcome.document['name']}.toml")
+    table = failure_table(outcomes)
+    report = {"drives": len(outcomes), "failed": len(failed), "duration_s": args.duration,
+              "failures_by_cause": {cause: {"count": len(s), "seeds": s} for cause, s in table.items()},
+              "outcomes": [{"seed": o.seed, "status": o.status, "violations": o.violations}
+                           for o in sorted(outcomes, key=lambda o: o.seed)]}
+    write_atomic(out / "drives.json", (json.dumps(report, indent=1) + "\n").encode())
+    print(f"{len(outcomes) - len(failed)} of {len(outcomes)} random drives ok; results in {out}")
+    for cause, seeds_of in sorted(table.items(), key=lambda item: -len(item[1])):
+        print(f"  {len(seeds_of):5d}  {cause}")
+    return 1 if failed else 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="dct-cosim", description="Dual clutch transmission co-simulation")
     commands = parser.add_subparsers(dest="command", required=True)
@@ -239,6 +272,16 @@ def main(argv: list[str] | None = None) -> int:
                            "(default: results/calibrate_<problem name>)")
     calibrate.add_argument("--force", action="store_true", help="replace a tuned calibration already in --out")
     calibrate.set_defaults(handler=_calibrate)
+    drives = commands.add_parser("drives", help="run seeded random drives and judge each by the invariants and "
+                                 "the manoeuvre battery's criteria (exit 1 if any fails)")
+    drives.add_argument("--count", type=_workers, default=100, help="number of drives (default %(default)s)")
+    drives.add_argument("--first", type=int, default=0, help="seed of the first drive (default %(default)s)")
+    drives.add_argument("--duration", type=float, default=25.0, help="seconds a drive lasts (default %(default)s)")
+    drives.add_argument("--workers", type=_workers, default=None, help="local worker processes (default 1)")
+    drives.add_argument("--out", help="folder for drives.json and each failed drive's scenario "
+                        "(default: results/drives)")
+    drives.add_argument("--quiet", action="store_true", help="print the table only")
+    drives.set_defaults(handler=_drives)
     args = parser.parse_args(argv)
     previous = signal.signal(signal.SIGTERM, _terminate)
     try:

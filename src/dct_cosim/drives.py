@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import random
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -152,3 +153,63 @@ def violations(result, metrics: dict) -> list[str]:
     if not np.all(np.isfinite(result.outputs)):
         found.append("non-finite outputs")
     return found
+
+
+@dataclass
+class DriveOutcome:
+    """How one random drive went: what it broke (nothing for a good drive)."""
+
+    seed: int
+    status: str
+    violations: list[str]
+    document: dict
+
+    @property
+    def causes(self) -> set[str]:
+        """The classes of what it broke: the invariant or criterion before each message's colon."""
+        return {re.split(r":| at t=", v.removeprefix(f"status {self.status}: "))[0].strip() for v in self.violations}
+
+
+def judge_drive(seed: int, ranges: DriveRanges = DriveRanges()) -> DriveOutcome:
+    """Run random drive `seed` on this process's plant and judge it."""
+    import tempfile
+
+    from dct_cosim.master import run
+    from dct_cosim.metrics import compute_metrics
+    from dct_cosim.scenario import load_scenario
+    from dct_cosim.sweep import worker_plant
+
+    document = random_drive(seed, ranges)
+    with tempfile.TemporaryDirectory(prefix="dct-drive-") as folder:
+        scenario = load_scenario(write_drive(document, Path(folder) / f"{document['name']}.toml"))
+    result = run(scenario, plant=worker_plant(), progress=False)
+    return DriveOutcome(seed, result.status, violations(result, compute_metrics(result)), document)
+
+
+def run_drives(seeds: list[int], jobs: int = 1, ranges: DriveRanges = DriveRanges()):
+    """Judge random drives on `jobs` local processes; yields each DriveOutcome as it finishes."""
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from multiprocessing import get_context
+
+    from dct_cosim.sweep import close_worker_plant, worker_start
+
+    if jobs <= 1:
+        try:
+            for seed in seeds:
+                yield judge_drive(seed, ranges)
+        finally:
+            close_worker_plant()
+        return
+    with ProcessPoolExecutor(jobs, mp_context=get_context("fork"), initializer=worker_start) as pool:
+        futures = [pool.submit(judge_drive, seed, ranges) for seed in seeds]
+        for future in as_completed(futures):
+            yield future.result()
+
+
+def failure_table(outcomes: list[DriveOutcome]) -> dict[str, list[int]]:
+    """The seeds of the failed drives by cause (a drive with several causes is under each)."""
+    table: dict[str, list[int]] = {}
+    for outcome in sorted(outcomes, key=lambda o: o.seed):
+        for cause in sorted(outcome.causes):
+            table.setdefault(cause, []).append(outcome.seed)
+    return table

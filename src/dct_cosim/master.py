@@ -13,6 +13,7 @@ import numpy as np
 
 from dct_cosim.build import build_fmu
 from dct_cosim.control.driver import Driver, SpeedFollower
+from dct_cosim.control.engine import EngineController
 from dct_cosim.control.monitor import InvariantViolation, Monitor
 from dct_cosim.control.tables import Table1D
 from dct_cosim.control.tcu import KMH, TransmissionController, shaft_of
@@ -219,6 +220,7 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
     launch_gears = (1, 2, -1) if scenario.start_gear in (1, 2, -1) or scenario.start_speed_kmh > 0 \
         else (1, 2, -1, scenario.start_gear)  # a scenario that starts the car in a higher gear asks for it
     monitor = Monitor(scenario.calibration, dt, launch_gears, scenario.parameters.get("engine.w_limit"))
+    ecu = EngineController(scenario.calibration, dt)
     bar = Progress(steps, sys.stderr.isatty() if progress is None else progress)
     signals = Signals()
     status, error, done = "ok", None, 0
@@ -227,9 +229,10 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
     try:
         def step_inputs(t: float) -> tuple[float, ...]:
             """The plant's inputs for the step from t: the driver's pedals, the road, the TCU's commands."""
-            throttle, brake = driver.update(t, signals.vehicle_speed)
+            pedal, brake = driver.update(t, signals.vehicle_speed)
             road_grade = grade(t)
-            command = tcu.update(t, signals, throttle, brake, road_grade)
+            command = tcu.update(t, signals, pedal, brake, road_grade)
+            throttle = ecu.update(pedal, signals, tcu)
             return (throttle, command.clutch1, command.clutch2, command.gear_odd, command.gear_even, road_grade,
                     max(brake, command.hold_brake), command.engine_torque_max, command.engine_torque_min)
 

@@ -21,6 +21,7 @@ from dct_cosim.control.calibration import (
     RPM,
     Calibration,
     ClutchLimits,
+    Driveability,
     DriveOff,
     Limits,
     Schedule,
@@ -468,6 +469,14 @@ def load_calibration(path: Path | str, vehicle: Vehicle, overrides: dict[str, An
             facing_temperature=limits.get("facing_temperature_C", "number", check=_in(50.0, 1000.0)) + 273.15,
             engagement_energy_J=limits.get("engagement_energy_kJ", "number", check=_positive) * 1e3,
             tie_up_Nm=limits.get("tie_up_Nm", "number", check=_positive))
+    engine_control = root.get("engine_control", "table", default=None)
+    if engine_control is not None:
+        tables["engine_control"] = engine_control
+        calibration.driveability = Driveability(
+            jerk_target=engine_control.get("jerk_target_mps3", "number", check=_in(0.5, 100.0)),
+            lag_s=engine_control.get("lag_s", "number", check=_in(0.0, 2.0)),
+            anti_jerk_gain=engine_control.get("anti_jerk_Nm_per_rad_s", "number", check=_in(0.0, 100.0)),
+            anti_jerk_limit=engine_control.get("anti_jerk_limit_Nm", "number", check=_in(0.0, 500.0)))
     for table in (*tables.values(), root):
         table.finish()
     return calibration

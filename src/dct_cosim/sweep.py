@@ -135,7 +135,7 @@ def load_sweep(path: Path | str) -> Sweep:
 _PLANT = None  # one FMU instance per worker process, reused across its runs (fmi2Reset)
 
 
-def _worker_plant():
+def worker_plant():
     global _PLANT
     if _PLANT is None:
         from dct_cosim.master import make_plant
@@ -152,7 +152,7 @@ def close_worker_plant() -> None:
         _PLANT = None
 
 
-def _worker_start() -> None:
+def worker_start() -> None:
     """In each local worker: die with the parent (Linux), and clean up on the way out."""
     import ctypes
     import multiprocessing.util
@@ -261,7 +261,7 @@ def evaluate(base: str, values: dict[str, float], target: Target | None = None) 
 
     try:
         scenario = load_scenario(base, values)
-        result = run(scenario, plant=_worker_plant(), progress=False)
+        result = run(scenario, plant=worker_plant(), progress=False)
         metrics = compute_metrics(result)
         row = {"status": result.status, "error": result.error or "", **flatten_metrics(metrics)}
         if target is not None and result.status == "ok":
@@ -324,7 +324,7 @@ class Executor:
             from concurrent.futures import ProcessPoolExecutor
 
             self._pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("fork"),
-                                             initializer=_worker_start)
+                                             initializer=worker_start)
         return self
 
     def __exit__(self, *exc) -> None:

@@ -112,6 +112,16 @@ class Limits:
 
 
 @dataclass
+class Driveability:
+    """The engine controller's driveability functions (engine.py): tip-in/tip-out shaping, anti-jerk."""
+
+    jerk_target: float = 6.0        # m/s3: the torque request changes no faster than gives this at the wheels
+    lag_s: float = 0.04             # s: time constant of the torque request's approach to the pedal
+    anti_jerk_gain: float = 6.0     # N.m per rad/s of engine speed ahead of the wheels in gear
+    anti_jerk_limit: float = 30.0   # N.m: the correction is bounded to this
+
+
+@dataclass
 class Calibration:
     """All TCU calibration data (from the calibration file)."""
 
@@ -131,6 +141,7 @@ class Calibration:
     torque_restore_rate: float          # N.m/s: an engine torque intervention is withdrawn this fast
     jerk_target: float                  # m/s3: inertia phases and handovers are stretched to stay below it
     limits: Limits = field(default_factory=Limits)
+    driveability: Driveability = field(default_factory=Driveability)
     top_gear: int = 6
 
     def overall_ratio(self, gear: int) -> float:

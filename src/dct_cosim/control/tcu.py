@@ -346,7 +346,11 @@ class TransmissionController:
         self._go(following, t, m)
 
     def _start_shift(self, t: float, m, to_gear: int, reason: str) -> None:
-        kind = shift_type(self.gear, to_gear, m.engine_torque_demand, self.cal.power_on_torque)
+        # off the pedal the shift is a power-off one although the engine controller still brings the
+        # torque down along its tip-out shaping
+        demand = m.engine_torque_demand if self.last_throttle > self.cal.drive_off.launch_throttle \
+            else min(m.engine_torque_demand, 0.0)
+        kind = shift_type(self.gear, to_gear, demand, self.cal.power_on_torque)
         self.shift = ShiftRecord(self.gear, to_gear, t, kind, reason=reason)
         self.target = to_gear
         self.shift_calibration = self.cal.shifts[kind]
@@ -400,6 +404,13 @@ class TransmissionController:
         self._close_shift(t, "redirected")
         self.gear = shift.to_gear
         self._start_shift(t, m, old_from, f"change of mind ({request.reason})")
+
+    def driving_gear(self) -> int:
+        """The gear through which the engine drives the wheels with its clutch holding (in a shift
+        the lower of the two), 0 while a drive-off phase lets the clutch slip or stay open."""
+        if self.shift is not None:
+            return min(self.shift.from_gear, self.shift.to_gear)
+        return self.gear if self.phase_name == "drive" else 0
 
     def believed_gear(self, shaft: str) -> int:
         """The gear the TCU takes to be engaged on `shaft`: in a shift the gear it comes from on the
