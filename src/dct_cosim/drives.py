@@ -152,6 +152,32 @@ def violations(result, metrics: dict) -> list[str]:
         found.append(f"energy account: {metrics['energy_J']['imbalance_ratio']:.1e}")
     if not np.all(np.isfinite(result.outputs)):
         found.append("non-finite outputs")
+    return found + recorded_violations(result)
+
+
+def recorded_violations(result) -> list[str]:
+    """What the recorded time series shows of the monitor's invariants, found independently of it
+    (a run that says ok with one of these is the worst kind of wrong run): a clutch slipping to
+    drive the car off in a gear above 2nd, a facing past the calibration's temperature limit."""
+    import numpy as np
+
+    cal = result.scenario.calibration
+    found = []
+    for clutch, shaft, gear_input in (("clutch1", "solid_shaft_speed", "gear_odd"),
+                                      ("clutch2", "hollow_shaft_speed", "gear_even")):
+        gear = result.signal(gear_input)
+        slip = result.signal(f"{clutch}_slip_speed") * np.where(gear < 0, -1.0, 1.0)
+        driving_off = ((result.signal(f"{clutch}_capacity") >= 5.0) & (slip > cal.clutch.slip_detect)
+                       & (np.abs(result.signal(shaft)) < cal.drive_off.anti_stall_speed) & (np.abs(gear) > 2))
+        if result.scenario.start_speed_kmh <= 0.0 and abs(result.scenario.start_gear) > 2:
+            driving_off[:] = False  # the scenario asks for that launch
+        if np.any(driving_off):
+            k = int(np.argmax(driving_off))
+            found.append(f"launch gear: recorded at t={result.time[k]:.3f} s: {clutch} slips to drive off in gear "
+                         f"{int(gear[k])}")
+        hottest = float(np.max(result.signal(f"{clutch}_temperature")))
+        if hottest > cal.limits.facing_temperature:
+            found.append(f"clutch heat: recorded {clutch} facing at {hottest - 273.15:.0f} degC")
     return found
 
 

@@ -72,6 +72,7 @@ class RunResult:
     wall_s: float = 0.0
     model_defaults: list[str] = field(default_factory=list)  # FMU parameters the scenario did not set
     start_values: dict[str, float] = field(default_factory=dict)  # the states of a settled start
+    clutch_protection: list[dict] = field(default_factory=list)  # the TCU's heat warnings and protections
 
     @property
     def sample_s(self) -> float:
@@ -299,4 +300,5 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
     defaults = sorted(name for name, variable in plant.variables.items()
                       if getattr(variable, "causality", None) == "parameter" and name not in given)
     return RunResult(scenario, time, outputs[:kept], inputs[:kept], units, tcu.records(),
-                     tcu.lock_time_s, status, error, list(tcu.refusals), wall, defaults, begin)
+                     tcu.lock_time_s, status, error, list(tcu.refusals), wall, defaults, begin,
+                     list(tcu.protection.events))

@@ -166,6 +166,7 @@ def compute_metrics(result: RunResult) -> dict:
         "gears_reached": sorted({start_gear} | {s["to_gear"] for s in shifts if s["completed"]}),
     }
     metrics["energy_J"] = energy_account(result)
+    metrics["clutch_protection"] = result.clutch_protection  # the TCU's warnings and protections, with times
     # said, not silent: what the vehicle file left to the Modelica model
     metrics["parameters_at_model_defaults"] = result.model_defaults
     if scenario.mode == "drive" and scenario.start_speed_kmh <= 0:

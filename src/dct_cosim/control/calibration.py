@@ -122,6 +122,27 @@ class Driveability:
 
 
 @dataclass
+class ThermalEstimate:
+    """The calibration of the TCU's clutch heat network and its thresholds ([clutch_protection])."""
+
+    warning: float = 623.15            # K: the estimate warns, and the launch slips less, above this
+    protect: float = 753.15            # K: above this the clutch no longer holds the car slipping
+    energy_warning_J: float = 80e3     # J of slip energy in one engagement: warn, slip less ...
+    energy_protect_J: float = 120e3    # ... and above this, as past the protection temperature
+    rest_s: float = 5.0                # a protected clutch rests at least this long (and until below the warning)
+    ambient: float = 293.15            # K
+    facing_capacity: float = 40.0      # J/K, each friction facing's surface layer
+    facing_conductance: float = 30.0   # W/K, from a facing into each of the two plates it touches
+    plate_capacity: float = 1150.0     # J/K, each pressure plate
+    centre_capacity: float = 2070.0    # J/K, the centre plate both clutches share
+    housing_capacity: float = 7200.0   # J/K
+    plate_to_housing: float = 2.0      # W/K at rest ...
+    plate_to_housing_speed: float = 0.02   # ... plus this per rad/s of clutch speed
+    housing_to_ambient: float = 10.0   # W/K at rest ...
+    housing_to_ambient_speed: float = 1.0  # ... plus this per m/s of vehicle speed
+
+
+@dataclass
 class Calibration:
     """All TCU calibration data (from the calibration file)."""
 
@@ -142,6 +163,7 @@ class Calibration:
     jerk_target: float                  # m/s3: inertia phases and handovers are stretched to stay below it
     limits: Limits = field(default_factory=Limits)
     driveability: Driveability = field(default_factory=Driveability)
+    protection: ThermalEstimate = field(default_factory=ThermalEstimate)
     top_gear: int = 6
 
     def overall_ratio(self, gear: int) -> float:

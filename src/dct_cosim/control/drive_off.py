@@ -118,7 +118,7 @@ class Launch:
             self.lockup_start, self.designed_slip = t, max(slip, 0.0)
         take_up = 1.0
         if self.lockup_start is None:
-            designed = max(drive_off.launch_speed(inputs.throttle), self.engine_start + 1.0)
+            designed = max(tcu.launch_speed(inputs.throttle, m), self.engine_start + 1.0)
             designed_rate = 0.0
             take_up = min(max((m.engine_speed - self.engine_start) / (designed - self.engine_start), 0.0), 1.0) ** 2
         else:
@@ -216,6 +216,14 @@ class HillHold:
 
     LOAD_MARGIN = 1.3  # the car may carry more than the TCU assumes
 
+    def holding_torque(self, grade_uphill: float) -> float:
+        """Brake torque (N.m at the wheels) that holds the car on the grade, with the load margin
+        (at least the brake the TCU takes for a driver's hold at standstill)."""
+        cal = self.cal
+        sin_a = abs(grade_uphill) / math.sqrt(1.0 + grade_uphill * grade_uphill)
+        load = self.LOAD_MARGIN * cal.drive_off.vehicle_mass * GRAVITY * sin_a * cal.tire_radius
+        return max(load, cal.drive_off.brake_hold)
+
     def brake(self, t: float, clutch_capacity: float, gear: int, throttle: float) -> float:
         """Brake torque the hold adds now (N.m at the wheels)."""
         if self.since is None:
@@ -227,8 +235,7 @@ class HillHold:
                 self.pedal_since = None
             elif self.pedal_since is None:
                 self.pedal_since = t
-            sin_a = self.grade / math.sqrt(1.0 + self.grade * self.grade)
-            load = self.LOAD_MARGIN * drive_off.vehicle_mass * GRAVITY * sin_a * cal.tire_radius
+            load = self.holding_torque(self.grade)
             drive = clutch_capacity * abs(cal.overall_ratio(gear))
             if drive >= load or (self.pedal_since is not None and t - self.pedal_since >= drive_off.hill_hold_s):
                 self.release_start = t

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from dct_cosim.control.calibration import Calibration, ShiftType
 from dct_cosim.control.drive_off import DRIVE_OFF_PHASES, HillHold
 from dct_cosim.control.pid import PID
+from dct_cosim.control.protection import ClutchProtection
 from dct_cosim.control.schedule import ShiftSchedule
 from dct_cosim.control.shifts import DONE, NEXT, SEQUENCES, SHIFT_PHASES, ShiftRecord, shift_type
 
@@ -85,6 +86,8 @@ class TransmissionController:
         self.mode = mode
         self.schedule = ShiftSchedule(calibration, schedule, forced_shifts)
         self.hill_hold = HillHold(calibration)
+        self.protection = ClutchProtection(calibration.protection, step, calibration.engine_inertia)
+        self.protection_hold = False  # set by a drive-off phase whose hot clutch lets the brakes hold the car
         self.gear = start_gear
         self.gear_since = 0.0
         self.capacity = {"odd": 0.0, "even": 0.0}
@@ -263,9 +266,30 @@ class TransmissionController:
         return self.preselected[self.on_shaft] == self.gear and self.synchronized(m, self.on_shaft, t)
 
     def engage(self, capacity: float, m, t: float) -> float:
-        """The capacity a drive-off phase may give its clutch: none until its gear is in, and never
-        more than the anti-stall leaves."""
-        return self.anti_stall(capacity, m) if self.in_gear(m, t) else 0.0
+        """The capacity a drive-off phase may give its clutch: none until its gear is in, never more
+        than the anti-stall leaves; a clutch the protection takes over (its estimate past the
+        protection temperature) locks if its shaft turns fast enough to hold the engine, else lets
+        go at the smooth rate while the brakes hold the car."""
+        shaft = self.on_shaft
+        if not self.in_gear(m, t):
+            return 0.0
+        if self.protection.protecting[shaft]:
+            current = self.capacity[shaft]
+            if abs(self.shaft_speed(m, shaft)) < self.cal.drive_off.anti_stall_speed:
+                self.protection_hold = True
+                return max(current - self.smooth_rate(self.gear) * self.step, 0.0)
+            return min(self.clamp_capacity(m), current + self.cal.clutch.clamp_rate * self.step)
+        return self.anti_stall(capacity, m)
+
+    def launch_speed(self, throttle: float, m) -> float:
+        """The engine speed a launch slips at for the pedal; once the car is on its way, lowered
+        towards the table's lowest as the clutch's estimate rises past its warning temperature
+        (less slip power; a car held on a grade keeps the engine speed that gives it the torque)."""
+        table = self.cal.drive_off.launch_speed
+        speed = table(throttle)
+        if self.stopped(m) or self.direction * m.vehicle_speed < 0.0:
+            return speed
+        return speed - self.protection.level(self.on_shaft) * (speed - table(0.0))
 
     def locked(self, slip: float) -> bool:
         if abs(slip) < self.cal.clutch.lock_slip:
@@ -302,6 +326,8 @@ class TransmissionController:
         if not self._entered:
             self.phase.enter(self, t, m)
             self._entered = True
+        self.protection.update(t, m, self.capacity)  # the commands that acted over the step just made
+        self.protection_hold = False
         # an intervention no phase asks for any more is withdrawn at the restore rate (a phase that
         # wants one sets it again below)
         self._withdraw_torque_requests(m)
@@ -325,6 +351,9 @@ class TransmissionController:
         commands.engine_torque_max = self.torque_max
         commands.engine_torque_min = self.torque_min
         commands.hold_brake = self.hill_hold.brake(t, self.capacity[self.on_shaft], self.gear, throttle)
+        if self.protection_hold:  # a firm hold (the TCU does not know the load), the engine kept from racing
+            commands.hold_brake = max(commands.hold_brake, 2.0 * self.hill_hold.holding_torque(grade * self.direction))
+            commands.engine_torque_max = min(commands.engine_torque_max, 0.0)
         return commands
 
     def _go(self, name: str, t: float, m) -> None:

@@ -1,0 +1,124 @@
+"""Clutch protection as dry DCTs have it: the TCU's own estimate of each friction facing's
+temperature (it has no temperature sensor and does not read the plant's), and the protection
+level the drive-off phases act on.
+
+The estimate is a lumped heat network like the clutch's own (facing layers, pressure plates, the
+shared centre plate, the housing, ambient), its data calibrated, its heat input the slip power
+the TCU knows: commanded capacity, times an adapted friction factor, times measured slip speed.
+The command refers to the reference friction coefficient; the facing's own one moves with its
+temperature and slip. Whenever one clutch alone slips, the torque it passes is the engine's
+(reported by the engine controller) less what speeds up the engine's inertia, and the ratio of
+that torque to its command adapts the clutch's friction factor, as production TCUs adapt it. Above the warning
+temperature the level rises from 0 to 1 at the protection temperature (and likewise with the slip
+energy of the engagement under way, between its warning and protection energies): the launch then slips at
+a lower engine speed (less slip power, an earlier lock-up); past the protection temperature the
+clutch lets go of a car it would hold slipping and the wheel brakes hold it, until the clutch
+has rested `rest_s` and its facing has cooled below the warning temperature. Each change of state is kept with its time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from dct_cosim.control.calibration import ThermalEstimate
+
+
+@dataclass
+class ClutchProtection:
+    """Integrates the estimate at every TCU sample and says how hot each clutch is taken to be."""
+
+    cal: ThermalEstimate
+    step: float
+    engine_inertia: float          # kg.m2 on the engine side of the clutches (calibration)
+    facing: dict[str, float] = field(default_factory=dict)
+    plate: dict[str, float] = field(default_factory=dict)
+    centre: float = 0.0
+    housing: float = 0.0
+    protecting: dict[str, bool] = field(default_factory=lambda: {"odd": False, "even": False})
+    events: list[dict] = field(default_factory=list)   # warnings and protections, with their times
+    friction: dict[str, float] = field(default_factory=lambda: {"odd": 1.0, "even": 1.0})  # adapted factors
+    engine_speed: float | None = None
+    engine_acceleration: float = 0.0
+    engagement: dict[str, float] = field(default_factory=lambda: {"odd": 0.0, "even": 0.0})  # J of slip so far
+    warned: dict[str, bool] = field(default_factory=lambda: {"odd": False, "even": False})
+    protected_since: dict[str, float] = field(default_factory=lambda: {"odd": 0.0, "even": 0.0})
+
+    def __post_init__(self) -> None:
+        ambient = self.cal.ambient
+        self.facing = {"odd": ambient, "even": ambient}
+        self.plate = {"odd": ambient, "even": ambient}
+        self.centre = self.housing = ambient
+
+    def update(self, t: float, m, capacity: dict[str, float]) -> None:
+        """One explicit step of the network under the slip power of the clutches' commands."""
+        cal, dt = self.cal, self.step
+        slips = {"odd": m.clutch1_slip_speed, "even": m.clutch2_slip_speed}
+        self._adapt(m, capacity, slips)
+        g_plate = cal.plate_to_housing + cal.plate_to_housing_speed * abs(m.clutch_input_speed)
+        into_centre = 0.0
+        into_housing = g_plate * (self.centre - self.housing)
+        for shaft in ("odd", "even"):
+            power = self.friction[shaft] * capacity[shaft] * abs(slips[shaft])
+            # an engagement lasts while the clutch slips under a command; locked or open it is over
+            slipping = capacity[shaft] > 0.0 and abs(slips[shaft]) > self.ADAPT_MIN_SLIP
+            self.engagement[shaft] = self.engagement[shaft] + power * dt if slipping else 0.0
+            to_plate = cal.facing_conductance * (self.facing[shaft] - self.plate[shaft])
+            to_centre = cal.facing_conductance * (self.facing[shaft] - self.centre)
+            plate_out = g_plate * (self.plate[shaft] - self.housing)
+            self.facing[shaft] += dt * (power - to_plate - to_centre) / cal.facing_capacity
+            self.plate[shaft] += dt * (to_plate - plate_out) / cal.plate_capacity
+            into_centre += to_centre
+            into_housing += plate_out
+        self.centre += dt * (into_centre - g_plate * (self.centre - self.housing)) / cal.centre_capacity
+        to_ambient = (cal.housing_to_ambient + cal.housing_to_ambient_speed * abs(m.vehicle_speed)) \
+            * (self.housing - cal.ambient)
+        self.housing += dt * (into_housing - to_ambient) / cal.housing_capacity
+        for shaft in ("odd", "even"):
+            self._states(t, shaft)
+
+    ADAPT_FILTER_S = 0.05     # s: the engine's acceleration and the friction factor are low-passed
+    ADAPT_MIN_NM = 10.0       # N.m: a command this small says too little about the friction
+    ADAPT_MIN_SLIP = 5.0      # rad/s: nor does a clutch that hardly slips
+
+    def _adapt(self, m, capacity: dict[str, float], slips: dict[str, float]) -> None:
+        dt = self.step
+        alpha = dt / (self.ADAPT_FILTER_S + dt)
+        if self.engine_speed is not None:
+            self.engine_acceleration += alpha * ((m.engine_speed - self.engine_speed) / dt - self.engine_acceleration)
+        self.engine_speed = m.engine_speed
+        slipping = [shaft for shaft in ("odd", "even")
+                    if capacity[shaft] > self.ADAPT_MIN_NM and abs(slips[shaft]) > self.ADAPT_MIN_SLIP]
+        others_open = all(capacity[s] <= 0.0 for s in ("odd", "even") if s not in slipping)
+        if len(slipping) == 1 and others_open:
+            shaft = slipping[0]
+            passed = (m.engine_torque - self.engine_inertia * self.engine_acceleration) * (1.0 if slips[shaft] > 0
+                                                                                          else -1.0)
+            measured = min(max(passed / capacity[shaft], 0.5), 1.5)
+            self.friction[shaft] += alpha * (measured - self.friction[shaft])
+
+    def _states(self, t: float, shaft: str) -> None:
+        level = self.level(shaft)
+        if not self.warned[shaft] and level > 0.0:
+            self.warned[shaft] = True
+            self._event(t, shaft, "warning")
+        if not self.protecting[shaft] and level >= 1.0:
+            self.protecting[shaft] = True
+            self.protected_since[shaft] = t
+            self._event(t, shaft, "protection")
+        elif self.protecting[shaft] and level <= 0.0 and t - self.protected_since[shaft] >= self.cal.rest_s:
+            self.protecting[shaft] = False
+            self._event(t, shaft, "cooled")
+        if self.warned[shaft] and level <= 0.0 and not self.protecting[shaft]:
+            self.warned[shaft] = False
+
+    def _event(self, t: float, shaft: str, kind: str) -> None:
+        self.events.append({"time_s": t, "clutch": "clutch1" if shaft == "odd" else "clutch2", "event": kind,
+                            "estimate_C": round(self.facing[shaft] - 273.15, 1),
+                            "engagement_kJ": round(self.engagement[shaft] / 1e3, 1)})
+
+    def level(self, shaft: str) -> float:
+        """0 below the warning temperature and energy, rising to 1 at the protection ones."""
+        cal = self.cal
+        heat = (self.facing[shaft] - cal.warning) / (cal.protect - cal.warning)
+        energy = (self.engagement[shaft] - cal.energy_warning_J) / (cal.energy_protect_J - cal.energy_warning_J)
+        return min(max(heat, energy, 0.0), 1.0)
