@@ -158,7 +158,8 @@ def violations(result, metrics: dict) -> list[str]:
 def recorded_violations(result) -> list[str]:
     """What the recorded time series shows of the monitor's invariants, found independently of it
     (a run that says ok with one of these is the worst kind of wrong run): a clutch slipping to
-    drive the car off in a gear above 2nd, a facing past the calibration's temperature limit."""
+    drive the car off in a gear above 2nd outside shifts, a facing past the calibration's
+    temperature limit."""
     import numpy as np
 
     cal = result.scenario.calibration
@@ -169,6 +170,9 @@ def recorded_violations(result) -> list[str]:
         slip = result.signal(f"{clutch}_slip_speed") * np.where(gear < 0, -1.0, 1.0)
         driving_off = ((result.signal(f"{clutch}_capacity") >= 5.0) & (slip > cal.clutch.slip_detect)
                        & (np.abs(result.signal(shaft)) < cal.drive_off.anti_stall_speed) & (np.abs(gear) > 2))
+        for shift in result.shifts:  # an off-going clutch slips by design
+            end = shift["end_s"] if shift["end_s"] is not None else np.inf
+            driving_off &= ~((result.time >= shift["start_s"]) & (result.time <= end))
         if result.scenario.start_speed_kmh <= 0.0 and abs(result.scenario.start_gear) > 2:
             driving_off[:] = False  # the scenario asks for that launch
         if np.any(driving_off):

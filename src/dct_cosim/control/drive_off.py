@@ -65,7 +65,6 @@ class Creep:
             if gear != tcu.gear:
                 tcu.select_gear(t, gear)
         tcu.select_drive_off_gear(m, t, needed=launching or error > 0.0)
-        tcu.release(tcu.idle_shaft)  # the clutch of a gear just left (a declutch) lets go without a jolt
         capacity = tcu.creep_pid.update(error) * max(0.0, 1.0 - inputs.brake / drive_off.brake_hold)
         # the creep torque comes at the smooth rate (the brake let go, the car picks up without a jolt)
         rising = tcu.capacity[tcu.on_shaft] + tcu.smooth_rate(tcu.gear) * tcu.step
@@ -154,23 +153,31 @@ class Drive:
     def enter(self, tcu, t: float, m) -> None:
         pass
 
+    declutching = False  # the clutch is letting go (a coast or a braked stop), see update
+
     def update(self, tcu, t: float, m, inputs) -> str | None:
         drive_off = tcu.cal.drive_off
         on = tcu.on_shaft
-        tcu.ramp(on, tcu.clamp_capacity(m))
         tcu.capacity[tcu.idle_shaft] = 0.0
         off_pedal = inputs.throttle <= drive_off.launch_throttle
-        if tcu.gear <= 2 and m.engine_speed < drive_off.declutch_speed and off_pedal:
-            # slowing down off the pedal: the clutch lets the engine idle; from 2nd (braking hard,
-            # no time for a 2-1) the car coasts with the clutch open and 1st selected
-            tcu.declutch_to_first(t)
-            return "creep"
         braking = inputs.brake > 0.0
         request = tcu.schedule.desired(t, m, inputs.throttle, tcu.gear, tcu.gear_since, braking=braking)
-        if request.gear == 1 and tcu.gear == 2 and braking and off_pedal:
-            # braking towards a stop: 1st would be declutched again moments after a 2-1; coast in neutral
-            tcu.declutch_to_first(t)
-            return "creep"
+        # slowing down off the pedal the clutch lets go and the engine idles: in 1st and 2nd at the
+        # declutch speed; braking, in every gear (downshifts one after the other would come too
+        # late for a braked stop) and instead of a 2-1, which would be declutched moments later.
+        # The car rolls on in neutral with 1st as its gear; a pedal re-engages it (creep, launch).
+        if off_pedal and (tcu.gear <= 2 or braking) and (
+                m.engine_speed < tcu.declutch_point(m) or (braking and tcu.gear == 2 and request.gear == 1)):
+            self.declutching = True
+        elif not off_pedal:
+            self.declutching = False  # back on the pedal: the clutch closes again
+        if self.declutching:
+            tcu.release(on)  # at the smooth rate
+            if tcu.capacity[on] <= 0.0:
+                tcu.declutch_to_first(t)
+                return "creep"
+            return None
+        tcu.ramp(on, tcu.clamp_capacity(m))
         step = tcu.next_gear_towards(request.gear)
         idle = tcu.idle_shaft
         if step == tcu.gear:
@@ -179,8 +186,12 @@ class Drive:
         if tcu.preselected[idle] != step:
             tcu.preselect(idle, step, t, for_shift=True)
             return None
+        # a tip-in under way may still ask for a lower gear; off the pedal, a shift waits for the
+        # engine controller's tip-out (begun while the engine still drives, it would take the
+        # power-on sequence the driver no longer asks for)
         settling = step < tcu.gear and abs(inputs.pedal_rate) > tcu.cal.schedule.pedal_settle_rate
-        if tcu.synchronized(m, idle, t) and not settling:  # a tip-in under way may still ask for a lower gear
+        tipping_out = off_pedal and m.engine_torque_demand > tcu.cal.power_on_torque
+        if tcu.synchronized(m, idle, t) and not settling and not tipping_out:
             tcu.request = (step, request.reason)
             return "shift"
         return None

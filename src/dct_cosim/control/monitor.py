@@ -4,8 +4,8 @@ the run (status `failed`, its reason and time); a wrong run never says `ok`.
 
     gear          the gear the controller believes on a shaft whose clutch carries torque is the
                   one it selects there, and the shaft turns at that gear's ratio to the output shaft
-    launch gear   no clutch slips to launch the car in a gear above 2nd (unless the scenario starts
-                  the car in such a gear)
+    launch gear   outside shifts no clutch slips to drive the car off in a gear above 2nd (unless
+                  the scenario starts the car in such a gear)
     clutch heat   no facing above the calibration's temperature limit, no engagement that puts more
                   slip energy into a clutch than the calibration allows
     shift time    no shift runs past the calibration's time limit
@@ -85,7 +85,7 @@ class Monitor:
             # driving the car off: the engine faster than a shaft it could not be locked to (it would stall)
             driving_off = slip * (-1.0 if believed < 0 else 1.0) > cal.clutch.slip_detect \
                 and abs(shaft_speed) < cal.drive_off.anti_stall_speed
-            if driving_off and believed not in self.launch_gears:
+            if driving_off and tcu.shift is None and believed not in self.launch_gears:
                 raise InvariantViolation(
                     f"launch gear: at t={t:.3f} s the {shaft} clutch slips ({slip / RPM:.0f} rpm) to drive the car "
                     f"off in gear {believed} (shaft at {shaft_speed / RPM:.0f} rpm)")

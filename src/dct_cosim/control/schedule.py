@@ -66,7 +66,8 @@ class ShiftSchedule:
     # -- the desired gear ----------------------------------------------------------------
     def desired(self, t: float, m, throttle: float, gear: int, gear_since: float, braking: bool = False) -> Request:
         """The gear to be in now (the current one if none other is wanted). Kick-down and braking
-        skip the minimum gear time (a car braked hard needs its downshifts one after the other)."""
+        skip the minimum gear time (a car braked hard needs its downshifts one after the other);
+        braking, the lines ask for no upshift (a lift-off before the brake is no cruise)."""
         cal, schedule = self.cal, self.cal.schedule
         if gear < 1:  # reverse and neutral are never shifted by the schedule
             return Request(gear, "")
@@ -95,7 +96,7 @@ class ShiftSchedule:
             wanted -= 1
         if wanted < gear:
             return Request(wanted, "kick-down" if kickdown else "schedule")
-        while wanted < top and speed_kmh > schedule.upshift_kmh[wanted](throttle):
+        while wanted < top and speed_kmh > schedule.upshift_kmh[wanted](throttle) and not braking:
             if throttle > 0.1 and not self.reserve_allows(m, gear, wanted + 1):
                 break
             wanted += 1

@@ -218,11 +218,20 @@ class TransmissionController:
             rate = self.smooth_rate(self.preselected[shaft])
             self.capacity[shaft] = max(self.capacity[shaft] - rate * self.step, 0.0)
 
+    def declutch_point(self, m) -> float:
+        """The engine speed at which a clutch that is to let go of a slowing car begins to, so that
+        the engine is still at the declutch speed when it has (the engine falls with the car
+        while the clutch lets go at the smooth rate)."""
+        falling = max(-self.direction * m.vehicle_acceleration, 0.0) / self.cal.tire_radius \
+            * abs(self.cal.overall_ratio(self.gear))
+        letting_go = self.capacity[self.on_shaft] / self.smooth_rate(self.gear)
+        return self.cal.drive_off.declutch_speed + falling * letting_go
+
     def declutch_to_first(self, t: float) -> None:
-        """Open the clutch of a forward gear above 1st and take 1st as the gear the car is in (the
-        car rolls on, the engine idles): what a coast to a stop ends in. 1st is selected when it
-        is needed or its synchronizer has little to do (`select_drive_off_gear`)."""
-        if self.gear > 1:  # its clutch is let go in creep (release)
+        """Take 1st as the gear the car is in once the clutch of a forward gear above it has let
+        go (the car rolls on, the engine idles): what a coast to a stop ends in. 1st is selected
+        when it is needed or its synchronizer has little to do (`select_drive_off_gear`)."""
+        if self.gear > 1:
             self.gear = 1
             self.gear_since = t
 
@@ -273,12 +282,12 @@ class TransmissionController:
         shaft = self.on_shaft
         if not self.in_gear(m, t):
             return 0.0
-        if self.protection.protecting[shaft]:
+        if self.protection.protecting[shaft] and capacity > 0.0:
             current = self.capacity[shaft]
             if abs(self.shaft_speed(m, shaft)) < self.cal.drive_off.anti_stall_speed:
                 self.protection_hold = True
                 return max(current - self.smooth_rate(self.gear) * self.step, 0.0)
-            return min(self.clamp_capacity(m), current + self.cal.clutch.clamp_rate * self.step)
+            capacity = min(self.clamp_capacity(m), current + self.cal.clutch.clamp_rate * self.step)
         return self.anti_stall(capacity, m)
 
     def launch_speed(self, throttle: float, m) -> float:
@@ -375,11 +384,7 @@ class TransmissionController:
         self._go(following, t, m)
 
     def _start_shift(self, t: float, m, to_gear: int, reason: str) -> None:
-        # off the pedal the shift is a power-off one although the engine controller still brings the
-        # torque down along its tip-out shaping
-        demand = m.engine_torque_demand if self.last_throttle > self.cal.drive_off.launch_throttle \
-            else min(m.engine_torque_demand, 0.0)
-        kind = shift_type(self.gear, to_gear, demand, self.cal.power_on_torque)
+        kind = shift_type(self.gear, to_gear, m.engine_torque_demand, self.cal.power_on_torque)
         self.shift = ShiftRecord(self.gear, to_gear, t, kind, reason=reason)
         self.target = to_gear
         self.shift_calibration = self.cal.shifts[kind]
