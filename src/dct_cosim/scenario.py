@@ -400,6 +400,7 @@ def load_calibration(path: Path | str, vehicle: Vehicle, overrides: dict[str, An
         min_gear_time_s=schedule.get("min_gear_time_s", "number", check=_in(0.0, 10.0)),
         kickdown_throttle=schedule.get("kickdown_throttle", "number", check=_in(0.0, 1.0)),
         kickdown_max_speed=_rpm(schedule, "kickdown_max_rpm", 1000.0),
+        kickdown_max_s=schedule.get("kickdown_max_s", "number", default=1.0, check=_in(0.1, 5.0)),
         pedal_settle_rate=schedule.get("pedal_settle_per_s", "number", check=_positive),
         upshift_speed=_rpm(schedule, "upshift_rpm", 1000.0),
         max_downshift_speed=_rpm(schedule, "max_downshift_rpm", 1000.0),

@@ -100,6 +100,7 @@ class Schedule:
     preselect_hold_s: float             # a preselection stands at least this long
     preselect_max_speed: float          # rad/s: never spin the idle shaft faster than this
     preselect_acceleration: float       # m/s2: accelerating faster than this, preselect the next gear up
+    kickdown_max_s: float = 1.0         # s: a kick-down goes no lower than a gear it would take longer to reach
 
 
 @dataclass

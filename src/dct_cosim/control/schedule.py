@@ -14,6 +14,7 @@ import math
 from dataclasses import dataclass
 
 from dct_cosim.control.calibration import Calibration
+from dct_cosim.control.shifts import handover_time, inertia_time
 
 KMH = 1 / 3.6
 RAD_S_TO_RPM = 30 / math.pi
@@ -63,6 +64,18 @@ class ShiftSchedule:
         drive_new = torque * abs(cal.overall_ratio(new_gear)) / cal.tire_radius
         return (drive_new - resistance) / self._effective_mass(new_gear) >= cal.schedule.reserve_acceleration
 
+    def kickdown_time(self, m, gear: int, new_gear: int) -> float:
+        """About how long a kick-down from `gear` to `new_gear` takes at full load: the inertia
+        phase that flares the engine to the new gear's speed, then the handover that brings the
+        wheels' torque up to full load in the new gear (the two phases' own designed times)."""
+        cal = self.cal
+        target = self.engine_speed_in(m, new_gear)
+        full_load = cal.engine_full_load(m.engine_speed)
+        inertia = inertia_time(cal, "power_on_downshift", target - m.engine_speed, gear, full_load, target)
+        handover = handover_time(cal, "power_on_downshift", max(m.engine_torque, 0.0) * abs(cal.overall_ratio(gear)),
+                                 cal.engine_full_load(target) * abs(cal.overall_ratio(new_gear)))
+        return inertia + handover
+
     # -- the desired gear ----------------------------------------------------------------
     def desired(self, t: float, m, throttle: float, gear: int, gear_since: float, braking: bool = False) -> Request:
         """The gear to be in now (the current one if none other is wanted). Kick-down and braking
@@ -92,7 +105,8 @@ class ShiftSchedule:
         wanted = gear
         while wanted > 1 and speed_kmh < schedule.downshift_kmh[wanted](throttle) \
                 and not self.over_revs(m, wanted - 1) \
-                and not (kickdown and self.engine_speed_in(m, wanted - 1) > schedule.kickdown_max_speed):
+                and not (kickdown and (self.engine_speed_in(m, wanted - 1) > schedule.kickdown_max_speed
+                                       or self.kickdown_time(m, gear, wanted - 1) > schedule.kickdown_max_s)):
             wanted -= 1
         if wanted < gear:
             return Request(wanted, "kick-down" if kickdown else "schedule")

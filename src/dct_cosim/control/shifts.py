@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from dct_cosim.control.calibration import Calibration
 from dct_cosim.control.pid import PID
 from dct_cosim.control.tables import half_cosine
 
@@ -40,6 +41,35 @@ SEQUENCES = {
 def shift_type(from_gear: int, to_gear: int, engine_torque: float, power_on_torque: float) -> str:
     power = "power_on" if engine_torque > power_on_torque else "power_off"
     return f"{power}_{'upshift' if to_gear > from_gear else 'downshift'}"
+
+
+def inertia_time(cal: Calibration, kind: str, gap: float, carrier_gear: int, engine_torque: float,
+                 target_speed: float) -> float:
+    """The designed time of an inertia phase that changes the engine speed by `gap` (rad/s) with
+    the clutch of `carrier_gear` carrying: the calibration's, stretched where the inertia torque
+    the car would feel would change faster than the jerk target, and in a power-on downshift
+    where the engine, at `engine_torque` from the pedal, has too little spare torque to flare."""
+    shift = cal.shifts[kind]
+    duration = shift.inertia_s
+    if kind != "power_on_upshift":  # there the engine's torque cut takes the inertia torque
+        ratio = abs(cal.overall_ratio(carrier_gear))
+        felt = 1.0 - shift.engine_assist if kind.endswith("downshift") else 1.0  # the engine's share is not felt
+        # peak jerk of a half-cosine speed change: Je |gap| pi^2 / (2 T^2) * ratio / (r m)
+        duration = max(duration, math.pi * math.sqrt(
+            felt * cal.engine_inertia * abs(gap) * ratio
+            / (2.0 * cal.tire_radius * cal.drive_off.vehicle_mass * cal.jerk_target)))
+    if kind == "power_on_downshift":
+        # what the engine can give beyond the share the off-going clutch keeps on the wheels
+        spare = cal.engine_full_load(target_speed) - shift.min_drive_share * max(engine_torque, 0.0)
+        duration = max(duration, 0.5 * math.pi * abs(gap) * cal.engine_inertia / max(spare, 1.0))
+    return duration
+
+
+def handover_time(cal: Calibration, kind: str, wheel_torque_before: float, wheel_torque_after: float) -> float:
+    """The time of a handover that moves the wheels' torque (N.m) from `before` to `after` along a
+    half cosine whose peak jerk stays at the jerk target (at least the calibration's time)."""
+    step = abs(wheel_torque_after - wheel_torque_before) / (cal.tire_radius * cal.drive_off.vehicle_mass)
+    return max(cal.shifts[kind].handover_s, 0.5 * math.pi * step / cal.jerk_target)
 
 
 @dataclass
@@ -151,20 +181,9 @@ class InertiaPhase:
         self.pid = PID(shift.speed_pid["kp"], shift.speed_pid["ki"], shift.speed_pid["kd"], tcu.step, -limit, limit,
                        derivative_filter_s=shift.speed_pid["derivative_filter_s"])
         self.engine_torque = m.engine_torque_demand  # what the pedal asks of the engine (the ECU reports it)
-        self.duration = shift.inertia_s
-        kind = tcu.shift.kind
-        if kind != "power_on_upshift":  # there the engine's torque cut takes the inertia torque
-            carrier_gear = tcu.shift.to_gear if self.carrier == tcu.on_coming else tcu.shift.from_gear
-            ratio = abs(cal.overall_ratio(carrier_gear))
-            felt = 1.0 - shift.engine_assist if not tcu.shift.upshift else 1.0  # the engine's share is not felt
-            # peak jerk of a half-cosine speed change: Je |gap| pi^2 / (2 T^2) * ratio / (r m)
-            self.duration = max(self.duration, math.pi * math.sqrt(
-                felt * cal.engine_inertia * abs(self.gap) * ratio
-                / (2.0 * cal.tire_radius * cal.drive_off.vehicle_mass * cal.jerk_target)))
-        if kind == "power_on_downshift":
-            # what the engine can give beyond the share the off-going clutch keeps on the wheels
-            spare = cal.engine_full_load(self._target(tcu, m)) - shift.min_drive_share * max(self.engine_torque, 0.0)
-            self.duration = max(self.duration, 0.5 * math.pi * abs(self.gap) * cal.engine_inertia / max(spare, 1.0))
+        carrier_gear = tcu.shift.to_gear if self.carrier == tcu.on_coming else tcu.shift.from_gear
+        self.duration = inertia_time(cal, tcu.shift.kind, self.gap, carrier_gear, self.engine_torque,
+                                     self._target(tcu, m))
 
     def _target(self, tcu, m) -> float:
         margin = tcu.shift_calibration.speed_margin
@@ -240,10 +259,8 @@ class Handover:
         self.power_on = tcu.shift.kind == "power_on_downshift"
         # the wheels' torque passes from what the off-going clutch carries to the engine torque in
         # the new gear: a half cosine whose peak jerk stays below the target
-        before = self.off_start * abs(cal.overall_ratio(tcu.shift.from_gear))
-        after = abs(m.engine_torque_demand) * abs(cal.overall_ratio(tcu.shift.to_gear))
-        step = abs(after - before) / (cal.tire_radius * cal.drive_off.vehicle_mass)
-        self.duration = max(tcu.shift_calibration.handover_s, 0.5 * math.pi * step / cal.jerk_target)
+        self.duration = handover_time(cal, tcu.shift.kind, self.off_start * abs(cal.overall_ratio(tcu.shift.from_gear)),
+                                      abs(m.engine_torque_demand) * abs(cal.overall_ratio(tcu.shift.to_gear)))
 
     def update(self, tcu, t: float, m) -> str | None:
         cal = tcu.cal
