@@ -84,6 +84,7 @@ class ShiftRecord:
     end_s: float | None = None
     outcome: str | None = None          # completed, redirected (a new request took over), aborted
     reason: str = ""                    # what asked for it: schedule, kick-down, forced, rev limit, ...
+    conversions: list[dict] = field(default_factory=list)  # power-on <-> power-off turns, with their times
 
     @property
     def upshift(self) -> bool:
@@ -117,6 +118,7 @@ class ShiftRecord:
             "duration_s": (self.end_s - self.start_s) if self.end_s is not None else None,
             "completed": self.outcome == "completed",
             "outcome": self.outcome or "under way",
+            "conversions": self.conversions,
         }
 
 

@@ -347,6 +347,7 @@ class TransmissionController:
         else:
             self._change_of_mind(t, m, throttle, brake)
             if self.shift is not None:
+                self._follow_power(t, m)
                 result = self.phase.update(self, t, m)
                 if result == NEXT:
                     self._enter_shift_phase(t, m, SEQUENCES[self.shift.kind].index(self.phase_name) + 1)
@@ -456,6 +457,37 @@ class TransmissionController:
             if shaft == self.on_coming:
                 return self.shift.to_gear
         return self.gear if shaft == self.on_shaft else self.preselected[shaft]
+
+    POWER_OFF_TO_ON = 2.0  # a power-off shift turns power-on above this many times the power-on torque
+
+    def _follow_power(self, t: float, m) -> None:
+        """A shift whose engine torque has changed sign turns into the other power type of its
+        direction where its clutches could no longer do their part, as production TCUs do, and
+        carries on from that type's inertia phase:
+
+        - a power-off downshift the driver tips into: the on-coming clutch can pull a dragging
+          engine up, not hold a driving one back; the off-going clutch, its gear still in, holds
+          the engine's flare to the new speed as in a power-on downshift;
+        - a power-on upshift lifted off in its torque phase: the on-coming clutch can pass on a
+          driving engine's torque, not a dragging one's; the off-going clutch lets the engine fall
+          to the new speed as in a power-off upshift.
+
+        The other phases carry either sign: the on-coming clutch of an upshift's inertia phase
+        pulls the engine down whatever its torque (what it cannot do the other clutch does), and
+        a power-on downshift's engine is asked for its flare (rev matching)."""
+        shift = self.shift
+        demand = m.engine_torque_demand
+        if shift.kind == "power_off_downshift" and demand > self.POWER_OFF_TO_ON * self.cal.power_on_torque:
+            kind = "power_on_downshift"
+        elif shift.kind == "power_on_upshift" and self.phase_name == "torque_phase" and demand < 0.0:
+            kind = "power_off_upshift"
+        else:
+            return
+        shift.conversions.append({"time_s": t, "from": shift.kind, "to": kind, "phase": self.phase_name})
+        shift.kind = kind
+        self.shift_calibration = self.cal.shifts[kind]
+        self.inertia_last = SEQUENCES[kind][-1] == "inertia_phase"
+        self._enter_shift_phase(t, m, SEQUENCES[kind].index("inertia_phase"))
 
     def records(self) -> list[dict]:
         """Every shift so far, the one under way included."""
