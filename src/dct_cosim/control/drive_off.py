@@ -186,10 +186,12 @@ class Drive:
         if tcu.preselected[idle] != step:
             tcu.preselect(idle, step, t, for_shift=True)
             return None
-        # a tip-in under way may still ask for a lower gear; off the pedal, a shift waits for the
-        # engine controller's tip-out (begun while the engine still drives, it would take the
-        # power-on sequence the driver no longer asks for)
-        settling = step < tcu.gear and abs(inputs.pedal_rate) > tcu.cal.schedule.pedal_settle_rate
+        # no shift begins while the pedal moves fast the way that may still ask for a lower gear (a
+        # downshift, or an upshift during a tip-in); off the pedal, a shift waits for the engine
+        # controller's tip-out (begun while the engine still drives, it would take the power-on
+        # sequence the driver no longer asks for)
+        fast = abs(inputs.pedal_rate) > tcu.cal.schedule.pedal_settle_rate
+        settling = fast and (step < tcu.gear or inputs.pedal_rate > 0.0)
         tipping_out = off_pedal and m.engine_torque_demand > tcu.cal.power_on_torque
         if tcu.synchronized(m, idle, t) and not settling and not tipping_out:
             tcu.request = (step, request.reason)

@@ -85,6 +85,7 @@ class ShiftRecord:
     outcome: str | None = None          # completed, redirected (a new request took over), aborted
     reason: str = ""                    # what asked for it: schedule, kick-down, forced, rev limit, ...
     conversions: list[dict] = field(default_factory=list)  # power-on <-> power-off turns, with their times
+    turned: bool = False                # begun by a change of mind (the clutches swap their roles)
 
     @property
     def upshift(self) -> bool:
@@ -170,6 +171,7 @@ class InertiaPhase:
     faster than the jerk target (a skip shift, a high engine speed)."""
 
     name = "inertia_phase"
+    BLEND_S = 0.1  # s: a turned shift's clutches come from where they were to the phase's commands
 
     def enter(self, tcu, t: float, m) -> None:
         cal, shift = tcu.cal, tcu.shift_calibration
@@ -183,6 +185,9 @@ class InertiaPhase:
         self.pid = PID(shift.speed_pid["kp"], shift.speed_pid["ki"], shift.speed_pid["kd"], tcu.step, -limit, limit,
                        derivative_filter_s=shift.speed_pid["derivative_filter_s"])
         self.engine_torque = m.engine_torque_demand  # what the pedal asks of the engine (the ECU reports it)
+        # a shift turned round by a change of mind hands its clutches over as they are: the carrier
+        # comes from what it held to what the phase asks over BLEND_S, not in a step
+        self.entry = {s: tcu.capacity[s] for s in ("odd", "even")} if tcu.shift.turned else None
         carrier_gear = tcu.shift.to_gear if self.carrier == tcu.on_coming else tcu.shift.from_gear
         self.duration = inertia_time(cal, tcu.shift.kind, self.gap, carrier_gear, self.engine_torque,
                                      self._target(tcu, m))
@@ -211,10 +216,13 @@ class InertiaPhase:
         carrier = min(max(self.sign * demand, 0.0), cal.clutch.max_capacity)
         if tcu.inertia_last and self.sign * tcu.slip(m, self.carrier) < 0.0:
             carrier = tcu.clamp_capacity(m)  # the engine has passed the new speed: close the clutch on it
-        tcu.capacity[self.carrier] = carrier
-        residual = demand - self.sign * carrier
         other = tcu.on_coming if self.carrier == tcu.off_going else tcu.off_going
-        tcu.capacity[other] = 0.0
+        blend = max(0.0, 1.0 - (t - self.start) / self.BLEND_S) if self.entry is not None else 0.0
+        if blend:
+            carrier += blend * (self.entry[self.carrier] - carrier)
+        tcu.capacity[self.carrier] = carrier
+        tcu.capacity[other] = blend * self.entry[other] if blend else 0.0
+        residual = demand - self.sign * carrier
         change_torque = cal.engine_inertia * abs(speed_change)
         if kind == "power_on_upshift" and shift.torque_reduction > 0.0:
             cut = min(shift.torque_reduction * max(self.engine_torque, 0.0), change_torque)

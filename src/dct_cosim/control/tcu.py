@@ -384,9 +384,9 @@ class TransmissionController:
             self.gear_since = t
         self._go(following, t, m)
 
-    def _start_shift(self, t: float, m, to_gear: int, reason: str) -> None:
+    def _start_shift(self, t: float, m, to_gear: int, reason: str, turned: bool = False) -> None:
         kind = shift_type(self.gear, to_gear, m.engine_torque_demand, self.cal.power_on_torque)
-        self.shift = ShiftRecord(self.gear, to_gear, t, kind, reason=reason)
+        self.shift = ShiftRecord(self.gear, to_gear, t, kind, reason=reason, turned=turned)
         self.target = to_gear
         self.shift_calibration = self.cal.shifts[kind]
         self.inertia_last = SEQUENCES[kind][-1] == "inertia_phase"
@@ -438,7 +438,7 @@ class TransmissionController:
         old_from = shift.from_gear
         self._close_shift(t, "redirected")
         self.gear = shift.to_gear
-        self._start_shift(t, m, old_from, f"change of mind ({request.reason})")
+        self._start_shift(t, m, old_from, f"change of mind ({request.reason})", turned=True)
 
     def driving_gear(self) -> int:
         """The gear through which the engine drives the wheels with its clutch holding (in a shift
