@@ -85,7 +85,7 @@ class ShiftRecord:
     outcome: str | None = None          # completed, redirected (a new request took over), aborted
     reason: str = ""                    # what asked for it: schedule, kick-down, forced, rev limit, ...
     conversions: list[dict] = field(default_factory=list)  # power-on <-> power-off turns, with their times
-    turned: bool = False                # begun by a change of mind (the clutches swap their roles)
+    turned: bool = False                # turned round: begun by a change of mind, or a power turn
 
     @property
     def upshift(self) -> bool:
@@ -185,8 +185,9 @@ class InertiaPhase:
         self.pid = PID(shift.speed_pid["kp"], shift.speed_pid["ki"], shift.speed_pid["kd"], tcu.step, -limit, limit,
                        derivative_filter_s=shift.speed_pid["derivative_filter_s"])
         self.engine_torque = m.engine_torque_demand  # what the pedal asks of the engine (the ECU reports it)
-        # a shift turned round by a change of mind hands its clutches over as they are: the carrier
-        # comes from what it held to what the phase asks over BLEND_S, not in a step
+        # a shift turned round (a change of mind, a turn to the other power type) hands its clutches
+        # over as they are: each comes from what it held to what the phase asks over BLEND_S, not
+        # in a step
         self.entry = {s: tcu.capacity[s] for s in ("odd", "even")} if tcu.shift.turned else None
         carrier_gear = tcu.shift.to_gear if self.carrier == tcu.on_coming else tcu.shift.from_gear
         self.duration = inertia_time(cal, tcu.shift.kind, self.gap, carrier_gear, self.engine_torque,
@@ -216,19 +217,18 @@ class InertiaPhase:
         carrier = min(max(self.sign * demand, 0.0), cal.clutch.max_capacity)
         if tcu.inertia_last and self.sign * tcu.slip(m, self.carrier) < 0.0:
             carrier = tcu.clamp_capacity(m)  # the engine has passed the new speed: close the clutch on it
+        residual = demand - self.sign * carrier
         other = tcu.on_coming if self.carrier == tcu.off_going else tcu.off_going
         blend = max(0.0, 1.0 - (t - self.start) / self.BLEND_S) if self.entry is not None else 0.0
-        if blend:
-            carrier += blend * (self.entry[self.carrier] - carrier)
-        tcu.capacity[self.carrier] = carrier
+        tcu.capacity[self.carrier] = carrier + blend * (self.entry[self.carrier] - carrier) if blend else carrier
         tcu.capacity[other] = blend * self.entry[other] if blend else 0.0
-        residual = demand - self.sign * carrier
         change_torque = cal.engine_inertia * abs(speed_change)
         if kind == "power_on_upshift" and shift.torque_reduction > 0.0:
             cut = min(shift.torque_reduction * max(self.engine_torque, 0.0), change_torque)
             tcu.torque_max = max(self.engine_torque, 0.0) - cut
-        elif kind == "power_off_upshift" and residual > 0.0:
-            tcu.capacity[tcu.on_coming] = min(residual, cal.clutch.max_capacity)  # the drag alone is too slow
+        elif kind == "power_off_upshift" and residual > 0.0:  # the drag alone is too slow
+            tcu.capacity[tcu.on_coming] = max(tcu.capacity[tcu.on_coming],
+                                              (1.0 - blend) * min(residual, cal.clutch.max_capacity))
         elif kind in ("power_on_downshift", "power_off_downshift"):
             # rev matching: the engine gives its share of the inertia torque on top of the pedal's,
             # asked for `engine_assist_lead_s` ahead (the air path lags) so that it has gone by lock-up

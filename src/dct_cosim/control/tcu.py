@@ -287,7 +287,8 @@ class TransmissionController:
             if abs(self.shaft_speed(m, shaft)) < self.cal.drive_off.anti_stall_speed:
                 self.protection_hold = True
                 return max(current - self.smooth_rate(self.gear) * self.step, 0.0)
-            capacity = min(self.clamp_capacity(m), current + self.cal.clutch.clamp_rate * self.step)
+            # lock: the clutch to its limit, the slip ends fast
+            capacity = min(self.cal.clutch.max_capacity, current + self.cal.clutch.clamp_rate * self.step)
         return self.anti_stall(capacity, m)
 
     def launch_speed(self, throttle: float, m) -> float:
@@ -485,6 +486,7 @@ class TransmissionController:
             return
         shift.conversions.append({"time_s": t, "from": shift.kind, "to": kind, "phase": self.phase_name})
         shift.kind = kind
+        shift.turned = True
         self.shift_calibration = self.cal.shifts[kind]
         self.inertia_last = SEQUENCES[kind][-1] == "inertia_phase"
         self._enter_shift_phase(t, m, SEQUENCES[kind].index("inertia_phase"))
