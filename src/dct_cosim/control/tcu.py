@@ -277,16 +277,16 @@ class TransmissionController:
     def engage(self, capacity: float, m, t: float) -> float:
         """The capacity a drive-off phase may give its clutch: none until its gear is in, never more
         than the anti-stall leaves; a clutch the protection takes over (its estimate past the
-        protection temperature) locks if its shaft turns fast enough to hold the engine, else lets
-        go at the smooth rate while the brakes hold the car."""
+        protection temperature) locks if its shaft turns at least at the declutch speed (the
+        engine can drive the car from there), else lets go while the brakes hold the car."""
         shaft = self.on_shaft
         if not self.in_gear(m, t):
             return 0.0
         if self.protection.protecting[shaft] and capacity > 0.0:
             current = self.capacity[shaft]
-            if abs(self.shaft_speed(m, shaft)) < self.cal.drive_off.anti_stall_speed:
-                self.protection_hold = True
-                return max(current - self.smooth_rate(self.gear) * self.step, 0.0)
+            if abs(self.shaft_speed(m, shaft)) < self.cal.drive_off.declutch_speed:
+                self.protection_hold = True  # the brakes take the car: the clutch lets go at the clamp rate
+                return self.anti_stall(max(current - self.cal.clutch.clamp_rate * self.step, 0.0), m)
             # lock: the clutch to its limit, the slip ends fast
             capacity = min(self.cal.clutch.max_capacity, current + self.cal.clutch.clamp_rate * self.step)
         return self.anti_stall(capacity, m)
@@ -362,9 +362,11 @@ class TransmissionController:
         commands.engine_torque_max = self.torque_max
         commands.engine_torque_min = self.torque_min
         commands.hold_brake = self.hill_hold.brake(t, self.capacity[self.on_shaft], self.gear, throttle)
-        if self.protection_hold:  # a firm hold (the TCU does not know the load), the engine kept from racing
+        if self.protection_hold:  # a firm hold (the TCU does not know the load); the engine, once the
+            # clutch is open, kept from racing
             commands.hold_brake = max(commands.hold_brake, 2.0 * self.hill_hold.holding_torque(grade * self.direction))
-            commands.engine_torque_max = min(commands.engine_torque_max, 0.0)
+            if self.capacity[self.on_shaft] <= 0.0:
+                commands.engine_torque_max = min(commands.engine_torque_max, 0.0)
         return commands
 
     def _go(self, name: str, t: float, m) -> None:
