@@ -62,7 +62,7 @@ model Driveline "Dry dual clutch transmission driveline after Liu et al. (2009),
   Components.Inertia outputShaft(J=I6 + I4*ia1*ia1 + I5*ia2*ia2) "Output shaft with ring gear and reflected transfer shafts (I6)";
   Components.SpringDamper halfShafts(c=ko, d=co) "Output shaft spring-damper (ko, co)";
   Vehicle.Vehicle vehicle "Vehicle and road load";
-  Components.Brake wheelBrakes(phi_breakaway=1e-3) "Wheel brakes, lumped at the wheel axis";
+  Components.Brake wheelBrakes(phi_breakaway=1e-3, t_damping=0.03) "Wheel brakes, lumped at the wheel axis (bristle damping near critical for the car held on its brakes)";
   Components.Fixed ground "Road (brake reaction)";
   Thermal.DualClutchHousing clutchThermal "Heat paths of both clutches to the housing and ambient";
 
