@@ -46,66 +46,105 @@ class DriveRanges:
     reverse_share: float = 0.05                    # share of drives that are a parking manoeuvre in reverse
 
 
+@dataclass(frozen=True)
+class Move:
+    """One thing the driver does: a pedal move, or a braking phase (the pedal released first)."""
+
+    time_s: float
+    length_s: float      # how long the move takes
+    brake: bool          # a braking phase (level in N.m) or a pedal move (level 0..1)
+    level: float
+
+
+@dataclass(frozen=True)
+class Drive:
+    """A drive: the driver's moves, the road and the load, and how it starts."""
+
+    moves: tuple[Move, ...]
+    grade: float = 0.0
+    extra_mass_kg: float = 0.0
+    start_gear: int = 1          # -1: a parking manoeuvre in reverse
+    start_speed_kmh: float = 0.0
+    duration_s: float = 25.0
+
+
 def _pairs(points: list[tuple[float, float]]) -> list[list[float]]:
     return [[round(t, 3), round(v, 3)] for t, v in points]
 
 
-def random_drive(seed: int, ranges: DriveRanges = DriveRanges(), vehicle: str = "",
-                 calibration: str = "") -> dict:
-    """The scenario document of random drive `seed`: pedal moves of random size and speed at
-    random times, braking phases (the pedal released), a grade, an extra mass and a start at
-    rest or moving in gear. `vehicle` and `calibration` are the paths written into it (default:
-    the bundled Focus files, absolute)."""
-    rng = random.Random(seed)
-    duration = ranges.duration_s
-    reverse = rng.random() < ranges.reverse_share
+def drive_document(drive: Drive, name: str, vehicle: str = "", calibration: str = "") -> dict:
+    """The scenario document of `drive`: the pedal and brake tables its moves make (a move waits
+    for the one before; a braking phase lifts the pedal first, a pedal move releases the brake
+    first). `vehicle` and `calibration` are the paths written into it (default: the bundled
+    Focus files, absolute)."""
     throttle: list[tuple[float, float]] = [(0.0, 0.0)]
     brake: list[tuple[float, float]] = [(0.0, 0.0)]
-    moves = rng.randint(*ranges.pedal_moves)
-    times = sorted(rng.uniform(0.3, duration - 0.8) for _ in range(moves))
     pedal, braking = 0.0, 0.0
-    for t in times:
-        t = max(t, throttle[-1][0] + 0.01, brake[-1][0] + 0.01)
-        length = rng.uniform(*ranges.move_s)
-        if rng.random() < ranges.brake_share:
-            # lift off (if on the pedal), then brake; the brake stays until the next move
+    for move in sorted(drive.moves, key=lambda m: m.time_s):
+        t = max(move.time_s, throttle[-1][0] + 0.01, brake[-1][0] + 0.01)
+        length = move.length_s
+        if move.brake:
             if pedal > 0.0:
                 throttle += [(t, pedal), (t + length, 0.0)]
                 t += length
             pedal = 0.0
-            level = rng.uniform(*ranges.brake_Nm)
-            brake += [(t, braking), (t + length, level)]
-            braking = level
+            brake += [(t, braking), (t + length, move.level)]
+            braking = move.level
         else:
             if braking > 0.0:
                 brake += [(t, braking), (t + length, 0.0)]
                 t += length
                 braking = 0.0
+            throttle += [(t, pedal), (t + length, move.level)]
+            pedal = move.level
+    document: dict = {
+        "name": name,
+        "description": f"Random drive: {len(drive.moves)} moves, grade {drive.grade * 100:.1f} %, "
+                       f"{drive.extra_mass_kg:.0f} kg extra",
+        "vehicle": vehicle or str(SCENARIO_DIR / "vehicles" / "focus.toml"),
+        "calibration": calibration or str(SCENARIO_DIR / "calibration" / "focus.toml"),
+        "duration_s": drive.duration_s,
+        "driver": {"throttle": _pairs(throttle), "brake": _pairs(brake)},
+        "road": {"grade": [[0.0, round(drive.grade, 3)]], "extra_mass_kg": round(drive.extra_mass_kg, 1)},
+    }
+    if drive.start_gear != 1 or drive.start_speed_kmh > 0.0:
+        document["start"] = {"gear": drive.start_gear}
+        if drive.start_speed_kmh > 0.0:
+            document["start"]["vehicle_speed_kmh"] = round(drive.start_speed_kmh, 1)
+    return document
+
+
+START_SPEEDS_KMH = {2: (15, 40), 3: (25, 60), 4: (35, 80), 5: (45, 100), 6: (55, 120)}  # a moving start
+
+
+def draw_drive(seed: int, ranges: DriveRanges = DriveRanges()) -> Drive:
+    """Random drive `seed`: pedal moves of random size and speed at random times, braking phases,
+    a grade, an extra mass and a start at rest, moving in gear or in reverse."""
+    rng = random.Random(seed)
+    duration = ranges.duration_s
+    reverse = rng.random() < ranges.reverse_share
+    count = rng.randint(*ranges.pedal_moves)
+    times = sorted(rng.uniform(0.3, duration - 0.8) for _ in range(count))
+    moves = []
+    for t in times:
+        length = rng.uniform(*ranges.move_s)
+        if rng.random() < ranges.brake_share:
+            moves.append(Move(t, length, True, rng.uniform(*ranges.brake_Nm)))
+        else:
             level = rng.choice((0.0, rng.uniform(0.05, 1.0), rng.uniform(0.05, 1.0), 1.0)) if not reverse \
                 else rng.uniform(0.0, 0.35)
-            throttle += [(t, pedal), (t + length, level)]
-            pedal = level
-    grade = round(rng.uniform(*ranges.grade), 3)
-    start: dict[str, float] = {}
-    if reverse:
-        start = {"gear": -1}
-    elif rng.random() < ranges.moving_start_share:
+            moves.append(Move(t, length, False, level))
+    grade = rng.uniform(*ranges.grade)
+    gear, speed = (-1, 0.0) if reverse else (1, 0.0)
+    if not reverse and rng.random() < ranges.moving_start_share:
         gear = rng.randint(2, 6)
-        lowest, highest = {2: (15, 40), 3: (25, 60), 4: (35, 80), 5: (45, 100), 6: (55, 120)}[gear]
-        start = {"gear": gear, "vehicle_speed_kmh": round(rng.uniform(lowest, highest), 1)}
-    here = SCENARIO_DIR
-    document: dict = {
-        "name": f"random_drive_{seed}",
-        "description": f"Random drive {seed}: {moves} pedal moves, grade {grade * 100:.1f} %",
-        "vehicle": vehicle or str(here / "vehicles" / "focus.toml"),
-        "calibration": calibration or str(here / "calibration" / "focus.toml"),
-        "duration_s": duration,
-        "driver": {"throttle": _pairs(throttle), "brake": _pairs(brake)},
-        "road": {"grade": [[0.0, grade]], "extra_mass_kg": round(rng.uniform(*ranges.extra_mass_kg), 1)},
-    }
-    if start:
-        document["start"] = start
-    return document
+        speed = rng.uniform(*START_SPEEDS_KMH[gear])
+    return Drive(tuple(moves), grade, rng.uniform(*ranges.extra_mass_kg), gear, speed, duration)
+
+
+def random_drive(seed: int, ranges: DriveRanges = DriveRanges(), vehicle: str = "", calibration: str = "") -> dict:
+    """The scenario document of random drive `seed` (draw_drive)."""
+    return drive_document(draw_drive(seed, ranges), f"random_drive_{seed}", vehicle, calibration)
 
 
 def write_drive(document: dict, path: Path | str) -> Path:

@@ -166,10 +166,14 @@ class Drive:
         # declutch speed; braking, in every gear (downshifts one after the other would come too
         # late for a braked stop) and instead of a 2-1, which would be declutched moments later.
         # The car rolls on in neutral with 1st as its gear; a pedal re-engages it (creep, launch).
-        if off_pedal and (tcu.gear <= 2 or braking) and (
+        # and the wheels driving the engine past its over-speed in a gear with none above (reverse,
+        # the top gear) open the clutch too: the engine idles, the car rolls on
+        over_speed = (tcu.gear < 1 or tcu.gear == tcu.cal.top_gear) and m.engine_speed > tcu.cal.schedule.over_speed \
+            and m.engine_torque_demand <= tcu.cal.power_on_torque
+        if over_speed or off_pedal and (tcu.gear <= 2 or braking) and (
                 m.engine_speed < tcu.declutch_point(m) or (braking and tcu.gear == 2 and request.gear == 1)):
             self.declutching = True
-        elif not off_pedal:
+        elif not off_pedal and not over_speed:
             self.declutching = False  # back on the pedal: the clutch closes again
         if self.declutching:
             tcu.release(on)  # at the smooth rate

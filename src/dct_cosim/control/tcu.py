@@ -280,8 +280,8 @@ class TransmissionController:
         protection temperature) locks if its shaft turns at least at the declutch speed (the
         engine can drive the car from there), else lets go while the brakes hold the car."""
         shaft = self.on_shaft
-        if not self.in_gear(m, t):
-            return 0.0
+        if not self.in_gear(m, t) or abs(self.shaft_speed(m, shaft)) > self.cal.schedule.over_speed:
+            return 0.0  # (a shaft the wheels spin past the engine's over-speed takes no clutch)
         if self.protection.protecting[shaft] and capacity > 0.0:
             current = self.capacity[shaft]
             if abs(self.shaft_speed(m, shaft)) < self.cal.drive_off.declutch_speed:

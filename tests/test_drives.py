@@ -1,0 +1,121 @@
+"""Random drives (drives.py): seeded drives on both cores held to the invariants and the battery's
+criteria, drives drawn by hypothesis whose verdict must agree with what their time series show,
+and the drives that once failed kept as regression scenarios (scenarios/drives)."""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from dct_cosim.cli import main
+from dct_cosim.drives import (
+    START_SPEEDS_KMH,
+    Drive,
+    DriveRanges,
+    Move,
+    draw_drive,
+    drive_document,
+    random_drive,
+    recorded_violations,
+    run_drives,
+    violations,
+    write_drive,
+)
+from dct_cosim.master import make_plant, run
+from dct_cosim.metrics import compute_metrics
+from dct_cosim.scenario import SCENARIO_DIR, load_scenario
+
+CI_DRIVES = 40
+REGRESSIONS = sorted((SCENARIO_DIR / "drives").glob("*.toml"))
+
+
+def test_forty_random_drives_on_both_cores_hold_up(fmu):
+    fmu()
+    outcomes = list(run_drives(list(range(CI_DRIVES)), jobs=2))
+    assert len(outcomes) == CI_DRIVES
+    failed = {o.seed: o.violations for o in outcomes if o.violations}
+    assert not failed, failed
+
+
+def test_a_drive_is_the_same_scenario_for_the_same_seed_and_loads():
+    first, again = random_drive(17), random_drive(17)
+    assert first == again and random_drive(18) != first
+    with tempfile.TemporaryDirectory() as folder:
+        scenario = load_scenario(write_drive(first, Path(folder) / "d.toml"))
+    assert scenario.duration_s == 25.0 and len(scenario.throttle) > 2
+
+
+def test_the_drives_cover_what_drivers_do():
+    drives = [draw_drive(seed) for seed in range(300)]
+    assert any(d.start_gear == -1 for d in drives)                          # parking in reverse
+    assert {d.start_gear for d in drives if d.start_speed_kmh > 0} == set(START_SPEEDS_KMH)
+    moves = [m for d in drives for m in d.moves]
+    assert any(m.brake and m.level > 2000 for m in moves) and any(not m.brake and m.level == 1.0 for m in moves)
+    ranges = DriveRanges()
+    assert min(d.grade for d in drives) < 0.8 * ranges.grade[0] and max(d.grade for d in drives) > 0.8 * ranges.grade[1]
+
+
+@st.composite
+def drives(draw) -> Drive:
+    """Drives of the same kind as draw_drive's and wider (grades to 25 %, a trailer's mass),
+    which hypothesis shrinks to the fewest, smallest moves that still show a failure."""
+    count = draw(st.integers(1, 8))
+    moves = tuple(Move(draw(st.floats(0.2, 9.0)), draw(st.floats(0.1, 0.8)), brake,
+                       draw(st.floats(200.0, 3000.0)) if brake else draw(st.floats(0.0, 1.0)))
+                  for brake in draw(st.lists(st.booleans(), min_size=count, max_size=count)))
+    gear = draw(st.sampled_from([1, 1, 1, 2, 3, 4, 5, 6, -1]))
+    speed = draw(st.floats(*START_SPEEDS_KMH[gear])) if gear > 1 else 0.0
+    if gear == -1:
+        moves = tuple(Move(m.time_s, m.length_s, m.brake, min(m.level, 0.35) if not m.brake else m.level)
+                      for m in moves)
+    return Drive(moves, draw(st.floats(-0.1, 0.25)), draw(st.floats(0.0, 1500.0)), gear, speed, 10.0)
+
+
+@pytest.fixture(scope="module")
+def plant(fmu):
+    with make_plant(fmu()) as instance:
+        yield instance
+
+
+@settings(max_examples=12, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(drive=drives())
+def test_no_drive_says_ok_while_its_time_series_shows_a_broken_invariant(drive, plant):
+    # whatever the drive, the verdict can be trusted: a run that says ok shows no drive-off in a
+    # gear above 2nd and no facing past the limit, and its energy account closes
+    with tempfile.TemporaryDirectory() as folder:
+        scenario = load_scenario(write_drive(drive_document(drive, "property"), Path(folder) / "p.toml"))
+    result = run(scenario, plant=plant, progress=False)
+    if result.status == "ok":
+        assert recorded_violations(result) == []
+        assert abs(compute_metrics(result)["energy_J"]["imbalance_ratio"]) <= 1e-4
+    else:
+        assert result.error
+
+
+@pytest.mark.parametrize("path", REGRESSIONS, ids=[p.stem for p in REGRESSIONS])
+def test_a_drive_that_once_failed_holds_up(path, plant):
+    result = run(load_scenario(path), plant=plant, progress=False)
+    assert violations(result, compute_metrics(result)) == []
+
+
+def test_the_regression_drives_are_there():
+    assert len(REGRESSIONS) >= 8
+
+
+def test_the_cli_runs_random_drives_and_keeps_the_failures(tmp_path, fmu, capsys):
+    fmu()
+    out = tmp_path / "drives"
+    code = main(["drives", "--count", "3", "--duration", "4", "--workers", "2", "--out", str(out), "--quiet"])
+    printed = capsys.readouterr().out
+    assert "of 3 random drives ok" in printed
+    report = (out / "drives.json").read_text()
+    assert '"drives": 3' in report
+    assert code == (1 if '"failed": 0' not in report else 0)
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "mine.txt").write_text("keep")
+    assert main(["drives", "--count", "1", "--out", str(tmp_path / "other")]) == 2  # not a drives folder
+    assert (tmp_path / "other" / "mine.txt").read_text() == "keep"

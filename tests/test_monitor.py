@@ -1,0 +1,126 @@
+"""The run-time monitor (control/monitor.py): each invariant broken on purpose fails the run
+with its reason and time; whole runs through the FMU where a calibration or a sabotaged
+controller can break it, the monitor alone on made-up measurements where no run could."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import pytest
+
+from dct_cosim.control.monitor import InvariantViolation, Monitor
+from dct_cosim.control.tcu import Commands, TransmissionController
+from dct_cosim.master import make_plant, run
+from dct_cosim.scenario import SCENARIO_DIR, load_scenario
+
+RPM = 3.141592653589793 / 30
+
+
+@pytest.fixture(scope="module")
+def plant(fmu):
+    with make_plant(fmu()) as instance:
+        yield instance
+
+
+def _run(plant, name: str, overrides: dict | None = None):
+    return run(load_scenario(SCENARIO_DIR / name, overrides), plant=plant, progress=False)
+
+
+def test_a_good_run_breaks_no_invariant(plant):
+    result = _run(plant, "upshift_1_2_short.toml")
+    assert result.status == "ok", result.error
+
+
+def test_a_selected_gear_other_than_the_believed_one_fails_the_run(plant, monkeypatch):
+    # the old launch-in-3rd: the controller believes 1st while its odd shaft still selects 3rd
+    update = TransmissionController.update
+
+    def sabotaged(self, t, m, *args, **kwargs):
+        commands = update(self, t, m, *args, **kwargs)
+        if t > 0.5:
+            commands.gear_odd = 3
+        return commands
+
+    monkeypatch.setattr(TransmissionController, "update", sabotaged)
+    result = _run(plant, "launch.toml")
+    assert result.status == "failed"
+    assert result.error.startswith("gear: at t=") and "believes gear 1 on the odd shaft" in result.error
+    assert "selects gear 3" in result.error
+    assert len(result.time) > 400  # what was computed up to the violation is kept
+
+
+def test_a_shaft_that_does_not_turn_at_the_believed_gears_ratio_fails_the_run(plant):
+    # the TCU's ratio of 2nd is wrong: it believes 2nd engaged, the shaft turns at the real one's
+    scenario = load_scenario(SCENARIO_DIR / "upshift_1_2_short.toml")
+    scenario.calibration.gear_ratios[2] = 3.2
+    result = run(scenario, plant=plant, progress=False)
+    assert result.status == "failed" and result.error.startswith("gear: ") and "it would turn at" in result.error
+
+
+def test_clutch_heat_past_the_calibrations_limits_fails_the_run(plant):
+    hot = _run(plant, "launch.toml", {"calibration.limits.facing_temperature_C": 50.0})
+    assert hot.status == "failed" and hot.error.startswith("clutch heat: ") and "limit 50 degC" in hot.error
+    energy = _run(plant, "launch.toml", {"calibration.limits.engagement_energy_kJ": 2.0})
+    assert energy.status == "failed" and "kJ of slip energy in one engagement" in energy.error
+
+
+def test_a_shift_past_its_time_limit_fails_the_run_while_it_is_under_way(plant):
+    result = _run(plant, "upshift_1_2_short.toml", {"calibration.shift.time_limit_s": 0.2})
+    assert result.status == "failed" and result.error.startswith("shift time: shift 1-2")
+    assert "has not completed" in result.error
+    assert result.time[-1] < 2.0  # stopped at the violation, not at the end
+
+
+# -- invariants no run of the bundled controller can break: the monitor on made-up states --------
+
+def _monitor(**limits) -> Monitor:
+    calibration = load_scenario(SCENARIO_DIR / "launch.toml").calibration
+    for name, value in limits.items():
+        setattr(calibration.limits, name, value)
+    return Monitor(calibration, 1e-3, rev_limit=712.1)
+
+
+def _state(**values) -> SimpleNamespace:
+    """Measurements of a car stopped with both clutches open, overridden by `values`."""
+    m = {name: 0.0 for name in (
+        "engine_speed", "solid_shaft_speed", "hollow_shaft_speed", "output_shaft_speed", "clutch1_slip_speed",
+        "clutch2_slip_speed", "clutch1_loss", "clutch2_loss", "clutch1_torque", "clutch2_torque", "engine_work",
+        "sync_loss", "damper_loss", "road_loss", "brake_loss", "heat_to_ambient", "stored_energy", "heat_stored")}
+    m.update(clutch1_temperature=300.0, clutch2_temperature=300.0, engine_speed=83.8)
+    m.update(values)
+    return SimpleNamespace(**m)
+
+
+def _tcu(gear_odd: int = 1, clutch1: float = 0.0, believed: int = 1, shift=None) -> SimpleNamespace:
+    commands = Commands(clutch1=clutch1, gear_odd=gear_odd, gear_even=2)
+    return SimpleNamespace(commands=commands, shift=shift,
+                           believed_gear=lambda shaft: believed if shaft == "odd" else 2)
+
+
+def test_a_drive_off_in_third_fails_unless_the_scenario_asks_for_it():
+    state = _state(clutch1_slip_speed=60.0, engine_speed=110.0, solid_shaft_speed=20.0, output_shaft_speed=3.35)
+    tcu = _tcu(gear_odd=3, clutch1=80.0, believed=3)
+    with pytest.raises(InvariantViolation, match=r"launch gear: at t=1.000 s the odd clutch slips .* in gear 3"):
+        _monitor().check(1.0, tcu, state)
+    asked = Monitor(load_scenario(SCENARIO_DIR / "launch.toml").calibration, 1e-3, launch_gears=(1, 2, -1, 3))
+    asked.check(1.0, tcu, state)  # a scenario that starts the car in 3rd asks for it
+
+
+def test_opposite_clutch_torques_beyond_the_tie_up_limit_fail():
+    tcu = _tcu()
+    _monitor().check(1.0, tcu, _state(clutch1_torque=30.0, clutch2_torque=15.0))  # same sign: no tie-up
+    with pytest.raises(InvariantViolation, match=r"tie-up: at t=1.000 s .* \(30 and -25 N.m; limit 20 N.m\)"):
+        _monitor().check(1.0, tcu, _state(clutch1_torque=30.0, clutch2_torque=-25.0))
+
+
+def test_an_engine_driven_past_its_rev_limiter_fails():
+    with pytest.raises(InvariantViolation, match=r"over-rev: at t=1.000 s the engine turns at 7100 rpm"):
+        _monitor().check(1.0, _tcu(), _state(engine_speed=7100 * RPM))
+
+
+def test_an_open_energy_account_fails():
+    monitor = _monitor()
+    monitor.check_energy(0.0, _state())
+    monitor.check_energy(1.0, _state(engine_work=1000.0, road_loss=600.0, stored_energy=399.95))  # 5e-5: closes
+    with pytest.raises(InvariantViolation, match=r"energy: at t=2.000 s the plant's energy account is open by 10"):
+        monitor.check_energy(2.0, _state(engine_work=1000.0, road_loss=600.0, stored_energy=390.0))
