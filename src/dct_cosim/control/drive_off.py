@@ -92,6 +92,7 @@ class Launch:
 
     name = "launch"
     ACCELERATION_FILTER_S = 0.05  # the shaft's acceleration, low-passed against driveline shuffle
+    REV_MATCH_S = 0.3             # s: a rolling re-engagement brings the engine up to its shaft this fast
 
     def enter(self, tcu, t: float, m) -> None:
         self.start = t
@@ -115,6 +116,11 @@ class Launch:
         if self.lockup_start is None and shaft > 0.0 and (
                 slip < drive_off.lockup_slip or slip < 0.5 * rising * drive_off.lockup_s):
             self.lockup_start, self.designed_slip = t, max(slip, 0.0)
+        if slip < -drive_off.lockup_slip:
+            # rolling faster than the engine turns (a re-engagement): the engine is asked up to the
+            # shaft's speed within REV_MATCH_S (rev matching), then the clutch closes on it
+            tcu.torque_min = min(cal.engine_full_load(m.engine_speed),
+                                 m.engine_torque_demand + cal.engine_inertia * -slip / self.REV_MATCH_S)
         take_up = 1.0
         if self.lockup_start is None:
             designed = max(tcu.launch_speed(inputs.throttle, m), self.engine_start + 1.0)
@@ -135,6 +141,8 @@ class Launch:
         capacity = tcu.launch_pid.update(error, feed_forward=feed_forward) if self.holding else feed_forward
         # the clutch torque rises no faster than the take-up rate (the launch's jerk)
         capacity = min(max(capacity, self.floor), tcu.capacity[on] + drive_off.launch_rate * dt)
+        if slip < -drive_off.lockup_slip:
+            capacity = 0.0  # rev matching: the clutch waits for the engine (it would brake the car)
         tcu.capacity[on] = tcu.engage(capacity, m, t)
         if tcu.locked(slip):
             return "drive"
