@@ -9,19 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from dct_cosim.drives import ENERGY, LIMIT_RPM, MIN_ENGINE_RPM, SHIFT_JERK, SHIFT_TIME_S, TIE_UP_NM
 from dct_cosim.master import make_plant, run
 from dct_cosim.metrics import compute_metrics
 from dct_cosim.scenario import SCENARIO_DIR, load_scenario
 
 BATTERY = sorted((SCENARIO_DIR / "battery").glob("*.toml"))
 RPM = math.pi / 30
-
-SHIFT_TIME_S = 1.2          # every shift completes within this
-MIN_ENGINE_RPM = 650.0      # the engine never falls below this (there is no reported stall in the battery)
-SHIFT_JERK = 15.0           # m/s3, peak jerk inside every shift window
-TIE_UP_NM = 20.0            # N.m the off-going clutch may carry against the on-coming one (about 12 % of peak torque)
-ENERGY = 1e-4               # energy account closes to this share of the throughput
-LIMIT_RPM = 6800.0 + 30.0   # the rev limiter's full cut, plus its hysteresis band
 
 # what each scenario must show beyond the common criteria
 EXPECT = {
