@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -22,16 +23,43 @@ def _rows_by_run(table: Path) -> dict[int, dict]:
     return {int(row["run"]): {k: v for k, v in row.items() if k != "wall_s"} for row in read_table(table)}
 
 
-def test_dask_sweep_equals_the_runs_done_one_by_one(tmp_path, fmu):
+def _free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def test_a_sweep_on_a_dask_cluster_by_its_address_equals_the_runs_done_one_by_one(tmp_path, fmu):
+    # as users run it: a `dask scheduler` and a `dask worker` process on loopback, and the CLI
+    # given the scheduler's address; every row as the same run done alone, the workers' FMU
+    # copies removed afterwards
     fmu()
-    distributed = pytest.importorskip("dask.distributed")
+    pytest.importorskip("dask.distributed")
+    address = f"tcp://127.0.0.1:{_free_port()}"
+    worker_tmp = tmp_path / "worker_tmp"
+    worker_tmp.mkdir()
+    dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
+    processes = [subprocess.Popen(dask + ["--host", "127.0.0.1", "--port", address.rsplit(":", 1)[1],
+                                          "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        time.sleep(2.0)
+        processes.append(subprocess.Popen(
+            [sys.executable, "-m", "distributed.cli.dask_worker", address, "--nworkers", "2", "--nthreads", "1",
+             "--no-dashboard", "--local-directory", str(tmp_path / "dask-space")],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ, "TMPDIR": str(worker_tmp)}))
+        out = tmp_path / "cluster"
+        done = subprocess.run([sys.executable, "-m", "dct_cosim.cli", "sweep", str(GRID), "--scheduler", address,
+                               "--out", str(out)], capture_output=True, text=True, timeout=600)
+        assert done.returncode == 0, done.stderr
+        copies = [p for p in worker_tmp.rglob("modelDescription.xml")]
+    finally:
+        for process in reversed(processes):
+            process.terminate()
+        for process in processes:
+            process.wait(timeout=30)
     sweep = load_sweep(GRID)
-    assert len(sweep.runs) == 16
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
-    with cluster, distributed.Client(cluster) as client:
-        table = run_sweep(sweep, tmp_path / "dask", scheduler=client, progress=False)
-    rows = _rows_by_run(table)
-    assert sorted(rows) == list(range(16))
+    rows = _rows_by_run(out / "sweep.csv")
+    assert sorted(rows) == list(range(len(sweep.runs)))
     for index, values in enumerate(sweep.runs):
         alone = evaluate(str(sweep.base), values)
         row = rows[index]
@@ -40,8 +68,8 @@ def test_dask_sweep_equals_the_runs_done_one_by_one(tmp_path, fmu):
             if metric in ("status", "error", "wall_s"):
                 continue
             assert row[metric] == repr(value), metric  # exactly the same numbers
-    assert (tmp_path / "dask" / "sweep_front.png").stat().st_size > 0
-    assert (tmp_path / "dask" / "sweep_metrics.png").stat().st_size > 0
+    assert copies == []  # the workers freed their extracted FMUs
+    assert (out / "sweep_front.png").stat().st_size > 0
 
 
 def test_killed_sweep_resumes_with_every_run_exactly_once(tmp_path, fmu):

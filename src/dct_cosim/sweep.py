@@ -17,6 +17,7 @@ list items as `calibration.power_on_upshift.on_coming_torque_ratio[1][0]`).
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import hashlib
 import io
@@ -330,6 +331,9 @@ class Executor:
     def __exit__(self, *exc) -> None:
         if self._pool is not None:
             self._pool.shutdown(cancel_futures=True)
+        if self._client is not None:
+            with contextlib.suppress(Exception):  # a worker already gone has nothing left to free
+                self._client.run(close_worker_plant)  # the workers free their FMU copies
         if self._client is not None and self._client is not self.scheduler:
             self._client.close()
         if self._pool is None and self._client is None:
@@ -342,7 +346,8 @@ class Executor:
             from dask.distributed import as_completed
 
             futures = {self._client.submit(evaluate, base, values, target, pure=False): key for key, values in jobs}
-            for future in as_completed(futures):
+            # the client is not the default one (connect): the collector is told its loop
+            for future in as_completed(futures, loop=self._client.loop):
                 yield futures[future], future.result()
         elif self._pool is not None:
             from concurrent.futures import as_completed
