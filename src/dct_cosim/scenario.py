@@ -360,6 +360,22 @@ def _shift_type(root: _Table, kind: str) -> tuple[ShiftType, _Table]:
     return shift, table
 
 
+def _pedal_map(vehicle: Vehicle) -> Table1D | None:
+    """The engine's pedal map as the engine controller knows it: the fraction of the way from drag
+    to full-load torque against the pedal, averaged over the map's speeds (None without a map)."""
+    knots = [v for k, v in sorted(vehicle.parameters.items(), key=lambda item: item[0])
+             if k.startswith("engine.partLoad.knots_2[")]
+    prefix = "engine.partLoad.values["
+    cells = {tuple(int(i) for i in k[len(prefix):-1].split(",")): v for k, v in vehicle.parameters.items()
+             if k.startswith(prefix)}
+    if not knots or not cells:
+        return None
+    rows = sorted({i for i, _ in cells})
+    columns = sorted({j for _, j in cells})
+    fractions = [sum(cells[(i, j)] for i in rows) / len(rows) for j in columns]
+    return Table1D(sorted(knots), fractions, name="engine.partLoad")
+
+
 def _full_load(vehicle: Vehicle) -> Table1D:
     """The engine's full-load curve from the vehicle data (the torque limit an ECU reports)."""
     def array(name: str) -> list[float]:
@@ -424,6 +440,7 @@ def load_calibration(path: Path | str, vehicle: Vehicle, overrides: dict[str, An
         tire_radius=vehicle["vehicle.r_tire"],
         engine_inertia=vehicle.parameters.get("Ie", 0.2) + vehicle.parameters.get("I1", 0.06),
         engine_full_load=_full_load(vehicle),
+        pedal_map=_pedal_map(vehicle),
         clutch=ClutchLimits(
             max_capacity=clutch.get("max_capacity_Nm", "number", check=_positive),
             clamp_margin=clutch.get("clamp_margin", "number", check=_in(1.0, 5.0)),

@@ -116,7 +116,7 @@ class Limits:
 class Driveability:
     """The engine controller's driveability functions (engine.py): tip-in/tip-out shaping, anti-jerk."""
 
-    jerk_target: float = 6.0        # m/s3: the torque request changes no faster than gives this at the wheels
+    jerk_target: float = 5.5        # m/s3: the torque request changes no faster than gives this at the wheels
     lag_s: float = 0.04             # s: time constant of the torque request's approach to the pedal
     anti_jerk_gain: float = 6.0     # N.m per rad/s of engine speed ahead of the wheels in gear
     anti_jerk_limit: float = 30.0   # N.m: the correction is bounded to this
@@ -162,6 +162,7 @@ class Calibration:
     shift_time_limit_s: float           # a shift not done this long after it began has failed
     torque_restore_rate: float          # N.m/s: an engine torque intervention is withdrawn this fast
     jerk_target: float                  # m/s3: inertia phases and handovers are stretched to stay below it
+    pedal_map: Table1D | None = None    # fraction of the way from drag to full load against the pedal (the ECU's)
     limits: Limits = field(default_factory=Limits)
     driveability: Driveability = field(default_factory=Driveability)
     protection: ThermalEstimate = field(default_factory=ThermalEstimate)

@@ -204,7 +204,7 @@ class Drive:
         # sequence the driver no longer asks for)
         fast = abs(inputs.pedal_rate) > tcu.cal.schedule.pedal_settle_rate
         settling = fast and (step < tcu.gear or inputs.pedal_rate > 0.0)
-        tipping_out = off_pedal and m.engine_torque_demand > tcu.cal.power_on_torque
+        tipping_out = off_pedal and tcu.demand_falling and m.engine_torque_demand > tcu.cal.power_on_torque
         if tcu.synchronized(m, idle, t) and not settling and not tipping_out:
             tcu.request = (step, request.reason)
             return "shift"

@@ -17,6 +17,8 @@ throttle is the shaping of the torque.
 
 from __future__ import annotations
 
+from bisect import bisect_left, bisect_right
+
 from dct_cosim.control.calibration import Calibration
 
 
@@ -27,8 +29,22 @@ class EngineController:
         self.cal = calibration.driveability
         self.step = step
         self.throttle = 0.0
+        self.correction = 0.0  # N.m: the anti-jerk torque taken off the request
         # N.m/s at the engine for a jerk of 1 m/s3 at the wheels, over the gear's ratio
         self.rate_per_ratio = calibration.tire_radius * calibration.drive_off.vehicle_mass
+        table = calibration.pedal_map
+        self.pedal_knots = None if table is None else ([float(v) for v in table.x], [float(v) for v in table.y])
+
+    def slope(self, rising: bool) -> float:
+        """How much of the torque span one unit of throttle moves from where the throttle is now,
+        the way it goes (the pedal map is steep at its low end: a rate in throttle there is a
+        faster one in torque)."""
+        if self.pedal_knots is None:
+            return 1.0
+        x, y = self.pedal_knots
+        k = (bisect_right(x, self.throttle) if rising else bisect_left(x, self.throttle)) - 1
+        k = min(max(k, 0), len(x) - 2)
+        return max((y[k + 1] - y[k]) / (x[k + 1] - x[k]), 0.05)
 
     def update(self, pedal: float, m, tcu) -> float:
         """The throttle for the next step from the driver's `pedal`, the measurements `m` and the
@@ -36,15 +52,17 @@ class EngineController:
         cal, dt = self.cal, self.step
         gear = tcu.driving_gear()
         if gear == 0:  # nothing holds the engine to the wheels: the pedal goes straight through
-            self.throttle = pedal
+            self.throttle, self.correction = pedal, 0.0
             return pedal
         span = max(tcu.cal.engine_full_load(m.engine_speed), 1.0)  # N.m per unit of throttle (about)
-        rate = cal.jerk_target * self.rate_per_ratio / abs(tcu.cal.overall_ratio(gear)) / span
         change = (pedal - self.throttle) * dt / (cal.lag_s + dt)
+        torque_rate = cal.jerk_target * self.rate_per_ratio / abs(tcu.cal.overall_ratio(gear))  # N.m/s
+        rate = torque_rate / (span * self.slope(change > 0))
         self.throttle += min(max(change, -rate * dt), rate * dt)
-        command = self.throttle
-        if tcu.shift is None:
+        if tcu.shift is None:  # anti-jerk, in gear: against the engine running ahead of the wheels
             ahead = m.engine_speed - m.wheel_speed * tcu.cal.overall_ratio(gear)
-            correction = min(max(cal.anti_jerk_gain * ahead, -cal.anti_jerk_limit), cal.anti_jerk_limit)
-            command -= correction / span
+            self.correction = min(max(cal.anti_jerk_gain * ahead, -cal.anti_jerk_limit), cal.anti_jerk_limit)
+        else:  # in a shift it fades out at the shaping's rate, not in a step
+            self.correction -= min(max(self.correction, -torque_rate * dt), torque_rate * dt)
+        command = self.throttle - self.correction / (span * self.slope(self.correction < 0.0))
         return min(max(command, 0.0), 1.0)

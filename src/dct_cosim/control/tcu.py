@@ -67,6 +67,7 @@ class DriverInputs:
 
 
 PEDAL_RATE_FILTER_S = 0.02
+TIP_OUT_RATE = 20.0  # N.m/s: the driver's torque demand falling faster than this is a tip-out under way
 
 
 def shaft_of(gear: int) -> str:
@@ -98,12 +99,14 @@ class TransmissionController:
         if idle_gear:
             self.preselected[shaft_of(idle_gear)] = idle_gear
         self.preselect_time = {"odd": -math.inf, "even": -math.inf}
+        self.unsynchronized_at = {"odd": -math.inf, "even": -math.inf}  # last time each shaft's selection slipped
         drive_off = calibration.drive_off
         self.launch_pid = self._pid(drive_off.launch_pid, drive_off.launch_max)
         self.creep_pid = self._pid(drive_off.creep_pid, drive_off.creep_max)
         self.torque_max, self.torque_min = NO_TORQUE_LIMIT, -NO_TORQUE_LIMIT
         self.lock_timer = 0.0
         self.last_throttle, self.pedal_rate = 0.0, 0.0
+        self.last_demand, self.demand_falling = 0.0, False  # the engine controller's torque still coming down
         self.pedal_alpha = step / (PEDAL_RATE_FILTER_S + step)  # the pedal rate's low-pass, one sample
         self.lock_time_s: float | None = None
         self.shifts: list[ShiftRecord] = []
@@ -193,8 +196,11 @@ class TransmissionController:
         self.preselect_time[shaft] = t
 
     def synchronized(self, m, shaft: str, t: float) -> bool:
+        """Has the gear selected on `shaft` been synchronous for the settle time (the sleeve
+        through the dog teeth, the synchronizer's own jolt over)?"""
         slip = m.sync_odd_slip_speed if shaft == "odd" else m.sync_even_slip_speed
-        return t - self.preselect_time[shaft] >= self.cal.sync.settle_s and abs(slip) < self.cal.sync.slip
+        since = max(self.preselect_time[shaft], self.unsynchronized_at[shaft])
+        return t - since >= self.cal.sync.settle_s and abs(slip) < self.cal.sync.slip
 
     def anti_stall(self, capacity: float, m) -> float:
         """The clutch lets go of an engine pulled down towards stall (below the anti-stall speed
@@ -332,11 +338,18 @@ class TransmissionController:
         """One TCU sample: measurements `m` (plant outputs by name) and the pedals -> commands."""
         self.pedal_rate += self.pedal_alpha * ((throttle - self.last_throttle) / self.step - self.pedal_rate)
         self.last_throttle = throttle
+        self.demand_falling = m.engine_torque_demand < self.last_demand - TIP_OUT_RATE * self.step
+        self.last_demand = m.engine_torque_demand
         inputs = DriverInputs(throttle, brake, grade, self.pedal_rate)
         if not self._entered:
             self.phase.enter(self, t, m)
             self._entered = True
         self.protection.update(t, m, self.capacity)  # the commands that acted over the step just made
+        limit = self.cal.sync.slip
+        if abs(m.sync_odd_slip_speed) >= limit:
+            self.unsynchronized_at["odd"] = t
+        if abs(m.sync_even_slip_speed) >= limit:
+            self.unsynchronized_at["even"] = t
         self.protection_hold = False
         # an intervention no phase asks for any more is withdrawn at the restore rate (a phase that
         # wants one sets it again below)
