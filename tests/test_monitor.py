@@ -77,7 +77,7 @@ def _monitor(**limits) -> Monitor:
     calibration = load_scenario(SCENARIO_DIR / "launch.toml").calibration
     for name, value in limits.items():
         setattr(calibration.limits, name, value)
-    return Monitor(calibration, 1e-3, rev_limit=712.1)
+    return Monitor(calibration, rev_limit=712.1)
 
 
 def _state(**values) -> SimpleNamespace:
@@ -102,7 +102,7 @@ def test_a_drive_off_in_third_fails_unless_the_scenario_asks_for_it():
     tcu = _tcu(gear_odd=3, clutch1=80.0, believed=3)
     with pytest.raises(InvariantViolation, match=r"launch gear: at t=1.000 s the odd clutch slips .* in gear 3"):
         _monitor().check(1.0, tcu, state)
-    asked = Monitor(load_scenario(SCENARIO_DIR / "launch.toml").calibration, 1e-3, launch_gears=(1, 2, -1, 3))
+    asked = Monitor(load_scenario(SCENARIO_DIR / "launch.toml").calibration, launch_gears=(1, 2, -1, 3))
     asked.check(1.0, tcu, state)  # a scenario that starts the car in 3rd asks for it
 
 

@@ -220,7 +220,7 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
                                  idle_gear=idle_gear_at_start(scenario) if start_phase else None)
     launch_gears = (1, 2, -1) if scenario.start_gear in (1, 2, -1) or scenario.start_speed_kmh > 0 \
         else (1, 2, -1, scenario.start_gear)  # a scenario that starts the car in a higher gear asks for it
-    monitor = Monitor(scenario.calibration, dt, launch_gears, scenario.parameters.get("engine.w_limit"))
+    monitor = Monitor(scenario.calibration, launch_gears, scenario.parameters.get("engine.w_limit"))
     ecu = EngineController(scenario.calibration, dt)
     bar = Progress(steps, sys.stderr.isatty() if progress is None else progress)
     signals = Signals()

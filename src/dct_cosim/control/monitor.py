@@ -49,10 +49,9 @@ class Engagement:
 class Monitor:
     """Checks the invariants of the module docstring after every step (`check`)."""
 
-    def __init__(self, calibration: Calibration, step: float, launch_gears: tuple[int, ...] = (1, 2, -1),
+    def __init__(self, calibration: Calibration, launch_gears: tuple[int, ...] = (1, 2, -1),
                  rev_limit: float | None = None) -> None:
         self.cal = calibration
-        self.step = step
         self.launch_gears = launch_gears
         self.rev_limit = rev_limit
         self.engagements: dict[str, Engagement | None] = {"odd": None, "even": None}

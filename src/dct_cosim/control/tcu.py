@@ -244,10 +244,10 @@ class TransmissionController:
     def select_gear(self, t: float, gear: int) -> None:
         """Make `gear` the gear the car is in, its clutch and the one of the gear it leaves open:
         nothing drives through either shaft, so the gear is selected at once, past any hold."""
-        self.capacity[self.on_shaft] = 0.0
+        left = self.on_shaft
         self.gear = gear
         self.gear_since = t
-        self.capacity[self.on_shaft] = 0.0
+        self.capacity[left] = self.capacity[self.on_shaft] = 0.0
         self._select(self.on_shaft, gear, t)
 
     def _select(self, shaft: str, gear: int, t: float) -> None:
