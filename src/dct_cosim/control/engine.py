@@ -30,8 +30,10 @@ class EngineController:
         self.step = step
         self.throttle = 0.0
         self.correction = 0.0  # N.m: the anti-jerk torque taken off the request
-        # N.m/s at the engine for a jerk of 1 m/s3 at the wheels, over the gear's ratio
-        self.rate_per_ratio = calibration.tire_radius * calibration.drive_off.vehicle_mass
+        self.ratios = {gear: calibration.overall_ratio(gear) for gear in calibration.gear_ratios}
+        # N.m/s at the engine for the jerk target at the wheels in each gear
+        self.torque_rates = {gear: self.cal.jerk_target * calibration.tire_radius * calibration.drive_off.vehicle_mass
+                             / abs(ratio) for gear, ratio in self.ratios.items()}
         table = calibration.pedal_map
         self.pedal_knots = None if table is None else ([float(v) for v in table.x], [float(v) for v in table.y])
 
@@ -56,13 +58,14 @@ class EngineController:
             return pedal
         span = max(tcu.cal.engine_full_load(m.engine_speed), 1.0)  # N.m per unit of throttle (about)
         change = (pedal - self.throttle) * dt / (cal.lag_s + dt)
-        torque_rate = cal.jerk_target * self.rate_per_ratio / abs(tcu.cal.overall_ratio(gear))  # N.m/s
-        rate = torque_rate / (span * self.slope(change > 0))
+        torque_rate = self.torque_rates[gear]  # N.m/s
+        slope = self.slope(change > 0)
+        rate = torque_rate / (span * slope)
         self.throttle += min(max(change, -rate * dt), rate * dt)
         if tcu.shift is None:  # anti-jerk, in gear: against the engine running ahead of the wheels
-            ahead = m.engine_speed - m.wheel_speed * tcu.cal.overall_ratio(gear)
+            ahead = m.engine_speed - m.wheel_speed * self.ratios[gear]
             self.correction = min(max(cal.anti_jerk_gain * ahead, -cal.anti_jerk_limit), cal.anti_jerk_limit)
         else:  # in a shift it fades out at the shaping's rate, not in a step
             self.correction -= min(max(self.correction, -torque_rate * dt), torque_rate * dt)
-        command = self.throttle - self.correction / (span * self.slope(self.correction < 0.0))
+        command = self.throttle - self.correction / (span * slope) if self.correction else self.throttle
         return min(max(command, 0.0), 1.0)

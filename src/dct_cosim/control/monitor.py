@@ -57,48 +57,70 @@ class Monitor:
         self.engagements: dict[str, Engagement | None] = {"odd": None, "even": None}
         self.energy_start: tuple[float, ...] | None = None
         self.count = 0
+        # the limits, read at every step
+        self.facing_limit = calibration.limits.facing_temperature
+        self.shift_limit = calibration.shift_time_limit_s
+        self.tie_up_limit = calibration.limits.tie_up_Nm
+        self.engine_limit = rev_limit + OVER_REV_MARGIN if rev_limit is not None else math.inf
+        self.ratios = {gear: calibration.overall_ratio(gear) for gear in calibration.gear_ratios}
+        self.slip_detect = calibration.clutch.slip_detect
+        self.lock_slip = calibration.clutch.lock_slip
+        self.drive_off_speed = calibration.drive_off.anti_stall_speed
 
     def check(self, t: float, tcu, m) -> None:
         """Raise InvariantViolation naming the first invariant the state at `t` breaks."""
-        cal = self.cal
         commands = tcu.commands
-        for shaft, capacity, selected in (("odd", commands.clutch1, commands.gear_odd),
-                                          ("even", commands.clutch2, commands.gear_even)):
-            if capacity < CARRYING_NM:
-                self._engagement(t, shaft, m, slipping=False)
-                continue
-            believed = tcu.believed_gear(shaft)
-            if believed != selected:
-                raise InvariantViolation(
-                    f"gear: at t={t:.3f} s the controller believes gear {believed} on the {shaft} shaft, whose "
-                    f"clutch it commands to {capacity:.0f} N.m, but selects gear {selected} there")
-            shaft_speed = m.solid_shaft_speed if shaft == "odd" else m.hollow_shaft_speed
-            if abs(m.output_shaft_speed) > MOVING_RAD_S and believed != 0:
-                geared = m.output_shaft_speed * cal.overall_ratio(believed)
-                if abs(shaft_speed - geared) > RATIO_TOLERANCE * abs(geared) + RATIO_SLACK_RAD_S:
-                    raise InvariantViolation(
-                        f"gear: at t={t:.3f} s the {shaft} shaft turns at {shaft_speed / RPM:.0f} rpm, but in gear "
-                        f"{believed}, which the controller believes engaged, it would turn at {geared / RPM:.0f} rpm")
-            slip = m.clutch1_slip_speed if shaft == "odd" else m.clutch2_slip_speed
-            slipping = abs(slip) > cal.clutch.slip_detect
-            # driving the car off: the engine faster than a shaft it could not be locked to (it would stall)
-            driving_off = slip * (-1.0 if believed < 0 else 1.0) > cal.clutch.slip_detect \
-                and abs(shaft_speed) < cal.drive_off.anti_stall_speed
-            if driving_off and tcu.shift is None and believed not in self.launch_gears:
-                raise InvariantViolation(
-                    f"launch gear: at t={t:.3f} s the {shaft} clutch slips ({slip / RPM:.0f} rpm) to drive the car "
-                    f"off in gear {believed} (shaft at {shaft_speed / RPM:.0f} rpm)")
-            self._engagement(t, shaft, m, slipping=slipping or abs(slip) >= cal.clutch.lock_slip)
-        self._heat(t, m)
-        self._shift_time(t, tcu)
-        self._tie_up(t, m)
-        if self.rev_limit is not None and m.engine_speed > self.rev_limit + OVER_REV_MARGIN:
+        if commands.clutch1 >= CARRYING_NM:
+            self._carrying(t, tcu, m, "odd", commands.clutch1, commands.gear_odd)
+        else:
+            self.engagements["odd"] = None
+        if commands.clutch2 >= CARRYING_NM:
+            self._carrying(t, tcu, m, "even", commands.clutch2, commands.gear_even)
+        else:
+            self.engagements["even"] = None
+        if m.clutch1_temperature > self.facing_limit or m.clutch2_temperature > self.facing_limit:
+            self._heat(t, m)
+        if tcu.shift is not None and t - tcu.shift.start_s > self.shift_limit:
+            self._shift_time(t, tcu)
+        first, second = m.clutch1_torque, m.clutch2_torque
+        if first * second < 0.0 and min(abs(first), abs(second)) > self.tie_up_limit:
+            raise InvariantViolation(
+                f"tie-up: at t={t:.3f} s the clutches carry opposite torques ({first:.0f} and {second:.0f} N.m; "
+                f"limit {self.tie_up_limit:g} N.m)")
+        if m.engine_speed > self.engine_limit:
             raise InvariantViolation(
                 f"over-rev: at t={t:.3f} s the engine turns at {m.engine_speed / RPM:.0f} rpm (rev limit "
                 f"{self.rev_limit / RPM:.0f} rpm): the wheels drove it")
         self.count += 1
-        if self.count % ENERGY_EVERY == 0:
+        if self.count == ENERGY_EVERY:
+            self.count = 0
             self.check_energy(t, m)
+
+    def _carrying(self, t: float, tcu, m, shaft: str, capacity: float, selected: int) -> None:
+        """The invariants of a shaft whose clutch carries torque: its gear, the drive-off gear, the
+        engagement's slip energy."""
+        believed = tcu.believed_gear(shaft)
+        if believed != selected:
+            raise InvariantViolation(
+                f"gear: at t={t:.3f} s the controller believes gear {believed} on the {shaft} shaft, whose "
+                f"clutch it commands to {capacity:.0f} N.m, but selects gear {selected} there")
+        odd = shaft == "odd"
+        shaft_speed = m.solid_shaft_speed if odd else m.hollow_shaft_speed
+        output = m.output_shaft_speed
+        if believed != 0 and abs(output) > MOVING_RAD_S:
+            geared = output * self.ratios[believed]
+            if abs(shaft_speed - geared) > RATIO_TOLERANCE * abs(geared) + RATIO_SLACK_RAD_S:
+                raise InvariantViolation(
+                    f"gear: at t={t:.3f} s the {shaft} shaft turns at {shaft_speed / RPM:.0f} rpm, but in gear "
+                    f"{believed}, which the controller believes engaged, it would turn at {geared / RPM:.0f} rpm")
+        slip = m.clutch1_slip_speed if odd else m.clutch2_slip_speed
+        # driving the car off: the engine faster than a shaft it could not be locked to (it would stall)
+        if (slip if believed >= 0 else -slip) > self.slip_detect and abs(shaft_speed) < self.drive_off_speed \
+                and tcu.shift is None and believed not in self.launch_gears:
+            raise InvariantViolation(
+                f"launch gear: at t={t:.3f} s the {shaft} clutch slips ({slip / RPM:.0f} rpm) to drive the car "
+                f"off in gear {believed} (shaft at {shaft_speed / RPM:.0f} rpm)")
+        self._engagement(t, shaft, m, slipping=abs(slip) > self.slip_detect or abs(slip) >= self.lock_slip)
 
     def _engagement(self, t: float, shaft: str, m, slipping: bool) -> None:
         """Follow a clutch's slipping engagement; one that takes more slip energy than allowed fails."""
@@ -133,13 +155,6 @@ class Monitor:
             raise InvariantViolation(
                 f"shift time: shift {shift.from_gear}-{shift.to_gear} started at t={shift.start_s:.3f} s has not "
                 f"completed at t={t:.3f} s (time limit {limit:g} s)")
-
-    def _tie_up(self, t: float, m) -> None:
-        first, second = m.clutch1_torque, m.clutch2_torque
-        if first * second < 0.0 and min(abs(first), abs(second)) > self.cal.limits.tie_up_Nm:
-            raise InvariantViolation(
-                f"tie-up: at t={t:.3f} s the clutches carry opposite torques ({first:.0f} and {second:.0f} N.m; "
-                f"limit {self.cal.limits.tie_up_Nm:g} N.m)")
 
     def check_energy(self, t: float, m) -> None:
         """The energy account since the first check: engine work = dissipated + stored change."""

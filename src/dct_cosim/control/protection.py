@@ -43,15 +43,24 @@ class ClutchProtection:
     warned: dict[str, bool] = field(default_factory=lambda: {"odd": False, "even": False})
     protected_since: dict[str, float] = field(default_factory=lambda: {"odd": 0.0, "even": 0.0})
 
+    TASK_S = 0.01  # s: the estimate runs as a 10 ms task, as a TCU's thermal model does
+
     def __post_init__(self) -> None:
         ambient = self.cal.ambient
         self.facing = {"odd": ambient, "even": ambient}
         self.plate = {"odd": ambient, "even": ambient}
         self.centre = self.housing = ambient
+        self.every = max(int(round(self.TASK_S / self.step)), 1)
+        self.countdown = 1
 
     def update(self, t: float, m, capacity: dict[str, float]) -> None:
-        """One explicit step of the network under the slip power of the clutches' commands."""
-        cal, dt = self.cal, self.step
+        """Called at every TCU sample; every TASK_S one explicit step of the network under the slip
+        power of the clutches' commands then (their time constants are a second and more)."""
+        self.countdown -= 1
+        if self.countdown > 0:
+            return
+        self.countdown = self.every
+        cal, dt = self.cal, self.every * self.step
         slips = {"odd": m.clutch1_slip_speed, "even": m.clutch2_slip_speed}
         self._adapt(m, capacity, slips)
         g_plate = cal.plate_to_housing + cal.plate_to_housing_speed * abs(m.clutch_input_speed)
@@ -81,7 +90,7 @@ class ClutchProtection:
     ADAPT_MIN_SLIP = 5.0      # rad/s: nor does a clutch that hardly slips
 
     def _adapt(self, m, capacity: dict[str, float], slips: dict[str, float]) -> None:
-        dt = self.step
+        dt = self.every * self.step
         alpha = dt / (self.ADAPT_FILTER_S + dt)
         if self.engine_speed is not None:
             self.engine_acceleration += alpha * ((m.engine_speed - self.engine_speed) / dt - self.engine_acceleration)
