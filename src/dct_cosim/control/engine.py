@@ -11,8 +11,9 @@ a production engine control unit does to the torque the pedal asks for before th
   driveline's shuffle mode (its 2-8 Hz oscillation), as an active damper across the shafts.
 
 The request reaches the plant as its `throttle` input: the pedal map is torque-based (the
-throttle is the fraction of the way from drag to full-load torque), so the shaping of the
-throttle is the shaping of the torque.
+throttle is the fraction of the way from drag to full-load torque), and the controller knows it
+(the calibration's `pedal_map`), so its torque rates become throttle rates through the map's
+local slope.
 """
 
 from __future__ import annotations
