@@ -175,9 +175,10 @@ class Drive:
         # late for a braked stop) and instead of a 2-1, which would be declutched moments later.
         # The car rolls on in neutral with 1st as its gear; a pedal re-engages it (creep, launch).
         # and the wheels driving the engine past its over-speed in a gear with none above (reverse,
-        # the top gear) open the clutch too: the engine idles, the car rolls on
+        # the top gear) open the clutch too, the pedal released or the rev limiter already cutting
+        # the fuel: the engine idles, the car rolls on
         over_speed = (tcu.gear < 1 or tcu.gear == tcu.cal.top_gear) and m.engine_speed > tcu.cal.schedule.over_speed \
-            and m.engine_torque_demand <= tcu.cal.power_on_torque
+            and (m.engine_torque_demand <= tcu.cal.power_on_torque or m.engine_fuel_cut > 0.5)
         if over_speed or off_pedal and (tcu.gear <= 2 or braking) and (
                 m.engine_speed < tcu.declutch_point(m) or (braking and tcu.gear == 2 and request.gear == 1)):
             self.declutching = True
