@@ -10,16 +10,15 @@ smallest drive that shows it.
 
 from __future__ import annotations
 
-import math
 import random
 import re
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from dct_cosim.results import write_atomic
 from dct_cosim.scenario import SCENARIO_DIR, dump_toml
-
-RPM = math.pi / 30
 
 # what every drive is held to (the manoeuvre battery's criteria, scenarios/battery)
 SHIFT_TIME_S = 1.2          # every shift completes within this
@@ -77,26 +76,18 @@ def drive_document(drive: Drive, name: str, vehicle: str = "", calibration: str 
     for the one before; a braking phase lifts the pedal first, a pedal move releases the brake
     first). `vehicle` and `calibration` are the paths written into it (default: the bundled
     Focus files, absolute)."""
-    throttle: list[tuple[float, float]] = [(0.0, 0.0)]
-    brake: list[tuple[float, float]] = [(0.0, 0.0)]
-    pedal, braking = 0.0, 0.0
+    tables: dict[bool, list[tuple[float, float]]] = {False: [(0.0, 0.0)], True: [(0.0, 0.0)]}  # pedal, brake
+    levels = {False: 0.0, True: 0.0}
     for move in sorted(drive.moves, key=lambda m: m.time_s):
-        t = max(move.time_s, throttle[-1][0] + 0.01, brake[-1][0] + 0.01)
-        length = move.length_s
-        if move.brake:
-            if pedal > 0.0:
-                throttle += [(t, pedal), (t + length, 0.0)]
-                t += length
-            pedal = 0.0
-            brake += [(t, braking), (t + length, move.level)]
-            braking = move.level
-        else:
-            if braking > 0.0:
-                brake += [(t, braking), (t + length, 0.0)]
-                t += length
-                braking = 0.0
-            throttle += [(t, pedal), (t + length, move.level)]
-            pedal = move.level
+        t = max(move.time_s, tables[False][-1][0] + 0.01, tables[True][-1][0] + 0.01)
+        other = not move.brake
+        if levels[other] > 0.0:  # the other pedal comes off first
+            tables[other] += [(t, levels[other]), (t + move.length_s, 0.0)]
+            t += move.length_s
+            levels[other] = 0.0
+        tables[move.brake] += [(t, levels[move.brake]), (t + move.length_s, move.level)]
+        levels[move.brake] = move.level
+    throttle, brake = tables[False], tables[True]
     document: dict = {
         "name": name,
         "description": f"Random drive: {len(drive.moves)} moves, grade {drive.grade * 100:.1f} %, "
@@ -156,8 +147,6 @@ def write_drive(document: dict, path: Path | str) -> Path:
 
 def brake_moving(result, window) -> bool:
     """Did the driver's brake move faster than BRAKE_RATE inside `window` (a mask of samples)?"""
-    import numpy as np
-
     brake = result.signal("brake_torque")[window]
     if len(brake) < 2:
         return False
@@ -167,8 +156,6 @@ def brake_moving(result, window) -> bool:
 def violations(result, metrics: dict) -> list[str]:
     """What a run did that a production TCU must not: its status, a shift too slow, too jerky or
     tied up, the engine out of its range, the energy account open. Empty for a good run."""
-    import numpy as np
-
     found = []
     if result.status != "ok":
         found.append(f"status {result.status}: {result.error}")
@@ -199,8 +186,6 @@ def recorded_violations(result) -> list[str]:
     (a run that says ok with one of these is the worst kind of wrong run): a clutch slipping to
     drive the car off in a gear above 2nd outside shifts, a facing past the calibration's
     temperature limit."""
-    import numpy as np
-
     cal = result.scenario.calibration
     found = []
     for clutch, shaft, gear_input in (("clutch1", "solid_shaft_speed", "gear_odd"),
