@@ -28,7 +28,7 @@ def plant(fmu):
 def test_a_tip_in_and_a_tip_out_in_second_are_smooth_and_the_shuffle_dies_out(plant):
     # 0 -> 60 % in 0.1 s at 30 km/h in 2nd, and back: the engine controller's shaping and anti-jerk
     # keep the jerk at 10 m/s3 and the shuffle falls to 10 % of its first swing in two periods
-    # (about 0.3 s each in 2nd; with the pedal passed straight to the engine 41 % remain)
+    # (about 0.3 s each in 2nd; with the pedal passed straight to the engine 63 % remain)
     result = run(load_scenario(BATTERY / "tip_in_tip_out_2nd.toml"), plant=plant, progress=False)
     assert result.status == "ok", result.error
     time, j = result.time, jerk(result)

@@ -263,8 +263,9 @@ def test_output_dependencies_name_every_input_that_acts_at_once(fmu):
             assert all(name in declared[output] for output in moved), (name, moved)
             moved_by[name] = moved
             plant.set_inputs(base)
-    # the probe did reach the direct paths
-    assert "clutch1_torque" in moved_by["clutch1_capacity"] and "engine_torque" in moved_by["throttle"]
+    # the probe did reach the direct paths; the throttle reaches the torque only through the
+    # manifold's filling (a state), never at once
+    assert "clutch1_torque" in moved_by["clutch1_capacity"] and "throttle" not in declared["engine_torque"]
     assert "wheel_brake_torque" in moved_by["brake_torque"] and "vehicle_acceleration" in moved_by["grade"]
 
 

@@ -77,34 +77,62 @@ def test_wide_open_throttle_in_first_holds_at_the_rev_limiter(plant):
     assert np.max(out[:, 1] * engine) <= peak * (1 + 1e-6)
 
 
-def test_part_load_torque_and_fuel_follow_the_maps(plant):
+def test_part_load_torque_follows_the_maps_through_the_manifold_and_induction_lags(plant):
+    # the torque the pedal map asks for reaches the crankshaft through the manifold's filling
+    # (time constant 4 pi V_m/(eta_v V_d w)) and the induction delay (phi/w), two first-order lags
+    # integrated here exactly over each step from the recorded speed; fuel from the BSFC map
     pedal = [(0.0, 0.1), (2.0, 0.3), (4.0, 0.6)]
+    step = 1e-3
 
     def throttle(t):
         return [p for start, p in pedal if t >= start][-1]
 
     time, out = _drive(plant, lambda t: _inputs(throttle=throttle(t), clutch1=600.0), 6.0,
-                       states=_moving_in_first(20.0))
+                       states=_moving_in_first(20.0), step=step)
     drag0, slope = VEHICLE["engine.T_drag_0"], VEHICLE["engine.T_drag_slope"]
     full_w, full_t = _array("engine.fullLoad.knots"), _array("engine.fullLoad.values")
     map_w, map_p, fraction = _array("engine.partLoad.knots_1"), _array("engine.partLoad.knots_2"), _array(
         "engine.partLoad.values")
     fuel_w, fuel_t, bsfc = _array("engine.fuelMap.knots_1"), _array("engine.fuelMap.knots_2"), _array(
         "engine.fuelMap.values")
+    filling = 4 * math.pi * VEHICLE["engine.V_manifold"] / (VEHICLE["engine.eta_volumetric"]
+                                                           * VEHICLE["engine.V_displacement"])
+    manifold = cylinder = 0.0  # the start's charge (the start states leave it empty)
+    phi = VEHICLE["engine.phi_induction"]
+    w = _moving_in_first(20.0)["engine.w"]
+    lags = []
+    for k in range(len(time)):
+        # exact over the step for a constant target and speed: m' = -m/t1, c' = (m - c)/t2 about
+        # the target gives c(h) = c0 e^(-h/t2) + m0 t1/(t1 - t2) (e^(-h/t1) - e^(-h/t2))
+        target = _bilinear(map_w, map_p, fraction, w, throttle(time[k] - step))
+        a, b = math.exp(-step * w / filling), math.exp(-step * w / phi)
+        m0, c0 = manifold - target, cylinder - target
+        manifold = target + m0 * a
+        cylinder = target + c0 * b + m0 * filling / (filling - phi) * (a - b)
+        w = out[k, 0]
+        lags.append(cylinder)
     checked = 0
     for k in range(len(time)):
-        t = time[k] - 1e-3  # the inputs applied over the step that ended at time[k]
-        if any(abs(t - start) < 0.05 for start, _ in pedal):
-            continue  # the map is a static law: skip the instants the pedal steps
         w, torque = out[k, 0], out[k, 1]
         full = float(np.interp(w, full_w, full_t))
         drag = -(drag0 * math.tanh(w) + slope * w)
-        expected = drag + _bilinear(map_w, map_p, fraction, w, throttle(t)) * (full - drag)
-        assert torque == pytest.approx(expected, rel=0.01, abs=0.01)
+        demand = drag + lags[k] * (full - drag)
+        assert torque == pytest.approx(demand, rel=0.01, abs=0.3), time[k]
         flow = _bilinear(fuel_w, fuel_t, bsfc, w, max(torque, fuel_t[0])) * max(torque, fuel_t[0]) * w / 3.6e9
+        if demand <= 0.0 and w > 1200 * RPM:  # the model's overrun cut speed
+            flow = 0.0  # (the manifold still empty: the overrun fuel cut)
         assert out[k, 5] == pytest.approx(flow, rel=0.01)
         checked += 1
     assert checked > 5000
+    # the lag is there: 20 ms after the pedal steps the torque has gone well under a fifth of the way
+    for start, value in pedal[1:]:
+        k = int(round((start + 0.02) / step)) - 1
+        before = out[int(round(start / step)) - 2, 1]
+        w = out[k, 0]
+        full = float(np.interp(w, full_w, full_t))
+        drag = -(drag0 * math.tanh(w) + slope * w)
+        static = drag + _bilinear(map_w, map_p, fraction, w, value) * (full - drag)
+        assert out[k, 1] - before < 0.2 * (static - before)
     # a torque-based pedal: 10 % pedal is about 10 % of full load, not the drag blend's few N.m
     early = (time > 0.5) & (time < 1.9)
     assert np.all(out[early, 1] > 0.08 * np.interp(out[early, 0], full_w, full_t))
@@ -151,7 +179,9 @@ def test_brake_holds_the_car_on_a_20_percent_grade_then_it_rolls_back(plant):
 
 
 def test_reverse_launch_drives_backwards_with_the_engine_turning_forwards(plant):
-    time, out = _drive(plant, lambda t: _inputs(throttle=0.3, clutch1=min(120.0, 120.0 * t), gear_odd=-1), 4.0)
+    # the clutch follows the engine's torque as it comes (the manifold fills in about 0.3 s at idle)
+    time, out = _drive(plant, lambda t: _inputs(throttle=0.3, clutch1=min(120.0, max(120.0 * (t - 0.3), 0.0)),
+                                                gear_odd=-1), 4.0)
     assert out[-1, 2] < -1.0
     assert np.min(out[:, 0]) > 600 * RPM
 
@@ -170,21 +200,22 @@ def test_inputs_reach_the_instance_after_every_start_though_the_plant_skips_repe
     # the plant leaves out the set calls for inputs the instance holds already, the Real and the
     # Integer ones each on their own: a start puts other values there, so the same inputs applied
     # after it must be set again
-    with FmuPlant(fmu(), INPUTS, ["engine_torque_demand", "gear_odd_valid"]) as plant:
-        plant.start(VEHICLE.parameters, start_inputs={"throttle": 0.2})
-        idle_demand, valid = plant.read()
+    # (the grade acts on the car's acceleration at once; a steeper one pulls it back harder)
+    with FmuPlant(fmu(), INPUTS, ["vehicle_acceleration", "gear_odd_valid"]) as plant:
+        plant.start(VEHICLE.parameters, start_inputs={"grade": 0.02})
+        gentle, valid = plant.read()
         assert valid == 1.0
-        plant.set_inputs(_inputs(throttle=0.8, gear_odd=2))  # 2 is no gear of the solid shaft
-        full_demand, valid = plant.read()
-        assert full_demand > idle_demand + 10.0 and valid == 0.0
-        plant.set_inputs(_inputs(throttle=0.8, gear_odd=2))  # the same again: nothing to set
-        assert list(plant.read()) == [full_demand, 0.0]
-        plant.set_inputs(_inputs(throttle=0.5, gear_odd=2))  # a new throttle, the same gear
-        assert idle_demand < plant.read()[0] < full_demand and plant.read()[1] == 0.0
-        plant.start(VEHICLE.parameters, start_inputs={"throttle": 0.2})
-        assert list(plant.read()) == [idle_demand, 1.0]
-        plant.set_inputs(_inputs(throttle=0.5, gear_odd=2))
-        assert idle_demand < plant.read()[0] < full_demand and plant.read()[1] == 0.0
+        plant.set_inputs(_inputs(grade=0.08, gear_odd=2))  # 2 is no gear of the solid shaft
+        steep, valid = plant.read()
+        assert steep < gentle - 0.3 and valid == 0.0
+        plant.set_inputs(_inputs(grade=0.08, gear_odd=2))  # the same again: nothing to set
+        assert list(plant.read()) == [steep, 0.0]
+        plant.set_inputs(_inputs(grade=0.05, gear_odd=2))  # a new grade, the same gear
+        assert steep < plant.read()[0] < gentle and plant.read()[1] == 0.0
+        plant.start(VEHICLE.parameters, start_inputs={"grade": 0.02})
+        assert list(plant.read()) == [gentle, 1.0]
+        plant.set_inputs(_inputs(grade=0.05, gear_odd=2))
+        assert steep < plant.read()[0] < gentle and plant.read()[1] == 0.0
 
 
 def test_a_gear_input_that_is_no_gear_of_its_shaft_warns_and_selects_neutral(fmu):

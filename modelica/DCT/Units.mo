@@ -14,6 +14,7 @@ package Units "SI unit types used by the library"
   type Area = Real(final quantity="Area", final unit="m2", min=0) "Area";
   type Velocity = Real(final quantity="Velocity", final unit="m/s") "Velocity";
   type Acceleration = Real(final quantity="Acceleration", final unit="m/s2") "Acceleration";
+  type Volume = Real(final quantity="Volume", final unit="m3", min=0) "Volume";
   type Density = Real(final quantity="Density", final unit="kg/m3", min=0) "Density";
   type TorquePerSpeed = Real(final unit="N.m.s/rad", min=0) "Torque per angular velocity";
   type Ratio = Real(final unit="1") "Dimensionless ratio";

@@ -15,7 +15,7 @@ from dct_cosim.build import build_fmu
 from dct_cosim.control.driver import Driver, SpeedFollower
 from dct_cosim.control.engine import EngineController
 from dct_cosim.control.monitor import InvariantViolation, Monitor
-from dct_cosim.control.tables import Table1D
+from dct_cosim.control.tables import Table1D, Table2D
 from dct_cosim.control.tcu import KMH, TransmissionController, shaft_of
 from dct_cosim.plant import FmuPlant, PlantError
 from dct_cosim.road import road_load_of
@@ -106,14 +106,16 @@ def delivered_capacity(scenario: Scenario, model_defaults: Mapping[str, float], 
 
 
 def start_states(scenario: Scenario, model_defaults: Mapping[str, float] | None = None,
-                 engine_torque: float | None = None, clutch_capacity: float | None = None) -> dict[str, float]:
+                 engine_torque: float | None = None, clutch_capacity: float | None = None,
+                 throttle: float = 0.0) -> dict[str, float]:
     """A settled start for a scenario that begins moving in gear: speeds consistent with the gear,
     the idle shaft turning with its preselected gear (dog teeth in), and the shafts, the clutch
     and the synchronizer pre-twisted to the torques they carry as the driveline accelerates as
     one body under `engine_torque` against the road load of the start speed and grade (None:
     steady, the road load alone), its clutch holding that torque with `clutch_capacity` (None: the
-    actuator limit). Without it the run starts with a jolt that is no part of the manoeuvre.
-    `model_defaults` are the plant's own parameter values for what the vehicle file leaves out."""
+    actuator limit), the engine's manifold and cylinders filled as `throttle` holds them. Without
+    it the run starts with a jolt that is no part of the manoeuvre. `model_defaults` are the
+    plant's own parameter values for what the vehicle file leaves out."""
     if scenario.start_speed_kmh <= 0.0:
         return {}
     cal = scenario.calibration
@@ -127,6 +129,9 @@ def start_states(scenario: Scenario, model_defaults: Mapping[str, float] | None 
     on_shaft, idle = shaft_of(gear), idle_gear_at_start(scenario)
     shaft_inertia = {"odd": p.get("I3", 0.015), "even": p.get("I2", 0.012)}
     states = {"vehicle.w": wheel, "outputShaft.w": wheel, "engine.w": engine, "clutchInput.w": engine}
+    if "engine.partLoad.knots_1[1]" in p:
+        charge = Table2D.from_parameters(p, "engine.partLoad")(engine, min(max(throttle, 0.0), 1.0))
+        states.update({"engine.charge_manifold": charge, "engine.charge_cylinder": charge})
     states["solidShaft.w" if on_shaft == "odd" else "hollowShaft.w"] = engine
     idle_inertia = 0.0
     if idle:
@@ -221,7 +226,6 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
     launch_gears = (1, 2, -1) if scenario.start_gear in (1, 2, -1) or scenario.start_speed_kmh > 0 \
         else (1, 2, -1, scenario.start_gear)  # a scenario that starts the car in a higher gear asks for it
     monitor = Monitor(scenario.calibration, launch_gears, scenario.parameters.get("engine.w_limit"))
-    ecu = EngineController(scenario.calibration, dt)
     bar = Progress(steps, sys.stderr.isatty() if progress is None else progress)
     signals = Signals()
     status, error, done = "ok", None, 0
@@ -233,25 +237,29 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
             pedal, brake = driver.update(t, signals.vehicle_speed)
             road_grade = grade(t)
             command = tcu.update(t, signals, pedal, brake, road_grade)
-            throttle = ecu.update(pedal, signals, tcu)
-            return (throttle, command.clutch1, command.clutch2, command.gear_odd, command.gear_even, road_grade,
-                    max(brake, command.hold_brake), command.engine_torque_max, command.engine_torque_min)
+            engine = ecu.update(pedal, signals, tcu)
+            return (engine.throttle, command.clutch1, command.clutch2, command.gear_odd, command.gear_even, road_grade,
+                    max(brake, command.hold_brake), min(command.engine_torque_max, engine.torque_max),
+                    command.engine_torque_min)
 
         # A first start, on the TCU's initial commands, gives the outputs the first step's inputs
         # are computed from; the plant then starts again on exactly those inputs (and, moving in
         # gear, settled on the engine torque and clutch capacity of that start), so the recorded
         # inputs replayed from the start values reproduce the run in any importer.
         throttle, brake = driver.update(0.0)
+        # the engine controller starts where the driver's pedal is (a moving start is settled)
+        ecu = EngineController(scenario.calibration, dt, throttle=throttle)
         commands = {"throttle": throttle, "brake_torque": brake, "grade": grade(0.0),
                     "gear_odd": tcu.commands.gear_odd, "gear_even": tcu.commands.gear_even,
                     "clutch1_capacity": tcu.capacity["odd"], "clutch2_capacity": tcu.capacity["even"]}
         defaults = parameter_starts(plant)
-        begin = start_states(scenario, defaults)
+        begin = start_states(scenario, defaults, throttle=throttle)
         signals.load(plant.start(scenario.parameters, start_inputs=commands, start_states=begin))
         first_row = step_inputs(0.0)
         if begin:
             begin = start_states(scenario, defaults, engine_torque=signals.values[OUTPUTS.index("engine_torque")],
-                                 clutch_capacity=delivered_capacity(scenario, defaults, first_row, signals.values))
+                                 clutch_capacity=delivered_capacity(scenario, defaults, first_row, signals.values),
+                                 throttle=first_row[INPUTS.index("throttle")])
         first = plant.start(scenario.parameters, start_inputs=dict(zip(INPUTS, first_row, strict=True)),
                             start_states=begin)
         outputs[0] = first

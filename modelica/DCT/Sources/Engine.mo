@@ -1,5 +1,5 @@
 within DCT.Sources;
-model Engine "Engine output assembly: inertia, full-load and pedal maps, idle governor, rev limiter, stall, torque intervention, fuel"
+model Engine "Engine output assembly: inertia, full-load and pedal maps, manifold filling and induction lag, idle governor, rev limiter, stall, torque intervention, fuel"
   Interfaces.Flange flange_b "Crankshaft output flange";
   parameter Units.Inertia J(min=1e-9) = 0.2 "Inertia of the engine output assembly";
   // Maps of a representative 2.0 L naturally aspirated petrol engine (documented in
@@ -28,6 +28,11 @@ model Engine "Engine output assembly: inertia, full-load and pedal maps, idle go
   parameter Units.Time t_stall(min=1e-6) = 0.02 "Time constant of the combustion dying out at a stall";
   parameter Units.Time t_spark(min=1e-6) = 0.015 "Time constant of a torque reduction (spark retard)";
   parameter Units.Time t_air(min=1e-6) = 0.1 "Time constant of a torque increase above the pedal (air path, throttle blip)";
+  parameter Units.Volume V_manifold(min=1e-6) = 2.4e-3 "Intake manifold volume behind the throttle (plenum and runners)";
+  parameter Units.Volume V_displacement(min=1e-6) = 2.0e-3 "Swept volume of all cylinders";
+  parameter Units.Ratio eta_volumetric(min=0.1) = 0.85 "Volumetric efficiency: the share of the swept volume filled at manifold pressure";
+  parameter Units.Angle phi_induction(min=1e-3) = 9.42 "Crank angle from the intake stroke to the power stroke (540 degrees)";
+  parameter Units.AngularVelocity w_filling_min(min=1e-3) = 41.89 "Lowest speed the filling and induction lags are computed at (a stopped engine does not freeze its charge)";
   parameter Units.AngularVelocity w_overrun_cut(min=0) = 125.66 "Overrun fuel cut above this speed with the pedal released (1200 rpm)";
   input Real throttle "Pedal (throttle) 0..1";
   input Units.Torque torque_max "Torque intervention: the engine delivers at most this (spark retard)";
@@ -35,7 +40,11 @@ model Engine "Engine output assembly: inertia, full-load and pedal maps, idle go
   Units.AngularVelocity w(start=83.78) "Engine speed";
   Units.Torque tau_full "Full-load torque at the current speed";
   Units.Torque tau_closed "Closed-throttle (drag) torque at the current speed";
-  Units.Torque tau_pedal "Torque the pedal asks for";
+  Units.Torque tau_pedal "Torque the cylinder charge gives (the pedal's torque after the manifold and induction lags)";
+  Real charge_manifold(start=0) "Manifold filling: the pedal map's fraction the manifold pressure supports now";
+  Real charge_cylinder(start=0) "The fraction the charge reaching the power stroke gives (the manifold's, an induction delay later)";
+  Units.Time t_manifold "Time constant of the manifold filling at the current speed";
+  Units.Time t_induction "Induction-to-power delay at the current speed";
   Units.Torque tau_idle "Idle governor torque";
   Units.Torque tau_demand "Pedal plus idle governor, within full load";
   Units.Torque tau_boost(start=0) "Torque added above the demand by a torque request (air path)";
@@ -57,7 +66,15 @@ equation
   tau_closed = -(T_drag_0*tanh(w/w_drag_smooth) + T_drag_slope*w);
   partLoad.u1 = w;
   partLoad.u2 = throttle_used;
-  tau_pedal = tau_closed + partLoad.y*(tau_full - tau_closed);
+  // the throttle sets the air flow into the manifold; the cylinders draw from it at a rate that
+  // grows with speed, so its pressure (and the torque) follows the throttle with a time constant
+  // 4 pi V_m/(eta_v V_d w) (a four-stroke draws V_d every two revolutions); the charge then burns
+  // a fixed crank angle later, a delay approximated by a first-order lag of the same length
+  t_manifold = 4*3.141592653589793*V_manifold/(eta_volumetric*V_displacement*noEvent(max(w, w_filling_min)));
+  t_induction = phi_induction/noEvent(max(w, w_filling_min));
+  t_manifold*der(charge_manifold) = partLoad.y - charge_manifold;
+  t_induction*der(charge_cylinder) = charge_manifold - charge_cylinder;
+  tau_pedal = tau_closed + charge_cylinder*(tau_full - tau_closed);
   // the governor adds torque at idle, never more than the engine can give at that speed
   tau_idle = noEvent(min(max(k_idle*(w_idle - w), 0), T_idle_max));
   tau_demand = noEvent(min(tau_pedal + tau_idle, tau_full));

@@ -118,7 +118,7 @@ class Driveability:
 
     jerk_target: float = 5.5        # m/s3: the torque request changes no faster than gives this at the wheels
     lag_s: float = 0.04             # s: time constant of the torque request's approach to the pedal
-    anti_jerk_gain: float = 6.0     # N.m per rad/s of engine speed ahead of the wheels in gear
+    anti_jerk_gain: float = 10.0    # N.m per rad/s of engine speed ahead of the wheels in gear
     anti_jerk_limit: float = 30.0   # N.m: the correction is bounded to this
 
 

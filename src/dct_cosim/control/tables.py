@@ -60,6 +60,33 @@ class Table1D:
         return self._xs[-1]
 
 
+class Table2D:
+    """Bilinear table z(u1, u2) on a grid, held at its edges, as `DCT.Tables.Table2D` has it."""
+
+    def __init__(self, knots_1: Sequence[float], knots_2: Sequence[float], values: Sequence[Sequence[float]],
+                 name: str = "table") -> None:
+        self.rows = [Table1D(knots_2, row, name=name) for row in values]
+        self.knots_1 = [float(v) for v in knots_1]
+        if len(self.rows) != len(self.knots_1):
+            raise ValueError(f"{name}: one row of values per knot of the first input")
+        self.name = name
+
+    @classmethod
+    def from_parameters(cls, parameters: dict[str, float], prefix: str) -> Table2D:
+        """The table a model's flattened parameters hold (`prefix.knots_1[i]`, `prefix.knots_2[j]`,
+        `prefix.values[i,j]`)."""
+        def knots(name: str) -> list[float]:
+            found = {int(k[len(name) + 1:-1]): v for k, v in parameters.items() if k.startswith(name + "[")}
+            return [found[i] for i in sorted(found)]
+        knots_1, knots_2 = knots(f"{prefix}.knots_1"), knots(f"{prefix}.knots_2")
+        values = [[parameters[f"{prefix}.values[{i},{j}]"] for j in range(1, len(knots_2) + 1)]
+                  for i in range(1, len(knots_1) + 1)]
+        return cls(knots_1, knots_2, values, name=prefix)
+
+    def __call__(self, u1: float, u2: float) -> float:
+        return Table1D(self.knots_1, [row(u2) for row in self.rows], name=self.name)(u1)
+
+
 class StepSampler:
     """A function of time read at a run's steps, t = k * step: evaluated for a block of steps at
     once (one vectorised call in place of table bisections at every step, which cost the pedal

@@ -24,7 +24,8 @@ slipping clutch and then become rigid switches (no dog-teeth compliance); the tr
 shaft and gear inertias are lumped as in Eqs. (15) and (32). The engine map,
 idle governor and road load use the same data (the vehicle file) but are written here again;
 so is the TCU's engine torque intervention (a limit with the spark retard's lag, a request with
-the air path's), which the paper's combined engine and clutch control implies. Wheel brakes,
+the air path's), which the paper's combined engine and clutch control implies, and the lags of
+the manifold's filling and of the induction, between the throttle and the torque. Wheel brakes,
 the rev limiter, fuel and clutch heat are not in the paper and not here.
 It is integrated with classical fourth-order Runge-Kutta at a fixed sub-step.
 """
@@ -47,8 +48,9 @@ ODD, EVEN = 0, 1
 
 # state vector layout
 (TWIST_IN, W_E, W_1, W_ODD, W_EVEN, W_6, TWIST_OUT, W_W,
- E_ENGINE, E_CL1, E_CL2, E_DAMPER, E_ROAD, HEIGHT, E_SYNC, TAU_BOOST, TAU_REDUCTION) = range(17)
-N_STATES = 17
+ E_ENGINE, E_CL1, E_CL2, E_DAMPER, E_ROAD, HEIGHT, E_SYNC, TAU_BOOST, TAU_REDUCTION,
+ CHARGE_MANIFOLD, CHARGE_CYLINDER) = range(19)
+N_STATES = 19
 
 UNITS = {
     "engine_torque_demand": "N.m",
@@ -128,6 +130,11 @@ class ReferencePlant:
         self.mu_ref = get("clutch1.mu_ref", 0.3)
         self.drag0, self.drag_slope = p["engine.T_drag_0"], p["engine.T_drag_slope"]
         self.t_spark, self.t_air = get("engine.t_spark", 0.015), get("engine.t_air", 0.1)
+        # manifold filling and induction lags, as DCT.Sources.Engine has them
+        self.filling = 4.0 * math.pi * get("engine.V_manifold", 2.4e-3) / (
+            get("engine.eta_volumetric", 0.85) * get("engine.V_displacement", 2.0e-3))
+        self.phi_induction = get("engine.phi_induction", 9.42)
+        self.w_filling_min = get("engine.w_filling_min", 41.89)
         self.w_idle, self.k_idle, self.t_idle_max = p["engine.w_idle"], p["engine.k_idle"], p["engine.T_idle_max"]
         names = {1: "sync1", 2: "sync2", 3: "sync3", 4: "sync4", 5: "sync5", 6: "sync6", -1: "syncR"}
         self.cone = {g: get(f"{n}.tau_cone", 60.0) for g, n in names.items()}
@@ -139,14 +146,19 @@ class ReferencePlant:
         """Te(w, throttle): full-load curve, closed-throttle drag and idle governor (Fig. 3)."""
         return self._engine_torques(w, throttle)[0]
 
-    def _engine_torques(self, w: float, throttle: float) -> tuple[float, float, float]:
-        """(demand, full load, closed throttle) at speed w and pedal `throttle`."""
+    def pedal_fraction(self, w: float, throttle: float) -> float:
+        """The pedal map: the fraction of the way from drag to full load the throttle asks for,
+        bilinear in (speed, pedal), held at the edges, as DCT.Tables.Table2D."""
         throttle = min(max(throttle, 0.0), 1.0)
+        by_speed = [float(np.interp(w, self.pedal_w, column)) for column in self.pedal_map.T]
+        return float(np.interp(throttle, self.pedal_p, by_speed))
+
+    def _engine_torques(self, w: float, throttle: float, charge: float | None = None) -> tuple[float, float, float]:
+        """(demand, full load, closed throttle) at speed w with the cylinders' `charge` (a pedal
+        map fraction; None: the one the pedal `throttle` asks for, without the manifold's lag)."""
         full = float(np.interp(w, self.map_w, self.map_t))
         closed = -(self.drag0 + self.drag_slope * abs(w))
-        # pedal map: bilinear in (speed, pedal), held at the edges, as DCT.Tables.Table2D
-        by_speed = [float(np.interp(w, self.pedal_w, column)) for column in self.pedal_map.T]
-        fraction = float(np.interp(throttle, self.pedal_p, by_speed))
+        fraction = self.pedal_fraction(w, throttle) if charge is None else charge
         idle = min(max(self.k_idle * (self.w_idle - w), 0.0), self.t_idle_max)
         return min(closed + fraction * (full - closed) + idle, full), full, closed
 
@@ -165,7 +177,7 @@ class ReferencePlant:
         shaft_speed = (x[W_ODD], x[W_EVEN])
         # torque intervention as the Modelica engine has it: a reduction with the spark
         # retard's time constant, a request above the pedal with the air path's
-        demand, full, closed = self._engine_torques(we, throttle)
+        demand, full, closed = self._engine_torques(we, throttle, x[CHARGE_CYLINDER])
         torque_max, torque_min = u[7], u[8]
         boost, reduction = x[TAU_BOOST], x[TAU_REDUCTION]
         te = max(min(demand + boost, full) - reduction, closed)
@@ -218,6 +230,9 @@ class ReferencePlant:
                 cone = t_sync[s] / self.gear_ratio[g] if g is not None else 0.0
                 dx[W_ODD + s] = (t_cl[s] - cone) / self._shaft_inertia(s)
         dx[TAU_BOOST] = (max(torque_min - demand, 0.0) - boost) / self.t_air
+        w_filling = max(we, self.w_filling_min)
+        dx[CHARGE_MANIFOLD] = (self.pedal_fraction(we, throttle) - x[CHARGE_MANIFOLD]) * w_filling / self.filling
+        dx[CHARGE_CYLINDER] = (x[CHARGE_MANIFOLD] - x[CHARGE_CYLINDER]) * w_filling / self.phi_induction
         dx[TAU_REDUCTION] = (max(demand + boost - torque_max, 0.0) - reduction) / self.t_spark
         dx[TWIST_OUT] = w6 - ww
         dx[W_W] = (t_out - t_load) / self.I_vehicle                  # Eqs. (5), (13), (17), (21), (28)
@@ -336,7 +351,8 @@ class ReferencePlant:
         states = dict(start_states or {})
         names = {"engine.w": W_E, "clutchInput.w": W_1, "solidShaft.w": W_ODD, "hollowShaft.w": W_EVEN,
                  "outputShaft.w": W_6, "vehicle.w": W_W, "inputShaft.phi_rel": TWIST_IN,
-                 "halfShafts.phi_rel": TWIST_OUT}
+                 "halfShafts.phi_rel": TWIST_OUT, "engine.charge_manifold": CHARGE_MANIFOLD,
+                 "engine.charge_cylinder": CHARGE_CYLINDER}
         for name, value in states.items():
             if name in names:
                 self.x[names[name]] = value
