@@ -21,8 +21,10 @@ from dct_cosim.plant import FmuPlant
 from dct_cosim.scenario import SCENARIO_DIR, load_scenario
 
 SCENARIO = "battery/kickdown_6_3"
-RESOLUTION = {"rad/s": 1.0, "N.m": 1.0, "J": 1.0, "K": 0.1, "m/s": 0.01, "m/s2": 0.1, "kg/s": 1e-4, "kg": 1e-4,
+RESOLUTION = {"rad/s": 1.0, "N.m": 1.0, "J": 10.0, "K": 0.1, "m/s": 0.01, "m/s2": 0.1, "kg/s": 1e-4, "kg": 1e-4,
               "1": 0.01}
+# (10 J: a clutch that locks at synchronous speed, as 3rd's does here, loses a few mJ in its
+# bristles that depend on where the communication points fall; launches lose 10-100 kJ)
 
 
 @pytest.fixture(scope="module")

@@ -166,7 +166,7 @@ class Drive:
     def update(self, tcu, t: float, m, inputs) -> str | None:
         drive_off = tcu.cal.drive_off
         on = tcu.on_shaft
-        tcu.capacity[tcu.idle_shaft] = 0.0
+        tcu.release(tcu.idle_shaft)  # (open after a shift; after one aborted it lets go smoothly)
         off_pedal = inputs.throttle <= drive_off.launch_throttle
         braking = inputs.brake > 0.0
         request = tcu.schedule.desired(t, m, inputs.throttle, tcu.gear, tcu.gear_since, braking=braking)
@@ -186,7 +186,7 @@ class Drive:
             self.declutching = False  # back on the pedal: the clutch closes again
         if self.declutching:
             tcu.release(on)  # at the smooth rate
-            if tcu.capacity[on] <= 0.0:
+            if tcu.capacity[on] <= 0.0 and tcu.capacity[tcu.idle_shaft] <= 0.0:
                 tcu.declutch_to_first(t)
                 return "creep"
             return None

@@ -64,15 +64,24 @@ class ShiftSchedule:
         drive_new = torque * abs(cal.overall_ratio(new_gear)) / cal.tire_radius
         return (drive_new - resistance) / self._effective_mass(new_gear) >= cal.schedule.reserve_acceleration
 
-    def kickdown_time(self, m, gear: int, new_gear: int) -> float:
+    def asked_torque(self, m, throttle: float) -> float:
+        """About the torque the pedal asks of the engine at its speed now (the pedal map as the
+        engine controller knows it): where the engine torque is heading while the manifold fills."""
+        cal = self.cal
+        fraction = throttle if cal.pedal_map is None else cal.pedal_map(throttle)
+        return max(fraction * cal.engine_full_load(m.engine_speed), m.engine_torque)
+
+    def kickdown_time(self, m, throttle: float, gear: int, new_gear: int) -> float:
         """About how long a kick-down from `gear` to `new_gear` takes at full load: the inertia
         phase that flares the engine to the new gear's speed, then the handover that brings the
-        wheels' torque up to full load in the new gear (the two phases' own designed times)."""
+        wheels' torque from the pedal's torque in the old gear up to full load in the new gear
+        (the two phases' own designed times)."""
         cal = self.cal
         target = self.engine_speed_in(m, new_gear)
         full_load = cal.engine_full_load(m.engine_speed)
         inertia = inertia_time(cal, "power_on_downshift", target - m.engine_speed, gear, full_load, target)
-        handover = handover_time(cal, "power_on_downshift", max(m.engine_torque, 0.0) * abs(cal.overall_ratio(gear)),
+        handover = handover_time(cal, "power_on_downshift",
+                                 max(self.asked_torque(m, throttle), 0.0) * abs(cal.overall_ratio(gear)),
                                  cal.engine_full_load(target) * abs(cal.overall_ratio(new_gear)))
         return inertia + handover
 
@@ -106,7 +115,7 @@ class ShiftSchedule:
         while wanted > 1 and speed_kmh < schedule.downshift_kmh[wanted](throttle) \
                 and not self.over_revs(m, wanted - 1) \
                 and not (kickdown and (self.engine_speed_in(m, wanted - 1) > schedule.kickdown_max_speed
-                                       or self.kickdown_time(m, gear, wanted - 1) > schedule.kickdown_max_s)):
+                                       or self.kickdown_time(m, throttle, gear, wanted - 1) > schedule.kickdown_max_s)):
             wanted -= 1
         if wanted < gear:
             return Request(wanted, "kick-down" if kickdown else "schedule")

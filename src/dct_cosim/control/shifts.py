@@ -268,9 +268,14 @@ class Handover:
         self.off_sign = -1.0 if tcu.shift.upshift else 1.0
         self.power_on = tcu.shift.kind == "power_on_downshift"
         # the wheels' torque passes from what the off-going clutch carries to the engine torque in
-        # the new gear: a half cosine whose peak jerk stays below the target
+        # the new gear: a half cosine whose peak jerk stays below the target. The engine torque is
+        # taken where the pedal has it heading (its manifold may still be filling after a tip-in),
+        # and the on-coming clutch never rises faster than that half cosine's steepest slope
+        heading = max(abs(m.engine_torque_demand), tcu.schedule.asked_torque(m, tcu.last_throttle))
         self.duration = handover_time(cal, tcu.shift.kind, self.off_start * abs(cal.overall_ratio(tcu.shift.from_gear)),
-                                      abs(m.engine_torque_demand) * abs(cal.overall_ratio(tcu.shift.to_gear)))
+                                      heading * abs(cal.overall_ratio(tcu.shift.to_gear)))
+        self.on_rate = 0.5 * math.pi * max(HANDOVER_MARGIN * heading - self.on_start, 0.0) / self.duration
+        self.on_last = self.on_start
 
     def update(self, tcu, t: float, m) -> str | None:
         cal = tcu.cal
@@ -281,6 +286,9 @@ class Handover:
         # follows it, so its ramp is the shift's jerk); the clamp comes after lock-up, in drive
         target = HANDOVER_MARGIN * abs(m.engine_torque_demand) if self.power_on else tcu.clamp_capacity(m)
         on = self.on_start + (max(target, self.on_start) - self.on_start) * smooth
+        if self.power_on:
+            on = min(on, self.on_last + self.on_rate * tcu.step)
+            self.on_last = on
         tcu.torque_min = tcu.no_torque_request
         if self.power_on and x < 1.0:
             # the engine gives what the clutches pass on, plus what keeps it turning with the car,
@@ -293,7 +301,8 @@ class Handover:
         tcu.capacity[tcu.off_going] = off
         tcu.capacity[tcu.on_coming] = min(on, cal.clutch.max_capacity)
         locked = tcu.locked(tcu.slip(m, tcu.on_coming))
-        return DONE if x >= 1.0 and locked else None
+        risen = not self.power_on or on >= min(target, cal.clutch.max_capacity) - 1e-9
+        return DONE if x >= 1.0 and locked and risen else None
 
 
 SHIFT_PHASES = {phase.name: phase for phase in (TorquePhase, InertiaPhase, Handover)}

@@ -68,6 +68,7 @@ class DriverInputs:
 
 PEDAL_RATE_FILTER_S = 0.02
 TIP_OUT_RATE = 20.0  # N.m/s: the driver's torque demand falling faster than this is a tip-out under way
+# (and changing faster than this either way, a change of torque the wheels are taking up)
 
 
 def shaft_of(gear: int) -> str:
@@ -107,6 +108,7 @@ class TransmissionController:
         self.lock_timer = 0.0
         self.last_throttle, self.pedal_rate = 0.0, 0.0
         self.last_demand, self.demand_falling = 0.0, False  # the engine controller's torque still coming down
+        self.demand_moving = False  # ... or going up or down
         self.pedal_alpha = step / (PEDAL_RATE_FILTER_S + step)  # the pedal rate's low-pass, one sample
         self.lock_time_s: float | None = None
         self.shifts: list[ShiftRecord] = []
@@ -184,13 +186,14 @@ class TransmissionController:
 
     def preselect(self, shaft: str, gear: int, t: float, for_shift: bool = False) -> None:
         """Select `gear` on the idle `shaft`; a preselection made for where the car is heading
-        stands at least its hold time (no flip-flop), and after a shift the gear just left stays
-        that long too (its synchronizer would jolt the car as the shift settles); one a shift
-        needs is made at once."""
+        stands at least its hold time (no flip-flop), waits while the engine's torque is changing
+        (the synchronizer's jolt would add to the wheels' taking up the change), and after a
+        shift the gear just left stays that long too (its synchronizer would jolt the car as the
+        shift settles); one a shift needs is made at once."""
         if self.preselected[shaft] == gear or t - self.gear_since < self.cal.sync.after_shift_s:
             return  # (the lock-up of the shift just done settles first)
         held = t - max(self.preselect_time[shaft], self.gear_since) < self.cal.schedule.preselect_hold_s
-        if held and not for_shift and self.preselected[shaft] != 0:
+        if (held or self.demand_moving) and not for_shift and self.preselected[shaft] != 0:
             return
         self.preselected[shaft] = gear
         self.preselect_time[shaft] = t
@@ -224,13 +227,14 @@ class TransmissionController:
             rate = self.smooth_rate(self.preselected[shaft])
             self.capacity[shaft] = max(self.capacity[shaft] - rate * self.step, 0.0)
 
-    def declutch_point(self, m) -> float:
-        """The engine speed at which a clutch that is to let go of a slowing car begins to, so that
-        the engine is still at the declutch speed when it has (the engine falls with the car
-        while the clutch lets go at the smooth rate)."""
+    def declutch_point(self, m, gear: int | None = None) -> float:
+        """The engine speed at which the clutches that are to let go of a slowing car in `gear`
+        (None: the gear it is in) begin to, so that the engine is still at the declutch speed when
+        they have (the engine falls with the car while they let go at the smooth rate)."""
+        gear = self.gear if gear is None else gear
         falling = max(-self.direction * m.vehicle_acceleration, 0.0) / self.cal.tire_radius \
-            * abs(self.cal.overall_ratio(self.gear))
-        letting_go = self.capacity[self.on_shaft] / self.smooth_rate(self.gear)
+            * abs(self.cal.overall_ratio(gear))
+        letting_go = max(self.capacity.values()) / self.smooth_rate(gear)
         return self.cal.drive_off.declutch_speed + falling * letting_go
 
     def declutch_to_first(self, t: float) -> None:
@@ -339,6 +343,7 @@ class TransmissionController:
         self.pedal_rate += self.pedal_alpha * ((throttle - self.last_throttle) / self.step - self.pedal_rate)
         self.last_throttle = throttle
         self.demand_falling = m.engine_torque_demand < self.last_demand - TIP_OUT_RATE * self.step
+        self.demand_moving = abs(m.engine_torque_demand - self.last_demand) > TIP_OUT_RATE * self.step
         self.last_demand = m.engine_torque_demand
         inputs = DriverInputs(throttle, brake, grade, self.pedal_rate)
         if not self._entered:
@@ -359,7 +364,8 @@ class TransmissionController:
             if following is not None:
                 self._leave_drive_off(t, m, following)
         else:
-            self._change_of_mind(t, m, throttle, brake)
+            if not self._braked_to_a_stop(t, m, throttle, brake):
+                self._change_of_mind(t, m, throttle, brake)
             if self.shift is not None:
                 self._follow_power(t, m)
                 result = self.phase.update(self, t, m)
@@ -424,12 +430,14 @@ class TransmissionController:
         self.schedule.forced_done(self.gear)
         self._back_to_drive(t)
 
-    def _back_to_drive(self, t: float) -> None:
-        """A shift is over (done or aborted): in gear, the clutch ramps to its clamp."""
+    def _back_to_drive(self, t: float, declutching: bool = False) -> None:
+        """A shift is over (done or aborted): in gear, the clutch ramps to its clamp (or, braked to
+        a stop, the clutches let go)."""
         self.target = None
         self.gear_since = t
         self.phase_name = "drive"
         self.phase = DRIVE_OFF_PHASES["drive"]()
+        self.phase.declutching = declutching
         self.lock_timer = 0.0
 
     def _close_shift(self, t: float, outcome: str) -> None:
@@ -437,6 +445,25 @@ class TransmissionController:
         self.shift.outcome = outcome
         self.shifts.append(self.shift)
         self.shift = None
+
+    def _braked_to_a_stop(self, t: float, m, throttle: float, brake: float) -> bool:
+        """Braked off the pedal in a shift, with the engine in the shift's lower gear already at
+        the point where the clutch must let go to keep it above the declutch speed (the car is
+        coming to a stop): the shift ends there, aborted, and the drive phase lets both clutches
+        go at their smooth rates, the car rolling on in neutral (as after any braked stop; a shift
+        carried on would drag the engine below its idle)."""
+        shift = self.shift
+        if brake <= 0.0 or throttle > self.cal.drive_off.launch_throttle:
+            return False
+        lower = min(shift.from_gear, shift.to_gear)
+        if lower < 1 or self.schedule.engine_speed_in(m, lower) >= self.declutch_point(m, lower):
+            return False
+        # the drive phase carries on with the gear whose clutch holds more
+        if self.capacity[self.on_coming] > self.capacity[self.off_going]:
+            self.gear = shift.to_gear
+        self._close_shift(t, "aborted")
+        self._back_to_drive(t, declutching=True)
+        return True
 
     def _change_of_mind(self, t: float, m, throttle: float, brake: float) -> None:
         """A request that reverses the shift under way: abort it while the on-coming clutch holds
