@@ -28,6 +28,9 @@ from dct_cosim.control.tables import half_cosine
 NEXT, DONE = "next", "done"
 SLIP_CLOSING_S = 0.05  # s: a handover pulls the engine onto the on-coming shaft this fast
 HANDOVER_MARGIN = 1.1  # a power-on handover ends with the on-coming clutch this far over the engine torque
+# a power-on downshift's handover that would end the shift later than a kick-down should take
+# (`kickdown_max_s`) may move the wheels' torque faster, up to this many times the jerk target
+HANDOVER_JERK_HEADROOM = 1.3
 
 # the phases of each shift type, in order
 SEQUENCES = {
@@ -274,7 +277,12 @@ class Handover:
         heading = max(abs(m.engine_torque_demand), tcu.schedule.asked_torque(m, tcu.last_throttle))
         self.duration = handover_time(cal, tcu.shift.kind, self.off_start * abs(cal.overall_ratio(tcu.shift.from_gear)),
                                       heading * abs(cal.overall_ratio(tcu.shift.to_gear)))
-        self.on_rate = 0.5 * math.pi * max(HANDOVER_MARGIN * heading - self.on_start, 0.0) / self.duration
+        if self.power_on:
+            budget = cal.schedule.kickdown_max_s - (t - tcu.shift.start_s)
+            quickest = max(self.duration / HANDOVER_JERK_HEADROOM, cal.shifts[tcu.shift.kind].handover_s)
+            self.duration = min(self.duration, max(budget, quickest))
+        self.on_rate = max(0.5 * math.pi * max(HANDOVER_MARGIN * heading - self.on_start, 0.0) / self.duration,
+                           tcu.smooth_rate(tcu.shift.to_gear))
         self.on_last = self.on_start
 
     def update(self, tcu, t: float, m) -> str | None:
@@ -283,14 +291,18 @@ class Handover:
         smooth = half_cosine(x)
         off = self.off_start * (1.0 - smooth)
         # power on, the on-coming clutch rises to a little over the engine torque (the wheels' torque
-        # follows it, so its ramp is the shift's jerk); the clamp comes after lock-up, in drive
-        target = HANDOVER_MARGIN * abs(m.engine_torque_demand) if self.power_on else tcu.clamp_capacity(m)
+        # follows it, so its ramp is the shift's jerk); the clamp comes after lock-up, in drive.
+        # Lifted off in the handover (the engine at the new speed already), it closes on the engine
+        # as in a power-off one, no faster than its slope
+        lifted = self.power_on and m.engine_torque_demand < cal.power_on_torque
+        target = HANDOVER_MARGIN * abs(m.engine_torque_demand) if self.power_on and not lifted \
+            else tcu.clamp_capacity(m)
         on = self.on_start + (max(target, self.on_start) - self.on_start) * smooth
         if self.power_on:
             on = min(on, self.on_last + self.on_rate * tcu.step)
             self.on_last = on
         tcu.torque_min = tcu.no_torque_request
-        if self.power_on and x < 1.0:
+        if self.power_on and not lifted and x < 1.0:
             # the engine gives what the clutches pass on, plus what keeps it turning with the car,
             # less what closes the slip left on the on-coming clutch within SLIP_CLOSING_S
             shaft_acceleration = tcu.shaft_acceleration(m, tcu.target)
@@ -301,7 +313,7 @@ class Handover:
         tcu.capacity[tcu.off_going] = off
         tcu.capacity[tcu.on_coming] = min(on, cal.clutch.max_capacity)
         locked = tcu.locked(tcu.slip(m, tcu.on_coming))
-        risen = not self.power_on or on >= min(target, cal.clutch.max_capacity) - 1e-9
+        risen = not self.power_on or lifted or on >= min(target, cal.clutch.max_capacity) - 1e-9
         return DONE if x >= 1.0 and locked and risen else None
 
 
