@@ -25,7 +25,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
 from dct_cosim.build import build_fmu  # noqa: E402
-from dct_cosim.master import INPUTS, OUTPUTS, make_plant, run  # noqa: E402
+from dct_cosim.contract import INPUTS, OUTPUTS  # noqa: E402
+from dct_cosim.master import make_plant, run  # noqa: E402
 from dct_cosim.plant import FmuPlant  # noqa: E402
 from dct_cosim.reference import ReferencePlant  # noqa: E402
 from dct_cosim.scenario import SCENARIO_DIR, load_scenario  # noqa: E402

@@ -40,16 +40,6 @@ def launch_and_shift_inputs(step: float = 1e-3, stop: float = 5.0) -> tuple[np.n
     return time, np.column_stack([throttle, clutch1, clutch2, gear_odd, gear_even, grade])
 
 
-def replay_start_values(result) -> dict[str, float]:
-    """What an importer sets before initialisation to replay a closed-loop run: its parameters,
-    its first step's inputs (gear selections as integers) and its settled start states."""
-    from dct_cosim.master import INPUTS
-
-    first = {name: (int(value) if name.startswith("gear_") else float(value))
-             for name, value in zip(INPUTS, result.inputs[0], strict=True)}
-    return {**result.scenario.parameters, **first, **result.start_values}
-
-
 def ecos_step(simulation, names, values, outputs) -> list[float]:
     """One step of an Ecos simulation of the model "plant": the inputs set by name (gear
     selections as integers), a step, the outputs read back."""

@@ -11,8 +11,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from dct_cosim.contract import INPUTS, OUTPUTS
 from dct_cosim.control.protection import ClutchProtection
-from dct_cosim.master import INPUTS, OUTPUTS, make_plant, run
+from dct_cosim.master import make_plant, run
 from dct_cosim.metrics import jerk
 from dct_cosim.scenario import SCENARIO_DIR, load_scenario
 

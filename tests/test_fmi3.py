@@ -5,14 +5,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import replay_start_values
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 
 from dct_cosim.build import build_fmu
-from dct_cosim.master import INPUTS, OUTPUTS, RunResult, run
+from dct_cosim.contract import INPUTS, OUTPUTS
+from dct_cosim.master import RunResult, run
 from dct_cosim.plant import FmuPlant
+from dct_cosim.results import replay_start_values
 from dct_cosim.scenario import SCENARIO_DIR, load_scenario
 
 

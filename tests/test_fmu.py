@@ -13,7 +13,7 @@ from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.build import build_platform_binary
 from fmpy.validation import validate_fmu
 
-from dct_cosim.master import INPUTS
+from dct_cosim.contract import INPUTS
 from dct_cosim.plant import FmuPlant, PlantError
 
 OUTPUTS = ["engine_speed", "clutch_input_speed", "solid_shaft_speed", "hollow_shaft_speed", "output_shaft_speed",
@@ -37,7 +37,7 @@ def test_model_description_has_units_causality_and_outputs(fmu):
     assert float(variables["i1"].start) == pytest.approx(3.917)
     assert variables["gear1.ratio"].causality == "calculatedParameter"
     outputs = [unknown.variable.name for unknown in description.outputs]
-    for name in OUTPUTS + ["engine_work", "stored_energy", "clutch1_slip_speed", "vehicle_acceleration"]:
+    for name in [*OUTPUTS, "engine_work", "stored_energy", "clutch1_slip_speed", "vehicle_acceleration"]:
         assert name in outputs
 
 

@@ -91,7 +91,7 @@ def test_a_measured_mdf4_log_is_converted_resampled_aligned_and_compared(tmp_pat
 
 def _result_trace(result):
     from dct_cosim.compare import Trace
-    from dct_cosim.master import OUTPUTS
+    from dct_cosim.contract import OUTPUTS
 
     return Trace(result.scenario.name, result.time, {n: result.signal(n) for n in OUTPUTS})
 

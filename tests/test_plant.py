@@ -12,7 +12,8 @@ import pytest
 from fmpy import simulate_fmu
 from scipy.linalg import expm
 
-from dct_cosim.master import INPUTS, make_plant, run
+from dct_cosim.contract import INPUTS
+from dct_cosim.master import make_plant, run
 from dct_cosim.metrics import compute_metrics
 from dct_cosim.plant import FmuPlant, PlantError
 from dct_cosim.scenario import SCENARIO_DIR, load_scenario, load_vehicle

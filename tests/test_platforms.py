@@ -19,7 +19,8 @@ from conftest import HARNESS_DIR
 from fmpy import read_model_description
 
 from dct_cosim.build import LAYOUTS, _fmi_headers, build_fmu
-from dct_cosim.master import INPUTS, make_plant, run
+from dct_cosim.contract import INPUTS
+from dct_cosim.master import make_plant, run
 from dct_cosim.scenario import SCENARIO_DIR, load_scenario
 
 HARNESS = HARNESS_DIR / "fmi2_replay.c"

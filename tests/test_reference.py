@@ -10,8 +10,9 @@ import pytest
 from fmpy import read_csv, simulate_fmu
 
 from dct_cosim.compare import Trace, compare
+from dct_cosim.contract import OUTPUTS
 from dct_cosim.golden import CASES, GOLDEN_DIR, SIGNALS
-from dct_cosim.master import OUTPUTS, make_plant, run
+from dct_cosim.master import make_plant, run
 from dct_cosim.metrics import compute_metrics
 from dct_cosim.reference import ReferencePlant
 from dct_cosim.scenario import SCENARIO_DIR, load_scenario

@@ -12,12 +12,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import ecos_step, replay_start_values
+from conftest import ecos_step
 from fmpy import read_model_description, simulate_fmu
 
 from dct_cosim.build import build_fmu
-from dct_cosim.master import INPUTS, OUTPUTS, RunResult, run
+from dct_cosim.contract import INPUTS, OUTPUTS
+from dct_cosim.master import RunResult, run
 from dct_cosim.plant import FmuPlant
+from dct_cosim.results import replay_start_values
 from dct_cosim.scenario import SCENARIO_DIR, load_scenario
 
 SCENARIO = "battery/kickdown_6_3"
@@ -131,3 +133,100 @@ def test_a_tenth_of_the_communication_step_gives_the_same_run(fmu, closed_loop):
     # error control, not by where the communication points happen to fall
     worst, where = _disagreement(closed_loop, _replay_fmpy(fmu(), closed_loop, substeps=10))
     assert worst <= 1e-3, where
+
+
+def _folder(tmp_path_factory) -> tuple:
+    """A run made the way a user makes it (the CLI), and what its folder holds: the replay's start
+    values, its inputs, and the outputs it recorded."""
+    import json
+    import subprocess
+    import sys
+
+    out = tmp_path_factory.mktemp("folder") / "kickdown"
+    subprocess.run([sys.executable, "-m", "dct_cosim.cli", "run", str(SCENARIO_DIR / f"{SCENARIO}.toml"),
+                    "--out", str(out), "--no-plots", "--quiet"], check=True, capture_output=True)
+    document = json.loads((out / "start_values.json").read_text())
+    table = np.loadtxt(out / "inputs.csv", delimiter=",", skiprows=1)
+    with open(out / "inputs.csv") as header:
+        names = header.readline().strip().split(",")[1:]
+    recorded = np.load(out / "timeseries.npz")
+    outputs = np.column_stack([recorded[name] for name in OUTPUTS])
+    return document, names, table, outputs
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory, fmu):
+    fmu()
+    return _folder(tmp_path_factory)
+
+
+def _disagreement_of(outputs: np.ndarray, recorded: np.ndarray) -> float:
+    scale = np.maximum(np.ptp(recorded, axis=0), 1e-12)
+    return float(np.max(np.abs(outputs - recorded) / scale))
+
+
+def test_a_result_folder_replays_in_fmpy_from_its_files_alone(fmu, folder):
+    # plain fmpy calls, nothing of dct-cosim's: the start values, then a row of inputs a step
+    from fmpy import extract
+    from fmpy.fmi2 import FMU2Slave
+
+    document, names, table, recorded = folder
+    description = read_model_description(str(fmu()))
+    refs = {v.name: v.valueReference for v in description.modelVariables}
+    integers = set(document["integer_variables"])
+    unzipped = extract(str(fmu()))
+    slave = FMU2Slave(guid=description.guid, unzipDirectory=unzipped,
+                      modelIdentifier=description.coSimulation.modelIdentifier, instanceName="replay")
+    slave.instantiate()
+    slave.setupExperiment(startTime=document["start_time_s"])
+    for name, value in document["start_values"].items():
+        if name in integers:
+            slave.setInteger([refs[name]], [int(value)])
+        else:
+            slave.setReal([refs[name]], [float(value)])
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    out_refs = [refs[name] for name in OUTPUTS]
+    rows, t, step = [slave.getReal(out_refs)], document["start_time_s"], document["step_s"]
+    for row in table[:-1, 1:]:
+        values = dict(zip(names, row, strict=True))
+        slave.setReal([refs[n] for n in names if n not in integers], [values[n] for n in names if n not in integers])
+        slave.setInteger([refs[n] for n in names if n in integers], [int(values[n]) for n in names if n in integers])
+        slave.doStep(currentCommunicationPoint=t, communicationStepSize=step)
+        t += step
+        rows.append(slave.getReal(out_refs))
+    slave.terminate()
+    slave.freeInstance()
+    assert _disagreement_of(np.array(rows), recorded) <= 1e-9
+
+
+def test_a_result_folder_replays_in_libcosim_from_its_files_alone(fmu, folder):
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    document, names, table, recorded = folder
+    path = fmu().resolve()
+    refs = {v.name: v.valueReference for v in read_model_description(str(path)).modelVariables}
+    integers = set(document["integer_variables"])
+    execution = CosimExecution.from_step_size(step_size=int(round(document["step_s"] * 1e9)))
+    index = execution.add_local_slave(local_slave=CosimLocalSlave(fmu_path=str(path), instance_name="plant"))
+    for name, value in document["start_values"].items():
+        if name in integers:
+            execution.integer_initial_value(index, refs[name], int(value))
+        else:
+            execution.real_initial_value(index, refs[name], float(value))
+    override = CosimManipulator.create_override()
+    execution.add_manipulator(manipulator=override)
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer=observer)
+    rows = []
+    for row in table[:-1, 1:]:
+        override.slave_real_values(index, [refs[n] for n in names if n not in integers],
+                                   [float(v) for n, v in zip(names, row, strict=True) if n not in integers])
+        override.slave_integer_values(index, [refs[n] for n in names if n in integers],
+                                      [int(v) for n, v in zip(names, row, strict=True) if n in integers])
+        execution.step()
+        rows.append(observer.last_real_values(index, [refs[name] for name in OUTPUTS]))
+    assert _disagreement_of(np.vstack([recorded[:1], np.array(rows)]), recorded) <= 1e-9

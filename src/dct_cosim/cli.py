@@ -81,7 +81,14 @@ def _run(args: argparse.Namespace) -> int:
     from dct_cosim.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
-    default_name = scenario.name + ("" if args.plant == "fmu" else "_reference")
+    if args.plant not in ("fmu", "reference"):  # another plant FMU: it must offer the contract, said now
+        from dct_cosim.contract import read_contract
+
+        if not Path(args.plant).is_file():
+            raise ValueError(f"--plant {args.plant}: no such FMU file (or give 'fmu' or 'reference')")
+        read_contract(args.plant)
+    suffix = {"fmu": "", "reference": "_reference"}.get(args.plant, "_" + Path(args.plant).stem)
+    default_name = scenario.name + suffix
     out = check_output_folder(Path(args.out) if args.out else Path("results") / default_name)
     # the plots are drawn by a helper process that imports matplotlib while the run computes (or,
     # where no process can be started, by this one after the run)
@@ -103,7 +110,15 @@ def _run_and_write(args: argparse.Namespace, scenario, out: Path, plotter) -> in
         from dct_cosim.reference import ReferencePlant
 
         plant = ReferencePlant(scenario.vehicle.parameters)
-    result = run(scenario, plant=plant, progress=None if not args.quiet else False)
+    elif args.plant != "fmu":
+        from dct_cosim.master import make_plant
+
+        plant = make_plant(args.plant)
+    try:
+        result = run(scenario, plant=plant, progress=None if not args.quiet else False)
+    finally:
+        if plant is not None:
+            plant.close()
     long_run = len(result.time) > 50_000 and not args.quiet  # a drive cycle: say what happens after the run
     if long_run:
         print(f"post-processing {len(result.time)} samples: metrics ...", file=sys.stderr, flush=True)
@@ -242,8 +257,9 @@ def main(argv: list[str] | None = None) -> int:
                      help="time series files, comma-separated from csv, npz, mf4 (ASAM MDF4) "
                           "(default: csv,npz; npz for a drive cycle)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
-    run.add_argument("--plant", choices=("fmu", "reference"), default="fmu",
-                     help="the Modelica FMU (default) or the paper's equations in Python")
+    run.add_argument("--plant", default="fmu", metavar="fmu|reference|PATH.fmu",
+                     help="the project's Modelica FMU (default), the paper's equations in Python, or another "
+                          "plant FMU that offers the contract (dct_cosim.contract)")
     run.set_defaults(handler=_run)
     compare = commands.add_parser("compare",
                                   help="compare two result folders, or a result and a measured CSV or MDF4 log")

@@ -19,7 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from dct_cosim.master import INPUTS, run
+from dct_cosim.contract import INPUTS
+from dct_cosim.master import run
 from dct_cosim.results import write_atomic
 from dct_cosim.scenario import SCENARIO_DIR, load_scenario
 
@@ -43,7 +44,7 @@ def update(cases: tuple[str, ...] = CASES, folder: Path = GOLDEN_DIR) -> list[Pa
         if result.status != "ok":
             raise RuntimeError(f"{case}: {result.error}")
         inputs = np.column_stack([result.time, result.inputs])
-        write_atomic(folder / f"{case}_in.csv", _csv(["time"] + INPUTS, inputs, "%.17g"))
+        write_atomic(folder / f"{case}_in.csv", _csv(["time", *INPUTS], inputs, "%.17g"))
         rows = slice(0, None, REFERENCE_EVERY)
         reference = np.column_stack([result.time[rows]] + [result.signal(s)[rows] for s in SIGNALS])
         write_atomic(folder / f"{case}_ref.csv", _csv(["time"] + SIGNALS, reference))

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from dct_cosim.build import build_fmu
+from dct_cosim.contract import INPUTS, OUTPUTS, read_contract
 from dct_cosim.control.driver import Driver, SpeedFollower
 from dct_cosim.control.engine import EngineController
 from dct_cosim.control.monitor import InvariantViolation, Monitor
@@ -22,21 +23,6 @@ from dct_cosim.road import road_load_of
 from dct_cosim.scenario import Scenario
 
 STALL_SPEED = 300 * 3.141592653589793 / 30  # rad/s: below this the engine has stalled
-
-INPUTS = ["throttle", "clutch1_capacity", "clutch2_capacity", "gear_odd", "gear_even", "grade", "brake_torque",
-          "engine_torque_max", "engine_torque_min"]
-OUTPUTS = [
-    "engine_speed", "engine_torque", "engine_torque_demand", "clutch_input_speed", "solid_shaft_speed",
-    "hollow_shaft_speed",
-    "transfer1_speed", "transfer2_speed", "output_shaft_speed", "wheel_speed", "vehicle_speed",
-    "vehicle_acceleration", "input_shaft_torque", "output_shaft_torque", "clutch1_torque", "clutch2_torque",
-    "clutch1_slip_speed", "clutch2_slip_speed", "sync_odd_slip_speed", "sync_even_slip_speed",
-    "engine_work", "clutch1_loss", "clutch2_loss", "sync_loss", "damper_loss", "road_loss", "brake_loss",
-    "stored_energy", "heat_stored", "heat_to_ambient", "clutch1_temperature", "clutch2_temperature",
-    "centre_plate_temperature", "housing_temperature", "clutch1_friction_coefficient", "clutch2_friction_coefficient",
-    "engine_stalled", "engine_fuel_cut", "fuel_flow", "fuel_mass", "wheel_brake_torque",
-]
-
 
 class Interrupted(Exception):
     """A run stopped from outside (the CLI raises it on SIGTERM); the message names the signal."""
@@ -200,7 +186,9 @@ def parameter_starts(plant) -> dict[str, float]:
 
 def make_plant(fmu_path: Path | str | None = None, tolerance: float | None = None) -> FmuPlant:
     """A Driveline plant with the master's inputs and outputs (builds the FMU if needed)."""
-    return FmuPlant(fmu_path or build_fmu(), INPUTS, OUTPUTS, tolerance=tolerance)
+    path = fmu_path or build_fmu()
+    read_contract(path)  # a plant that lacks a variable of the contract is refused here, naming it
+    return FmuPlant(path, INPUTS, OUTPUTS, tolerance=tolerance)
 
 
 def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None = None) -> RunResult:

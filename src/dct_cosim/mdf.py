@@ -26,7 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
-from dct_cosim.master import INPUTS, OUTPUTS, RunResult
+from dct_cosim.contract import INPUTS, OUTPUTS
+from dct_cosim.master import RunResult
 
 CHUNK = 10_000  # samples appended per block
 

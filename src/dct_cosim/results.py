@@ -20,7 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from dct_cosim.master import INPUTS, OUTPUTS, RunResult
+from dct_cosim.contract import INPUTS, INTEGER_INPUTS, OUTPUTS
+from dct_cosim.master import RunResult
 
 RAD_S_TO_RPM = 30 / math.pi
 
@@ -46,8 +47,32 @@ def _csv(header: list[str], columns: np.ndarray) -> bytes:
     return text.getvalue().encode()
 
 
-RESULT_FILES = {"timeseries.csv", "timeseries.npz", "timeseries.mf4", "inputs.csv", "metrics.json", "overview.png",
-                "cycle.png"}
+RESULT_FILES = {"timeseries.csv", "timeseries.npz", "timeseries.mf4", "inputs.csv", "start_values.json",
+                "metrics.json", "overview.png", "cycle.png"}
+
+
+def replay_start_values(result: RunResult) -> dict[str, float | int]:
+    """What an importer sets before initialisation to replay a run from its recorded inputs: its
+    parameters, its first step's inputs (gear selections as integers) and the states of its
+    settled start."""
+    first = {name: (int(value) if name in INTEGER_INPUTS else float(value))
+             for name, value in zip(INPUTS, result.inputs[0], strict=True)}
+    return {**result.scenario.parameters, **first, **result.start_values}
+
+
+def replay_document(result: RunResult) -> dict:
+    """`start_values.json`: with `inputs.csv`, all an FMI importer needs to replay the run."""
+    return {
+        "about": "Start values to set on the plant FMU before its initialisation (fmi2SetReal, or "
+                 "fmi2SetInteger for the Integer ones), then the rows of inputs.csv applied one per "
+                 "communication step of step_s from start_time_s (each row holds until the next).",
+        "model": "DCT.Driveline",
+        "step_s": result.scenario.step_s,
+        "start_time_s": 0.0,
+        "stop_time_s": float(result.time[-1]),
+        "integer_variables": sorted(name for name in INTEGER_INPUTS),
+        "start_values": replay_start_values(result),
+    }
 
 
 def check_output_folder(out_dir: Path | str) -> Path:
@@ -149,8 +174,12 @@ def _write_files(result: RunResult, out: Path, metrics: dict, plots: bool, forma
     # that kept only every n-th step (a drive cycle) has no replayable inputs, so none are written.
     if result.sample_s <= result.scenario.step_s * (1 + 1e-9):
         path = out / "inputs.csv"
-        write_atomic(path, _csv(["time"] + INPUTS, np.column_stack([result.time, result.inputs])))
+        write_atomic(path, _csv(["time", *INPUTS], np.column_stack([result.time, result.inputs])))
         written.append(path)
+        if np.all(np.isfinite(result.inputs[0])):  # (a run that failed at its start applied none)
+            path = out / "start_values.json"
+            write_atomic(path, (json.dumps(replay_document(result), indent=2, allow_nan=False) + "\n").encode())
+            written.append(path)
 
     path = out / "metrics.json"
     write_atomic(path, (json.dumps(finite_json(metrics), indent=2, allow_nan=False, default=_json_default)

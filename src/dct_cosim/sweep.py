@@ -243,7 +243,7 @@ def fit_error(result, target: Target) -> float:
     """Mean over the target's signals of the RMS error against the log, as a fraction of each
     signal's range in the log."""
     from dct_cosim.compare import Trace, align, compare, load_trace
-    from dct_cosim.master import OUTPUTS
+    from dct_cosim.contract import OUTPUTS
 
     if target not in _LOGS:
         _LOGS[target] = load_trace(target.log, target.mapping)

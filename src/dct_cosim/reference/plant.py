@@ -35,10 +35,12 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
-from dct_cosim.master import INPUTS, OUTPUTS
+from dct_cosim.build import build_fmu
+from dct_cosim.contract import INPUTS, OUTPUTS, read_contract
 from dct_cosim.plant import PlantError
 from dct_cosim.road import road_load
 
@@ -52,22 +54,6 @@ ODD, EVEN = 0, 1
  CHARGE_MANIFOLD, CHARGE_CYLINDER) = range(19)
 N_STATES = 19
 
-UNITS = {
-    "engine_torque_demand": "N.m",
-    "engine_speed": "rad/s", "engine_torque": "N.m", "clutch_input_speed": "rad/s", "solid_shaft_speed": "rad/s",
-    "hollow_shaft_speed": "rad/s", "transfer1_speed": "rad/s", "transfer2_speed": "rad/s",
-    "output_shaft_speed": "rad/s", "wheel_speed": "rad/s", "vehicle_speed": "m/s", "vehicle_acceleration": "m/s2",
-    "input_shaft_torque": "N.m", "output_shaft_torque": "N.m", "clutch1_torque": "N.m", "clutch2_torque": "N.m",
-    "clutch1_slip_speed": "rad/s", "clutch2_slip_speed": "rad/s", "sync_odd_slip_speed": "rad/s",
-    "sync_even_slip_speed": "rad/s", "engine_work": "J", "clutch1_loss": "J", "clutch2_loss": "J", "sync_loss": "J",
-    "damper_loss": "J", "road_loss": "J", "stored_energy": "J", "throttle": "1", "clutch1_capacity": "N.m",
-    "clutch2_capacity": "N.m", "gear_odd": "1", "gear_even": "1", "grade": "1", "brake_loss": "J",
-    "heat_stored": "J", "heat_to_ambient": "J", "clutch1_temperature": "K", "clutch2_temperature": "K",
-    "centre_plate_temperature": "K", "housing_temperature": "K", "clutch1_friction_coefficient": "1",
-    "clutch2_friction_coefficient": "1", "engine_stalled": "1", "engine_fuel_cut": "1", "fuel_flow": "kg/s",
-    "fuel_mass": "kg", "wheel_brake_torque": "N.m", "brake_torque": "N.m", "engine_torque_max": "N.m",
-    "engine_torque_min": "N.m",
-}
 NO_TORQUE_LIMIT = 1000.0  # N.m: the intervention inputs at these values do nothing
 
 
@@ -87,6 +73,11 @@ def _array(parameters: Mapping[str, float], name: str) -> list[float]:
     return values
 
 
+@lru_cache(maxsize=1)
+def _driveline_units() -> dict[str, str]:
+    return read_contract(build_fmu()).units
+
+
 class ReferencePlant:
     """Same interface as FmuPlant (start, step, read, close, variables, time)."""
 
@@ -95,7 +86,9 @@ class ReferencePlant:
         self.substeps = substeps
         self.inputs = list(INPUTS)
         self.outputs = list(OUTPUTS)
-        self.variables = {name: _Variable(name, UNITS[name]) for name in OUTPUTS + INPUTS}
+        # it offers the Driveline's contract: its units are the ones the Driveline FMU declares
+        units = _driveline_units()
+        self.variables = {name: _Variable(name, units[name]) for name in OUTPUTS + INPUTS}
         self.messages: list[str] = []
         self.time = 0.0
 
