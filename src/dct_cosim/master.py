@@ -88,7 +88,7 @@ def delivered_capacity(scenario: Scenario, model_defaults: Mapping[str, float], 
     clutch = "clutch1" if shaft_of(scenario.start_gear) == "odd" else "clutch2"
     p = {**model_defaults, **scenario.parameters}
     command = min(max(float(row[INPUTS.index(f"{clutch}_capacity")]), 0.0), scenario.calibration.clutch.max_capacity)
-    return command * float(outputs[OUTPUTS.index(f"{clutch}_friction_coefficient")]) / p.get(f"{clutch}.mu_ref", 0.3)
+    return command * float(outputs[OUTPUTS.index(f"{clutch}_friction_coefficient")]) / p[f"{clutch}.mu_ref"]
 
 
 def start_states(scenario: Scenario, model_defaults: Mapping[str, float] | None = None,
@@ -113,7 +113,7 @@ def start_states(scenario: Scenario, model_defaults: Mapping[str, float] | None 
     ratio = cal.overall_ratio(gear)
     engine = wheel * ratio
     on_shaft, idle = shaft_of(gear), idle_gear_at_start(scenario)
-    shaft_inertia = {"odd": p.get("I3", 0.015), "even": p.get("I2", 0.012)}
+    shaft_inertia = {"odd": p["I3"], "even": p["I2"]}
     states = {"vehicle.w": wheel, "outputShaft.w": wheel, "engine.w": engine, "clutchInput.w": engine}
     if "engine.partLoad.knots_1[1]" in p:
         charge = Table2D.from_parameters(p, "engine.partLoad")(engine, min(max(throttle, 0.0), 1.0))
@@ -125,10 +125,10 @@ def start_states(scenario: Scenario, model_defaults: Mapping[str, float] | None 
         states[f"{SYNC_NAMES[idle]}.dog"] = 1.0
         idle_inertia = shaft_inertia[shaft_of(idle)] * cal.overall_ratio(idle) ** 2
     load = road_load_of(p, speed, scenario.grade[0][1])          # N.m at the wheels
-    vehicle_inertia = p.get("vehicle.J_wheels", 0.0) + (p["vehicle.m"] + p.get("vehicle.m_extra", 0.0)) \
+    vehicle_inertia = p["vehicle.J_wheels"] + (p["vehicle.m"] + p["vehicle.m_extra"]) \
         * cal.tire_radius ** 2
-    output_inertia = p.get("I6", 0.1) + p.get("I4", 0.02) * p["ia1"] ** 2 + p.get("I5", 0.02) * p["ia2"] ** 2
-    engine_inertia, input_inertia = p.get("Ie", 0.2), p.get("I1", 0.06)
+    output_inertia = p["I6"] + p["I4"] * p["ia1"] ** 2 + p["I5"] * p["ia2"] ** 2
+    engine_inertia, input_inertia = p["Ie"], p["I1"]
     wheel_acceleration = 0.0
     if engine_torque is not None:  # the whole driveline as one rigid body, at the wheel
         inertia = ((engine_inertia + input_inertia + shaft_inertia[on_shaft]) * ratio ** 2 + idle_inertia
@@ -143,10 +143,10 @@ def start_states(scenario: Scenario, model_defaults: Mapping[str, float] | None 
     clutch = "clutch1" if on_shaft == "odd" else "clutch2"
     states.update({
         f"{SYNC_NAMES[gear]}.dog": 1.0,
-        "halfShafts.phi_rel": half_shafts / p.get("ko", 10000.0),
-        "inputShaft.phi_rel": input_shaft / p.get("ki", 2000.0),
+        "halfShafts.phi_rel": half_shafts / p["ko"],
+        "inputShaft.phi_rel": input_shaft / p["ki"],
         f"{clutch}.bristle": max(-1.0, min(1.0, clutch_torque / (clutch_capacity or cal.clutch.max_capacity))),
-        f"{SYNC_NAMES[gear]}.bristle": sync_torque / p.get(f"{SYNC_NAMES[gear]}.tau_dog", 5000.0),
+        f"{SYNC_NAMES[gear]}.bristle": sync_torque / p[f"{SYNC_NAMES[gear]}.tau_dog"],
     })
     return states
 

@@ -21,10 +21,10 @@ def road_load(mass: float, f_roll: float, drag_area: float, rho: float, v_roll: 
 
 
 def road_load_of(parameters: Mapping[str, float], speed: float, grade: float) -> float:
-    """Road load torque at the wheels for the Driveline's vehicle parameters."""
+    """Road load torque at the wheels for the Driveline's vehicle parameters (its defaults included)."""
     p = parameters
-    mass = p["vehicle.m"] + p.get("vehicle.m_extra", 0.0)
+    mass = p["vehicle.m"] + p["vehicle.m_extra"]
     torque, _ = road_load(mass, p["vehicle.f_roll"], p["vehicle.c_d"] * p["vehicle.area"],
-                          p.get("vehicle.rho_air", 1.2), p.get("vehicle.v_roll", 0.1), p["vehicle.r_tire"], speed,
-                          grade, p.get("vehicle.g_n", GRAVITY))
+                          p["vehicle.rho_air"], p["vehicle.v_roll"], p["vehicle.r_tire"], speed,
+                          grade, p["vehicle.g_n"])
     return torque

@@ -40,7 +40,7 @@ from functools import lru_cache
 import numpy as np
 
 from dct_cosim.build import build_fmu
-from dct_cosim.contract import INPUTS, OUTPUTS, read_contract
+from dct_cosim.contract import INPUTS, OUTPUTS, Contract, read_contract
 from dct_cosim.plant import PlantError
 from dct_cosim.road import road_load
 
@@ -61,6 +61,8 @@ NO_TORQUE_LIMIT = 1000.0  # N.m: the intervention inputs at these values do noth
 class _Variable:
     name: str
     unit: str
+    causality: str = "output"
+    start: float | None = None
 
 
 def _array(parameters: Mapping[str, float], name: str) -> list[float]:
@@ -74,28 +76,31 @@ def _array(parameters: Mapping[str, float], name: str) -> list[float]:
 
 
 @lru_cache(maxsize=1)
-def _driveline_units() -> dict[str, str]:
-    return read_contract(build_fmu()).units
+def _driveline_contract() -> Contract:
+    return read_contract(build_fmu())
 
 
 class ReferencePlant:
     """Same interface as FmuPlant (start, step, read, close, variables, time)."""
 
     def __init__(self, vehicle_parameters: Mapping[str, float], substeps: int = 4) -> None:
-        self.base = dict(vehicle_parameters)
         self.substeps = substeps
         self.inputs = list(INPUTS)
         self.outputs = list(OUTPUTS)
-        # it offers the Driveline's contract: its units are the ones the Driveline FMU declares
-        units = _driveline_units()
-        self.variables = {name: _Variable(name, units[name]) for name in OUTPUTS + INPUTS}
+        # it offers the Driveline's contract: its units, and the parameter values it starts from,
+        # are the ones the Driveline FMU declares
+        contract = _driveline_contract()
+        self.variables = {name: _Variable(name, contract.unit(name), contract.ports[name].causality)
+                          for name in OUTPUTS + INPUTS}
+        self.variables.update({name: _Variable(name, "", "parameter", value)
+                               for name, value in contract.parameters.items()})
+        self.base = {**contract.parameters, **vehicle_parameters}  # what the vehicle leaves out: the model's
         self.messages: list[str] = []
         self.time = 0.0
 
     # -- data --------------------------------------------------------------------------
     def _configure(self, parameters: Mapping[str, float]) -> None:
         p = {**self.base, **parameters}
-        get = p.get
         self.Ie, self.I1, self.I2, self.I3 = p["Ie"], p["I1"], p["I2"], p["I3"]
         self.I4, self.I5, self.I6 = p["I4"], p["I5"], p["I6"]
         self.ki, self.ci, self.ko, self.co = p["ki"], p["ci"], p["ko"], p["co"]
@@ -107,30 +112,30 @@ class ReferencePlant:
         self.ratio = {1: p["i1"] * ia1, 2: p["i2"] * ia1, 3: p["i3"] * ia2, 4: p["i4"] * ia2, 5: p["i5"] * ia1,
                       6: p["i6"] * ia1, -1: -p["iR"] * ia1}
         self.ia1, self.ia2 = ia1, ia2
-        self.mass = p["vehicle.m"] + get("vehicle.m_extra", 0.0)
+        self.mass = p["vehicle.m"] + p["vehicle.m_extra"]
         self.r = p["vehicle.r_tire"]
-        self.I_vehicle = get("vehicle.J_wheels", 0.0) + self.mass * self.r**2
+        self.I_vehicle = p["vehicle.J_wheels"] + self.mass * self.r**2
         self.f_roll, self.c_d, self.area = p["vehicle.f_roll"], p["vehicle.c_d"], p["vehicle.area"]
-        self.rho, self.g = get("vehicle.rho_air", 1.2), get("vehicle.g_n", 9.80665)
-        self.v_roll = get("vehicle.v_roll", 0.1)
+        self.rho, self.g = p["vehicle.rho_air"], p["vehicle.g_n"]
+        self.v_roll = p["vehicle.v_roll"]
         self.map_w = _array(p, "engine.fullLoad.knots")
         self.map_t = _array(p, "engine.fullLoad.values")
         self.pedal_w = _array(p, "engine.partLoad.knots_1")
         self.pedal_p = _array(p, "engine.partLoad.knots_2")
         self.pedal_map = np.array([[p[f"engine.partLoad.values[{i},{j}]"] for j in range(1, len(self.pedal_p) + 1)]
                                    for i in range(1, len(self.pedal_w) + 1)])
-        self.t_ambient = get("clutchThermal.T_ambient", 293.15)
-        self.mu_ref = get("clutch1.mu_ref", 0.3)
+        self.t_ambient = p["clutchThermal.T_ambient"]
+        self.mu_ref = p["clutch1.mu_ref"]
         self.drag0, self.drag_slope = p["engine.T_drag_0"], p["engine.T_drag_slope"]
-        self.t_spark, self.t_air = get("engine.t_spark", 0.015), get("engine.t_air", 0.1)
+        self.t_spark, self.t_air = p["engine.t_spark"], p["engine.t_air"]
         # manifold filling and induction lags, as DCT.Sources.Engine has them
-        self.filling = 4.0 * math.pi * get("engine.V_manifold", 2.4e-3) / (
-            get("engine.eta_volumetric", 0.85) * get("engine.V_displacement", 2.0e-3))
-        self.phi_induction = get("engine.phi_induction", 9.42)
-        self.w_filling_min = get("engine.w_filling_min", 41.89)
+        self.filling = 4.0 * math.pi * p["engine.V_manifold"] / (
+            p["engine.eta_volumetric"] * p["engine.V_displacement"])
+        self.phi_induction = p["engine.phi_induction"]
+        self.w_filling_min = p["engine.w_filling_min"]
         self.w_idle, self.k_idle, self.t_idle_max = p["engine.w_idle"], p["engine.k_idle"], p["engine.T_idle_max"]
         names = {1: "sync1", 2: "sync2", 3: "sync3", 4: "sync4", 5: "sync5", 6: "sync6", -1: "syncR"}
-        self.cone = {g: get(f"{n}.tau_cone", 60.0) for g, n in names.items()}
+        self.cone = {g: p[f"{n}.tau_cone"] for g, n in names.items()}
         self.gear_ratio = {1: p["i1"], 2: p["i2"], 3: p["i3"], 4: p["i4"], 5: p["i5"], 6: p["i6"], -1: -p["iR"]}
         # output-side inertia without the input shafts: I6 and the transfer shafts through ia1, ia2
         self.J_out = self.I6 + self.I4 * ia1**2 + self.I5 * ia2**2
