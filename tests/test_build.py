@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import os
 import shutil
+import subprocess
+import sys
+import zipfile
 
 import pytest
 
@@ -95,3 +99,29 @@ def test_a_model_without_units_has_a_valid_description(tmp_path):
     assert description.unitDefinitions == []
     (output,) = description.outputs
     assert {d.name for d in output.dependencies} == {"x", "u"}  # through the state and directly
+
+
+def test_a_damaged_fmu_is_built_again_with_a_message(tmp_path, capsys):
+    path = build_fmu("DCT.Examples.GearKinematics", out_dir=tmp_path)
+    good = path.read_bytes()
+    for damage in (good[: len(good) // 2], b"", b"PK\x03\x04 not an fmu"):
+        path.write_bytes(damage)
+        capsys.readouterr()
+        assert build_fmu("DCT.Examples.GearKinematics", out_dir=tmp_path) == path
+        assert "damaged" in capsys.readouterr().err
+        with zipfile.ZipFile(path) as archive:
+            assert "modelDescription.xml" in archive.namelist()
+        assert path.read_bytes() == good  # the build is reproducible: the same FMU again
+
+
+def test_the_work_folders_of_killed_builds_are_removed_and_live_ones_kept(tmp_path):
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    killed = tmp_path / f"GearKinematics-{dead.pid}-abcd1234"
+    old_style = tmp_path / "GearKinematics-k2j3h4g5"
+    running = tmp_path / f"GearKinematics-{os.getpid()}-efgh5678"
+    for folder in (killed, old_style, running):
+        (folder / "binaries").mkdir(parents=True)
+    build_fmu("DCT.Examples.GearKinematics", out_dir=tmp_path, force=True)
+    assert not killed.exists() and not old_style.exists() and running.exists()
+    assert sorted(p.name for p in tmp_path.iterdir() if p.is_dir()) == [running.name]

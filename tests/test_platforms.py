@@ -71,6 +71,16 @@ def fmu_everywhere(tmp_path_factory):
     return path, folder
 
 
+def test_an_fmu_with_more_platforms_than_asked_is_up_to_date(fmu_everywhere):
+    path, _ = fmu_everywhere
+    before = path.stat().st_mtime_ns
+    assert build_fmu(out_dir=path.parent) == path and path.stat().st_mtime_ns == before  # linux64 alone: covered
+    assert build_fmu(out_dir=path.parent, platforms=("linux64", "win64")) == path
+    assert path.stat().st_mtime_ns == before
+    with zipfile.ZipFile(path) as archive:
+        assert "binaries/win64/Driveline.dll" in archive.namelist()
+
+
 def test_the_fmu_holds_a_library_for_each_platform(fmu_everywhere):
     _, folder = fmu_everywhere
     linux = folder / "binaries" / "linux64" / "Driveline.so"

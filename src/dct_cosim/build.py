@@ -248,6 +248,37 @@ def generate_sources(model: str, out_dir: Path, modelica_dir: Path = MODELICA_DI
     return kernel, description
 
 
+def _intact(fmu_path: Path, native: str, identifier: str) -> bool:
+    """Is `fmu_path` a readable zip with a modelDescription and the native binary?"""
+    try:
+        with zipfile.ZipFile(fmu_path) as archive:
+            names = set(archive.namelist())
+            archive.getinfo("modelDescription.xml")
+    except (zipfile.BadZipFile, KeyError, OSError):
+        return False
+    return any(name.startswith(f"binaries/{native}/{identifier}.") for name in names)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _remove_dead_builds(out_dir: Path, identifier: str) -> None:
+    """Remove the work folders of builds whose process is gone (killed mid-build)."""
+    if not out_dir.is_dir():
+        return
+    for folder in out_dir.glob(f"{identifier}-*"):
+        parts = folder.name[len(identifier) + 1:].split("-")
+        if folder.is_dir() and (not parts[0].isdigit() or not _alive(int(parts[0]))):
+            shutil.rmtree(folder, ignore_errors=True)
+
+
 def build_fmu(model: str = DEFAULT_MODEL, out_dir: Path | str | None = None, force: bool = False,
               modelica_dir: Path | str = MODELICA_DIR, platforms: tuple[str, ...] | None = None,
               fmi_version: int = 2) -> Path:
@@ -270,6 +301,10 @@ def build_fmu(model: str = DEFAULT_MODEL, out_dir: Path | str | None = None, for
     stamp_path = out_dir / f"{identifier}.stamp"
     model_source(model, modelica_dir)
     built = stamp_path.read_text() if fmu_path.is_file() and stamp_path.is_file() else None
+    if built is not None and not _intact(fmu_path, layout.native, identifier):
+        print(f"dct-cosim: {fmu_path} is damaged or not this build's (no readable modelDescription and "
+              f"{layout.native} binary): building it again", file=sys.stderr)
+        built = None
     try:
         cc = c_compiler()
     except BuildError:
@@ -278,12 +313,20 @@ def build_fmu(model: str = DEFAULT_MODEL, out_dir: Path | str | None = None, for
             return fmu_path
         raise
     headers = _fmi_headers(fmi_version)
-    stamp = _stamp(model, cc, modelica_dir) + f"\nFMI {fmi_version}" + "".join(f"\n{p}" for p in extra)
-    if not force and built == stamp:
-        return fmu_path
+    sources_stamp = _stamp(model, cc, modelica_dir) + f"\nFMI {fmi_version}"
+    if built is not None and built.split("\n")[:3] == sources_stamp.split("\n"):
+        # the same sources: an FMU that holds every asked platform (and maybe more) is up to date,
+        # and one rebuilt for a platform it lacks keeps those it has
+        has = set(built.split("\n")[3:])
+        if not force and set(extra) <= has:
+            return fmu_path
+        extra = tuple(p for p in layout.cross if p in has | set(extra))
+    stamp = sources_stamp + "".join(f"\n{p}" for p in extra)
 
+    _remove_dead_builds(out_dir, identifier)
     out_dir.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix=f"{identifier}-", dir=out_dir) as work:
+    # the work folder is named after this process, so that a later build can tell a killed one's
+    with tempfile.TemporaryDirectory(prefix=f"{identifier}-{os.getpid()}-", dir=out_dir) as work:
         work_dir = Path(work)
         kernel, description = generate_sources(model, work_dir, modelica_dir)
         guid = str(uuid.uuid5(uuid.NAMESPACE_URL, f"dct-cosim:{model}:{stamp}"))
