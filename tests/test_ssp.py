@@ -9,6 +9,7 @@ import zipfile
 import pytest
 from fmpy import read_model_description
 
+from dct_cosim.cli import main
 from dct_cosim.scenario import SCENARIO_DIR, load_vehicle
 from dct_cosim.ssp import write_ssp
 
@@ -92,3 +93,36 @@ def test_the_ssp_command_writes_the_package_and_names_a_missing_vehicle_file(tmp
     assert main(["ssp", "--vehicle", str(missing), "--out", str(tmp_path / "other.ssp")]) == 2
     assert str(missing) in capsys.readouterr().err
     assert not (tmp_path / "other.ssp").exists()  # nothing half-written
+
+
+def test_the_ssp_command_writes_over_no_input_and_no_other_file(tmp_path, capsys, fmu):
+    vehicle = tmp_path / "my.toml"
+    vehicle.write_bytes(FOCUS.read_bytes())
+    scenario = tmp_path / "upshift.toml"
+    scenario.write_text('name = "x"\n')
+    folder = tmp_path / "folder.ssp"
+    folder.mkdir()
+    before = {path: path.read_bytes() for path in (vehicle, scenario, fmu())}
+    for out, why in ((vehicle, "an SSP archive's name ends in .ssp"), (scenario, "ends in .ssp"),
+                     (fmu(), "ends in .ssp"), (folder, "is a folder")):
+        capsys.readouterr()
+        assert main(["ssp", "--vehicle", str(vehicle), "--out", str(out)]) == 2
+        assert why in capsys.readouterr().err
+    other = tmp_path / "other.ssp"
+    other.write_text("my notes")
+    assert main(["ssp", "--vehicle", str(vehicle), "--out", str(other)]) == 2
+    assert "exists and is no SSP archive" in capsys.readouterr().err
+    assert other.read_text() == "my notes"
+    assert all(path.read_bytes() == data for path, data in before.items())
+    # a link to an archive elsewhere is written through: the link stays, its target is the new one
+    elsewhere = tmp_path / "disk" / "car.ssp"
+    elsewhere.parent.mkdir()
+    assert main(["ssp", "--vehicle", str(vehicle), "--out", str(elsewhere)]) == 0
+    link = tmp_path / "car.ssp"
+    link.symlink_to(elsewhere)
+    elsewhere.write_bytes(b"")  # (an empty file is no archive: refused even through the link)
+    assert main(["ssp", "--vehicle", str(vehicle), "--out", str(link)]) == 2
+    assert main(["ssp", "--vehicle", str(tmp_path / "my.toml"), "--out", str(tmp_path / "disk" / "new.ssp")]) == 0
+    (tmp_path / "disk" / "new.ssp").replace(elsewhere)
+    assert main(["ssp", "--vehicle", str(vehicle), "--out", str(link)]) == 0
+    assert link.is_symlink() and zipfile.is_zipfile(elsewhere)

@@ -85,12 +85,34 @@ def parameter_values(name: str, parameters: dict[str, float], source: Path) -> s
     return "\n".join(lines)
 
 
+def _ssp_target(out: Path, inputs: Sequence[Path]) -> Path:
+    """Where the archive goes, checked before anything is made: a symlink is written through to
+    its target; never over one of the command's own inputs (the FMU, a vehicle file), a folder,
+    or an existing file that is not an SSP archive (a zip with a SystemStructure.ssd)."""
+    target = out.resolve()
+    if out.suffix.lower() != ".ssp":
+        raise ValueError(f"--out {out}: an SSP archive's name ends in .ssp")
+    for source in inputs:
+        if target == Path(source).resolve():
+            raise ValueError(f"--out {out}: that is an input of this command ({source}); not written over")
+    if target.is_dir():
+        raise ValueError(f"--out {out}: is a folder")
+    if target.exists():
+        try:
+            with zipfile.ZipFile(target) as archive:
+                archive.getinfo("SystemStructure.ssd")
+        except (zipfile.BadZipFile, KeyError, OSError):
+            raise ValueError(f"--out {out}: exists and is no SSP archive; not written over") from None
+    return target
+
+
 def write_ssp(fmu_path: Path, out: Path, vehicles: Sequence[Path] | None = None) -> Path:
     """Write the SSP archive `out` for the FMU and the vehicle files (default: all of scenarios/vehicles)."""
     fmu_path = Path(fmu_path)
     vehicles = [Path(v) for v in (vehicles or sorted((SCENARIO_DIR / "vehicles").glob("*.toml")))]
     if not vehicles:
         raise ValueError("no vehicle files to make parameter sets of")
+    out = _ssp_target(Path(out), [fmu_path, *vehicles])
     names = [vehicle.stem for vehicle in vehicles]
     if len(set(names)) != len(names):
         raise ValueError(f"vehicle files with the same name: {', '.join(str(v) for v in vehicles)}")
@@ -102,5 +124,5 @@ def write_ssp(fmu_path: Path, out: Path, vehicles: Sequence[Path] | None = None)
             values = parameter_values(name, load_vehicle(vehicle).parameters, vehicle)
             add_member(archive, f"{name}.ssd", system_description(fmu_path, name).encode())
             add_member(archive, f"resources/{name}.ssv", values.encode())
-    write_atomic(Path(out), buffer.getvalue())
-    return Path(out)
+    write_atomic(out, buffer.getvalue())
+    return out
