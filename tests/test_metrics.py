@@ -27,3 +27,36 @@ def test_the_lowpass_has_zero_phase_and_unit_gain():
     assert abs(int(np.argmax(smooth)) - int(np.argmax(pulse))) <= 1  # the peak stays where it was
     assert smooth.max() < pulse.max()  # and is smoothed
     assert np.allclose(_lowpass(np.full(300, 2.5), 1e-3, 10.0), 2.5, rtol=0, atol=1e-12)  # steady: unchanged
+
+
+def _short_upshift(folder, extra: str):
+    """The short 1-2 upshift with `extra` root keys, written in `folder` (its files named absolutely)."""
+    from dct_cosim.scenario import SCENARIO_DIR
+
+    text = (SCENARIO_DIR / "upshift_1_2_short.toml").read_text()
+    for name in ("vehicles/focus.toml", "calibration/focus.toml"):
+        text = text.replace(f'"{name}"', f'"{SCENARIO_DIR / name}"')
+    folder.mkdir(parents=True)
+    path = folder / "upshift.toml"
+    path.write_text(text.replace("duration_s = 2.0\n", f"duration_s = 2.0\n{extra}\n"))
+    return path
+
+
+def test_a_record_step_coarser_than_the_step_is_said_in_the_metrics_and_bounded_by_the_duration(tmp_path, fmu):
+    import pytest
+
+    from dct_cosim.master import run
+    from dct_cosim.metrics import compute_metrics
+    from dct_cosim.scenario import ScenarioError, load_scenario
+
+    fmu()
+    fine_path, coarse_path, long_path = (_short_upshift(tmp_path / name, extra) for name, extra in
+                                         (("a", ""), ("b", "record_step_s = 0.1"), ("c", "record_step_s = 3.0")))
+    fine = compute_metrics(run(load_scenario(fine_path), progress=False))
+    coarse = compute_metrics(run(load_scenario(coarse_path), progress=False))
+    assert fine["coarse_samples"] is None and fine["sample_s"] == 0.001
+    assert coarse["sample_s"] == pytest.approx(0.1) and "read low" in coarse["coarse_samples"]
+    # and why: the shift's jerk from 0.1 s samples is a fraction of the one at every step
+    assert coarse["shift_peak_jerk_mps3"] < 0.8 * fine["shift_peak_jerk_mps3"]
+    with pytest.raises(ScenarioError, match="record_step_s"):
+        load_scenario(long_path)

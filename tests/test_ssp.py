@@ -82,8 +82,6 @@ def test_libcosim_runs_the_package_with_the_parameter_set_of_each_vehicle(fmu, p
 
 
 def test_the_ssp_command_writes_the_package_and_names_a_missing_vehicle_file(tmp_path, capsys, fmu):
-    from dct_cosim.cli import main
-
     fmu()
     out = tmp_path / "Driveline.ssp"
     assert main(["ssp", "--out", str(out)]) == 0

@@ -130,6 +130,8 @@ def _run_and_write(args: argparse.Namespace, scenario, out: Path, plotter) -> in
         formats = args.format or (("npz",) if scenario.cycle is not None else ("csv", "npz"))
         write_results(result, out, metrics, plots=not args.no_plots, formats=formats, plotter=plotter)
     print(_summary(metrics))
+    if metrics["coarse_samples"]:
+        print(f"dct-cosim: note: {metrics['coarse_samples']}", file=sys.stderr)
     if received:
         print(f"dct-cosim: interrupted ({received[0]}) after the results were written", file=sys.stderr)
         return 143 if received[0] == "SIGTERM" else 130

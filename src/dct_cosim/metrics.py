@@ -121,6 +121,16 @@ def shift_quality(result: RunResult, shift: dict, jerk_signal: np.ndarray, until
     return quality
 
 
+def coarse_samples(result: RunResult) -> str | None:
+    """What a record step coarser than the step does to the metrics (None at every step)."""
+    dt, step = result.sample_s, result.scenario.step_s
+    if dt <= step * (1 + 1e-9):
+        return None
+    return (f"outputs kept every {dt:g} s, the step is {step:g} s: the jerk, the VDV and the engine flare "
+            f"come from those samples and read low (a shift's jerk lasts tens of ms); record every step "
+            f"(record_step_s = step_s) to judge shift quality")
+
+
 def compute_metrics(result: RunResult) -> dict:
     """The metrics.json content of a run."""
     scenario = result.scenario
@@ -145,6 +155,8 @@ def compute_metrics(result: RunResult) -> dict:
         "simulated_s": float(result.time[-1]),
         "wall_s": result.wall_s,
         "settle_s": settle_s,
+        "sample_s": dt,
+        "coarse_samples": coarse_samples(result),
         "shifts": shifts,
         "shift_count": sum(1 for s in shifts if s["completed"]),
         "peak_jerk_mps3": float(np.max(np.abs(jerk_signal[settled]))) if len(engine) > 2 else float("nan"),

@@ -592,8 +592,9 @@ def load_scenario(path: Path | str = DEFAULT_SCENARIO, overrides: dict[str, Any]
     step = root.get("step_s", "number", default=1e-3, check=lambda v: 1e-5 <= v <= min(0.1, duration),
                     expected=f"a step in s [1e-5, {min(0.1, duration)}] (at most the duration)")
     record = root.get("record_step_s", "number", default=CYCLE_RECORD_STEP if cycle else step,
-                      check=lambda v: step <= v <= 1.0 and abs(v / step - round(v / step)) < 1e-9,
-                      expected=f"a whole multiple of the step {step} s, at most 1 s")
+                      check=lambda v: step <= v <= min(1.0, duration) and abs(v / step - round(v / step)) < 1e-9,
+                      expected=f"a whole multiple of the step {step} s, at most {min(1.0, duration):g} s "
+                               f"(1 s and the duration)")
     mode = root.get("mode", "string", default="drive", check=lambda v: v in ("drive", "creep"),
                     expected="'drive' or 'creep'")
     schedule = root.get("schedule", "boolean", default=True)
