@@ -487,3 +487,13 @@ def test_random_sweep_files_never_give_a_traceback(tmp_path, document):
         load_sweep(path)
     except SweepError:
         pass
+
+
+def test_a_run_too_big_for_the_memory_is_refused_before_it_starts_with_the_way_out(tmp_path, capsys):
+    # step_s = 1e-5 for an hour: 3.6e8 samples of 50 signals, far beyond any machine's memory
+    huge = _scenario(tmp_path, lambda text: text.replace("duration_s = 2.0\n", "duration_s = 3600.0\nstep_s = 1e-5\n"))
+    out = tmp_path / "out"
+    assert main(["run", str(huge), "--out", str(out), "--quiet", "--no-plots"]) == 2
+    message = capsys.readouterr().err
+    assert "GiB" in message and "record_step_s" in message and str(huge) in message
+    assert not out.exists()

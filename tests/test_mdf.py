@@ -163,3 +163,20 @@ signals = ["engine_speed"]
     rows = read_table(run_sweep(load_sweep(tmp_path / "sweep.toml"), tmp_path / "out", progress=False))
     best = min(rows, key=lambda r: float(r["fit_error"]))
     assert float(best["calibration.power_on_upshift.inertia_phase_design_s"]) == 0.8 and float(best["fit_error"]) < 1e-3
+
+
+def test_compare_reads_a_result_folder_whatever_format_it_was_written_in(tmp_path, fmu, capsys):
+    fmu()
+    scenario = str(SCENARIO_DIR / "upshift_1_2_short.toml")
+    folders = {}
+    for form in ("npz", "csv", "mf4"):
+        folders[form] = tmp_path / form
+        assert main(["run", scenario, "--out", str(folders[form]), "--format", form, "--no-plots", "--quiet"]) == 0
+        assert {p.name for p in folders[form].glob("timeseries.*")} == {f"timeseries.{form}"}
+    for first, second in (("npz", "csv"), ("csv", "mf4"), ("mf4", "npz")):
+        assert main(["compare", str(folders[first]), str(folders[second]), "--out", str(tmp_path / "cmp")]) == 0
+        trace = load_trace(folders[first])
+        assert np.array_equal(trace.signals["engine_speed"], load_trace(folders[second]).signals["engine_speed"])
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(CompareError, match="a folder without timeseries"):
+        load_trace(tmp_path / "empty")

@@ -51,10 +51,16 @@ class CompareError(ValueError):
 
 
 def load_trace(path: Path | str, mapping: Path | str | None = None) -> Trace:
-    """A result folder, a timeseries.npz, or a CSV (with a mapping file for foreign logs)."""
+    """A result folder (its timeseries.npz, .csv or .mf4, whichever `--format` wrote), a
+    timeseries.npz, or a CSV or MDF4 log (with a mapping file for foreign ones)."""
     path = Path(path)
     if path.is_dir():
-        path = path / "timeseries.npz"
+        found = [path / name for name in ("timeseries.npz", "timeseries.csv", "timeseries.mf4")
+                 if (path / name).is_file()]
+        if not found:
+            raise CompareError(f"{path}: a folder without timeseries.npz, timeseries.csv or timeseries.mf4 "
+                               f"(expected a result folder)")
+        path = found[0]
     if not path.is_file():
         raise CompareError(f"{path}: not found (expected a result folder, a .npz or a .csv file)")
     if path.suffix.lower() in (".mf4", ".mdf"):

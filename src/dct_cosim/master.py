@@ -3,6 +3,7 @@ driver and the transmission controller acting between steps."""
 
 from __future__ import annotations
 
+import os
 import sys
 import time as clock
 from collections.abc import Mapping, Sequence
@@ -23,6 +24,44 @@ from dct_cosim.road import road_load_of
 from dct_cosim.scenario import Scenario
 
 STALL_SPEED = 300 * 3.141592653589793 / 30  # rad/s: below this the engine has stalled
+
+# bytes a kept sample costs over a run and the writing of its results (the arrays, the CSV and NPZ
+# buffers, the metrics' copies of signals), per signal
+BYTES_PER_VALUE = 8 * 4
+
+
+class MemoryBudgetError(ValueError):
+    """A run whose kept samples would not fit in this machine's free memory: refused before it starts."""
+
+
+def available_memory() -> int | None:
+    """Bytes of memory a run can have now: Linux's MemAvailable (free memory and the page cache it
+    can drop), else the free pages, None where the system says neither."""
+    try:
+        with open("/proc/meminfo") as info:
+            for line in info:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def check_memory(scenario: Scenario, rows: int) -> None:
+    """Refuse a run whose `rows` kept samples of every signal would not fit in free memory, with
+    the figures and the way out."""
+    need = rows * (len(OUTPUTS) + len(INPUTS)) * BYTES_PER_VALUE
+    free = available_memory()
+    if free is not None and need > free:
+        every = need / free * (scenario.record_step_s or scenario.step_s)
+        raise MemoryBudgetError(
+            f"{scenario.path}: {rows} kept samples of {len(OUTPUTS) + len(INPUTS)} signals need about "
+            f"{need / 2**30:.1f} GiB with the result files, {free / 2**30:.1f} GiB are free: keep fewer "
+            f"samples (record_step_s of {every:.2g} s or more) or make the run shorter (duration_s)")
+
 
 class Interrupted(Exception):
     """A run stopped from outside (the CLI raises it on SIGTERM); the message names the signal."""
@@ -193,12 +232,13 @@ def make_plant(fmu_path: Path | str | None = None, tolerance: float | None = Non
 
 def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None = None) -> RunResult:
     """Run a scenario; a failure (FMU error, divergence) ends the run but keeps what was computed."""
-    own_plant = plant is None
-    plant = plant or make_plant()
     steps = int(round(scenario.duration_s / scenario.step_s))
     dt = scenario.step_s
     # outputs are kept every `every` steps (a drive cycle every 10 ms: an hour fits in memory)
     every = max(int(round((scenario.record_step_s or dt) / dt)), 1)
+    check_memory(scenario, steps // every + 2)
+    own_plant = plant is None
+    plant = plant or make_plant()
     outputs = np.full((steps // every + 2, len(OUTPUTS)), np.nan)
     inputs = np.full((steps // every + 2, len(INPUTS)), np.nan)
     if scenario.cycle is not None:
