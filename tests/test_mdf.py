@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -180,3 +181,28 @@ def test_compare_reads_a_result_folder_whatever_format_it_was_written_in(tmp_pat
     (tmp_path / "empty").mkdir()
     with pytest.raises(CompareError, match="a folder without timeseries"):
         load_trace(tmp_path / "empty")
+
+
+def test_a_mapping_file_is_checked_key_by_key(tmp_path, capsys):
+    log = tmp_path / "log.csv"
+    log.write_text("t,rpm,kmh\n0,800,0\n0.1,900,1\n0.2,1000,2\n")
+    mapping = tmp_path / "map.toml"
+    for text, message in (
+            ('time = "t"\n[columns]\nengine_sped = "rpm"\n', "no signal 'engine_sped' (did you mean 'engine_speed'?)"),
+            ('time = "t"\ntime_scal = 0.001\n[columns]\nengine_speed = "rpm"\n', "unknown key 'time_scal'"),
+            ('time = "t"\n[columns]\nengine_speed = { column = "rpm", scael = 2 }\n', "columns.engine_speed")):
+        mapping.write_text(text)
+        with pytest.raises(CompareError, match=re.escape(message)):
+            load_trace(log, mapping)
+    mapping.write_text('time = "t"\n[columns]\nengine_speed = "rpm"\nclutch_input_speed = "rpm"\n')
+    capsys.readouterr()
+    trace = load_trace(log, mapping)  # allowed (one sensor for two shafts that turn together), but said
+    assert set(trace.signals) == {"engine_speed", "clutch_input_speed"}
+    assert "column 'rpm' is mapped to 2 model signals (engine_speed, clutch_input_speed)" in capsys.readouterr().err
+    mapping.write_text('time = "t"\n[columns]\nengine_speed = { channel = "EngSpd" }\n')
+    mdf = MDF(version="4.10")
+    mdf.append([Signal(np.array([800.0, 900.0]), np.array([0.0, 0.1]), name="EngSpd", unit="rpm")])
+    mdf.save(tmp_path / "log.mf4", overwrite=True)
+    mdf.close()
+    with pytest.raises(CompareError, match=re.escape("unknown key 'time' (an MDF4 channel has its own time base)")):
+        load_trace(tmp_path / "log.mf4", mapping)

@@ -17,11 +17,14 @@ first side's signal; a signal passes when both normalised errors are within its 
 from __future__ import annotations
 
 import json
+import sys
 from dataclasses import dataclass, field
+from difflib import get_close_matches
 from pathlib import Path
 
 import numpy as np
 
+from dct_cosim.contract import INPUTS, OUTPUTS
 from dct_cosim.results import figure_png, write_atomic
 from dct_cosim.scenario import read_toml_file
 
@@ -95,9 +98,20 @@ def load_trace(path: Path | str, mapping: Path | str | None = None) -> Trace:
     return _checked_trace(path, table[time_column] * float(scale), signals)
 
 
+MODEL_SIGNALS = [*OUTPUTS, *INPUTS]  # what a mapping file may map a log's columns to
+MAPPING_KEYS = {"column": ("time", "time_scale", "columns"), "channel": ("columns",)}
+
+
 def _mapped(mapping: Path | str, spec: dict, source: str) -> dict[str, tuple[str, float, float]]:
     """The [columns] of a mapping file: model signal -> (column or channel name, scale, offset);
-    an entry is a name or { column/channel = ..., scale = ..., offset = ... }."""
+    an entry is a name or { column/channel = ..., scale = ..., offset = ... }. Every key is checked:
+    an unknown one, or a model signal the model does not have, is an error naming it (a misspelled
+    signal would otherwise drop out of the comparison); two signals from one column are said."""
+    known = MAPPING_KEYS[source]
+    for key in spec:
+        if key not in known:
+            why = " (an MDF4 channel has its own time base)" if key.startswith("time") and source == "channel" else ""
+            raise CompareError(f"{mapping}: unknown key {key!r}{why}; expected {', '.join(known)}")
     entries = spec.get("columns", {})
     if not isinstance(entries, dict) or not entries:
         raise CompareError(f"{mapping}: key 'columns': expected a table of model signal = {source} entries")
@@ -108,8 +122,19 @@ def _mapped(mapping: Path | str, spec: dict, source: str) -> dict[str, tuple[str
                 or not all(isinstance(entry.get(k, 1.0), (int, float)) for k in ("scale", "offset"))):
             raise CompareError(f"{mapping}: key 'columns.{signal}': expected a {source} name or "
                                f"{{ {source}, scale, offset }}, found {entry!r}")
+        if signal not in MODEL_SIGNALS:
+            near = get_close_matches(signal, MODEL_SIGNALS, n=1)
+            raise CompareError(f"{mapping}: key 'columns.{signal}': the model has no signal {signal!r}"
+                               + (f" (did you mean {near[0]!r}?)" if near else ""))
         mapped[signal] = (entry.get(source, entry.get("column")), float(entry.get("scale", 1.0)),
                           float(entry.get("offset", 0.0)))
+    by_source: dict[str, list[str]] = {}
+    for signal, (name, _, _) in mapped.items():
+        by_source.setdefault(name, []).append(signal)
+    for name, signals in by_source.items():
+        if len(signals) > 1:
+            print(f"dct-cosim: warning: {mapping}: {source} {name!r} is mapped to {len(signals)} model signals "
+                  f"({', '.join(signals)})", file=sys.stderr)
     return mapped
 
 
