@@ -153,3 +153,23 @@ def test_a_cycle_run_writes_its_summary_plot_and_light_files(tmp_path, capsys, f
     assert not (out / "inputs.csv").exists()       # kept every 10 ms: not a replayable input file
     data = np.load(out / "timeseries.npz")
     assert data["time"][1] - data["time"][0] == pytest.approx(0.01)
+
+
+def test_a_cycle_file_from_a_spreadsheet_reads_and_an_implausible_one_is_named(tmp_path):
+    rows = "time_s,speed_kmh\r\n0,0\r\n10,30\r\n20,0\r\n"
+    excel = tmp_path / "excel.csv"
+    excel.write_bytes(b"\xef\xbb\xbf" + rows.encode())  # "CSV UTF-8": a BOM and CRLF line ends
+    cycle = load_cycle(str(excel))
+    assert list(cycle.time) == [0.0, 10.0, 20.0] and abs(max(cycle.speed) * 3.6 - 30.0) < 1e-9
+    latin = tmp_path / "latin.csv"
+    latin.write_bytes("# Zyklus f\xfcr M\xfcnchen\ntime_s,speed_kmh\n0,0\n1,1\n".encode("latin-1"))
+    with pytest.raises(CycleError, match=r"latin.csv: not UTF-8"):
+        load_cycle(str(latin))
+    fast = tmp_path / "fast.csv"
+    fast.write_text("time_s,speed_kmh\n0,0\n1,1e300\n")
+    with pytest.raises(CycleError, match=r"fast.csv: row 3: 1e\+300 km/h is no speed"):
+        load_cycle(str(fast))
+    long = tmp_path / "long.csv"
+    long.write_text("time_s,speed_kmh\n0,0\n3601,0\n")
+    with pytest.raises(CycleError, match=r"long.csv: the cycle lasts 3601 s"):
+        load_cycle(str(long))

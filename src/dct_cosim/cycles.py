@@ -35,6 +35,10 @@ class Cycle:
         return float(self.time[-1])
 
 
+MAX_CYCLE_KMH = 250.0  # km/h: a plausibility bound on a cycle's speeds (the scenario's start speed has it too)
+MAX_CYCLE_S = 3600.0   # s: a run's longest duration
+
+
 def load_cycle(name_or_path: str, relative_to: Path | None = None) -> Cycle:
     """A bundled cycle by name (`wltc3b`, `ftp75`, `nedc`, `us06`, `hwfet`) or a CSV file."""
     candidate = Path(name_or_path)
@@ -47,7 +51,11 @@ def load_cycle(name_or_path: str, relative_to: Path | None = None) -> Cycle:
         path = (relative_to / candidate) if relative_to and not candidate.is_absolute() else candidate
     if not path.is_file():
         raise CycleError(f"{path}: cycle file not found")
-    lines = [line for line in path.read_text().splitlines() if line.strip() and not line.startswith("#")]
+    try:  # UTF-8, with or without the BOM a spreadsheet's "CSV UTF-8" puts first; CRLF or LF
+        text = path.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError as bad:
+        raise CycleError(f"{path}: not UTF-8 text (save the cycle as CSV UTF-8)") from bad
+    lines = [line for line in text.splitlines() if line.strip() and not line.startswith("#")]
     if not lines or lines[0].replace(" ", "") != "time_s,speed_kmh":
         raise CycleError(f"{path}: expected a header 'time_s,speed_kmh' after the comment lines")
     rows = []
@@ -62,6 +70,13 @@ def load_cycle(name_or_path: str, relative_to: Path | None = None) -> Cycle:
     if len(table) < 2 or np.any(np.diff(table[:, 0]) <= 0) or np.any(table[:, 1] < 0) or \
             not np.all(np.isfinite(table)):
         raise CycleError(f"{path}: expected at least two rows, strictly increasing times and speeds >= 0")
+    fastest = int(np.argmax(table[:, 1]))
+    if table[fastest, 1] > MAX_CYCLE_KMH:
+        raise CycleError(f"{path}: row {fastest + 2}: {table[fastest, 1]:.4g} km/h is no speed a car drives "
+                         f"(at most {MAX_CYCLE_KMH:g} km/h)")
+    if table[-1, 0] - table[0, 0] > MAX_CYCLE_S:
+        raise CycleError(f"{path}: the cycle lasts {table[-1, 0] - table[0, 0]:g} s, more than a run may "
+                         f"({MAX_CYCLE_S:g} s): split it")
     return Cycle(path.stem, path, table[:, 0], table[:, 1] * KMH)
 
 
