@@ -497,3 +497,10 @@ def test_a_run_too_big_for_the_memory_is_refused_before_it_starts_with_the_way_o
     message = capsys.readouterr().err
     assert "GiB" in message and "record_step_s" in message and str(huge) in message
     assert not out.exists()
+
+
+def test_a_start_faster_than_the_start_gear_can_go_is_refused_naming_the_key(tmp_path, capsys):
+    impossible = _scenario(tmp_path, lambda text: text.replace("vehicle_speed_kmh = 22.0", "vehicle_speed_kmh = 200.0"))
+    assert main(["run", str(impossible), "--out", str(tmp_path / "out"), "--quiet", "--no-plots"]) == 2
+    message = capsys.readouterr().err
+    assert "key 'start.vehicle_speed_kmh'" in message and "rev limit" in message and "found 200" in message

@@ -124,3 +124,13 @@ def test_the_ssp_command_writes_over_no_input_and_no_other_file(tmp_path, capsys
     (tmp_path / "disk" / "new.ssp").replace(elsewhere)
     assert main(["ssp", "--vehicle", str(vehicle), "--out", str(link)]) == 0
     assert link.is_symlink() and zipfile.is_zipfile(elsewhere)
+
+
+def test_a_vehicle_parameter_the_model_lacks_is_named_not_packed(tmp_path, capsys, fmu):
+    fmu()
+    vehicle = tmp_path / "typo.toml"
+    vehicle.write_text(FOCUS.read_text().replace('"vehicle.c_d" =', '"vehicle.cd" ='))
+    out = tmp_path / "typo.ssp"
+    assert main(["ssp", "--vehicle", str(vehicle), "--out", str(out)]) == 2
+    assert "typo.toml: key 'vehicle.cd': the model Driveline.fmu has no tunable parameter" in capsys.readouterr().err
+    assert not out.exists()

@@ -31,7 +31,7 @@ from dct_cosim.control.calibration import (
 from dct_cosim.control.driver import FollowerGains
 from dct_cosim.control.shifts import SEQUENCES
 from dct_cosim.control.tables import Table1D
-from dct_cosim.cycles import Cycle, CycleError, load_cycle
+from dct_cosim.cycles import KMH, Cycle, CycleError, load_cycle
 
 SCENARIO_DIR = Path(__file__).resolve().parents[2] / "scenarios"
 DEFAULT_SCENARIO = SCENARIO_DIR / "upshift_1_2.toml"
@@ -660,6 +660,13 @@ def load_scenario(path: Path | str = DEFAULT_SCENARIO, overrides: dict[str, Any]
 
     vehicle = load_vehicle(vehicle_path, parts["vehicle"])
     calibration = load_calibration(calibration_path, vehicle, parts["calibration"])
+    limit = vehicle.parameters.get("engine.w_limit")
+    if start_speed > 0.0 and limit is not None:  # a start the engine could not be turning at
+        fastest = limit * calibration.tire_radius / abs(calibration.overall_ratio(start_gear)) / KMH
+        if start_speed > fastest:
+            raise ScenarioError(f"{path}: key 'start.vehicle_speed_kmh': expected a speed the start gear "
+                                f"{start_gear} can be driven at (at most {fastest:.0f} km/h: the engine's rev "
+                                f"limit), found {start_speed:g}")
     return Scenario(path, name, description, vehicle, calibration, calibration_path, duration, step, mode,
                     schedule, throttle, grade, extra_mass, start_gear, start_speed, shifts, overrides, brake,
                     cycle, follower, record)

@@ -120,8 +120,16 @@ def write_ssp(fmu_path: Path, out: Path, vehicles: Sequence[Path] | None = None)
     with zipfile.ZipFile(buffer, "w") as archive:
         add_member(archive, "SystemStructure.ssd", system_description(fmu_path, names[0]).encode())
         add_member(archive, f"resources/{fmu_path.name}", fmu_path.read_bytes())
+        tunable = {v.name for v in read_model_description(str(fmu_path)).modelVariables
+                   if v.causality == "parameter" and v.variability == "tunable"}
         for name, vehicle in zip(names, vehicles, strict=True):
-            values = parameter_values(name, load_vehicle(vehicle).parameters, vehicle)
+            parameters = load_vehicle(vehicle).parameters
+            unknown = sorted(set(parameters) - tunable)
+            if unknown:  # as run refuses it: the parameter set would set what the model has not
+                raise ValueError(f"{vehicle}: key {unknown[0]!r}: the model {fmu_path.name} has no tunable "
+                                 f"parameter of that name" + (f" (and {len(unknown) - 1} more)" if len(unknown) > 1
+                                                             else ""))
+            values = parameter_values(name, parameters, vehicle)
             add_member(archive, f"{name}.ssd", system_description(fmu_path, name).encode())
             add_member(archive, f"resources/{name}.ssv", values.encode())
     write_atomic(out, buffer.getvalue())
