@@ -106,6 +106,8 @@ def test_killed_sweep_resumes_with_every_run_exactly_once(tmp_path, fmu):
      '{ values = [0.5, -1.0] }\n', "run 1"),
     ('base = "../nowhere.toml"\n[parameters]\n"calibration.launch.pid.kp" = { values = [0.1] }\n',
      "expected an existing scenario file"),
+    ('base = "../battery"\n[parameters]\n"calibration.launch.pid.kp" = { values = [0.1] }\n',
+     "battery is a folder"),
     ('base = "../upshift_1_2_short.toml"\n[parameters]\n"launch.pid.kp" = { values = [0.1] }\n',
      "expected a path starting with scenario., vehicle. or calibration."),
 ])

@@ -67,7 +67,9 @@ def load_problem(path: Path | str) -> CalibrationProblem:
         raise SweepError(f"{path}: unknown key '{unknown[0]}' (expected one of {', '.join(sorted(allowed))})")
     base = data.get("base")
     if not isinstance(base, str) or not (path.parent / base).is_file():
-        raise SweepError(f"{path}: key 'base': expected an existing scenario file, found {base!r}")
+        where = (path.parent / base).resolve() if isinstance(base, str) else None
+        why = "" if where is None else f" ({where} {'is a folder' if where.is_dir() else 'does not exist'})"
+        raise SweepError(f"{path}: key 'base': expected an existing scenario file, found {base!r}{why}")
     base_path = (path.parent / base).resolve()
     load_scenario(base_path)  # the base must be a valid scenario before anything runs
     output = data.get("output")

@@ -120,7 +120,7 @@ def load_sweep(path: Path | str) -> Sweep:
     base_path = (path.parent / base).resolve()
     if not base_path.is_file():
         raise SweepError(f"{path}: key 'base': expected an existing scenario file, found '{base}' "
-                         f"({base_path} does not exist)")
+                         f"({base_path} {'is a folder' if base_path.is_dir() else 'does not exist'})")
     names, runs = _design(path, data)
     for index, values in enumerate(runs):
         try:
