@@ -206,3 +206,37 @@ def test_a_mapping_file_is_checked_key_by_key(tmp_path, capsys):
     mdf.close()
     with pytest.raises(CompareError, match=re.escape("unknown key 'time' (an MDF4 channel has its own time base)")):
         load_trace(tmp_path / "log.mf4", mapping)
+
+
+def test_an_mdf4_log_with_nan_or_text_samples_is_named_by_file_and_channel(tmp_path):
+    mapping = tmp_path / "map.toml"
+    mapping.write_text('[columns]\nengine_speed = { channel = "EngSpd" }\n')
+    for label, samples, message in (("nan", np.array([800.0, np.nan, 900.0]), "has 1 non-finite samples"),
+                                    ("text", np.array([b"a", b"b", b"c"]), "values, not numbers")):
+        mdf = MDF(version="4.10")
+        mdf.append([Signal(samples, np.array([0.0, 0.1, 0.2]), name="EngSpd", unit="rpm",
+                           encoding="utf-8" if label == "text" else None)])
+        log = tmp_path / f"{label}.mf4"
+        mdf.save(log, overwrite=True)
+        mdf.close()
+        with pytest.raises(CompareError, match=rf"{label}.mf4: channel 'EngSpd' \(for engine_speed\).*{message}"):
+            load_trace(log, mapping)
+
+
+def test_a_channel_in_two_groups_is_picked_by_group_or_its_groups_are_named(tmp_path):
+    mdf = MDF(version="4.10")
+    for rate, factor in ((0.01, 1.0), (0.001, 2.0)):  # two rasters of one channel name
+        grid = np.arange(0.0, 0.1, rate)
+        mdf.append([Signal(factor * (800.0 + grid), grid, name="EngSpd", unit="rpm")])
+    log = tmp_path / "rasters.mf4"
+    mdf.save(log, overwrite=True)
+    mdf.close()
+    mapping = tmp_path / "map.toml"
+    mapping.write_text('[columns]\nengine_speed = { channel = "EngSpd" }\n')
+    with pytest.raises(CompareError, match=re.escape("'EngSpd' (for engine_speed) is in 2 groups; map one of "
+                                                     "'EngSpd[group 0]', 'EngSpd[group 1]'")):
+        load_trace(log, mapping)
+    mapping.write_text('[columns]\nengine_speed = { channel = "EngSpd[group 1]" }\n')
+    trace = load_trace(log, mapping)
+    assert len(trace.signals["engine_speed"]) == 100
+    assert trace.signals["engine_speed"][0] == pytest.approx(2 * 800.0 * math.pi / 30)

@@ -143,18 +143,28 @@ def _mdf_trace(path: Path, mapping: Path | str | None) -> Trace:
     from dct_cosim.mdf import MdfError, read_channels, to_si
 
     try:
-        channels = read_channels(path)
+        channels, ambiguous = read_channels(path)
         if mapping is None:  # a file of our own, or one with the model's names
             entries = {name: (name, 1.0, 0.0) for name in channels}
         else:
             entries = _mapped(mapping, read_toml_file(Path(mapping), CompareError), "channel")
         signals, times = {}, {}
         for signal, (name, scale, offset) in entries.items():
+            if name in ambiguous:
+                options = ", ".join(f"'{name}[group {g}]'" for g in ambiguous[name])
+                raise CompareError(f"{path}: channel {name!r} (for {signal}) is in {len(ambiguous[name])} groups; "
+                                   f"map one of {options}")
             if name not in channels:
                 raise CompareError(f"{path}: no channel {name!r} (for {signal}); it has {sorted(channels)[:20]}")
             time, samples, unit = channels[name]
             if len(time) < 2:
                 raise CompareError(f"{path}: channel {name!r} has fewer than two samples")
+            if samples.dtype.kind not in "fiu":
+                raise CompareError(f"{path}: channel {name!r} (for {signal}) holds {samples.dtype} values, not numbers")
+            bad = int(np.count_nonzero(~np.isfinite(samples)))
+            if bad:  # as the CSV path: a comparison over NaN would print NaN and say nothing
+                raise CompareError(f"{path}: channel {name!r} (for {signal}) has {bad} non-finite samples "
+                                   f"(NaN or inf) of {len(samples)}")
             signals[signal] = to_si(path, name, samples, unit) * scale + offset
             times[signal] = time
     except MdfError as error:

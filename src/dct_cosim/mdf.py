@@ -108,8 +108,10 @@ def write_mdf(result: RunResult, path: Path | str) -> Path:
     return path
 
 
-def read_channels(path: Path | str) -> dict[str, tuple[np.ndarray, np.ndarray, str]]:
-    """Every channel of an MDF file: name -> (time, samples, declared unit)."""
+def read_channels(path: Path | str) -> tuple[dict[str, tuple[np.ndarray, np.ndarray, str]], dict[str, list[int]]]:
+    """Every channel of an MDF file: name -> (time, samples, declared unit), samples as floats
+    where they are numbers; a name that is in several groups (two rasters) is there as
+    'name[group g]' for each, and in the second dict with its groups."""
     from asammdf import MDF
 
     path = Path(path)
@@ -117,17 +119,25 @@ def read_channels(path: Path | str) -> dict[str, tuple[np.ndarray, np.ndarray, s
         mdf = MDF(path)
     except Exception as error:  # asammdf raises many kinds on a file that is not MDF
         raise MdfError(f"{path}: not a readable MDF file ({type(error).__name__}: {error})") from error
-    channels = {}
+    channels, ambiguous = {}, {}
     try:
-        for name in mdf.channels_db:
+        for name, places in mdf.channels_db.items():
             if name in ("time", "t"):
                 continue
-            signal = mdf.get(name)
-            channels[name] = (np.asarray(signal.timestamps, float), np.asarray(signal.samples, float),
-                              str(signal.unit or ""))
+            groups = sorted({group for group, _ in places})
+            for group, index in places:
+                signal = mdf.get(name, group=group, index=index)
+                samples = np.asarray(signal.samples)
+                if samples.dtype.kind in "fiub":
+                    samples = samples.astype(float)
+                entry = (np.asarray(signal.timestamps, float), samples, str(signal.unit or ""))
+                # a name in two groups (two rasters) is there once per group: 'name[group 1]'
+                channels[name if len(groups) == 1 else f"{name}[group {group}]"] = entry
+            if len(groups) > 1:
+                ambiguous[name] = groups
     finally:
         mdf.close()
-    return channels
+    return channels, ambiguous
 
 
 def to_si(path: Path, channel: str, samples: np.ndarray, unit: str) -> np.ndarray:
