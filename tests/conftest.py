@@ -40,6 +40,18 @@ def launch_and_shift_inputs(step: float = 1e-3, stop: float = 5.0) -> tuple[np.n
     return time, np.column_stack([throttle, clutch1, clutch2, gear_odd, gear_even, grade])
 
 
+def ecospy_or_skip():
+    """The Ecos importer, or a skip that says what is missing: the Python package, or the TBB
+    library its native part loads (the Debian package libtbb12, which .ci/run installs)."""
+    try:
+        import ecospy
+    except ImportError:
+        pytest.skip("Ecos is not installed (pip install ecospy)")
+    except OSError as error:
+        pytest.skip(f"Ecos cannot load its native library ({error}): apt-get install libtbb12")
+    return ecospy
+
+
 def ecos_step(simulation, names, values, outputs) -> list[float]:
     """One step of an Ecos simulation of the model "plant": the inputs set by name (gear
     selections as integers), a step, the outputs read back."""

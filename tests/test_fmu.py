@@ -8,7 +8,7 @@ import zipfile
 
 import numpy as np
 import pytest
-from conftest import DRIVELINE_INPUTS, ecos_step, launch_and_shift_inputs
+from conftest import DRIVELINE_INPUTS, ecos_step, ecospy_or_skip, launch_and_shift_inputs
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.build import build_platform_binary
 from fmpy.validation import validate_fmu
@@ -55,7 +55,7 @@ def _run_fmpy(path, time, inputs):
 
 
 def test_ecos_gives_the_same_outputs_as_fmpy(fmu):
-    ecospy = pytest.importorskip("ecospy")
+    ecospy = ecospy_or_skip()
     time, inputs = launch_and_shift_inputs(stop=2.0)
     reference = _run_fmpy(fmu(), time, inputs)
 

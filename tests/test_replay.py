@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import ecos_step
+from conftest import ecos_step, ecospy_or_skip
 from fmpy import read_model_description, simulate_fmu
 
 from dct_cosim.build import build_fmu
@@ -80,7 +80,7 @@ def test_simulate_fmu_replays_the_run_with_its_own_time_arithmetic(fmu, closed_l
 
 @pytest.mark.parametrize("fmi_version", [2, 3])
 def test_ecos_replays_the_run(fmu, closed_loop, fmi_version):
-    ecospy = pytest.importorskip("ecospy")
+    ecospy = ecospy_or_skip()
     structure = ecospy.EcosSimulationStructure()
     structure.add_model("plant", str(fmu() if fmi_version == 2 else build_fmu(fmi_version=3)))
     start = {f"plant::{name}": value for name, value in replay_start_values(closed_loop).items()}
