@@ -504,3 +504,31 @@ def test_a_start_faster_than_the_start_gear_can_go_is_refused_naming_the_key(tmp
     assert main(["run", str(impossible), "--out", str(tmp_path / "out"), "--quiet", "--no-plots"]) == 2
     message = capsys.readouterr().err
     assert "key 'start.vehicle_speed_kmh'" in message and "rev limit" in message and "found 200" in message
+
+
+def test_a_second_writer_into_the_same_out_is_refused_naming_the_first_and_the_first_keeps_its_folder(tmp_path,
+                                                                                                      fmu):
+    fmu()
+    longer = _scenario(tmp_path, lambda text: text.replace("duration_s = 2.0", "duration_s = 150.0"), name="l.toml")
+    out = tmp_path / "out"
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    (tmp_path / f".out.tmp-{dead.pid}-killed").mkdir()  # a killed writer's work folder
+    command = [sys.executable, "-m", "dct_cosim.cli", "run", str(longer), "--out", str(out), "--quiet", "--no-plots"]
+    first = subprocess.Popen(command, stderr=subprocess.PIPE, text=True)
+    lock = tmp_path / ".out.lock"
+    for _ in range(200):  # until the first holds the folder
+        if lock.is_file() and lock.read_text().strip():
+            break
+        time.sleep(0.05)
+    seconds = [subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(4)]
+    refusals = [second.communicate(timeout=120)[1] for second in seconds]
+    assert first.poll() is None  # (the first was still writing when the others were refused)
+    _, error = first.communicate(timeout=120)
+    assert first.returncode == 0, error
+    for second, message in zip(seconds, refusals, strict=True):
+        assert second.returncode == 2
+        assert f"another dct-cosim (process {first.pid}) is writing there" in message
+    assert {"timeseries.csv", "timeseries.npz", "inputs.csv", "metrics.json"} <= {p.name for p in out.iterdir()}
+    assert json.loads((out / "metrics.json").read_text())["status"] == "ok"
+    assert not lock.exists() and not list(tmp_path.glob(".out.tmp-*"))  # the lock and the leftovers gone

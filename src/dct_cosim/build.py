@@ -259,7 +259,8 @@ def _intact(fmu_path: Path, native: str, identifier: str) -> bool:
     return any(name.startswith(f"binaries/{native}/{identifier}.") for name in names)
 
 
-def _alive(pid: int) -> bool:
+def process_alive(pid: int) -> bool:
+    """Is there a process with this id (one of another user counts)?"""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -275,7 +276,7 @@ def _remove_dead_builds(out_dir: Path, identifier: str) -> None:
         return
     for folder in out_dir.glob(f"{identifier}-*"):
         parts = folder.name[len(identifier) + 1:].split("-")
-        if folder.is_dir() and (not parts[0].isdigit() or not _alive(int(parts[0]))):
+        if folder.is_dir() and (not parts[0].isdigit() or not process_alive(int(parts[0]))):
             shutil.rmtree(folder, ignore_errors=True)
 
 

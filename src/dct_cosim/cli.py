@@ -77,7 +77,7 @@ def _s(value: float | None) -> str:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from dct_cosim.results import Plotter, check_output_folder
+    from dct_cosim.results import Plotter, check_output_folder, output_lock
     from dct_cosim.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
@@ -96,7 +96,7 @@ def _run(args: argparse.Namespace) -> int:
     if not args.no_plots:
         with contextlib.suppress(OSError):
             plotter = Plotter()
-    with plotter or contextlib.nullcontext():
+    with output_lock(out), plotter or contextlib.nullcontext():
         return _run_and_write(args, scenario, out, plotter)
 
 
@@ -164,12 +164,14 @@ def _compare(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
+    from dct_cosim.results import output_lock
     from dct_cosim.sweep import load_sweep, read_table, run_sweep
 
     sweep = load_sweep(args.sweep)
     out = Path(args.out) if args.out else Path("results") / f"sweep_{sweep.path.stem}"
     scheduler = args.scheduler
-    table = run_sweep(sweep, out, workers=args.workers, scheduler=scheduler, resume=args.resume, progress=None)
+    with output_lock(out):  # two sweeps into one folder would mix their tables
+        table = run_sweep(sweep, out, workers=args.workers, scheduler=scheduler, resume=args.resume, progress=None)
     rows = read_table(table)
     failed = sum(row["status"] != "ok" for row in rows)
     print(f"sweep {sweep.path.name}: {len(rows)} of {len(sweep.runs)} runs in {table} ({failed} failed)")
@@ -178,11 +180,13 @@ def _sweep(args: argparse.Namespace) -> int:
 
 def _calibrate(args: argparse.Namespace) -> int:
     from dct_cosim.calibrate import CalibrationFailed, calibrate, load_problem
+    from dct_cosim.results import output_lock
 
     problem = load_problem(args.problem)
     out = Path(args.out) if args.out else Path("results") / f"calibrate_{problem.path.stem}"
     try:
-        report = calibrate(problem, out, workers=args.workers, scheduler=args.scheduler, force=args.force)
+        with output_lock(out):
+            report = calibrate(problem, out, workers=args.workers, scheduler=args.scheduler, force=args.force)
     except CalibrationFailed as failure:
         print(f"dct-cosim: calibration failed: {failure}", file=sys.stderr)
         return 1

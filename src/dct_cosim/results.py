@@ -7,6 +7,7 @@ a reader never sees half a file.
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import io
 import json
 import math
@@ -20,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dct_cosim.build import process_alive
 from dct_cosim.contract import INPUTS, INTEGER_INPUTS, OUTPUTS
 from dct_cosim.master import RunResult
 
@@ -94,6 +96,41 @@ def check_output_folder(out_dir: Path | str) -> Path:
     return out
 
 
+class OutputBusy(ValueError):
+    """Another process is writing into the same output folder."""
+
+
+@contextmanager
+def output_lock(out_dir: Path | str):
+    """Hold the output folder `out_dir` for this process (an advisory lock on a hidden sibling
+    file, released when the process ends, however it ends): a second writer is refused at once,
+    naming the first, instead of writing into or over what the first is making."""
+    out = Path(out_dir).resolve()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    path = out.parent / f".{out.name}.lock"
+    handle = open(path, "a+")  # noqa: SIM115 - held open for the lock's life
+    try:
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.seek(0)
+            holder = handle.read().strip() or "unknown"
+            raise OutputBusy(f"{out_dir}: another dct-cosim (process {holder}) is writing there; wait for it "
+                             f"or give another --out") from None
+        handle.seek(0)
+        handle.truncate()
+        handle.write(f"{os.getpid()}\n")
+        handle.flush()
+        try:
+            yield out
+        finally:
+            with contextlib.suppress(OSError):
+                path.unlink()
+            fcntl.flock(handle, fcntl.LOCK_UN)
+    finally:
+        handle.close()
+
+
 @contextmanager
 def atomic_folder(out_dir: Path | str):
     """Write a folder as a whole: files go into a hidden sibling that replaces `out_dir` at the
@@ -101,14 +138,16 @@ def atomic_folder(out_dir: Path | str):
     writer are removed on the next write."""
     out = check_output_folder(out_dir)
     out.parent.mkdir(parents=True, exist_ok=True)
-    for stale in out.parent.glob(f".{out.name}.tmp-*"):
-        shutil.rmtree(stale, ignore_errors=True)
-    work = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    for stale in out.parent.glob(f".{out.name}.tmp-*"):  # a killed writer's (a live one's is kept)
+        pid = stale.name[len(f".{out.name}.tmp-"):].split("-")[0]
+        if not pid.isdigit() or not process_alive(int(pid)):
+            shutil.rmtree(stale, ignore_errors=True)
+    work = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-{os.getpid()}-", dir=out.parent))
     try:
         yield work
         os.chmod(work, 0o755)
         if out.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-{os.getpid()}-", dir=out.parent))
             os.replace(out, old / out.name)
             os.replace(work, out)
             shutil.rmtree(old, ignore_errors=True)

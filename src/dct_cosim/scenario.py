@@ -661,8 +661,9 @@ def load_scenario(path: Path | str = DEFAULT_SCENARIO, overrides: dict[str, Any]
     vehicle = load_vehicle(vehicle_path, parts["vehicle"])
     calibration = load_calibration(calibration_path, vehicle, parts["calibration"])
     limit = vehicle.parameters.get("engine.w_limit")
-    if start_speed > 0.0 and limit is not None:  # a start the engine could not be turning at
-        fastest = limit * calibration.tire_radius / abs(calibration.overall_ratio(start_gear)) / KMH
+    ratio = abs(calibration.overall_ratio(start_gear))
+    if start_speed > 0.0 and limit is not None and ratio > 0.0:  # a start the engine could not be turning at
+        fastest = limit * calibration.tire_radius / ratio / KMH
         if start_speed > fastest:
             raise ScenarioError(f"{path}: key 'start.vehicle_speed_kmh': expected a speed the start gear "
                                 f"{start_gear} can be driven at (at most {fastest:.0f} km/h: the engine's rev "
