@@ -25,6 +25,7 @@ from dct_cosim.cli import main
 from dct_cosim.compare import CompareError, compare, load_bands, load_trace
 from dct_cosim.master import make_plant, run
 from dct_cosim.plant import PlantError
+from dct_cosim.results import is_result_folder
 from dct_cosim.scenario import SCENARIO_DIR, ScenarioError, load_scenario
 from dct_cosim.sweep import SweepError, load_sweep, read_table, run_sweep
 
@@ -532,3 +533,23 @@ def test_a_second_writer_into_the_same_out_is_refused_naming_the_first_and_the_f
     assert {"timeseries.csv", "timeseries.npz", "inputs.csv", "metrics.json"} <= {p.name for p in out.iterdir()}
     assert json.loads((out / "metrics.json").read_text())["status"] == "ok"
     assert not lock.exists() and not list(tmp_path.glob(".out.tmp-*"))  # the lock and the leftovers gone
+
+
+def test_a_folder_of_ones_own_files_is_no_result_and_a_link_is_written_through(tmp_path, fmu):
+    fmu()
+    scenario = _scenario(tmp_path)
+    mine = tmp_path / "replay"
+    mine.mkdir()
+    (mine / "inputs.csv").write_text("time,throttle\n0,0.3\n")  # a replay being prepared: result file names
+    assert main(["run", str(scenario), "--out", str(mine), "--quiet", "--no-plots"]) == 2
+    assert [p.name for p in mine.iterdir()] == ["inputs.csv"] and "0.3" in (mine / "inputs.csv").read_text()
+    # a link to a result folder on another disk: the result goes there, the link stays a link
+    elsewhere = tmp_path / "disk" / "result"
+    assert main(["run", str(scenario), "--out", str(elsewhere), "--quiet", "--no-plots"]) == 0
+    first = (elsewhere / "metrics.json").read_text()
+    link = tmp_path / "latest"
+    link.symlink_to(elsewhere)
+    assert main(["run", str(scenario), "--out", str(link), "--quiet", "--no-plots"]) == 0
+    assert link.is_symlink() and link.resolve() == elsewhere.resolve()
+    assert (elsewhere / "metrics.json").read_text() != first  # (its wall time differs: the new run)
+    assert is_result_folder(elsewhere)

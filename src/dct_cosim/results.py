@@ -77,22 +77,42 @@ def replay_document(result: RunResult) -> dict:
     }
 
 
+def is_result_folder(folder: Path) -> bool:
+    """Is `folder` a run's result folder? Its marker is its metrics.json, naming its scenario and
+    status; file names alone are not (a folder of one's own inputs.csv is no result)."""
+    try:
+        metrics = json.loads((folder / "metrics.json").read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(metrics, dict) and "scenario" in metrics and "status" in metrics
+
+
 def check_output_folder(out_dir: Path | str) -> Path:
-    """Fail before any work when a result folder cannot be written there: a file, a folder with
-    files of its own (a result folder replaces what was there), or no permission."""
-    out = Path(out_dir)
+    """Fail before any work when a result folder cannot be written there: a file, a folder that
+    is not empty and not a run's results (a result folder replaces what was there), a mount point
+    (it cannot be replaced by a rename), or no permission. A symlink is followed: the result goes
+    where it points."""
+    given = Path(out_dir)
+    out = given.resolve()
     if out.exists() and not out.is_dir():
-        raise OSError(f"--out {out}: exists and is not a folder")
+        raise OSError(f"--out {given}: exists and is not a folder")
     if out.is_dir():
-        foreign = sorted(p.name for p in out.iterdir() if p.name not in RESULT_FILES)
+        if os.path.ismount(out):
+            raise OSError(f"--out {given}: is a mount point, which a result folder cannot replace; "
+                          f"give a folder inside it")
+        contents = sorted(p.name for p in out.iterdir())
+        if contents and not is_result_folder(out):
+            raise OSError(f"--out {given}: holds files that are not a run's results ({', '.join(contents[:3])}); "
+                          "a result folder is replaced as a whole, so choose an empty or a result folder")
+        foreign = [name for name in contents if name not in RESULT_FILES]
         if foreign:
-            raise OSError(f"--out {out}: holds files that are not a run's results ({', '.join(foreign[:3])}); "
+            raise OSError(f"--out {given}: holds files that are not a run's results ({', '.join(foreign[:3])}); "
                           "a result folder is replaced as a whole, so choose an empty or a result folder")
     parent = out.parent
     while not parent.exists():
         parent = parent.parent
     if not os.access(parent, os.W_OK | os.X_OK):
-        raise OSError(f"--out {out}: cannot create it ({parent} is not writable)")
+        raise OSError(f"--out {given}: cannot create it ({parent} is not writable)")
     return out
 
 
