@@ -270,14 +270,15 @@ def process_alive(pid: int) -> bool:
     return True
 
 
-def _remove_dead_builds(out_dir: Path, identifier: str) -> None:
-    """Remove the work folders of builds whose process is gone (killed mid-build)."""
-    if not out_dir.is_dir():
+def remove_dead_work_folders(folder: Path, prefix: str) -> None:
+    """Remove the work folders `prefix<pid>-...` in `folder` whose writing process is gone (killed
+    mid-write), and unnamed old ones `prefix...`; a live process's are kept."""
+    if not folder.is_dir():
         return
-    for folder in out_dir.glob(f"{identifier}-*"):
-        parts = folder.name[len(identifier) + 1:].split("-")
-        if folder.is_dir() and (not parts[0].isdigit() or not process_alive(int(parts[0]))):
-            shutil.rmtree(folder, ignore_errors=True)
+    for work in folder.glob(f"{prefix}*"):
+        pid = work.name[len(prefix):].split("-")[0]
+        if work.is_dir() and (not pid.isdigit() or not process_alive(int(pid))):
+            shutil.rmtree(work, ignore_errors=True)
 
 
 def build_fmu(model: str = DEFAULT_MODEL, out_dir: Path | str | None = None, force: bool = False,
@@ -324,7 +325,7 @@ def build_fmu(model: str = DEFAULT_MODEL, out_dir: Path | str | None = None, for
         extra = tuple(p for p in layout.cross if p in has | set(extra))
     stamp = sources_stamp + "".join(f"\n{p}" for p in extra)
 
-    _remove_dead_builds(out_dir, identifier)
+    remove_dead_work_folders(out_dir, f"{identifier}-")
     out_dir.mkdir(parents=True, exist_ok=True)
     # the work folder is named after this process, so that a later build can tell a killed one's
     with tempfile.TemporaryDirectory(prefix=f"{identifier}-{os.getpid()}-", dir=out_dir) as work:

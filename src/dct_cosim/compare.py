@@ -19,12 +19,11 @@ from __future__ import annotations
 import json
 import sys
 from dataclasses import dataclass, field
-from difflib import get_close_matches
 from pathlib import Path
 
 import numpy as np
 
-from dct_cosim.contract import INPUTS, OUTPUTS
+from dct_cosim.contract import INPUTS, OUTPUTS, nearest_name
 from dct_cosim.results import figure_png, write_atomic
 from dct_cosim.scenario import read_toml_file
 
@@ -123,9 +122,9 @@ def _mapped(mapping: Path | str, spec: dict, source: str) -> dict[str, tuple[str
             raise CompareError(f"{mapping}: key 'columns.{signal}': expected a {source} name or "
                                f"{{ {source}, scale, offset }}, found {entry!r}")
         if signal not in MODEL_SIGNALS:
-            near = get_close_matches(signal, MODEL_SIGNALS, n=1)
+            near = nearest_name(signal, MODEL_SIGNALS)
             raise CompareError(f"{mapping}: key 'columns.{signal}': the model has no signal {signal!r}"
-                               + (f" (did you mean {near[0]!r}?)" if near else ""))
+                               + (f" (did you mean {near!r}?)" if near else ""))
         mapped[signal] = (entry.get(source, entry.get("column")), float(entry.get("scale", 1.0)),
                           float(entry.get("offset", 0.0)))
     by_source: dict[str, list[str]] = {}

@@ -76,7 +76,7 @@ def _number(value: object) -> float | None:
         return None
 
 
-def _nearest(name: str, names: list[str]) -> str | None:
+def nearest_name(name: str, names: list[str]) -> str | None:
     """The plant's name that `name` was most likely meant as: the same but for case and
     underscores (engineSpeed for engine_speed), else the closest spelling."""
     def plain(text: str) -> str:
@@ -99,7 +99,7 @@ def read_contract(fmu_path: str | Path) -> Contract:
         kind = "Integer" if name in INTEGER_INPUTS else "Real"
         variable = variables.get(name)
         if variable is None:
-            near = _nearest(name, list(variables))
+            near = nearest_name(name, list(variables))
             faults.append(f"no {causality} {name!r}" + (f" (it has {near!r})" if near else ""))
         elif variable.causality != causality:
             faults.append(f"{name!r} is a{'n' if variable.causality[0] in 'aeiou' else ''} {variable.causality}, "

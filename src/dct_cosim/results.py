@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dct_cosim.build import process_alive
+from dct_cosim.build import remove_dead_work_folders
 from dct_cosim.contract import INPUTS, INTEGER_INPUTS, OUTPUTS
 from dct_cosim.master import RunResult
 
@@ -101,13 +101,11 @@ def check_output_folder(out_dir: Path | str) -> Path:
             raise OSError(f"--out {given}: is a mount point, which a result folder cannot replace; "
                           f"give a folder inside it")
         contents = sorted(p.name for p in out.iterdir())
-        if contents and not is_result_folder(out):
-            raise OSError(f"--out {given}: holds files that are not a run's results ({', '.join(contents[:3])}); "
-                          "a result folder is replaced as a whole, so choose an empty or a result folder")
         foreign = [name for name in contents if name not in RESULT_FILES]
-        if foreign:
-            raise OSError(f"--out {given}: holds files that are not a run's results ({', '.join(foreign[:3])}); "
-                          "a result folder is replaced as a whole, so choose an empty or a result folder")
+        if contents and (foreign or not is_result_folder(out)):
+            raise OSError(f"--out {given}: holds files that are not a run's results "
+                          f"({', '.join((foreign or contents)[:3])}); a result folder is replaced as a whole, "
+                          "so choose an empty or a result folder")
     parent = out.parent
     while not parent.exists():
         parent = parent.parent
@@ -128,15 +126,24 @@ def output_lock(out_dir: Path | str):
     out = Path(out_dir).resolve()
     out.parent.mkdir(parents=True, exist_ok=True)
     path = out.parent / f".{out.name}.lock"
-    handle = open(path, "a+")  # noqa: SIM115 - held open for the lock's life
-    try:
+    while True:
+        handle = open(path, "a+")  # noqa: SIM115 - held open for the lock's life
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
             handle.seek(0)
             holder = handle.read().strip() or "unknown"
+            handle.close()
             raise OutputBusy(f"{out_dir}: another dct-cosim (process {holder}) is writing there; wait for it "
                              f"or give another --out") from None
+        try:  # the lock counts only on the file still at the path: the writer before may have just
+            # ended and removed it (another writer then locks the new one)
+            if os.fstat(handle.fileno()).st_ino == os.stat(path).st_ino:
+                break
+        except FileNotFoundError:
+            pass
+        handle.close()
+    try:
         handle.seek(0)
         handle.truncate()
         handle.write(f"{os.getpid()}\n")
@@ -158,10 +165,7 @@ def atomic_folder(out_dir: Path | str):
     writer are removed on the next write."""
     out = check_output_folder(out_dir)
     out.parent.mkdir(parents=True, exist_ok=True)
-    for stale in out.parent.glob(f".{out.name}.tmp-*"):  # a killed writer's (a live one's is kept)
-        pid = stale.name[len(f".{out.name}.tmp-"):].split("-")[0]
-        if not pid.isdigit() or not process_alive(int(pid)):
-            shutil.rmtree(stale, ignore_errors=True)
+    remove_dead_work_folders(out.parent, f".{out.name}.tmp-")  # a killed writer's (a live one's is kept)
     work = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-{os.getpid()}-", dir=out.parent))
     try:
         yield work
