@@ -2,38 +2,97 @@
 plant FMU declares about each of them (causality, type, unit, start value) in its
 modelDescription.
 
-The names are the controller's side, declared here once: a row of inputs is `INPUTS` in this
-order, a row of outputs `OUTPUTS`. A plant is anything that offers them: `read_contract` reads an
-FMU's modelDescription and checks that every input is an input of type Real (or Integer where the
-controller sends a gear) and every output an output, and says in one error every variable that is
-missing, misnamed or of the wrong kind, before any run. The units, types and start values every
+The names are the controller's side, declared here once, as the two records the controller and
+the plant exchange: `PlantInputs` (what the controller commands) and `Measurements` (what the
+plant reports); a row of inputs is `INPUTS` in that order, a row of outputs `OUTPUTS`. A plant
+is anything that offers them: `read_contract` reads an FMU's modelDescription and checks that
+every input is an input of type Real (or Integer where the controller sends a gear) and every
+output an output, and says in one error every variable that is missing, misnamed or of the
+wrong kind, before any run. The units, types and start values every
 other module needs come from what it read, never typed again.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from difflib import get_close_matches
 from pathlib import Path
 
 from fmpy import read_model_description
 
-INPUTS: tuple[str, ...] = (
-    "throttle", "clutch1_capacity", "clutch2_capacity", "gear_odd", "gear_even", "grade", "brake_torque",
-    "engine_torque_max", "engine_torque_min",
-)
-INTEGER_INPUTS = frozenset({"gear_odd", "gear_even"})  # the gear selections; every other input is Real
-OUTPUTS: tuple[str, ...] = (
-    "engine_speed", "engine_torque", "engine_torque_demand", "clutch_input_speed", "solid_shaft_speed",
-    "hollow_shaft_speed",
-    "transfer1_speed", "transfer2_speed", "output_shaft_speed", "wheel_speed", "vehicle_speed",
-    "vehicle_acceleration", "input_shaft_torque", "output_shaft_torque", "clutch1_torque", "clutch2_torque",
-    "clutch1_slip_speed", "clutch2_slip_speed", "sync_odd_slip_speed", "sync_even_slip_speed",
-    "engine_work", "clutch1_loss", "clutch2_loss", "sync_loss", "damper_loss", "road_loss", "brake_loss",
-    "stored_energy", "heat_stored", "heat_to_ambient", "clutch1_temperature", "clutch2_temperature",
-    "centre_plate_temperature", "housing_temperature", "clutch1_friction_coefficient", "clutch2_friction_coefficient",
-    "engine_stalled", "engine_fuel_cut", "fuel_flow", "fuel_mass", "wheel_brake_torque",
-)
+
+@dataclass(slots=True)
+class PlantInputs:
+    """What the controller commands the plant for the next step: the contract's inputs, in order
+    (`INPUTS`). Units are the plant's (see `Contract.units`)."""
+
+    throttle: float = 0.0            # 0..1, the engine's air path
+    clutch1_capacity: float = 0.0    # N.m, the odd shaft's clutch (CL1)
+    clutch2_capacity: float = 0.0    # N.m, the even shaft's clutch (CL2)
+    gear_odd: int = 0                # gear selected on the solid shaft (1, 3, 5, -1 reverse; 0 neutral)
+    gear_even: int = 0               # gear selected on the hollow shaft (2, 4, 6; 0 neutral)
+    grade: float = 0.0               # road grade, rise over run
+    brake_torque: float = 0.0        # N.m, the wheel brakes
+    engine_torque_max: float = 0.0   # N.m, the spark path's limit (torque intervention)
+    engine_torque_min: float = 0.0   # N.m, the engine torque request (throttle blip)
+
+    def row(self) -> tuple[float, ...]:
+        """The inputs as a row in `INPUTS` order."""
+        return (self.throttle, self.clutch1_capacity, self.clutch2_capacity, self.gear_odd, self.gear_even,
+                self.grade, self.brake_torque, self.engine_torque_max, self.engine_torque_min)
+
+
+@dataclass(slots=True)
+class Measurements:
+    """What the plant reports after a step: the contract's outputs, in order (`OUTPUTS`), made from
+    one row of plant outputs with `Measurements(*row)`. Units are the plant's."""
+
+    engine_speed: float = 0.0
+    engine_torque: float = 0.0
+    engine_torque_demand: float = 0.0          # what the engine makes from its charge (the ECU's estimate)
+    clutch_input_speed: float = 0.0
+    solid_shaft_speed: float = 0.0             # the odd gears' shaft, behind CL1
+    hollow_shaft_speed: float = 0.0            # the even gears' shaft, behind CL2
+    transfer1_speed: float = 0.0
+    transfer2_speed: float = 0.0
+    output_shaft_speed: float = 0.0
+    wheel_speed: float = 0.0
+    vehicle_speed: float = 0.0
+    vehicle_acceleration: float = 0.0
+    input_shaft_torque: float = 0.0
+    output_shaft_torque: float = 0.0
+    clutch1_torque: float = 0.0
+    clutch2_torque: float = 0.0
+    clutch1_slip_speed: float = 0.0
+    clutch2_slip_speed: float = 0.0
+    sync_odd_slip_speed: float = 0.0
+    sync_even_slip_speed: float = 0.0
+    engine_work: float = 0.0
+    clutch1_loss: float = 0.0
+    clutch2_loss: float = 0.0
+    sync_loss: float = 0.0
+    damper_loss: float = 0.0
+    road_loss: float = 0.0
+    brake_loss: float = 0.0
+    stored_energy: float = 0.0
+    heat_stored: float = 0.0
+    heat_to_ambient: float = 0.0
+    clutch1_temperature: float = 0.0
+    clutch2_temperature: float = 0.0
+    centre_plate_temperature: float = 0.0
+    housing_temperature: float = 0.0
+    clutch1_friction_coefficient: float = 0.0
+    clutch2_friction_coefficient: float = 0.0
+    engine_stalled: float = 0.0                # 1 once the engine has stalled
+    engine_fuel_cut: float = 0.0               # 1 while the rev limiter cuts the fuel
+    fuel_flow: float = 0.0
+    fuel_mass: float = 0.0
+    wheel_brake_torque: float = 0.0
+
+
+INPUTS: tuple[str, ...] = tuple(f.name for f in fields(PlantInputs))
+INTEGER_INPUTS = frozenset(f.name for f in fields(PlantInputs) if f.type == "int")  # the gear selections
+OUTPUTS: tuple[str, ...] = tuple(f.name for f in fields(Measurements))
 
 
 class ContractError(ValueError):

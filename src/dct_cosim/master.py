@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from dct_cosim.build import build_fmu
-from dct_cosim.contract import INPUTS, OUTPUTS, read_contract
-from dct_cosim.control.driver import Driver, SpeedFollower
-from dct_cosim.control.engine import EngineController
+from dct_cosim.contract import INPUTS, OUTPUTS, Measurements, PlantInputs, read_contract
+from dct_cosim.control.block import ControllerBlock
+from dct_cosim.control.driver import Driver, DriverBlock, SpeedFollower
 from dct_cosim.control.monitor import InvariantViolation, Monitor
 from dct_cosim.control.tables import Table1D, Table2D
 from dct_cosim.control.tcu import KMH, TransmissionController, shaft_of
@@ -65,19 +65,6 @@ def check_memory(scenario: Scenario, rows: int) -> None:
 
 class Interrupted(Exception):
     """A run stopped from outside (the CLI raises it on SIGTERM); the message names the signal."""
-
-
-class Signals:
-    """The plant outputs of the last step, by name (what the TCU measures)."""
-
-    __slots__ = ("values",)
-
-    def load(self, values: np.ndarray) -> None:
-        self.values = values.tolist()
-
-
-for _index, _name in enumerate(OUTPUTS):  # one read-only attribute per output: signals.engine_speed
-    setattr(Signals, _name, property(lambda self, i=_index: self.values[i]))
 
 
 @dataclass
@@ -230,8 +217,45 @@ def make_plant(fmu_path: Path | str | None = None, tolerance: float | None = Non
     return FmuPlant(path, INPUTS, OUTPUTS, tolerance=tolerance)
 
 
-def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None = None) -> RunResult:
+def driver_for(scenario: Scenario) -> DriverBlock:
+    """The scenario's driver (pedal tables or a speed follower) on its road, as a block."""
+    dt = scenario.step_s
+    driver: Driver | SpeedFollower
+    if scenario.cycle is not None:
+        driver = SpeedFollower(scenario.cycle.time, scenario.cycle.speed, dt, scenario.follower)
+    else:
+        driver = Driver(scenario.throttle, scenario.brake, dt)
+    grade_times, grade_values = zip(*scenario.grade, strict=True)
+    return DriverBlock(driver, Table1D(grade_times, grade_values, name="road.grade"))
+
+
+def controller_for(scenario: Scenario) -> ControllerBlock:
+    """The scenario's transmission and engine controllers, in the state its start asks for."""
+    start_phase = "drive" if scenario.start_speed_kmh > 0 else None
+    return ControllerBlock(TransmissionController(
+        scenario.calibration, scenario.step_s, mode=scenario.mode, forced_shifts=scenario.forced_shifts,
+        schedule=scenario.schedule, start_gear=scenario.start_gear, start_phase=start_phase,
+        idle_gear=idle_gear_at_start(scenario) if start_phase else None))
+
+
+COUPLINGS = ("gauss-seidel", "jacobi")
+"""How the master passes values between the blocks in a step:
+
+- gauss-seidel (the default): the driver and the controller act on the plant's outputs at the
+  start of the step and the plant steps on their commands at once (a controller sampling at the
+  step, no delay);
+- jacobi: every block steps on the others' outputs of the step before, then all pass theirs on,
+  as FMI masters that step their FMUs in parallel do (libcosim's fixed-step algorithm): the
+  plant gets the controller's commands one step later, the controller the driver's pedals one
+  step later. A closed-loop SSP of the three FMUs run in such a master gives this run."""
+
+
+def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None = None,
+        coupling: str = "gauss-seidel") -> RunResult:
     """Run a scenario; a failure (FMU error, divergence) ends the run but keeps what was computed."""
+    if coupling not in COUPLINGS:
+        raise ValueError(f"coupling: expected one of {', '.join(COUPLINGS)}, found {coupling!r}")
+    jacobi = coupling == "jacobi"
     steps = int(round(scenario.duration_s / scenario.step_s))
     dt = scenario.step_s
     # outputs are kept every `every` steps (a drive cycle every 10 ms: an hour fits in memory)
@@ -241,73 +265,60 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
     plant = plant or make_plant()
     outputs = np.full((steps // every + 2, len(OUTPUTS)), np.nan)
     inputs = np.full((steps // every + 2, len(INPUTS)), np.nan)
-    if scenario.cycle is not None:
-        driver = SpeedFollower(scenario.cycle.time, scenario.cycle.speed, dt, scenario.follower)
-    else:
-        driver = Driver(scenario.throttle, scenario.brake, dt)
-    grade_times, grade_values = zip(*scenario.grade, strict=True)
-    grade = Table1D(grade_times, grade_values, name="road.grade")
-    start_phase = "drive" if scenario.start_speed_kmh > 0 else None
-    tcu = TransmissionController(scenario.calibration, dt, mode=scenario.mode, forced_shifts=scenario.forced_shifts,
-                                 schedule=scenario.schedule, start_gear=scenario.start_gear, start_phase=start_phase,
-                                 idle_gear=idle_gear_at_start(scenario) if start_phase else None)
+    driver = driver_for(scenario)
+    controller = controller_for(scenario)
+    tcu = controller.tcu
     launch_gears = (1, 2, -1) if scenario.start_gear in (1, 2, -1) or scenario.start_speed_kmh > 0 \
         else (1, 2, -1, scenario.start_gear)  # a scenario that starts the car in a higher gear asks for it
     monitor = Monitor(scenario.calibration, launch_gears, scenario.parameters.get("engine.w_limit"))
     bar = Progress(steps, sys.stderr.isatty() if progress is None else progress)
-    signals = Signals()
     status, error, done = "ok", None, 0
     begin: dict[str, float] = {}
+    last = np.zeros(len(OUTPUTS))
     wall = clock.perf_counter()
     try:
-        def step_inputs(t: float) -> tuple[float, ...]:
-            """The plant's inputs for the step from t: the driver's pedals, the road, the TCU's commands."""
-            pedal, brake = driver.update(t, signals.vehicle_speed)
-            road_grade = grade(t)
-            command = tcu.update(t, signals, pedal, brake, road_grade)
-            engine = ecu.update(pedal, signals, tcu)
-            return (engine.throttle, command.clutch1, command.clutch2, command.gear_odd, command.gear_even, road_grade,
-                    max(brake, command.hold_brake), min(command.engine_torque_max, engine.torque_max),
-                    command.engine_torque_min)
-
-        # A first start, on the TCU's initial commands, gives the outputs the first step's inputs
-        # are computed from; the plant then starts again on exactly those inputs (and, moving in
-        # gear, settled on the engine torque and clutch capacity of that start), so the recorded
-        # inputs replayed from the start values reproduce the run in any importer.
-        throttle, brake = driver.update(0.0)
-        # the engine controller starts where the driver's pedal is (a moving start is settled)
-        ecu = EngineController(scenario.calibration, dt, throttle=throttle)
-        commands = {"throttle": throttle, "brake_torque": brake, "grade": grade(0.0),
-                    "gear_odd": tcu.commands.gear_odd, "gear_even": tcu.commands.gear_even,
-                    "clutch1_capacity": tcu.capacity["odd"], "clutch2_capacity": tcu.capacity["even"]}
+        # A first start, on the controller's initial commands, gives the outputs the first step's
+        # inputs are computed from; the plant then starts again on exactly those inputs (and, moving
+        # in gear, settled on the engine torque and clutch capacity of that start), so the recorded
+        # inputs replayed from the start values reproduce the run in any importer. Coupled as
+        # Jacobi the first step's inputs are the initial commands themselves.
+        pedals = driver.step(0.0)
+        initial = controller.start(pedals)
         defaults = parameter_starts(plant)
-        begin = start_states(scenario, defaults, throttle=throttle)
-        signals.load(plant.start(scenario.parameters, start_inputs=commands, start_states=begin))
-        first_row = step_inputs(0.0)
+        begin = start_states(scenario, defaults, throttle=initial.throttle)
+        last = plant.start(scenario.parameters, start_inputs=dict(zip(INPUTS, initial.row(), strict=True)),
+                           start_states=begin)
+        m = Measurements(*last.tolist())
+        commands: PlantInputs = initial if jacobi else controller.step(0.0, m, driver.step(0.0, m.vehicle_speed))
+        first_row = commands.row()
         if begin:
-            begin = start_states(scenario, defaults, engine_torque=signals.values[OUTPUTS.index("engine_torque")],
-                                 clutch_capacity=delivered_capacity(scenario, defaults, first_row, signals.values),
-                                 throttle=first_row[INPUTS.index("throttle")])
-        first = plant.start(scenario.parameters, start_inputs=dict(zip(INPUTS, first_row, strict=True)),
-                            start_states=begin)
-        outputs[0] = first
-        signals.load(first)
-        monitor.check_energy(0.0, signals)
+            begin = start_states(scenario, defaults, engine_torque=m.engine_torque,
+                                 clutch_capacity=delivered_capacity(scenario, defaults, first_row, last),
+                                 throttle=commands.throttle)
+        last = plant.start(scenario.parameters, start_inputs=dict(zip(INPUTS, first_row, strict=True)),
+                           start_states=begin)
+        outputs[0] = last
+        m = Measurements(*last.tolist())
+        monitor.check_energy(0.0, m)
         for k in range(steps):
             t = k * dt
-            row = first_row if k == 0 else step_inputs(t)
+            if jacobi:  # the blocks step on one another's outputs of the step before
+                row = commands.row()
+                commands, pedals = controller.step(t, m, pedals), driver.step(t, m.vehicle_speed)
+            else:
+                row = first_row if k == 0 else controller.step(t, m, driver.step(t, m.vehicle_speed)).row()
             if k % every == 0:
                 inputs[k // every] = row
             # the plant keeps its own clock (t += dt), as other importers do, so that a replay of
             # the recorded inputs in another tool reproduces the run to round-off
-            values = plant.step(row, dt)
+            last = plant.step(row, dt)
             if (k + 1) % every == 0:
-                outputs[(k + 1) // every] = values
-            signals.load(values)
+                outputs[(k + 1) // every] = last
+            m = Measurements(*last.tolist())
             done = k + 1
-            if signals.engine_stalled > 0.5 or signals.engine_speed < STALL_SPEED:
-                raise PlantError(f"engine stalled at t={t + dt:.3f} s ({signals.engine_speed * 30 / np.pi:.0f} rpm)")
-            monitor.check(t + dt, tcu, signals)
+            if m.engine_stalled > 0.5 or m.engine_speed < STALL_SPEED:
+                raise PlantError(f"engine stalled at t={t + dt:.3f} s ({m.engine_speed * 30 / np.pi:.0f} rpm)")
+            monitor.check(t + dt, tcu, m)
             if bar.enabled:
                 bar.update(done, t + dt)
     except (PlantError, InvariantViolation) as failure:
@@ -326,7 +337,7 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
     kept = done // every + 1
     time = np.arange(kept) * every * dt
     if done % every:  # a run that ended between two kept samples keeps its last state too
-        outputs[kept] = signals.values
+        outputs[kept] = last
         time = np.append(time, done * dt)
         kept += 1
     inputs[kept - 1] = inputs[kept - 2] if kept > 1 else inputs[kept - 1]

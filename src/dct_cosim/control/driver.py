@@ -1,4 +1,5 @@
-"""Drivers: pedals from time tables, or a driver who follows a speed trace (a drive cycle)."""
+"""Drivers: pedals from time tables, or a driver who follows a speed trace (a drive cycle); and
+the driver block, the driver with the road under the car, as the controller and the plant see it."""
 
 from __future__ import annotations
 
@@ -77,3 +78,26 @@ class SpeedFollower:
         if demand >= 0.0:
             return min(demand, 1.0), 0.0
         return 0.0, min(-demand, 1.0) * g.brake_Nm
+
+
+@dataclass(slots=True)
+class DriverOutputs:
+    """What the driver block gives each step: the pedals and the road under the car."""
+
+    accelerator_pedal: float = 0.0   # 0..1
+    brake_torque: float = 0.0        # N.m at the wheels, the driver's braking
+    grade: float = 0.0               # rise over run, the road where the car is (to the plant and the TCU)
+
+
+class DriverBlock:
+    """A driver (pedal tables or a speed follower) and the road's grade over time, as one block:
+    the vehicle speed in, `DriverOutputs` out."""
+
+    def __init__(self, driver: Driver | SpeedFollower, grade: Table1D) -> None:
+        self.driver = driver
+        self.grade = grade
+
+    def step(self, t: float, vehicle_speed: float = 0.0) -> DriverOutputs:
+        """The pedals and the grade at `t`, the car at `vehicle_speed` (m/s)."""
+        pedal, brake = self.driver.update(t, vehicle_speed)
+        return DriverOutputs(pedal, brake, self.grade(t))
