@@ -1,5 +1,6 @@
 #include "solver.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -439,9 +440,10 @@ int solver_advance(Solver *s, double span, double t_end)
     const double t_start = s->time;
     double done = 0.0;
     /* An importer that keeps time in integer nanoseconds (libcosim) hands over the same step
-       as a difference of two doubles, off by round-off from step to step: taken as the step
-       it is, so that a replay does not depend on which importer runs it. */
-    if (s->span > 0.0 && fabs(span - s->span) <= 1e-12 * s->span) span = s->span;
+       as a difference of two doubles, off by the round-off of the time it is taken at (a few
+       units in the last place of t: 1e-15 s at 8 s, relative 2e-12 of a 1 ms step): taken as
+       the step it is, so that a replay does not depend on which importer runs it. */
+    if (s->span > 0.0 && fabs(span - s->span) <= 8.0 * DBL_EPSILON * fmax(fabs(t_end), 1.0)) span = s->span;
     s->span = span;
     /* 1 until the first internal step after an input change is accepted */
     int first_after_inputs = !s->derivative_valid;
