@@ -8,7 +8,7 @@ import signal
 import sys
 from pathlib import Path
 
-from dct_cosim.build import DEFAULT_MODEL, BuildError, build_fmu
+from dct_cosim.build import BUILD_DIR, DEFAULT_MODEL, BuildError, build_fmu
 from dct_cosim.master import Interrupted
 from dct_cosim.plant import PlantError
 from dct_cosim.scenario import DEFAULT_SCENARIO, ScenarioError
@@ -22,15 +22,35 @@ def _build(args: argparse.Namespace) -> int:
 
 
 def _ssp(args: argparse.Namespace) -> int:
-    from dct_cosim.ssp import write_ssp
+    from dct_cosim.ssp import write_closed_loop_ssp, write_ssp
 
     fmu = build_fmu(platforms=tuple(args.platforms.split(",")) if args.platforms else None)
     try:
-        path = write_ssp(fmu, Path(args.out) if args.out else fmu.with_suffix(".ssp"), args.vehicle)
+        if args.closed_loop is not None:
+            if args.vehicle:
+                raise ValueError("--vehicle: the closed-loop system runs the scenario's own vehicle")
+            from dct_cosim.scenario import load_scenario
+
+            scenario = load_scenario(args.closed_loop)
+            out = Path(args.out) if args.out else fmu.parent / f"{scenario.name}_closed_loop.ssp"
+            path = write_closed_loop_ssp(args.closed_loop, fmu, out)
+        else:
+            path = write_ssp(fmu, Path(args.out) if args.out else fmu.with_suffix(".ssp"), args.vehicle)
     except (ValueError, ScenarioError) as error:
         print(f"dct-cosim: {error}", file=sys.stderr)
         return 2
     print(path)
+    return 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    from dct_cosim.export import export_blocks
+    from dct_cosim.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    out = Path(args.out) if args.out else BUILD_DIR / scenario.name
+    for path in export_blocks(args.scenario, out).values():
+        print(path)
     return 0
 
 
@@ -115,7 +135,7 @@ def _run_and_write(args: argparse.Namespace, scenario, out: Path, plotter) -> in
 
         plant = make_plant(args.plant)
     try:
-        result = run(scenario, plant=plant, progress=None if not args.quiet else False)
+        result = run(scenario, plant=plant, progress=None if not args.quiet else False, coupling=args.coupling)
     finally:
         if plant is not None:
             plant.close()
@@ -254,7 +274,15 @@ def main(argv: list[str] | None = None) -> int:
                      help="vehicle TOML file (repeat; default: every file in scenarios/vehicles; the first is bound)")
     ssp.add_argument("--out", help="the .ssp to write (default: next to the FMU)")
     ssp.add_argument("--platforms", help="FMI 2 binaries folders of the FMU (as for build)")
+    ssp.add_argument("--closed-loop", metavar="SCENARIO", type=Path,
+                     help="package the whole car instead: the plant, the scenario's controller and driver as FMUs, "
+                          "connected, the plant at the scenario's vehicle and settled start")
     ssp.set_defaults(handler=_ssp)
+    export = commands.add_parser("export-controller", help="export a scenario's controller and driver as FMI 2.0 "
+                                 "Co-Simulation FMUs (Controller.fmu, Driver.fmu; they need this Python to run)")
+    export.add_argument("scenario", nargs="?", default=str(DEFAULT_SCENARIO), help="scenario TOML file")
+    export.add_argument("--out", help="folder for the two FMUs (default: fmu/build/<scenario name>)")
+    export.set_defaults(handler=_export)
     run = commands.add_parser("run", help="run a scenario (default: the paper's 1-2 upshift)")
     run.add_argument("scenario", nargs="?", default=str(DEFAULT_SCENARIO), help="scenario TOML file")
     run.add_argument("--out", help="result folder (default: results/<scenario name>)")
@@ -263,6 +291,10 @@ def main(argv: list[str] | None = None) -> int:
                      help="time series files, comma-separated from csv, npz, mf4 (ASAM MDF4) "
                           "(default: csv,npz; npz for a drive cycle)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--coupling", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
+                     help="how the blocks pass values in a step: the controller acts on the plant's outputs at once "
+                          "(gauss-seidel, the default) or one step later, as a parallel FMI master does (jacobi, "
+                          "what libcosim gives the closed-loop SSP)")
     run.add_argument("--plant", default="fmu", metavar="fmu|reference|PATH.fmu",
                      help="the project's Modelica FMU (default), the paper's equations in Python, or another "
                           "plant FMU that offers the contract (dct_cosim.contract)")

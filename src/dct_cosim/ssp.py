@@ -11,7 +11,9 @@ binding of a component).
 
 from __future__ import annotations
 
+import dataclasses
 import io
+import tempfile
 import zipfile
 from collections.abc import Sequence
 from pathlib import Path
@@ -20,8 +22,9 @@ from xml.sax.saxutils import quoteattr
 from fmpy import read_model_description
 
 from dct_cosim.build import add_member
+from dct_cosim.contract import OUTPUTS
 from dct_cosim.results import write_atomic
-from dct_cosim.scenario import SCENARIO_DIR, load_vehicle
+from dct_cosim.scenario import SCENARIO_DIR, Scenario, load_scenario, load_vehicle
 
 NAMESPACES = ('xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
               'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
@@ -42,34 +45,48 @@ def _connectors(fmu_path: Path) -> list[str]:
     return lines
 
 
+def _component(name: str, fmu_path: Path, parameter_set: str | None) -> list[str]:
+    """An SSD component: the FMU in `resources/`, its connectors, its parameter set if it has one."""
+    lines = [f'      <ssd:Component name="{name}" source="resources/{fmu_path.name}" '
+             'type="application/x-fmu-sharedlibrary">',
+             "        <ssd:Connectors>", *_connectors(fmu_path), "        </ssd:Connectors>"]
+    if parameter_set is not None:
+        lines += ["        <ssd:ParameterBindings>",
+                  f'          <ssd:ParameterBinding source="resources/{parameter_set}.ssv"/>',
+                  "        </ssd:ParameterBindings>"]
+    return lines + ["      </ssd:Component>"]
+
+
+def _system(name: str, description: str, components: list[str], connections: Sequence[tuple[str, str, str, str]],
+            step_s: float, stop_s: float) -> str:
+    """SystemStructure text of the components, connected (start element, connector, end element,
+    connector), with a default experiment of fixed steps."""
+    lines = ['<?xml version="1.0" encoding="UTF-8"?>',
+             f'<ssd:SystemStructureDescription {NAMESPACES} name={quoteattr(name)} version="1.0">',
+             f"  <ssd:System name={quoteattr(name)} description={quoteattr(description)}>",
+             "    <ssd:Elements>", *components, "    </ssd:Elements>"]
+    if connections:
+        lines.append("    <ssd:Connections>")
+        lines += [f'      <ssd:Connection startElement="{a}" startConnector="{x}" endElement="{b}" endConnector="{y}"/>'
+                  for a, x, b, y in connections]
+        lines.append("    </ssd:Connections>")
+    lines += ["  </ssd:System>",
+              f'  <ssd:DefaultExperiment startTime="0.0" stopTime="{stop_s!r}">',
+              "    <ssd:Annotations>",
+              '      <ssc:Annotation type="com.opensimulationplatform">',
+              f'        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="{step_s!r}"/></osp:Algorithm>',
+              "      </ssc:Annotation>",
+              "    </ssd:Annotations>",
+              "  </ssd:DefaultExperiment>",
+              "</ssd:SystemStructureDescription>",
+              ""]
+    return "\n".join(lines)
+
+
 def system_description(fmu_path: Path, parameter_set: str) -> str:
     """SystemStructure text: the FMU as component `plant`, bound to `resources/<parameter_set>.ssv`."""
-    name = fmu_path.stem
-    return "\n".join([
-        '<?xml version="1.0" encoding="UTF-8"?>',
-        f'<ssd:SystemStructureDescription {NAMESPACES} name="DCT" version="1.0">',
-        f'  <ssd:System name="DCT" description="Dual clutch transmission driveline ({name}), vehicle {parameter_set}">',
-        "    <ssd:Elements>",
-        f'      <ssd:Component name="plant" source="resources/{name}.fmu" type="application/x-fmu-sharedlibrary">',
-        "        <ssd:Connectors>",
-        *_connectors(fmu_path),
-        "        </ssd:Connectors>",
-        "        <ssd:ParameterBindings>",
-        f'          <ssd:ParameterBinding source="resources/{parameter_set}.ssv"/>',
-        "        </ssd:ParameterBindings>",
-        "      </ssd:Component>",
-        "    </ssd:Elements>",
-        "  </ssd:System>",
-        f'  <ssd:DefaultExperiment startTime="0.0" stopTime="{STOP_S}">',
-        "    <ssd:Annotations>",
-        '      <ssc:Annotation type="com.opensimulationplatform">',
-        f'        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="{STEP_S}"/></osp:Algorithm>',
-        "      </ssc:Annotation>",
-        "    </ssd:Annotations>",
-        "  </ssd:DefaultExperiment>",
-        "</ssd:SystemStructureDescription>",
-        "",
-    ])
+    return _system("DCT", f"Dual clutch transmission driveline ({fmu_path.stem}), vehicle {parameter_set}",
+                   _component("plant", fmu_path, parameter_set), [], STEP_S, STOP_S)
 
 
 def parameter_values(name: str, parameters: dict[str, float], source: Path) -> str:
@@ -132,5 +149,55 @@ def write_ssp(fmu_path: Path, out: Path, vehicles: Sequence[Path] | None = None)
             values = parameter_values(name, parameters, vehicle)
             add_member(archive, f"{name}.ssd", system_description(fmu_path, name).encode())
             add_member(archive, f"resources/{name}.ssv", values.encode())
+    write_atomic(out, buffer.getvalue())
+    return out
+
+
+def closed_loop_connections() -> list[tuple[str, str, str, str]]:
+    """Driver -> controller -> plant -> controller and driver: every signal of the contract by its name."""
+    from dct_cosim.export.slaves import CONTROLLER_OUTPUTS, DRIVER_SIGNALS
+
+    connections = [("driver", name, "controller", name) for name in DRIVER_SIGNALS]
+    connections.append(("driver", "grade", "plant", "grade"))
+    connections += [("plant", name, "controller", name) for name in OUTPUTS]
+    connections.append(("plant", "vehicle_speed", "driver", "vehicle_speed"))
+    connections += [("controller", name, "plant", name) for name in CONTROLLER_OUTPUTS]
+    return connections
+
+
+def plant_start(scenario: Scenario, fmu_path: Path) -> dict[str, float]:
+    """The plant's parameters and the states of the scenario's settled start as a parallel (Jacobi)
+    master starts it: what the closed-loop system binds to its plant."""
+    from dct_cosim.master import make_plant, run
+
+    with make_plant(fmu_path) as plant:
+        start = run(dataclasses.replace(scenario, duration_s=scenario.step_s), plant=plant, progress=False,
+                    coupling="jacobi")
+    return {**scenario.parameters, **start.start_values}
+
+
+def write_closed_loop_ssp(scenario_path: Path, fmu_path: Path, out: Path) -> Path:
+    """Write `out`, the whole car as an SSP: the plant FMU, the scenario's controller and driver
+    exported as FMUs, all connected, the plant bound to the scenario's vehicle and settled start,
+    a default experiment of the scenario's step and duration."""
+    from dct_cosim.export import export_blocks
+
+    scenario_path, fmu_path = Path(scenario_path), Path(fmu_path)
+    out = _ssp_target(Path(out), [fmu_path, scenario_path])
+    scenario = load_scenario(scenario_path)
+    with tempfile.TemporaryDirectory(prefix="dct-cosim-ssp-") as work:
+        blocks = export_blocks(scenario_path, work)
+        set_name = f"{scenario.name}_start"
+        components = [*_component("plant", fmu_path, set_name), *_component("controller", blocks["Controller"], None),
+                      *_component("driver", blocks["Driver"], None)]
+        text = _system("DCT", f"Dual clutch transmission, closed loop: scenario {scenario.name}", components,
+                       closed_loop_connections(), scenario.step_s, scenario.duration_s)
+        buffer = io.BytesIO()
+        with zipfile.ZipFile(buffer, "w") as archive:
+            add_member(archive, "SystemStructure.ssd", text.encode())
+            for path in (fmu_path, blocks["Controller"], blocks["Driver"]):
+                add_member(archive, f"resources/{path.name}", path.read_bytes())
+            add_member(archive, f"resources/{set_name}.ssv",
+                       parameter_values(set_name, plant_start(scenario, fmu_path), scenario.path).encode())
     write_atomic(out, buffer.getvalue())
     return out

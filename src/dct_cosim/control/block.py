@@ -32,7 +32,7 @@ class ControllerBlock:
         tcu = self.tcu
         self.ecu = EngineController(tcu.cal, tcu.step, throttle=driver.accelerator_pedal)
         return PlantInputs(driver.accelerator_pedal, tcu.capacity["odd"], tcu.capacity["even"],
-                           tcu.commands.gear_odd, tcu.commands.gear_even, driver.grade, driver.brake_torque,
+                           tcu.commands.gear_odd, tcu.commands.gear_even, driver.grade, driver.driver_brake_torque,
                            NO_TORQUE_LIMIT, -NO_TORQUE_LIMIT)
 
     def step(self, t: float, m: Measurements, driver: DriverOutputs) -> PlantInputs:
@@ -40,8 +40,8 @@ class ControllerBlock:
         inputs until the next sample."""
         if self.ecu is None:
             raise RuntimeError("ControllerBlock.step before start")
-        command = self.tcu.update(t, m, driver.accelerator_pedal, driver.brake_torque, driver.grade)
+        command = self.tcu.update(t, m, driver.accelerator_pedal, driver.driver_brake_torque, driver.grade)
         engine = self.ecu.update(driver.accelerator_pedal, m, self.tcu)
         return PlantInputs(engine.throttle, command.clutch1, command.clutch2, command.gear_odd, command.gear_even,
-                           driver.grade, max(driver.brake_torque, command.hold_brake),
+                           driver.grade, max(driver.driver_brake_torque, command.hold_brake),
                            min(command.engine_torque_max, engine.torque_max), command.engine_torque_min)

@@ -85,7 +85,7 @@ class DriverOutputs:
     """What the driver block gives each step: the pedals and the road under the car."""
 
     accelerator_pedal: float = 0.0   # 0..1
-    brake_torque: float = 0.0        # N.m at the wheels, the driver's braking
+    driver_brake_torque: float = 0.0  # N.m at the wheels, what the driver brakes with
     grade: float = 0.0               # rise over run, the road where the car is (to the plant and the TCU)
 
 

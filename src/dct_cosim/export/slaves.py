@@ -1,0 +1,153 @@
+"""The controller and the driver as FMI 2.0 Co-Simulation slaves (pythonfmu): the same blocks
+dct-cosim's own loop steps (`ControllerBlock`, `DriverBlock`), behind FMI variables.
+
+Each FMU carries its scenario in `resources/scenario` (see `embed.py`) and needs, where it
+runs, a Python with dct-cosim installed (pythonfmu's binary embeds that interpreter). Both keep
+the scenario's clock: sample k is at k * step_s, whatever the importer's own time arithmetic
+(libcosim counts nanoseconds), and a communication step other than the scenario's is refused.
+
+Coupled in a parallel (Jacobi) master, as libcosim couples them, the three FMUs give what
+`dct-cosim run --coupling jacobi` gives.
+"""
+
+from __future__ import annotations
+
+from dataclasses import fields
+from pathlib import Path
+from typing import Any
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu.enums import Fmi2Status
+
+from dct_cosim.contract import INPUTS, INTEGER_INPUTS, OUTPUTS, Measurements, PlantInputs
+from dct_cosim.control.block import ControllerBlock
+from dct_cosim.control.driver import DriverBlock, DriverOutputs
+from dct_cosim.export.embed import calibration_scalars, load_embedded
+from dct_cosim.master import controller_for, driver_for
+
+DRIVER_SIGNALS = tuple(f.name for f in fields(DriverOutputs))  # the driver block's outputs, the controller's inputs
+CONTROLLER_OUTPUTS = tuple(name for name in INPUTS if name != "grade")  # the grade goes from the road to the plant
+
+
+class _ScenarioSlave(Fmi2Slave):
+    """What both blocks share: the embedded scenario and its clock."""
+
+    author = "dct-cosim"
+    license = "MIT"
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.folder = Path(self.resources) / "scenario"
+        self.scenario = load_embedded(self.folder)
+        self.step_s = self.scenario.step_s
+        self.samples = 0
+
+    def _real(self, name: str, causality: Fmi2Causality, getter: Any, setter: Any = None,
+              variability: Fmi2Variability = Fmi2Variability.continuous, description: str = "") -> None:
+        self.register_variable(Real(name, causality=causality, variability=variability, getter=getter,
+                                    setter=setter, description=description or None), nested=False)
+
+    def _integer(self, name: str, causality: Fmi2Causality, getter: Any, setter: Any = None,
+                 variability: Fmi2Variability = Fmi2Variability.discrete, description: str = "") -> None:
+        self.register_variable(Integer(name, causality=causality, variability=variability, getter=getter,
+                                       setter=setter, description=description or None), nested=False)
+
+    def _sample_time(self, current_time: float, step_size: float) -> float | None:
+        """The scenario's time of this sample, or None (logged) if the importer's step is not the scenario's."""
+        if abs(step_size - self.step_s) > 1e-9 * self.step_s:
+            self.log(f"communication step {step_size!r} s: this block samples at the scenario's step "
+                     f"{self.step_s!r} s", Fmi2Status.error)
+            return None
+        t = self.samples * self.step_s
+        self.samples += 1
+        return t
+
+
+class ControllerSlave(_ScenarioSlave):
+    """The transmission and engine controllers: the plant's outputs and the driver's pedals in,
+    the plant's inputs (but the grade, which the road gives the plant) out; the calibration's
+    numbers as tunable parameters, `calibration.<dotted path>` as in the calibration file."""
+
+    description = "DCT transmission and engine controller (dct-cosim ControllerBlock)"
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.measured = [0.0] * len(OUTPUTS)
+        self.driver = DriverOutputs()
+        self.defaults = calibration_scalars(self.scenario)
+        self.values = dict(self.defaults)
+        self.block: ControllerBlock | None = None
+        self.commands = PlantInputs()
+        self.starting = True
+        for index, name in enumerate(OUTPUTS):
+            self._real(name, Fmi2Causality.input, getter=lambda i=index: self.measured[i],
+                       setter=lambda value, i=index: self.measured.__setitem__(i, value),
+                       description="the plant's output of this name")
+        for name in DRIVER_SIGNALS:
+            self._real(name, Fmi2Causality.input, getter=lambda n=name: getattr(self.driver, n),
+                       setter=lambda value, n=name: setattr(self.driver, n, value), description="from the driver block")
+        for name in CONTROLLER_OUTPUTS:
+            if name in INTEGER_INPUTS:
+                self._integer(name, Fmi2Causality.output, getter=lambda n=name: int(self._output(n)),
+                              description="to the plant's input of this name")
+            else:
+                self._real(name, Fmi2Causality.output, getter=lambda n=name: float(self._output(n)),
+                           description="to the plant's input of this name")
+        self._integer("gear", Fmi2Causality.output, getter=lambda: self.block.tcu.gear if self.block else 0,
+                      description="the gear the TCU takes the car to be in")
+        for key, value in self.defaults.items():
+            register = self._integer if isinstance(value, int) else self._real
+            register(f"calibration.{key}", Fmi2Causality.parameter, getter=lambda k=key: self.values[k],
+                     setter=lambda v, k=key: self._set_parameter(k, v), variability=Fmi2Variability.tunable,
+                     description="the calibration file's value of this key")
+
+    def _set_parameter(self, key: str, value: float) -> None:
+        self.values[key] = value
+        self.block = None  # the controller is made again from the calibration as it now is
+
+    def _controller(self) -> ControllerBlock:
+        if self.block is None:
+            changed = {f"calibration.{key}": value for key, value in self.values.items() if value != self.defaults[key]}
+            self.block = controller_for(load_embedded(self.folder, changed) if changed else self.scenario)
+        return self.block
+
+    def _output(self, name: str) -> float:
+        if self.starting:  # in initialisation the commands follow the driver's pedal as it arrives
+            self.commands = self._controller().start(self.driver)
+        return getattr(self.commands, name)
+
+    def exit_initialization_mode(self) -> None:
+        self.commands = self._controller().start(self.driver)
+        self.starting = False
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        t = self._sample_time(current_time, step_size)
+        if t is None:
+            return False
+        self.commands = self._controller().step(t, Measurements(*self.measured), self.driver)
+        return True
+
+
+class DriverSlave(_ScenarioSlave):
+    """The driver (pedal tables or a speed follower) on the scenario's road: the vehicle speed in,
+    the pedals and the grade out."""
+
+    description = "Driver and road of a dct-cosim scenario (dct-cosim DriverBlock)"
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.vehicle_speed = 0.0
+        self.block: DriverBlock = driver_for(self.scenario)
+        self.outputs = self.block.step(0.0)
+        self._real("vehicle_speed", Fmi2Causality.input, getter=lambda: self.vehicle_speed,
+                   setter=lambda value: setattr(self, "vehicle_speed", value), description="from the plant")
+        for name in DRIVER_SIGNALS:
+            self._real(name, Fmi2Causality.output, getter=lambda n=name: getattr(self.outputs, n),
+                       description="to the controller (and the grade to the plant)")
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        t = self._sample_time(current_time, step_size)
+        if t is None:
+            return False
+        self.outputs = self.block.step(t, self.vehicle_speed)
+        return True
