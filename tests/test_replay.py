@@ -74,8 +74,7 @@ def test_simulate_fmu_replays_the_run_with_its_own_time_arithmetic(fmu, closed_l
     replayed = simulate_fmu(str(fmu()), start_values=replay_start_values(closed_loop), input=signals, output=OUTPUTS,
                             step_size=step, output_interval=step, stop_time=float(closed_loop.time[-1]))
     outputs = np.column_stack([replayed[name] for name in OUTPUTS])
-    worst, where = _disagreement(closed_loop, outputs[:len(closed_loop.time)])
-    assert worst <= 1e-4, where
+    assert np.array_equal(outputs[:len(closed_loop.time)], closed_loop.outputs)
 
 
 @pytest.mark.parametrize("fmi_version", [2, 3])
@@ -91,8 +90,7 @@ def test_ecos_replays_the_run(fmu, closed_loop, fmi_version):
     for inputs in closed_loop.inputs[:-1]:
         rows.append(ecos_step(simulation, INPUTS, inputs, OUTPUTS))
     simulation.terminate()
-    worst, where = _disagreement(closed_loop, np.array(rows))
-    assert worst <= 1e-4, where
+    assert np.array_equal(np.array(rows), closed_loop.outputs)
 
 
 def test_libcosim_replays_the_run_on_its_nanosecond_clock(fmu, closed_loop):
@@ -124,8 +122,8 @@ def test_libcosim_replays_the_run_on_its_nanosecond_clock(fmu, closed_loop):
         override.slave_integer_values(index, [refs[INPUTS[j]] for j in integers], [int(inputs[j]) for j in integers])
         execution.step()
         rows.append(observer.last_real_values(index, [refs[name] for name in OUTPUTS]))
-    worst, where = _disagreement(closed_loop, np.vstack([closed_loop.outputs[:1], np.array(rows)]))
-    assert worst <= 1e-4, where
+    # (the FMU takes a step off the last by the round-off of the time it is taken at as that step)
+    assert np.array_equal(np.vstack([closed_loop.outputs[:1], np.array(rows)]), closed_loop.outputs)
 
 
 def test_a_tenth_of_the_communication_step_gives_the_same_run(fmu, closed_loop):

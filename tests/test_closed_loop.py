@@ -1,0 +1,152 @@
+"""The whole car in other FMI tools: the controller and the driver exported as FMUs, connected to
+the plant FMU, run in a parallel (Jacobi) master as libcosim, Ecos and a hand-written fmpy loop
+run them, give what `dct-cosim run --coupling jacobi` gives, bit for bit."""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import ecospy_or_skip
+from fmpy import read_model_description
+
+from dct_cosim.cli import main
+from dct_cosim.contract import OUTPUTS
+from dct_cosim.export.slaves import CONTROLLER_OUTPUTS, DRIVER_SIGNALS
+from dct_cosim.master import RunResult, run
+from dct_cosim.metrics import compute_metrics
+from dct_cosim.scenario import SCENARIO_DIR, load_scenario
+
+SHORT = SCENARIO_DIR / "upshift_1_2_short.toml"   # a settled start in 1st, a 1-2 upshift
+HILL = SCENARIO_DIR / "battery" / "hill_start_20pct.toml"  # brake, grade, hill hold, launch
+CYCLE = SCENARIO_DIR / "wltc3b.toml"  # the speed follower on a trace, from a stop
+
+
+HOST = Path(__file__).parent / "closed_loop_host.py"
+
+
+def _hosted(importer: str, ssp: Path, steps: int, out: Path, **parameters: float) -> np.ndarray:
+    """The plant's outputs of the closed-loop SSP run `steps` steps in `importer`, in a process of
+    its own (see closed_loop_host.py)."""
+    arguments = [f"calibration.{key}={value!r}" for key, value in parameters.items()]
+    done = subprocess.run([sys.executable, str(HOST), importer, str(ssp), str(steps), str(out), *arguments],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    return np.load(out)
+
+
+def _closed_loop(path: Path, folder: Path, seconds: float | None = None):
+    """The scenario run with the Jacobi coupling (for `seconds`, default its duration) and its
+    closed-loop SSP written by the CLI."""
+    scenario = load_scenario(path)
+    if seconds is not None:
+        scenario = dataclasses.replace(scenario, duration_s=seconds, record_step_s=scenario.step_s)
+    result = run(scenario, progress=False, coupling="jacobi")
+    assert result.status == "ok", result.error
+    ssp = folder / f"{scenario.name}.ssp"
+    assert main(["ssp", "--closed-loop", str(path), "--out", str(ssp)]) == 0
+    return result, ssp
+
+
+@pytest.fixture(scope="module")
+def short(tmp_path_factory, fmu) -> tuple[RunResult, Path, Path]:
+    """The short upshift run with the Jacobi coupling, and its closed-loop SSP."""
+    folder = tmp_path_factory.mktemp("closed_loop")
+    result, ssp = _closed_loop(SHORT, folder)
+    assert result.shifts[0]["completed"]
+    return result, ssp, folder
+
+
+@pytest.mark.parametrize("path, seconds", [(SHORT, None), (HILL, 3.0), (CYCLE, 25.0)], ids=["upshift", "hill", "cycle"])
+def test_three_fmus_in_an_fmpy_jacobi_loop_give_the_jacobi_run(tmp_path, fmu, path, seconds):
+    result, ssp = _closed_loop(path, tmp_path, seconds)
+    outputs = _hosted("fmpy", ssp, len(result.time) - 1, tmp_path / "fmpy.npy")
+    assert np.array_equal(outputs, result.outputs)
+
+
+def test_libcosim_runs_the_closed_loop_ssp_as_the_jacobi_run(tmp_path):
+    # a start from standstill: the package alone
+    result, ssp = _closed_loop(HILL, tmp_path, 3.0)
+    outputs = _hosted("libcosim", ssp, len(result.time) - 1, tmp_path / "libcosim.npy")
+    assert np.array_equal(outputs[1:], result.outputs[1:])
+
+
+def test_libcosim_runs_a_moving_start_given_the_states_as_initial_values(short):
+    # libcosim's SSP loader applies parameters and inputs only: the settled start's states (the
+    # shafts' speeds and twists) are given to it as initial values, as the README says
+    result, ssp, folder = short
+    outputs = _hosted("libcosim+states", ssp, len(result.time) - 1, folder / "libcosim.npy")
+    assert np.array_equal(outputs[1:], result.outputs[1:])
+
+
+def test_ecos_runs_the_closed_loop_as_the_jacobi_run(short, fmu):
+    ecospy_or_skip()
+    result, ssp, folder = short
+    outputs = _hosted("ecos", ssp, len(result.time) - 1, folder / "ecos.npy")
+    # Ecos has passed the next inputs on when it is asked for the outputs: those that follow an
+    # input at once (the clutch torques follow their capacities) are the plant's answer to them;
+    # every other output is the Jacobi run's, bit for bit
+    description = read_model_description(str(fmu()))
+    inputs = {v.name for v in description.modelVariables if v.causality == "input"}
+    direct = {unknown.variable.name for unknown in description.outputs
+              if unknown.dependencies is None or any(d.name in inputs for d in unknown.dependencies)}
+    assert direct < set(OUTPUTS) and {"engine_speed", "vehicle_speed"}.isdisjoint(direct)
+    kept = [j for j, name in enumerate(OUTPUTS) if name not in direct]
+    assert np.array_equal(outputs[:, kept], result.outputs[:, kept])
+
+
+def test_the_jacobi_coupling_shifts_as_the_default_one(short):
+    jacobi = short[0]
+    default = run(load_scenario(SHORT), progress=False)
+    for a, b in zip(default.shifts, jacobi.shifts, strict=True):
+        assert abs(a["start_s"] - b["start_s"]) <= 2e-3 and abs(a["end_s"] - b["end_s"]) <= 2e-3
+    quality = [compute_metrics(r)["shifts"][0] for r in (default, jacobi)]
+    # within 2 %, or a resolution where the figure is all but nothing (the off-going clutch of an
+    # upshift loses a tenth of a joule)
+    floors = {"peak_jerk_mps3": 0.1, "vdv": 0.01, "clutch1_energy_J": 1.0, "clutch2_energy_J": 1.0, "duration_s": 2e-3}
+    for key, floor in floors.items():
+        assert quality[1][key] == pytest.approx(quality[0][key], rel=0.02, abs=floor), key
+
+
+def test_the_controller_fmu_takes_the_calibration_as_parameters(tmp_path, short):
+    # a slower inertia phase set on the FMU shifts as the scenario with that calibration does
+    key, value = "power_on_upshift.inertia_phase_design_s", 0.8
+    scenario = load_scenario(SHORT, {f"calibration.{key}": value})
+    slower = run(scenario, progress=False, coupling="jacobi")
+    assert slower.shifts[0]["inertia_phase_s"] > short[0].shifts[0]["inertia_phase_s"] + 0.1
+    assert slower.start_values == short[0].start_values  # (the package's settled start holds for it)
+    outputs = _hosted("fmpy", short[1], len(slower.time) - 1, tmp_path / "slower.npy", **{key: value})
+    assert np.array_equal(outputs, slower.outputs)
+
+
+def test_a_block_refuses_a_step_other_than_its_scenarios(short, tmp_path):
+    # the package's base step made ten times the scenario's: the blocks say so and the run stops
+    _, ssp, _ = short
+    changed = tmp_path / "coarse.ssp"
+    with zipfile.ZipFile(ssp) as source, zipfile.ZipFile(changed, "w") as target:
+        for item in source.infolist():
+            data = source.read(item)
+            if item.filename == "SystemStructure.ssd":
+                data = data.replace(b'baseStepSize="0.001"', b'baseStepSize="0.01"')
+            target.writestr(item, data)
+    done = subprocess.run([sys.executable, str(HOST), "fmpy", str(changed), "3", str(tmp_path / "x.npy")],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode != 0 and "fmi2DoStep" in done.stderr
+
+
+def test_export_controller_writes_both_fmus_and_no_other_file(tmp_path, capsys):
+    out = tmp_path / "blocks"
+    assert main(["export-controller", str(SHORT), "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["Controller.fmu", "Driver.fmu"]
+    names = {v.name for v in read_model_description(str(out / "Controller.fmu")).modelVariables}
+    assert set(OUTPUTS) | set(DRIVER_SIGNALS) | set(CONTROLLER_OUTPUTS) <= names
+    assert main(["export-controller", str(SHORT), "--out", str(out)]) == 0  # its own files: written again
+    (out / "Driver.fmu").write_text("my notes")
+    assert main(["export-controller", str(SHORT), "--out", str(out)]) == 2
+    assert "no exported dct-cosim block" in capsys.readouterr().err
+    assert (out / "Driver.fmu").read_text() == "my notes"
