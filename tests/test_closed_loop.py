@@ -150,3 +150,23 @@ def test_export_controller_writes_both_fmus_and_no_other_file(tmp_path, capsys):
     assert main(["export-controller", str(SHORT), "--out", str(out)]) == 2
     assert "no exported dct-cosim block" in capsys.readouterr().err
     assert (out / "Driver.fmu").read_text() == "my notes"
+
+
+def test_the_reference_plant_as_an_fmu_runs_as_it_does_in_process(tmp_path):
+    # a second plant through the same door: exported, then driven by `run --plant PATH.fmu` in a
+    # process of its own, it gives the in-process reference plant's run to the bit, with its units
+    plant = tmp_path / "ReferencePlant.fmu"
+    assert main(["export-reference-plant", "--out", str(plant)]) == 0
+    out = tmp_path / "swapped"
+    done = subprocess.run([sys.executable, "-m", "dct_cosim", "run", str(SHORT), "--plant", str(plant), "--out",
+                           str(out), "--quiet", "--no-plots", "--format", "npz"], capture_output=True, text=True,
+                          timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    from dct_cosim.reference import ReferencePlant
+
+    scenario = load_scenario(SHORT)
+    in_process = run(scenario, plant=ReferencePlant(scenario.vehicle.parameters), progress=False)
+    swapped = np.load(out / "timeseries.npz")
+    assert list(swapped["units"]) == [in_process.units[name] for name in swapped["names"]]
+    for j, name in enumerate(OUTPUTS):
+        assert np.array_equal(swapped[name], in_process.outputs[:, j]), name

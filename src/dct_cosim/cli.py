@@ -54,6 +54,13 @@ def _export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _export_reference(args: argparse.Namespace) -> int:
+    from dct_cosim.export import export_reference_plant
+
+    print(export_reference_plant(Path(args.out) if args.out else BUILD_DIR / "ReferencePlant.fmu", build_fmu()))
+    return 0
+
+
 def _summary(metrics: dict) -> str:
     lines = [f"scenario {metrics['scenario']}: {metrics['status']}"
              + (f" ({metrics['error']})" if metrics["error"] else ""),
@@ -283,6 +290,10 @@ def main(argv: list[str] | None = None) -> int:
     export.add_argument("scenario", nargs="?", default=str(DEFAULT_SCENARIO), help="scenario TOML file")
     export.add_argument("--out", help="folder for the two FMUs (default: fmu/build/<scenario name>)")
     export.set_defaults(handler=_export)
+    reference = commands.add_parser("export-reference-plant", help="export the paper-equation reference plant as an "
+                                    "FMI 2.0 Co-Simulation FMU with the Driveline's contract (run it with --plant)")
+    reference.add_argument("--out", help="the .fmu to write (default: fmu/build/ReferencePlant.fmu)")
+    reference.set_defaults(handler=_export_reference)
     run = commands.add_parser("run", help="run a scenario (default: the paper's 1-2 upshift)")
     run.add_argument("scenario", nargs="?", default=str(DEFAULT_SCENARIO), help="scenario TOML file")
     run.add_argument("--out", help="result folder (default: results/<scenario name>)")

@@ -118,6 +118,7 @@ class Contract:
     source: str                         # the FMU it was read from
     ports: dict[str, Port]              # every input and output of the contract, by name
     parameters: dict[str, float]        # the plant's parameters and their start values
+    states: tuple[str, ...] = ()        # the plant's locals with exact start values: a start may set them
 
     def unit(self, name: str) -> str:
         return self.ports[name].unit
@@ -174,4 +175,6 @@ def read_contract(fmu_path: str | Path) -> Contract:
              for name in INPUTS + OUTPUTS}
     parameters = {v.name: number for v in description.modelVariables
                   if v.causality == "parameter" and (number := _number(v.start)) is not None}
-    return Contract(str(path), ports, parameters)
+    states = tuple(v.name for v in description.modelVariables
+                   if v.causality == "local" and v.initial == "exact" and v.type == "Real")
+    return Contract(str(path), ports, parameters, states)

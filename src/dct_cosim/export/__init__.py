@@ -1,5 +1,7 @@
-"""The controller and the driver exported as FMI 2.0 Co-Simulation FMUs (pythonfmu), each with
-its scenario inside: `export_blocks` writes `Controller.fmu` and `Driver.fmu`."""
+"""Python blocks exported as FMI 2.0 Co-Simulation FMUs (pythonfmu): the controller and the driver,
+each with its scenario inside (`export_blocks` writes `Controller.fmu` and `Driver.fmu`), and the
+paper-equation reference plant behind the Driveline's contract (`export_reference_plant`).
+Each carries the Driveline's modelDescription it was made for (its contract and units)."""
 
 from __future__ import annotations
 
@@ -27,25 +29,54 @@ def _writable(target: Path) -> None:
             raise ValueError(f"--out: {target} exists and is no exported dct-cosim block; not written over")
 
 
-def export_blocks(scenario_path: Path | str, out_dir: Path | str) -> dict[str, Path]:
-    """Write `Controller.fmu` and `Driver.fmu` for the scenario into `out_dir`; their paths by block name."""
+def _build(name: str, slave: str, work: Path, project: list[Path], target: Path) -> Path:
+    """pythonfmu's build of the class `DCT<name>(<slave>)` with the `project` folders as resources,
+    written to `target` whole or not at all."""
     from pythonfmu import FmuBuilder
 
+    script = work / f"dct_{name.lower()}.py"
+    script.write_text(f'"""dct-cosim {name} block (see dct_cosim.export.slaves)."""\n\n'
+                      f"from dct_cosim.export.slaves import {slave}\n\n\n"
+                      f"class DCT{name}({slave}):\n    pass\n")
+    built = FmuBuilder.build_FMU(script, dest=work / f"{name}.fmu", project_files=project)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    write_atomic(target, Path(built).read_bytes())
+    return target
+
+
+def _driveline(work: Path, fmu_path: Path | None) -> Path:
+    """A folder `driveline` in `work` holding the Driveline's modelDescription.xml."""
+    from dct_cosim.build import build_fmu
+
+    folder = work / "driveline"
+    folder.mkdir()
+    with zipfile.ZipFile(fmu_path or build_fmu()) as archive:
+        (folder / "modelDescription.xml").write_bytes(archive.read("modelDescription.xml"))
+    return folder
+
+
+def export_blocks(scenario_path: Path | str, out_dir: Path | str, fmu_path: Path | None = None) -> dict[str, Path]:
+    """Write `Controller.fmu` and `Driver.fmu` for the scenario into `out_dir`, made for the
+    Driveline FMU `fmu_path` (default: the one built here); their paths by block name."""
     from dct_cosim.export.embed import embed_scenario
 
     out = Path(out_dir)
     targets = {name: out / f"{name}.fmu" for name in BLOCKS}
     for target in targets.values():
         _writable(target)
-    with tempfile.TemporaryDirectory(prefix="dct-cosim-export-") as work:
-        folder = Path(work) / "scenario"
-        embed_scenario(scenario_path, folder)
-        for name, slave in BLOCKS.items():
-            script = Path(work) / f"dct_{name.lower()}.py"
-            script.write_text(f'"""dct-cosim {name.lower()} block (see dct_cosim.export.slaves)."""\n\n'
-                              f"from dct_cosim.export.slaves import {slave}\n\n\n"
-                              f"class DCT{name}({slave}):\n    pass\n")
-            built = FmuBuilder.build_FMU(script, dest=Path(work) / f"{name}.fmu", project_files=[folder])
-            out.mkdir(parents=True, exist_ok=True)
-            write_atomic(targets[name], Path(built).read_bytes())
-    return targets
+    with tempfile.TemporaryDirectory(prefix="dct-cosim-export-") as folder:
+        work = Path(folder)
+        embed_scenario(scenario_path, work / "scenario")
+        project = [work / "scenario", _driveline(work, fmu_path)]
+        return {name: _build(name, slave, work, project, targets[name]) for name, slave in BLOCKS.items()}
+
+
+def export_reference_plant(out: Path | str, fmu_path: Path | None = None) -> Path:
+    """Write the reference plant FMU `out` (a .fmu), with the contract of the Driveline FMU `fmu_path`."""
+    target = Path(out)
+    if target.suffix != ".fmu":
+        raise ValueError(f"--out {out}: an FMU's name ends in .fmu")
+    _writable(target)
+    with tempfile.TemporaryDirectory(prefix="dct-cosim-export-") as folder:
+        work = Path(folder)
+        return _build("ReferencePlant", "ReferencePlantSlave", work, [_driveline(work, fmu_path)], target)

@@ -15,25 +15,66 @@ from __future__ import annotations
 from dataclasses import fields
 from pathlib import Path
 from typing import Any
+from xml.etree.ElementTree import Element, SubElement
 
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
-from dct_cosim.contract import INPUTS, INTEGER_INPUTS, OUTPUTS, Measurements, PlantInputs
+from dct_cosim.contract import INPUTS, INTEGER_INPUTS, OUTPUTS, Measurements, PlantInputs, read_contract
 from dct_cosim.control.block import ControllerBlock
 from dct_cosim.control.driver import DriverBlock, DriverOutputs
 from dct_cosim.export.embed import calibration_scalars, load_embedded
 from dct_cosim.master import controller_for, driver_for
+from dct_cosim.plant import PlantError
+from dct_cosim.reference import ReferencePlant
 
+DRIVELINE_DESCRIPTION = "driveline/modelDescription.xml"  # in the resources: the contract the block was made for
 DRIVER_SIGNALS = tuple(f.name for f in fields(DriverOutputs))  # the driver block's outputs, the controller's inputs
 CONTROLLER_OUTPUTS = tuple(name for name in INPUTS if name != "grade")  # the grade goes from the road to the plant
 
 
-class _ScenarioSlave(Fmi2Slave):
-    """What both blocks share: the embedded scenario and its clock."""
+class _BlockSlave(Fmi2Slave):
+    """What every block shares: the Driveline's contract it was exported against (its units go
+    on the block's variables of the same name), and variables registered by name."""
 
     author = "dct-cosim"
     license = "MIT"
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.contract = read_contract(Path(self.resources) / DRIVELINE_DESCRIPTION)
+
+    def _real(self, name: str, causality: Fmi2Causality, getter: Any, setter: Any = None,
+              variability: Fmi2Variability = Fmi2Variability.continuous, description: str = "",
+              initial: Fmi2Initial | None = None) -> None:
+        self.register_variable(Real(name, causality=causality, variability=variability, getter=getter,
+                                    setter=setter, description=description or None, initial=initial), nested=False)
+
+    def _integer(self, name: str, causality: Fmi2Causality, getter: Any, setter: Any = None,
+                 variability: Fmi2Variability = Fmi2Variability.discrete, description: str = "") -> None:
+        self.register_variable(Integer(name, causality=causality, variability=variability, getter=getter,
+                                       setter=setter, description=description or None), nested=False)
+
+    def to_xml(self, model_options: dict[str, str] | None = None) -> Element:
+        """pythonfmu's model description, with the contract's unit on every Real of a contract name."""
+        root = super().to_xml(model_options or {})
+        used = set()
+        for variable in root.iter("ScalarVariable"):
+            port = self.contract.ports.get(variable.get("name", ""))
+            real = variable.find("Real")
+            if port is not None and real is not None and port.unit != "1":
+                real.set("unit", port.unit)
+                used.add(port.unit)
+        if used:  # UnitDefinitions follow the CoSimulation element
+            definitions = Element("UnitDefinitions")
+            for unit in sorted(used):
+                SubElement(definitions, "Unit", name=unit)
+            root.insert(list(root).index(root.find("CoSimulation")) + 1, definitions)
+        return root
+
+
+class _ScenarioSlave(_BlockSlave):
+    """A block of a scenario: the embedded scenario and its clock."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
@@ -41,16 +82,6 @@ class _ScenarioSlave(Fmi2Slave):
         self.scenario = load_embedded(self.folder)
         self.step_s = self.scenario.step_s
         self.samples = 0
-
-    def _real(self, name: str, causality: Fmi2Causality, getter: Any, setter: Any = None,
-              variability: Fmi2Variability = Fmi2Variability.continuous, description: str = "") -> None:
-        self.register_variable(Real(name, causality=causality, variability=variability, getter=getter,
-                                    setter=setter, description=description or None), nested=False)
-
-    def _integer(self, name: str, causality: Fmi2Causality, getter: Any, setter: Any = None,
-                 variability: Fmi2Variability = Fmi2Variability.discrete, description: str = "") -> None:
-        self.register_variable(Integer(name, causality=causality, variability=variability, getter=getter,
-                                       setter=setter, description=description or None), nested=False)
 
     def _sample_time(self, current_time: float, step_size: float) -> float | None:
         """The scenario's time of this sample, or None (logged) if the importer's step is not the scenario's."""
@@ -150,4 +181,50 @@ class DriverSlave(_ScenarioSlave):
         if t is None:
             return False
         self.outputs = self.block.step(t, self.vehicle_speed)
+        return True
+
+
+class ReferencePlantSlave(_BlockSlave):
+    """The paper-equation reference plant (`dct_cosim.reference`) behind the Driveline's contract:
+    its inputs and outputs, its parameters (the Driveline's names and defaults), and the start
+    states a settled start sets (as locals with exact start values; those the reference plant
+    has no state for are taken and left alone)."""
+
+    description = "DCT reference plant: the equations of Liu et al. 2009 (dct-cosim ReferencePlant)"
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.parameters = dict(self.contract.parameters)
+        self.inputs = {name: (self.contract.ports[name].start or 0.0) for name in INPUTS}
+        self.states: dict[str, float] = {}
+        self.plant: ReferencePlant | None = None
+        self.values = [0.0] * len(OUTPUTS)
+        for name in INPUTS:
+            if name in INTEGER_INPUTS:
+                self._integer(name, Fmi2Causality.input, getter=lambda n=name: int(self.inputs[n]),
+                              setter=lambda v, n=name: self.inputs.__setitem__(n, v))
+            else:
+                self._real(name, Fmi2Causality.input, getter=lambda n=name: self.inputs[n],
+                           setter=lambda v, n=name: self.inputs.__setitem__(n, v))
+        for index, name in enumerate(OUTPUTS):
+            self._real(name, Fmi2Causality.output, getter=lambda i=index: self.values[i])
+        for name in self.parameters:
+            self._real(name, Fmi2Causality.parameter, getter=lambda n=name: self.parameters[n],
+                       setter=lambda v, n=name: self.parameters.__setitem__(n, v), variability=Fmi2Variability.tunable)
+        for name in self.contract.states:
+            self._real(name, Fmi2Causality.local, getter=lambda n=name: self.states.get(n, 0.0),
+                       setter=lambda v, n=name: self.states.__setitem__(n, v), initial=Fmi2Initial.exact)
+
+    def exit_initialization_mode(self) -> None:
+        self.plant = ReferencePlant(self.parameters, contract=self.contract)
+        self.values = list(self.plant.start(self.parameters, start_inputs=self.inputs, start_states=self.states))
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if self.plant is None:
+            return False
+        try:
+            self.values = list(self.plant.step([self.inputs[name] for name in INPUTS], step_size))
+        except PlantError as error:
+            self.log(str(error), Fmi2Status.error)
+            return False
         return True

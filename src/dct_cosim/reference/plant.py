@@ -83,13 +83,14 @@ def _driveline_contract() -> Contract:
 class ReferencePlant:
     """Same interface as FmuPlant (start, step, read, close, variables, time)."""
 
-    def __init__(self, vehicle_parameters: Mapping[str, float], substeps: int = 4) -> None:
+    def __init__(self, vehicle_parameters: Mapping[str, float], substeps: int = 4,
+                 contract: Contract | None = None) -> None:
         self.substeps = substeps
         self.inputs = list(INPUTS)
         self.outputs = list(OUTPUTS)
-        # it offers the Driveline's contract: its units, and the parameter values it starts from,
-        # are the ones the Driveline FMU declares
-        contract = _driveline_contract()
+        # it offers the Driveline's contract (`contract`, default the one of the Driveline FMU built
+        # here): its units, and the parameter values it starts from, are the ones the Driveline declares
+        contract = contract or _driveline_contract()
         self.variables = {name: _Variable(name, contract.unit(name), contract.ports[name].causality)
                           for name in OUTPUTS + INPUTS}
         self.variables.update({name: _Variable(name, "", "parameter", value)
