@@ -15,7 +15,8 @@ from __future__ import annotations
 from dct_cosim.contract import Measurements, PlantInputs
 from dct_cosim.control.driver import DriverOutputs
 from dct_cosim.control.engine import EngineController
-from dct_cosim.control.tcu import NO_TORQUE_LIMIT, TransmissionController
+from dct_cosim.control.phase import NO_TORQUE_LIMIT
+from dct_cosim.control.tcu import TransmissionController
 
 
 class ControllerBlock:

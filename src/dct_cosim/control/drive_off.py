@@ -1,82 +1,124 @@
 """The phases in which one clutch works alone: standstill, creep, launch and drive (locked in
 gear), and the hill hold that keeps the brake on while the clutch takes up the load.
 
-Each phase has `enter` and `update`; `update` commands the clutch of the gear in use and
-returns the name of the phase to go to, or None to stay (drive returns "shift" when a shift
-is to begin). The controller (tcu.py) holds the table of transitions.
+Each phase is a small class: `enter` remembers what the phase starts from, `update` is a
+function of that state, the controller's read-only view, the measurements and the driver's
+inputs, and returns `DriveOffCommands`: the clutches of the gear in use and of the idle shaft,
+the gear selections and requests it makes, and the phase to go to (drive asks for "shift" when
+a shift is to begin). The controller (tcu.py) applies them and holds the table of transitions.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
+from dct_cosim.contract import Measurements
+from dct_cosim.control.calibration import Calibration
+from dct_cosim.control.phase import ControllerView, DriverInputs, LockTimer
+from dct_cosim.control.pid import PID
 from dct_cosim.control.tables import half_cosine
 
 KMH = 1 / 3.6
 GRAVITY = 9.80665
 
 
-class Standstill:
+@dataclass(slots=True)
+class DriveOffCommands:
+    """What a drive-off phase commands for the next step (None: as it is)."""
+
+    on_clutch: float | None = None     # N.m, the clutch of the gear the car is in
+    idle_clutch: float | None = None   # N.m, the idle shaft's clutch
+    torque_min: float | None = None    # N.m, an engine torque request
+    select: int | None = None          # the selection on the shaft of the car's gear (0: neutral)
+    preselect: int | None = None       # the idle shaft's new preselection
+    declutched: bool = False           # both clutches open: 1st becomes the car's gear (a coast ends in it)
+    protection_hold: bool = False      # a hot clutch lets go: the brakes hold the car
+    follow_brake: float | None = None  # the hill hold watches the driver's brake at standstill
+    hold: bool = False                 # the hill hold takes over the brake now
+    shift: tuple[int, str] | None = None  # the gear to shift to and why (with next = "shift")
+    next: str | None = None            # the phase to go to
+
+
+class DriveOffPhase:
+    """What every drive-off phase has: a name, an entry, and a gear it may choose before its update."""
+
+    name = ""
+
+    def enter(self, view: ControllerView, t: float, m: Measurements) -> None:
+        pass
+
+    def gear_change(self, view: ControllerView, m: Measurements, inputs: DriverInputs) -> int | None:
+        """A new gear for the car to be in before this step's update (both clutches open, it is
+        selected at once), or None."""
+        return None
+
+    def update(self, view: ControllerView, t: float, m: Measurements, inputs: DriverInputs) -> DriveOffCommands:
+        raise NotImplementedError
+
+
+class Standstill(DriveOffPhase):
     """Stopped with the brake pressed: the clutch open (no creep against the brake, no heat)."""
 
     name = "standstill"
 
-    def enter(self, tcu, t: float, m) -> None:
-        tcu.hill_hold.arm(0.0)
-
-    def update(self, tcu, t: float, m, inputs) -> str | None:
-        drive_off = tcu.cal.drive_off
-        tcu.capacity[tcu.on_shaft] = 0.0
-        tcu.select_drive_off_gear(m, t, needed=True)
-        tcu.hill_hold.arm(inputs.brake)
-        if inputs.brake < tcu.hill_hold.held:  # the driver is letting go: the hold keeps what was there
-            tcu.hill_hold.engage(t, inputs.grade * tcu.direction)
-        if inputs.throttle > drive_off.launch_throttle and tcu.mode != "creep":
-            tcu.hill_hold.engage(t, inputs.grade * tcu.direction)
-            return "launch"
-        if inputs.brake < drive_off.brake_hold:
-            tcu.hill_hold.engage(t, inputs.grade * tcu.direction)
-            return "creep"
-        return None
+    def update(self, view: ControllerView, t: float, m: Measurements, inputs: DriverInputs) -> DriveOffCommands:
+        drive_off = view.cal.drive_off
+        commands = DriveOffCommands(on_clutch=0.0, select=view.drive_off_selection(m, view.gear, needed=True),
+                                    follow_brake=inputs.brake)
+        if inputs.throttle > drive_off.launch_throttle and view.mode != "creep":
+            commands.hold, commands.next = True, "launch"
+        elif inputs.brake < drive_off.brake_hold:
+            commands.hold, commands.next = True, "creep"
+        return commands
 
 
-class Creep:
+class Creep(DriveOffPhase):
     """Off the pedal: the clutch slips to hold the creep speed (PID on the speed error); the
     brake takes the creep torque away, and stopped with the brake on the clutch opens."""
 
     name = "creep"
 
-    def enter(self, tcu, t: float, m) -> None:
+    def enter(self, view: ControllerView, t: float, m: Measurements) -> None:
+        drive_off = view.cal.drive_off
         self.start = t
-        self.start_speed = max(tcu.direction * m.vehicle_speed, 0.0)
-        tcu.creep_pid.reset(integral=0.0)
+        self.start_speed = max(_direction(view) * m.vehicle_speed, 0.0)
+        self.pid = PID.from_gains(drive_off.creep_pid, view.step, 0.0, drive_off.creep_max)
 
-    def update(self, tcu, t: float, m, inputs) -> str | None:
-        drive_off = tcu.cal.drive_off
+    def _launching(self, view: ControllerView, inputs: DriverInputs) -> bool:
+        return inputs.throttle > view.cal.drive_off.launch_throttle and view.mode != "creep"
+
+    def gear_change(self, view: ControllerView, m: Measurements, inputs: DriverInputs) -> int | None:
+        """Rolling, the car drives off in the gear for its speed."""
+        if not self._launching(view, inputs):
+            return None
+        gear = view.drive_off_gear(m, inputs.throttle)
+        return gear if gear != view.gear else None
+
+    def update(self, view: ControllerView, t: float, m: Measurements, inputs: DriverInputs) -> DriveOffCommands:
+        drive_off = view.cal.drive_off
         # the target speed ramps up from where the car is, so the car approaches it from below
         target_speed = drive_off.creep_speed_kmh * KMH
         progress = min((t - self.start) / drive_off.creep_ramp_s, 1.0)
         target = self.start_speed + (target_speed - self.start_speed) * progress if self.start_speed < target_speed \
             else target_speed
-        error = target - tcu.direction * m.vehicle_speed
-        launching = inputs.throttle > drive_off.launch_throttle and tcu.mode != "creep"
-        if launching:  # rolling, the car drives off in the gear for its speed
-            gear = tcu.drive_off_gear(m, inputs.throttle)
-            if gear != tcu.gear:
-                tcu.select_gear(t, gear)
-        tcu.select_drive_off_gear(m, t, needed=launching or error > 0.0)
-        capacity = tcu.creep_pid.update(error) * max(0.0, 1.0 - inputs.brake / drive_off.brake_hold)
+        error = target - _direction(view) * m.vehicle_speed
+        launching = self._launching(view, inputs)
+        select = view.drive_off_selection(m, view.gear, needed=launching or error > 0.0)
+        capacity = self.pid.update(error) * max(0.0, 1.0 - inputs.brake / drive_off.brake_hold)
         # the creep torque comes at the smooth rate (the brake let go, the car picks up without a jolt)
-        rising = tcu.capacity[tcu.on_shaft] + tcu.smooth_rate(tcu.gear) * tcu.step
-        tcu.capacity[tcu.on_shaft] = tcu.engage(min(capacity, rising), m, t)
+        rising = view.capacity[view.on_shaft] + view.smooth_rate(view.gear) * view.step
+        commands = DriveOffCommands(select=select, on_clutch=0.0)
+        if select is None:  # (a gear selected or deselected now is not in: the clutch stays open)
+            commands.on_clutch, commands.protection_hold = view.engage(min(capacity, rising), m, t)
         if launching:
-            return "launch"
-        if inputs.brake >= drive_off.brake_hold and tcu.stopped(m):
-            return "standstill"
-        return None
+            commands.next = "launch"
+        elif inputs.brake >= drive_off.brake_hold and view.stopped(m):
+            commands.next = "standstill"
+        return commands
 
 
-class Launch:
+class Launch(DriveOffPhase):
     """Launch control: the clutch takes up the engine torque as the engine speeds up from where
     it was to the launch speed of the pedal (the feed-forward grows with the square of the way
     there, so the engine settles at the launch speed without a jolt) and then holds it there
@@ -94,36 +136,39 @@ class Launch:
     ACCELERATION_FILTER_S = 0.05  # the shaft's acceleration, low-passed against driveline shuffle
     REV_MATCH_S = 0.3             # s: a rolling re-engagement brings the engine up to its shaft this fast
 
-    def enter(self, tcu, t: float, m) -> None:
+    def enter(self, view: ControllerView, t: float, m: Measurements) -> None:
+        drive_off = view.cal.drive_off
         self.start = t
         self.engine_start = m.engine_speed
-        self.floor = tcu.capacity[tcu.on_shaft]
+        self.floor = view.capacity[view.on_shaft]
         self.lockup_start: float | None = None
         self.designed_slip = 0.0
         self.shaft_acceleration = 0.0
         self.holding = False
-        tcu.launch_pid.reset(integral=0.0)
+        self.pid = PID.from_gains(drive_off.launch_pid, view.step, 0.0, drive_off.launch_max)
+        self.lock = LockTimer()
 
-    def update(self, tcu, t: float, m, inputs) -> str | None:
-        cal, drive_off = tcu.cal, tcu.cal.drive_off
-        dt = tcu.step
-        on = tcu.on_shaft
-        shaft = tcu.shaft_speed(m, on)
+    def update(self, view: ControllerView, t: float, m: Measurements, inputs: DriverInputs) -> DriveOffCommands:
+        cal, drive_off = view.cal, view.cal.drive_off
+        dt = view.step
+        on = view.on_shaft
+        shaft = view.shaft_speed(m, on)
         slip = m.engine_speed - shaft
-        raw = tcu.shaft_acceleration(m, tcu.gear)
+        raw = view.shaft_acceleration(m, view.gear)
         self.shaft_acceleration += dt / (self.ACCELERATION_FILTER_S + dt) * (raw - self.shaft_acceleration)
         rising = max(self.shaft_acceleration, 0.0)
         if self.lockup_start is None and shaft > 0.0 and (
                 slip < drive_off.lockup_slip or slip < 0.5 * rising * drive_off.lockup_s):
             self.lockup_start, self.designed_slip = t, max(slip, 0.0)
+        commands = DriveOffCommands()
         if slip < -drive_off.lockup_slip:
             # rolling faster than the engine turns (a re-engagement): the engine is asked up to the
             # shaft's speed within REV_MATCH_S (rev matching), then the clutch closes on it
-            tcu.torque_min = min(cal.engine_full_load(m.engine_speed),
-                                 m.engine_torque_demand + cal.engine_inertia * -slip / self.REV_MATCH_S)
+            commands.torque_min = min(cal.engine_full_load(m.engine_speed),
+                                      m.engine_torque_demand + cal.engine_inertia * -slip / self.REV_MATCH_S)
         take_up = 1.0
         if self.lockup_start is None:
-            designed = max(tcu.launch_speed(inputs.throttle, m), self.engine_start + 1.0)
+            designed = max(view.launch_speed(inputs.throttle, m), self.engine_start + 1.0)
             designed_rate = 0.0
             take_up = min(max((m.engine_speed - self.engine_start) / (designed - self.engine_start), 0.0), 1.0) ** 2
         else:
@@ -138,38 +183,37 @@ class Launch:
         error = m.engine_speed - designed
         self.holding = self.holding or error >= 0.0 or self.lockup_start is not None
         # the PID holds the engine once it has reached the launch speed; before, the take-up alone
-        capacity = tcu.launch_pid.update(error, feed_forward=feed_forward) if self.holding else feed_forward
+        capacity = self.pid.update(error, feed_forward=feed_forward) if self.holding else feed_forward
         # the clutch torque rises no faster than the take-up rate (the launch's jerk)
-        capacity = min(max(capacity, self.floor), tcu.capacity[on] + drive_off.launch_rate * dt)
+        capacity = min(max(capacity, self.floor), view.capacity[on] + drive_off.launch_rate * dt)
         if slip < -drive_off.lockup_slip:
             capacity = 0.0  # rev matching: the clutch waits for the engine (it would brake the car)
-        tcu.capacity[on] = tcu.engage(capacity, m, t)
-        if tcu.locked(slip):
-            return "drive"
-        if inputs.throttle < 0.5 * drive_off.launch_throttle:
-            return "creep"
-        return None
+        commands.on_clutch, commands.protection_hold = view.engage(capacity, m, t)
+        if self.lock.locked(view, slip):
+            commands.next = "drive"
+        elif inputs.throttle < 0.5 * drive_off.launch_throttle:
+            commands.next = "creep"
+        return commands
 
 
-class Drive:
+class Drive(DriveOffPhase):
     """In gear, clutch locked at its clamp; the schedule picks the gear, the idle shaft gets the
     gear the car is heading for; at low engine speed off the pedal the clutch slips again (creep,
     in 1st)."""
 
     name = "drive"
 
-    def enter(self, tcu, t: float, m) -> None:
-        pass
+    def __init__(self, declutching: bool = False) -> None:
+        self.declutching = declutching  # the clutches are letting go (a coast or a braked stop), see update
 
-    declutching = False  # the clutch is letting go (a coast or a braked stop), see update
-
-    def update(self, tcu, t: float, m, inputs) -> str | None:
-        drive_off = tcu.cal.drive_off
-        on = tcu.on_shaft
-        tcu.release(tcu.idle_shaft)  # (open after a shift; after one aborted it lets go smoothly)
+    def update(self, view: ControllerView, t: float, m: Measurements, inputs: DriverInputs) -> DriveOffCommands:
+        cal, drive_off = view.cal, view.cal.drive_off
+        on, idle = view.on_shaft, view.idle_shaft
+        commands = DriveOffCommands(idle_clutch=view.released(idle))  # (open after a shift; after one aborted it
+        # lets go smoothly)
         off_pedal = inputs.throttle <= drive_off.launch_throttle
         braking = inputs.brake > 0.0
-        request = tcu.schedule.desired(t, m, inputs.throttle, tcu.gear, tcu.gear_since, braking=braking)
+        request = view.schedule.desired(t, m, inputs.throttle, view.gear, view.gear_since, braking=braking)
         # slowing down off the pedal the clutch lets go and the engine idles: in 1st and 2nd at the
         # declutch speed; braking, in every gear (downshifts one after the other would come too
         # late for a braked stop) and instead of a 2-1, which would be declutched moments later.
@@ -177,39 +221,42 @@ class Drive:
         # and the wheels driving the engine past its over-speed in a gear with none above (reverse,
         # the top gear) open the clutch too, the pedal released or the rev limiter already cutting
         # the fuel: the engine idles, the car rolls on
-        over_speed = (tcu.gear < 1 or tcu.gear == tcu.cal.top_gear) and m.engine_speed > tcu.cal.schedule.over_speed \
-            and (m.engine_torque_demand <= tcu.cal.power_on_torque or m.engine_fuel_cut > 0.5)
-        if over_speed or off_pedal and (tcu.gear <= 2 or braking) and (
-                m.engine_speed < tcu.declutch_point(m) or (braking and tcu.gear == 2 and request.gear == 1)):
+        over_speed = (view.gear < 1 or view.gear == cal.top_gear) and m.engine_speed > cal.schedule.over_speed \
+            and (m.engine_torque_demand <= cal.power_on_torque or m.engine_fuel_cut > 0.5)
+        if over_speed or off_pedal and (view.gear <= 2 or braking) and (
+                m.engine_speed < view.declutch_point(m) or (braking and view.gear == 2 and request.gear == 1)):
             self.declutching = True
         elif not off_pedal and not over_speed:
             self.declutching = False  # back on the pedal: the clutch closes again
         if self.declutching:
-            tcu.release(on)  # at the smooth rate
-            if tcu.capacity[on] <= 0.0 and tcu.capacity[tcu.idle_shaft] <= 0.0:
-                tcu.declutch_to_first(t)
-                return "creep"
-            return None
-        tcu.ramp(on, tcu.clamp_capacity(m))
-        step = tcu.next_gear_towards(request.gear)
-        idle = tcu.idle_shaft
-        if step == tcu.gear:
-            tcu.preselect(idle, tcu.schedule.preselect(m, inputs.brake, tcu.gear, tcu.preselected[idle]), t)
-            return None
-        if tcu.preselected[idle] != step:
-            tcu.preselect(idle, step, t, for_shift=True)
-            return None
+            commands.on_clutch = view.released(on)  # at the smooth rate
+            if commands.on_clutch <= 0.0 and commands.idle_clutch <= 0.0:
+                commands.declutched, commands.next = True, "creep"
+            return commands
+        commands.on_clutch = view.ramped(on, view.clamp_capacity(m))
+        step = view.next_gear_towards(request.gear)
+        if step == view.gear:
+            commands.preselect = view.preselection(
+                idle, view.schedule.preselect(m, inputs.brake, view.gear, view.preselected[idle]), t)
+            return commands
+        if view.preselected[idle] != step:
+            commands.preselect = view.preselection(idle, step, t, for_shift=True)
+            return commands
         # no shift begins while the pedal moves fast the way that may still ask for a lower gear (a
         # downshift, or an upshift during a tip-in); off the pedal, a shift waits for the engine
         # controller's tip-out (begun while the engine still drives, it would take the power-on
         # sequence the driver no longer asks for)
-        fast = abs(inputs.pedal_rate) > tcu.cal.schedule.pedal_settle_rate
-        settling = fast and (step < tcu.gear or inputs.pedal_rate > 0.0)
-        tipping_out = off_pedal and tcu.demand_falling and m.engine_torque_demand > tcu.cal.power_on_torque
-        if tcu.synchronized(m, idle, t) and not settling and not tipping_out:
-            tcu.request = (step, request.reason)
-            return "shift"
-        return None
+        fast = abs(inputs.pedal_rate) > cal.schedule.pedal_settle_rate
+        settling = fast and (step < view.gear or inputs.pedal_rate > 0.0)
+        tipping_out = off_pedal and view.demand_falling and m.engine_torque_demand > cal.power_on_torque
+        if view.synchronized(m, idle, t) and not settling and not tipping_out:
+            commands.shift, commands.next = (step, request.reason), "shift"
+        return commands
+
+
+def _direction(view: ControllerView) -> float:
+    """+1 in a forward gear, -1 in reverse: the sign of the car's speed when driven."""
+    return -1.0 if view.gear < 0 else 1.0
 
 
 class HillHold:
@@ -219,7 +266,7 @@ class HillHold:
     `hill_hold_release_s`. Off the pedal and with a clutch that cannot hold (creep on a steep
     hill) the brake stays on: the car does not roll back."""
 
-    def __init__(self, calibration) -> None:
+    def __init__(self, calibration: Calibration) -> None:
         self.cal = calibration
         self.held = 0.0
         self.since: float | None = None
@@ -230,6 +277,12 @@ class HillHold:
     def arm(self, brake: float) -> None:
         """At standstill: remember the brake the driver holds the car with."""
         self.held = max(self.held, brake) if brake > 0.0 else self.held
+
+    def follow(self, t: float, brake: float, grade_uphill: float) -> None:
+        """At standstill, the driver's brake: remembered, and a hold once the driver lets it go."""
+        self.arm(brake)
+        if brake < self.held:
+            self.engage(t, grade_uphill)
 
     def engage(self, t: float, grade_uphill: float) -> None:
         """The driver lets go of the brake (or presses the pedal): hold if the car faces uphill."""
@@ -274,4 +327,4 @@ class HillHold:
         return self.held * left
 
 
-DRIVE_OFF_PHASES = {phase.name: phase for phase in (Standstill, Creep, Launch, Drive)}
+DRIVE_OFF_PHASES: dict[str, type[DriveOffPhase]] = {phase.name: phase for phase in (Standstill, Creep, Launch, Drive)}

@@ -26,7 +26,7 @@ from bisect import bisect_left, bisect_right
 from typing import NamedTuple
 
 from dct_cosim.control.calibration import Calibration
-from dct_cosim.control.tcu import NO_TORQUE_LIMIT
+from dct_cosim.control.phase import NO_TORQUE_LIMIT
 
 
 class EngineCommand(NamedTuple):

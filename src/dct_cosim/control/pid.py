@@ -30,6 +30,12 @@ class PID:
         self._previous_error: float | None = None
         self.output = 0.0
 
+    @classmethod
+    def from_gains(cls, gains: dict, sample_time: float, out_min: float, out_max: float) -> PID:
+        """A PID from a calibration's gains table (kp, ki, kd, optional derivative_filter_s)."""
+        return cls(gains["kp"], gains["ki"], gains["kd"], sample_time, out_min, out_max,
+                   derivative_filter_s=gains.get("derivative_filter_s", 0.01))
+
     def reset(self, integral: float = 0.0) -> None:
         """Forget the history; start the integral at `integral`."""
         self.integral = integral

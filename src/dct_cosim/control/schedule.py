@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass
 
 from dct_cosim.control.calibration import Calibration
-from dct_cosim.control.shifts import handover_time, inertia_time
+from dct_cosim.control.shift_design import handover_time, inertia_time
 
 KMH = 1 / 3.6
 RAD_S_TO_RPM = 30 / math.pi

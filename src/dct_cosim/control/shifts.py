@@ -11,9 +11,11 @@ In the first two the on-coming clutch can take the load at once: its slip alread
 of the torque it must carry. In the last two it cannot until the engine has crossed the new
 gear's speed, so the inertia phase comes first and the handover follows at synchronism.
 
-Each phase is a class with `enter` (what it remembers) and `update` (what it commands; it
-returns NEXT or DONE when its exit condition holds). The controller (tcu.py) owns the state
-they act on and the table of transitions.
+Each phase is a small class: `enter` remembers what the phase starts from, `update` is a
+function of that state, the shift (`ShiftState`), the controller's read-only view and the
+measurements, and returns `ShiftCommands`: both clutches' capacities, the engine torque
+requests it makes, and NEXT or DONE when its exit condition holds. The controller (tcu.py)
+applies the commands and holds the table of transitions.
 """
 
 from __future__ import annotations
@@ -21,8 +23,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from dct_cosim.control.calibration import Calibration
+from dct_cosim.contract import Measurements
+from dct_cosim.control.calibration import ShiftType
+from dct_cosim.control.phase import NO_TORQUE_REQUEST, ControllerView, LockTimer
 from dct_cosim.control.pid import PID
+from dct_cosim.control.shift_design import handover_time, inertia_time
 from dct_cosim.control.tables import half_cosine
 
 NEXT, DONE = "next", "done"
@@ -39,40 +44,6 @@ SEQUENCES = {
     "power_on_downshift": ("inertia_phase", "handover"),
     "power_off_upshift": ("inertia_phase", "handover"),
 }
-
-
-def shift_type(from_gear: int, to_gear: int, engine_torque: float, power_on_torque: float) -> str:
-    power = "power_on" if engine_torque > power_on_torque else "power_off"
-    return f"{power}_{'upshift' if to_gear > from_gear else 'downshift'}"
-
-
-def inertia_time(cal: Calibration, kind: str, gap: float, carrier_gear: int, engine_torque: float,
-                 target_speed: float) -> float:
-    """The designed time of an inertia phase that changes the engine speed by `gap` (rad/s) with
-    the clutch of `carrier_gear` carrying: the calibration's, stretched where the inertia torque
-    the car would feel would change faster than the jerk target, and in a power-on downshift
-    where the engine, at `engine_torque` from the pedal, has too little spare torque to flare."""
-    shift = cal.shifts[kind]
-    duration = shift.inertia_s
-    if kind != "power_on_upshift":  # there the engine's torque cut takes the inertia torque
-        ratio = abs(cal.overall_ratio(carrier_gear))
-        felt = 1.0 - shift.engine_assist if kind.endswith("downshift") else 1.0  # the engine's share is not felt
-        # peak jerk of a half-cosine speed change: Je |gap| pi^2 / (2 T^2) * ratio / (r m)
-        duration = max(duration, math.pi * math.sqrt(
-            felt * cal.engine_inertia * abs(gap) * ratio
-            / (2.0 * cal.tire_radius * cal.drive_off.vehicle_mass * cal.jerk_target)))
-    if kind == "power_on_downshift":
-        # what the engine can give beyond the share the off-going clutch keeps on the wheels
-        spare = cal.engine_full_load(target_speed) - shift.min_drive_share * max(engine_torque, 0.0)
-        duration = max(duration, 0.5 * math.pi * abs(gap) * cal.engine_inertia / max(spare, 1.0))
-    return duration
-
-
-def handover_time(cal: Calibration, kind: str, wheel_torque_before: float, wheel_torque_after: float) -> float:
-    """The time of a handover that moves the wheels' torque (N.m) from `before` to `after` along a
-    half cosine whose peak jerk stays at the jerk target (at least the calibration's time)."""
-    step = abs(wheel_torque_after - wheel_torque_before) / (cal.tire_radius * cal.drive_off.vehicle_mass)
-    return max(cal.shifts[kind].handover_s, 0.5 * math.pi * step / cal.jerk_target)
 
 
 @dataclass
@@ -126,6 +97,28 @@ class ShiftRecord:
         }
 
 
+@dataclass(frozen=True, slots=True)
+class ShiftState:
+    """What a shift phase knows of the shift it is part of (made by the controller at each phase's entry)."""
+
+    record: ShiftRecord      # gears, type, start, whether it was turned round
+    calibration: ShiftType   # the tables and times of its type
+    off_going: str           # the shaft of the gear it leaves ("odd" or "even")
+    on_coming: str           # the shaft of the gear it goes to
+    inertia_last: bool       # the sequence ends with the inertia phase (the on-coming clutch carries it)
+
+
+@dataclass(slots=True)
+class ShiftCommands:
+    """What a shift phase commands for the next step."""
+
+    off_going: float                  # N.m, the off-going clutch's capacity
+    on_coming: float                  # N.m, the on-coming clutch's capacity
+    torque_max: float | None = None   # N.m, an engine torque limit it asks for (None: it asks none)
+    torque_min: float | None = None   # N.m, an engine torque request (None: it asks none)
+    result: str | None = None         # NEXT or DONE once its exit condition holds
+
+
 class TorquePhase:
     """Torque phase before the inertia phase (power-on upshift, power-off downshift): both
     clutches follow feed-forward tables of |engine torque| (Fig. 4), the off-going one blended
@@ -136,22 +129,22 @@ class TorquePhase:
 
     BLEND_S = 0.05  # the off-going clutch comes down from its clamp to the table over this time
 
-    def enter(self, tcu, t: float, m) -> None:
+    def enter(self, view: ControllerView, state: ShiftState, t: float, m: Measurements) -> None:
         self.start = t
-        self.clamp = tcu.capacity[tcu.off_going]
+        self.clamp = view.capacity[state.off_going]
 
-    def update(self, tcu, t: float, m) -> str | None:
-        shift = tcu.shift_calibration
+    def update(self, view: ControllerView, state: ShiftState, t: float, m: Measurements) -> ShiftCommands:
+        shift = state.calibration
         tau = t - self.start
-        reference = tcu.reference_torque(m)
-        off, on = tcu.off_going, tcu.on_coming
+        reference = view.reference_torque(m)
         table = reference * shift.off_going_torque(tau)
         # from the clamp, not in a step: a driveline still ringing may carry more than the table's start
-        tcu.capacity[off] = table + max(self.clamp - table, 0.0) * max(0.0, 1.0 - tau / self.BLEND_S)
-        tcu.capacity[on] = reference * shift.on_coming_torque(tau)
-        slipping = abs(tcu.slip(m, off)) > tcu.cal.clutch.slip_detect
-        released = tau >= shift.off_going_torque.end and tcu.capacity[off] <= 0.0
-        return NEXT if slipping or released or tau > shift.torque_phase_timeout_s else None
+        off = table + max(self.clamp - table, 0.0) * max(0.0, 1.0 - tau / self.BLEND_S)
+        on = reference * shift.on_coming_torque(tau)
+        slipping = abs(view.slip(m, state.off_going)) > view.cal.clutch.slip_detect
+        released = tau >= shift.off_going_torque.end and off <= 0.0
+        return ShiftCommands(off, on, result=NEXT if slipping or released or tau > shift.torque_phase_timeout_s
+                             else None)
 
 
 class InertiaPhase:
@@ -176,38 +169,39 @@ class InertiaPhase:
     name = "inertia_phase"
     BLEND_S = 0.1  # s: a turned shift's clutches come from where they were to the phase's commands
 
-    def enter(self, tcu, t: float, m) -> None:
-        cal, shift = tcu.cal, tcu.shift_calibration
+    def enter(self, view: ControllerView, state: ShiftState, t: float, m: Measurements) -> None:
+        cal, shift, record = view.cal, state.calibration, state.record
         self.start = t
-        self.gap = m.engine_speed - self._target(tcu, m)
-        self.carrier = tcu.on_coming if tcu.inertia_last else tcu.off_going
+        self.lock = LockTimer()
+        self.gap = m.engine_speed - self._target(view, state, m)
+        self.carrier = state.on_coming if state.inertia_last else state.off_going
         # sign of the carrier's slip while it acts: positive if the engine turns faster than its shaft
-        engine_rises = not tcu.shift.upshift
-        self.sign = -1.0 if engine_rises == (self.carrier == tcu.on_coming) else 1.0
+        engine_rises = not record.upshift
+        self.sign = -1.0 if engine_rises == (self.carrier == state.on_coming) else 1.0
         limit = cal.clutch.max_capacity
-        self.pid = PID(shift.speed_pid["kp"], shift.speed_pid["ki"], shift.speed_pid["kd"], tcu.step, -limit, limit,
+        self.pid = PID(shift.speed_pid["kp"], shift.speed_pid["ki"], shift.speed_pid["kd"], view.step, -limit, limit,
                        derivative_filter_s=shift.speed_pid["derivative_filter_s"])
         self.engine_torque = m.engine_torque_demand  # what the pedal asks of the engine (the ECU reports it)
         # a shift turned round (a change of mind, a turn to the other power type) hands its clutches
         # over as they are: each comes from what it held to what the phase asks over BLEND_S, not
         # in a step
-        self.entry = {s: tcu.capacity[s] for s in ("odd", "even")} if tcu.shift.turned else None
-        carrier_gear = tcu.shift.to_gear if self.carrier == tcu.on_coming else tcu.shift.from_gear
-        self.duration = inertia_time(cal, tcu.shift.kind, self.gap, carrier_gear, self.engine_torque,
-                                     self._target(tcu, m))
+        self.entry = dict(view.capacity) if record.turned else None
+        carrier_gear = record.to_gear if self.carrier == state.on_coming else record.from_gear
+        self.duration = inertia_time(cal, record.kind, self.gap, carrier_gear, self.engine_torque,
+                                     self._target(view, state, m))
 
-    def _target(self, tcu, m) -> float:
-        margin = tcu.shift_calibration.speed_margin
-        on_speed = tcu.shaft_speed(m, tcu.on_coming)
-        return on_speed * (1.0 + margin if not tcu.shift.upshift else 1.0 - margin)
+    def _target(self, view: ControllerView, state: ShiftState, m: Measurements) -> float:
+        margin = state.calibration.speed_margin
+        on_speed = view.shaft_speed(m, state.on_coming)
+        return on_speed * (1.0 + margin if not state.record.upshift else 1.0 - margin)
 
-    def update(self, tcu, t: float, m) -> str | None:
-        cal, shift = tcu.cal, tcu.shift_calibration
-        kind = tcu.shift.kind
+    def update(self, view: ControllerView, state: ShiftState, t: float, m: Measurements) -> ShiftCommands:
+        cal, shift, record = view.cal, state.calibration, state.record
+        kind = record.kind
         progress = min((t - self.start) / self.duration, 1.0)
         # the on-coming shaft speeds up or slows down with the car: follow it
-        shaft_acceleration = tcu.shaft_acceleration(m, tcu.target)
-        designed = self._target(tcu, m) + self.gap * (1.0 - half_cosine(progress))
+        shaft_acceleration = view.shaft_acceleration(m, record.to_gear)
+        designed = self._target(view, state, m) + self.gap * (1.0 - half_cosine(progress))
         speed_change = (-self.gap * 0.5 * math.pi / self.duration * math.sin(math.pi * progress)
                         if progress < 1.0 else 0.0)
         inertia_torque = cal.engine_inertia * (shaft_acceleration + speed_change)
@@ -218,20 +212,22 @@ class InertiaPhase:
         engine = min(m.engine_torque, max(self.engine_torque, 0.0)) if kind == "power_on_downshift" else m.engine_torque
         demand = engine - inertia_torque + correction
         carrier = min(max(self.sign * demand, 0.0), cal.clutch.max_capacity)
-        if tcu.inertia_last and self.sign * tcu.slip(m, self.carrier) < 0.0:
-            carrier = tcu.clamp_capacity(m)  # the engine has passed the new speed: close the clutch on it
+        if state.inertia_last and self.sign * view.slip(m, self.carrier) < 0.0:
+            carrier = view.clamp_capacity(m)  # the engine has passed the new speed: close the clutch on it
         residual = demand - self.sign * carrier
-        other = tcu.on_coming if self.carrier == tcu.off_going else tcu.off_going
+        other = state.on_coming if self.carrier == state.off_going else state.off_going
         blend = max(0.0, 1.0 - (t - self.start) / self.BLEND_S) if self.entry is not None else 0.0
-        tcu.capacity[self.carrier] = carrier + blend * (self.entry[self.carrier] - carrier) if blend else carrier
-        tcu.capacity[other] = blend * self.entry[other] if blend else 0.0
+        capacity = {self.carrier: carrier + blend * (self.entry[self.carrier] - carrier) if self.entry and blend
+                    else carrier,
+                    other: blend * self.entry[other] if self.entry and blend else 0.0}
+        torque_max = torque_min = None
         change_torque = cal.engine_inertia * abs(speed_change)
         if kind == "power_on_upshift" and shift.torque_reduction > 0.0:
             cut = min(shift.torque_reduction * max(self.engine_torque, 0.0), change_torque)
-            tcu.torque_max = max(self.engine_torque, 0.0) - cut
+            torque_max = max(self.engine_torque, 0.0) - cut
         elif kind == "power_off_upshift" and residual > 0.0:  # the drag alone is too slow
-            tcu.capacity[tcu.on_coming] = max(tcu.capacity[tcu.on_coming],
-                                              (1.0 - blend) * min(residual, cal.clutch.max_capacity))
+            capacity[state.on_coming] = max(capacity[state.on_coming],
+                                            (1.0 - blend) * min(residual, cal.clutch.max_capacity))
         elif kind in ("power_on_downshift", "power_off_downshift"):
             # rev matching: the engine gives its share of the inertia torque on top of the pedal's,
             # asked for `engine_assist_lead_s` ahead (the air path lags) so that it has gone by lock-up
@@ -240,13 +236,13 @@ class InertiaPhase:
                             * math.sin(math.pi * ahead))
             request = min(max(self.engine_torque, 0.0) + shift.engine_assist * change_ahead,
                           cal.engine_full_load(m.engine_speed))
-            tcu.torque_min = request if request > 0.0 else tcu.no_torque_request
-        if tcu.inertia_last:
-            return DONE if tcu.locked(tcu.slip(m, tcu.on_coming)) else None
-        # inertia phase first: it ends once the engine has crossed the on-coming shaft's speed
-        slip_on = tcu.slip(m, tcu.on_coming)
-        crossed = slip_on >= 0.0 if not tcu.shift.upshift else slip_on <= 0.0
-        return NEXT if crossed else None
+            torque_min = request if request > 0.0 else NO_TORQUE_REQUEST
+        slip_on = view.slip(m, state.on_coming)
+        if state.inertia_last:
+            result = DONE if self.lock.locked(view, slip_on) else None
+        else:  # inertia phase first: it ends once the engine has crossed the on-coming shaft's speed
+            result = NEXT if (slip_on >= 0.0 if not record.upshift else slip_on <= 0.0) else None
+        return ShiftCommands(capacity[state.off_going], capacity[state.on_coming], torque_max, torque_min, result)
 
 
 class Handover:
@@ -262,31 +258,32 @@ class Handover:
 
     name = "handover"
 
-    def enter(self, tcu, t: float, m) -> None:
-        cal = tcu.cal
+    def enter(self, view: ControllerView, state: ShiftState, t: float, m: Measurements) -> None:
+        cal, record = view.cal, state.record
         self.start = t
-        self.off_start = tcu.capacity[tcu.off_going]
-        self.on_start = tcu.capacity[tcu.on_coming]
+        self.lock = LockTimer()
+        self.off_start = view.capacity[state.off_going]
+        self.on_start = view.capacity[state.on_coming]
         # the off-going clutch slips with the engine above its shaft in a downshift, below in an upshift
-        self.off_sign = -1.0 if tcu.shift.upshift else 1.0
-        self.power_on = tcu.shift.kind == "power_on_downshift"
+        self.off_sign = -1.0 if record.upshift else 1.0
+        self.power_on = record.kind == "power_on_downshift"
         # the wheels' torque passes from what the off-going clutch carries to the engine torque in
         # the new gear: a half cosine whose peak jerk stays below the target. The engine torque is
         # taken where the pedal has it heading (its manifold may still be filling after a tip-in),
         # and the on-coming clutch never rises faster than that half cosine's steepest slope
-        heading = max(abs(m.engine_torque_demand), tcu.schedule.asked_torque(m, tcu.last_throttle))
-        self.duration = handover_time(cal, tcu.shift.kind, self.off_start * abs(cal.overall_ratio(tcu.shift.from_gear)),
-                                      heading * abs(cal.overall_ratio(tcu.shift.to_gear)))
+        heading = max(abs(m.engine_torque_demand), view.schedule.asked_torque(m, view.last_throttle))
+        self.duration = handover_time(cal, record.kind, self.off_start * abs(cal.overall_ratio(record.from_gear)),
+                                      heading * abs(cal.overall_ratio(record.to_gear)))
         if self.power_on:
-            budget = cal.schedule.kickdown_max_s - (t - tcu.shift.start_s)
-            quickest = max(self.duration / HANDOVER_JERK_HEADROOM, cal.shifts[tcu.shift.kind].handover_s)
+            budget = cal.schedule.kickdown_max_s - (t - record.start_s)
+            quickest = max(self.duration / HANDOVER_JERK_HEADROOM, cal.shifts[record.kind].handover_s)
             self.duration = min(self.duration, max(budget, quickest))
         self.on_rate = max(0.5 * math.pi * max(HANDOVER_MARGIN * heading - self.on_start, 0.0) / self.duration,
-                           tcu.smooth_rate(tcu.shift.to_gear))
+                           view.smooth_rate(record.to_gear))
         self.on_last = self.on_start
 
-    def update(self, tcu, t: float, m) -> str | None:
-        cal = tcu.cal
+    def update(self, view: ControllerView, state: ShiftState, t: float, m: Measurements) -> ShiftCommands:
+        cal = view.cal
         x = min((t - self.start) / self.duration, 1.0)
         smooth = half_cosine(x)
         off = self.off_start * (1.0 - smooth)
@@ -296,25 +293,25 @@ class Handover:
         # as in a power-off one, no faster than its slope
         lifted = self.power_on and m.engine_torque_demand < cal.power_on_torque
         target = HANDOVER_MARGIN * abs(m.engine_torque_demand) if self.power_on and not lifted \
-            else tcu.clamp_capacity(m)
+            else view.clamp_capacity(m)
         on = self.on_start + (max(target, self.on_start) - self.on_start) * smooth
         if self.power_on:
-            on = min(on, self.on_last + self.on_rate * tcu.step)
+            on = min(on, self.on_last + self.on_rate * view.step)
             self.on_last = on
-        tcu.torque_min = tcu.no_torque_request
+        torque_max = None
         if self.power_on and not lifted and x < 1.0:
             # the engine gives what the clutches pass on, plus what keeps it turning with the car,
             # less what closes the slip left on the on-coming clutch within SLIP_CLOSING_S
-            shaft_acceleration = tcu.shaft_acceleration(m, tcu.target)
-            closing = cal.engine_inertia * max(tcu.slip(m, tcu.on_coming), 0.0) / SLIP_CLOSING_S
-            tcu.torque_max = on + off + cal.engine_inertia * max(shaft_acceleration, 0.0) - closing
+            shaft_acceleration = view.shaft_acceleration(m, state.record.to_gear)
+            closing = cal.engine_inertia * max(view.slip(m, state.on_coming), 0.0) / SLIP_CLOSING_S
+            torque_max = on + off + cal.engine_inertia * max(shaft_acceleration, 0.0) - closing
         else:
             on = max(on, abs(m.engine_torque - self.off_sign * off))
-        tcu.capacity[tcu.off_going] = off
-        tcu.capacity[tcu.on_coming] = min(on, cal.clutch.max_capacity)
-        locked = tcu.locked(tcu.slip(m, tcu.on_coming))
+        locked = self.lock.locked(view, view.slip(m, state.on_coming))
         risen = not self.power_on or lifted or on >= min(target, cal.clutch.max_capacity) - 1e-9
-        return DONE if x >= 1.0 and locked and risen else None
+        return ShiftCommands(off, min(on, cal.clutch.max_capacity), torque_max, NO_TORQUE_REQUEST,
+                             DONE if x >= 1.0 and locked and risen else None)
 
 
-SHIFT_PHASES = {phase.name: phase for phase in (TorquePhase, InertiaPhase, Handover)}
+SHIFT_PHASES: dict[str, type[TorquePhase] | type[InertiaPhase] | type[Handover]] = {
+    phase.name: phase for phase in (TorquePhase, InertiaPhase, Handover)}

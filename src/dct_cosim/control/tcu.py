@@ -25,16 +25,27 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from dct_cosim.contract import Measurements
 from dct_cosim.control.calibration import Calibration, ShiftType
-from dct_cosim.control.drive_off import DRIVE_OFF_PHASES, HillHold
-from dct_cosim.control.pid import PID
+from dct_cosim.control.drive_off import DRIVE_OFF_PHASES, Drive, DriveOffCommands, DriveOffPhase, HillHold
+from dct_cosim.control.phase import NO_TORQUE_LIMIT, NO_TORQUE_REQUEST, DriverInputs
 from dct_cosim.control.protection import ClutchProtection
 from dct_cosim.control.schedule import ShiftSchedule
-from dct_cosim.control.shifts import DONE, NEXT, SEQUENCES, SHIFT_PHASES, ShiftRecord, shift_type
+from dct_cosim.control.shift_design import shift_type
+from dct_cosim.control.shifts import (
+    DONE,
+    NEXT,
+    SEQUENCES,
+    SHIFT_PHASES,
+    Handover,
+    InertiaPhase,
+    ShiftRecord,
+    ShiftState,
+    TorquePhase,
+)
 
 KMH = 1 / 3.6
 SYNC_BRIDGE = 300 * math.pi / 30  # rad/s a rolling car's synchronizer is given to bridge unasked
-NO_TORQUE_LIMIT = 1000.0  # N.m: an engine torque limit that never acts (the FMU input range)
 
 # what may follow each phase; a shift's own phases follow the sequence of its type (shifts.SEQUENCES)
 TRANSITIONS = {
@@ -58,14 +69,6 @@ class Commands:
     hold_brake: float = 0.0                      # hill hold: wheel brake torque added to the driver's
 
 
-@dataclass
-class DriverInputs:
-    throttle: float
-    brake: float
-    grade: float
-    pedal_rate: float = 0.0   # 1/s, low-passed
-
-
 PEDAL_RATE_FILTER_S = 0.02
 TIP_OUT_RATE = 20.0  # N.m/s: the driver's torque demand falling faster than this is a tip-out under way
 # (and changing faster than this either way, a change of torque the wheels are taking up)
@@ -78,8 +81,6 @@ def shaft_of(gear: int) -> str:
 class TransmissionController:
     """The TCU state machine."""
 
-    no_torque_request = -NO_TORQUE_LIMIT
-
     def __init__(self, calibration: Calibration, step: float, mode: str = "drive",
                  forced_shifts: list[tuple[float, int]] | None = None, schedule: bool = True,
                  start_gear: int = 1, start_phase: str | None = None, idle_gear: int | None = None) -> None:
@@ -89,7 +90,7 @@ class TransmissionController:
         self.schedule = ShiftSchedule(calibration, schedule, forced_shifts)
         self.hill_hold = HillHold(calibration)
         self.protection = ClutchProtection(calibration.protection, step, calibration.engine_inertia)
-        self.protection_hold = False  # set by a drive-off phase whose hot clutch lets the brakes hold the car
+        self.protection_hold = False  # a drive-off phase's hot clutch lets the brakes hold the car
         self.gear = start_gear
         self.gear_since = 0.0
         self.capacity = {"odd": 0.0, "even": 0.0}
@@ -101,11 +102,7 @@ class TransmissionController:
             self.preselected[shaft_of(idle_gear)] = idle_gear
         self.preselect_time = {"odd": -math.inf, "even": -math.inf}
         self.unsynchronized_at = {"odd": -math.inf, "even": -math.inf}  # last time each shaft's selection slipped
-        drive_off = calibration.drive_off
-        self.launch_pid = self._pid(drive_off.launch_pid, drive_off.launch_max)
-        self.creep_pid = self._pid(drive_off.creep_pid, drive_off.creep_max)
-        self.torque_max, self.torque_min = NO_TORQUE_LIMIT, -NO_TORQUE_LIMIT
-        self.lock_timer = 0.0
+        self.torque_max, self.torque_min = NO_TORQUE_LIMIT, NO_TORQUE_REQUEST
         self.last_throttle, self.pedal_rate = 0.0, 0.0
         self.last_demand, self.demand_falling = 0.0, False  # the engine controller's torque still coming down
         self.demand_moving = False  # ... or going up or down
@@ -117,17 +114,15 @@ class TransmissionController:
         self.request: tuple[int, str] | None = None  # (gear to shift to now, why) set by drive
         self.shift_calibration: ShiftType | None = None
         self.inertia_last = False
+        self.shift_phase: TorquePhase | InertiaPhase | Handover | None = None  # the phase of the shift under way
+        self.shift_state: ShiftState | None = None
         self.commands = Commands(gear_odd=self.preselected["odd"], gear_even=self.preselected["even"])
         start_phase = start_phase or "creep"
         if start_phase == "drive":
             self.capacity[shaft_of(start_gear)] = calibration.clutch.max_capacity
         self.phase_name = start_phase
-        self.phase = DRIVE_OFF_PHASES[start_phase]()
+        self.phase: DriveOffPhase = DRIVE_OFF_PHASES[start_phase]()  # the drive-off phase (drive during a shift)
         self._entered = False
-
-    def _pid(self, gains: dict, limit: float) -> PID:
-        return PID(gains["kp"], gains["ki"], gains["kd"], self.step, 0.0, limit,
-                   derivative_filter_s=gains.get("derivative_filter_s", 0.01))
 
     # -- what the phases share ------------------------------------------------------------
     @property
@@ -143,69 +138,73 @@ class TransmissionController:
 
     @property
     def off_going(self) -> str:
-        return shaft_of(self.shift.from_gear)
+        return shaft_of(self._shift().from_gear)
 
     @property
     def on_coming(self) -> str:
-        return shaft_of(self.shift.to_gear)
+        return shaft_of(self._shift().to_gear)
+
+    def _shift(self) -> ShiftRecord:
+        """The shift under way (only called in one)."""
+        if self.shift is None:  # pragma: no cover - a programming error
+            raise AssertionError("TCU: no shift under way")
+        return self.shift
 
     @property
     def direction(self) -> float:
         """+1 in a forward gear, -1 in reverse: the sign of the car's speed when driven."""
         return -1.0 if self.gear < 0 else 1.0
 
-    def shaft_speed(self, m, shaft: str) -> float:
+    def shaft_speed(self, m: Measurements, shaft: str) -> float:
         return m.solid_shaft_speed if shaft == "odd" else m.hollow_shaft_speed
 
-    def slip(self, m, shaft: str) -> float:
+    def slip(self, m: Measurements, shaft: str) -> float:
         return m.clutch1_slip_speed if shaft == "odd" else m.clutch2_slip_speed
 
-    def shaft_acceleration(self, m, gear: int) -> float:
+    def shaft_acceleration(self, m: Measurements, gear: int) -> float:
         """How fast the clutch shaft of `gear` speeds up with the car (rad/s2, from the measured
         vehicle acceleration)."""
         return self.direction * m.vehicle_acceleration / self.cal.tire_radius * abs(self.cal.overall_ratio(gear))
 
-    def stopped(self, m) -> bool:
+    def stopped(self, m: Measurements) -> bool:
         return abs(m.vehicle_speed) < self.cal.drive_off.standstill_kmh * KMH
 
-    def reference_torque(self, m) -> float:
+    def reference_torque(self, m: Measurements) -> float:
         """The torque the shift tables are ratios of: |engine torque|, at least the power-on threshold."""
         return max(abs(m.engine_torque), self.cal.power_on_torque)
 
-    def clamp_capacity(self, m) -> float:
+    def clamp_capacity(self, m: Measurements) -> float:
         clutch = self.cal.clutch
         torque = max(abs(m.engine_torque), m.engine_torque_demand)
         return min(clutch.max_capacity, clutch.clamp_margin * torque + clutch.clamp_offset)
 
-    def ramp(self, shaft: str, target: float) -> float:
-        """Move a clutch's capacity towards `target` at the clamp rate."""
+    def ramped(self, shaft: str, target: float) -> float:
+        """A clutch's capacity moved from where it is towards `target` at the clamp rate."""
         step = self.cal.clutch.clamp_rate * self.step
         current = self.capacity[shaft]
-        self.capacity[shaft] = min(target, current + step) if target > current else max(target, current - step)
-        return self.capacity[shaft]
+        return min(target, current + step) if target > current else max(target, current - step)
 
-    def preselect(self, shaft: str, gear: int, t: float, for_shift: bool = False) -> None:
-        """Select `gear` on the idle `shaft`; a preselection made for where the car is heading
-        stands at least its hold time (no flip-flop), waits while the engine's torque is changing
-        (the synchronizer's jolt would add to the wheels' taking up the change), and after a
-        shift the gear just left stays that long too (its synchronizer would jolt the car as the
-        shift settles); one a shift needs is made at once."""
+    def preselection(self, shaft: str, gear: int, t: float, for_shift: bool = False) -> int | None:
+        """`gear` if it is to be selected now on the idle `shaft`, else None: a preselection made
+        for where the car is heading stands at least its hold time (no flip-flop), waits while the
+        engine's torque is changing (the synchronizer's jolt would add to the wheels' taking up
+        the change), and after a shift the gear just left stays that long too (its synchronizer
+        would jolt the car as the shift settles); one a shift needs is made at once."""
         if self.preselected[shaft] == gear or t - self.gear_since < self.cal.sync.after_shift_s:
-            return  # (the lock-up of the shift just done settles first)
+            return None  # (the lock-up of the shift just done settles first)
         held = t - max(self.preselect_time[shaft], self.gear_since) < self.cal.schedule.preselect_hold_s
         if (held or self.demand_moving) and not for_shift and self.preselected[shaft] != 0:
-            return
-        self.preselected[shaft] = gear
-        self.preselect_time[shaft] = t
+            return None
+        return gear
 
-    def synchronized(self, m, shaft: str, t: float) -> bool:
+    def synchronized(self, m: Measurements, shaft: str, t: float) -> bool:
         """Has the gear selected on `shaft` been synchronous for the settle time (the sleeve
         through the dog teeth, the synchronizer's own jolt over)?"""
         slip = m.sync_odd_slip_speed if shaft == "odd" else m.sync_even_slip_speed
         since = max(self.preselect_time[shaft], self.unsynchronized_at[shaft])
         return t - since >= self.cal.sync.settle_s and abs(slip) < self.cal.sync.slip
 
-    def anti_stall(self, capacity: float, m) -> float:
+    def anti_stall(self, capacity: float, m: Measurements) -> float:
         """The clutch lets go of an engine pulled down towards stall (below the anti-stall speed
         its capacity falls to nothing over 150 rpm)."""
         drive_off = self.cal.drive_off
@@ -221,13 +220,14 @@ class TransmissionController:
         ratio = abs(cal.overall_ratio(gear)) if gear else 1.0
         return cal.jerk_target * cal.tire_radius * cal.drive_off.vehicle_mass / ratio
 
-    def release(self, shaft: str) -> None:
-        """Let a clutch go no faster than the smooth rate of its gear."""
+    def released(self, shaft: str) -> float:
+        """A clutch's capacity let go from where it is, no faster than the smooth rate of its gear."""
         if self.capacity[shaft] > 0.0:
             rate = self.smooth_rate(self.preselected[shaft])
-            self.capacity[shaft] = max(self.capacity[shaft] - rate * self.step, 0.0)
+            return max(self.capacity[shaft] - rate * self.step, 0.0)
+        return self.capacity[shaft]
 
-    def declutch_point(self, m, gear: int | None = None) -> float:
+    def declutch_point(self, m: Measurements, gear: int | None = None) -> float:
         """The engine speed at which the clutches that are to let go of a slowing car in `gear`
         (None: the gear it is in) begin to, so that the engine is still at the declutch speed when
         they have (the engine falls with the car while they let go at the smooth rate)."""
@@ -240,7 +240,7 @@ class TransmissionController:
     def declutch_to_first(self, t: float) -> None:
         """Take 1st as the gear the car is in once the clutch of a forward gear above it has let
         go (the car rolls on, the engine idles): what a coast to a stop ends in. 1st is selected
-        when it is needed or its synchronizer has little to do (`select_drive_off_gear`)."""
+        when it is needed or its synchronizer has little to do (`drive_off_selection`)."""
         if self.gear > 1:
             self.gear = 1
             self.gear_since = t
@@ -259,49 +259,48 @@ class TransmissionController:
             self.preselected[shaft] = gear
             self.preselect_time[shaft] = t
 
-    def select_drive_off_gear(self, m, t: float, needed: bool) -> None:
-        """With its clutch open, bring the gear the car is in onto its shaft: at once if it is
-        `needed` (a clutch is to take it up) or the car stands, else once its synchronizer has
-        no more than SYNC_BRIDGE to bridge (a shaft spun up or down by more would jolt the
-        rolling car); until then the shaft is in neutral, so no other gear drags on the car."""
-        shaft = self.on_shaft
-        if self.preselected[shaft] == self.gear:
-            return
-        geared = m.output_shaft_speed * self.cal.overall_ratio(self.gear)
-        if needed or self.stopped(m) or abs(geared - self.shaft_speed(m, shaft)) < SYNC_BRIDGE:
-            self._select(shaft, self.gear, t)
-        else:
-            self._select(shaft, 0, t)
+    def drive_off_selection(self, m: Measurements, gear: int, needed: bool) -> int | None:
+        """With its clutch open, what to select on the shaft of `gear` (the car's) to bring that
+        gear onto it, None where the selection stays: the gear at once if it is `needed` (a clutch
+        is to take it up) or the car stands, else once its synchronizer has no more than
+        SYNC_BRIDGE to bridge (a shaft spun up or down by more would jolt the rolling car); until
+        then neutral, so no other gear drags on the car."""
+        shaft = shaft_of(gear)
+        if self.preselected[shaft] == gear:
+            return None
+        geared = m.output_shaft_speed * self.cal.overall_ratio(gear)
+        selection = gear if needed or self.stopped(m) or abs(geared - self.shaft_speed(m, shaft)) < SYNC_BRIDGE else 0
+        return selection if self.preselected[shaft] != selection else None
 
-    def drive_off_gear(self, m, throttle: float) -> int:
+    def drive_off_gear(self, m: Measurements, throttle: float) -> int:
         """The gear to drive off or re-engage in: reverse stays reverse; forwards the gear the
         schedule gives the speed and the pedal (1st from a stop or rolling backwards)."""
         if self.gear < 0:
             return self.gear
         return self.schedule.gear_for(m, throttle) if m.vehicle_speed > 0.0 else 1
 
-    def in_gear(self, m, t: float) -> bool:
+    def in_gear(self, m: Measurements, t: float) -> bool:
         """Is the gear the car is in selected on its shaft and its synchronizer engaged?"""
         return self.preselected[self.on_shaft] == self.gear and self.synchronized(m, self.on_shaft, t)
 
-    def engage(self, capacity: float, m, t: float) -> float:
-        """The capacity a drive-off phase may give its clutch: none until its gear is in, never more
-        than the anti-stall leaves; a clutch the protection takes over (its estimate past the
-        protection temperature) locks if its shaft turns at least at the declutch speed (the
-        engine can drive the car from there), else lets go while the brakes hold the car."""
+    def engage(self, capacity: float, m: Measurements, t: float) -> tuple[float, bool]:
+        """The capacity a drive-off phase may give its clutch, and whether the brakes must hold the
+        car: none until its gear is in, never more than the anti-stall leaves; a clutch the
+        protection takes over (its estimate past the protection temperature) locks if its shaft
+        turns at least at the declutch speed (the engine can drive the car from there), else lets
+        go at the clamp rate while the brakes hold the car."""
         shaft = self.on_shaft
         if not self.in_gear(m, t) or abs(self.shaft_speed(m, shaft)) > self.cal.schedule.over_speed:
-            return 0.0  # (a shaft the wheels spin past the engine's over-speed takes no clutch)
+            return 0.0, False  # (a shaft the wheels spin past the engine's over-speed takes no clutch)
         if self.protection.protecting[shaft] and capacity > 0.0:
             current = self.capacity[shaft]
             if abs(self.shaft_speed(m, shaft)) < self.cal.drive_off.declutch_speed:
-                self.protection_hold = True  # the brakes take the car: the clutch lets go at the clamp rate
-                return self.anti_stall(max(current - self.cal.clutch.clamp_rate * self.step, 0.0), m)
+                return self.anti_stall(max(current - self.cal.clutch.clamp_rate * self.step, 0.0), m), True
             # lock: the clutch to its limit, the slip ends fast
             capacity = min(self.cal.clutch.max_capacity, current + self.cal.clutch.clamp_rate * self.step)
-        return self.anti_stall(capacity, m)
+        return self.anti_stall(capacity, m), False
 
-    def launch_speed(self, throttle: float, m) -> float:
+    def launch_speed(self, throttle: float, m: Measurements) -> float:
         """The engine speed a launch slips at for the pedal; once the car is on its way, lowered
         towards the table's lowest as the clutch's estimate rises past its warning temperature
         (less slip power; a car held on a grade keeps the engine speed that gives it the torque)."""
@@ -311,13 +310,6 @@ class TransmissionController:
             return speed
         return speed - self.protection.level(self.on_shaft) * (speed - table(0.0))
 
-    def locked(self, slip: float) -> bool:
-        if abs(slip) < self.cal.clutch.lock_slip:
-            self.lock_timer += self.step
-        else:
-            self.lock_timer = 0.0
-        return self.lock_timer >= self.cal.clutch.lock_hold_s
-
     def next_gear_towards(self, gear: int) -> int:
         """The gear to shift to next on the way to `gear`: itself if it sits on the other shaft,
         else the gear next to it on the other shaft (6-4 goes through 5)."""
@@ -325,7 +317,7 @@ class TransmissionController:
             return self.gear
         return gear if shaft_of(gear) != self.on_shaft else gear + (1 if gear < self.gear else -1)
 
-    def _withdraw_torque_requests(self, m) -> None:
+    def _withdraw_torque_requests(self, m: Measurements) -> None:
         """After a shift the engine torque comes back at the restore rate, not in a step."""
         rate = self.cal.torque_restore_rate * self.step
         if self.torque_max < NO_TORQUE_LIMIT:
@@ -338,7 +330,7 @@ class TransmissionController:
                 self.torque_min = -NO_TORQUE_LIMIT
 
     # -- the state machine ---------------------------------------------------------------
-    def update(self, t: float, m, throttle: float, brake: float = 0.0, grade: float = 0.0) -> Commands:
+    def update(self, t: float, m: Measurements, throttle: float, brake: float = 0.0, grade: float = 0.0) -> Commands:
         """One TCU sample: measurements `m` (plant outputs by name) and the pedals -> commands."""
         self.pedal_rate += self.pedal_alpha * ((throttle - self.last_throttle) / self.step - self.pedal_rate)
         self.last_throttle = throttle
@@ -360,7 +352,10 @@ class TransmissionController:
         # wants one sets it again below)
         self._withdraw_torque_requests(m)
         if self.shift is None:
-            following = self.phase.update(self, t, m, inputs)
+            gear = self.phase.gear_change(self, m, inputs)
+            if gear is not None:
+                self.select_gear(t, gear)
+            following = self._apply(t, self.phase.update(self, t, m, inputs), grade)
             if following is not None:
                 self._leave_drive_off(t, m, following)
         else:
@@ -368,7 +363,7 @@ class TransmissionController:
                 self._change_of_mind(t, m, throttle, brake)
             if self.shift is not None:
                 self._follow_power(t, m)
-                result = self.phase.update(self, t, m)
+                result = self._apply_shift(t, m)
                 if result == NEXT:
                     self._enter_shift_phase(t, m, SEQUENCES[self.shift.kind].index(self.phase_name) + 1)
                 elif result == DONE:
@@ -388,16 +383,57 @@ class TransmissionController:
                 commands.engine_torque_max = min(commands.engine_torque_max, 0.0)
         return commands
 
-    def _go(self, name: str, t: float, m) -> None:
+    def _apply(self, t: float, commands: DriveOffCommands, grade: float) -> str | None:
+        """Carry out a drive-off phase's commands; the phase it goes to."""
+        on, idle = self.on_shaft, self.idle_shaft
+        if commands.select is not None:
+            self._select(on, commands.select, t)
+        if commands.on_clutch is not None:
+            self.capacity[on] = commands.on_clutch
+        if commands.idle_clutch is not None:
+            self.capacity[idle] = commands.idle_clutch
+        if commands.torque_min is not None:
+            self.torque_min = commands.torque_min
+        if commands.preselect is not None:
+            self.preselected[idle] = commands.preselect
+            self.preselect_time[idle] = t
+        if commands.declutched:
+            self.declutch_to_first(t)
+        self.protection_hold = commands.protection_hold
+        uphill = grade * self.direction
+        if commands.follow_brake is not None:
+            self.hill_hold.follow(t, commands.follow_brake, uphill)
+        if commands.hold:
+            self.hill_hold.engage(t, uphill)
+        if commands.shift is not None:
+            self.request = commands.shift
+        return commands.next
+
+    def _apply_shift(self, t: float, m: Measurements) -> str | None:
+        """One step of the shift phase under way: its commands carried out; NEXT, DONE or None."""
+        if self.shift_phase is None or self.shift_state is None:  # pragma: no cover - a programming error
+            raise AssertionError("TCU: no shift phase under way")
+        state = self.shift_state
+        commands = self.shift_phase.update(self, state, t, m)
+        self.capacity[state.off_going] = commands.off_going
+        self.capacity[state.on_coming] = commands.on_coming
+        if commands.torque_max is not None:
+            self.torque_max = commands.torque_max
+        if commands.torque_min is not None:
+            self.torque_min = commands.torque_min
+        return commands.result
+
+    def _go(self, name: str, t: float, m: Measurements) -> None:
         if name not in TRANSITIONS[self.phase_name]:  # pragma: no cover - a programming error
             raise AssertionError(f"TCU: no transition {self.phase_name} -> {name}")
         self.phase_name = name
         self.phase = DRIVE_OFF_PHASES[name]()
-        self.lock_timer = 0.0
         self.phase.enter(self, t, m)
 
-    def _leave_drive_off(self, t: float, m, following: str) -> None:
+    def _leave_drive_off(self, t: float, m: Measurements, following: str) -> None:
         if following == "shift":
+            if self.request is None:  # pragma: no cover - a programming error
+                raise AssertionError("TCU: a shift without a request")
             step, reason = self.request
             self._start_shift(t, m, step, reason)
             return
@@ -406,7 +442,7 @@ class TransmissionController:
             self.gear_since = t
         self._go(following, t, m)
 
-    def _start_shift(self, t: float, m, to_gear: int, reason: str, turned: bool = False) -> None:
+    def _start_shift(self, t: float, m: Measurements, to_gear: int, reason: str, turned: bool = False) -> None:
         kind = shift_type(self.gear, to_gear, m.engine_torque_demand, self.cal.power_on_torque)
         self.shift = ShiftRecord(self.gear, to_gear, t, kind, reason=reason, turned=turned)
         self.target = to_gear
@@ -415,15 +451,18 @@ class TransmissionController:
         self.request = None
         self._enter_shift_phase(t, m, 0)
 
-    def _enter_shift_phase(self, t: float, m, index: int) -> None:
-        name = SEQUENCES[self.shift.kind][index]
+    def _enter_shift_phase(self, t: float, m: Measurements, index: int) -> None:
+        shift = self._shift()
+        if self.shift_calibration is None:  # pragma: no cover - a programming error
+            raise AssertionError("TCU: a shift without its calibration")
+        name = SEQUENCES[shift.kind][index]
         self.phase_name = name
-        self.phase = SHIFT_PHASES[name]()
-        self.lock_timer = 0.0
-        self.shift.phases.append((name, t))
-        self.phase.enter(self, t, m)
+        self.shift_phase = SHIFT_PHASES[name]()
+        self.shift_state = ShiftState(shift, self.shift_calibration, self.off_going, self.on_coming, self.inertia_last)
+        shift.phases.append((name, t))
+        self.shift_phase.enter(self, self.shift_state, t, m)
 
-    def _finish_shift(self, t: float, m) -> None:
+    def _finish_shift(self, t: float, m: Measurements) -> None:
         self.capacity[self.off_going] = 0.0
         self._close_shift(t, "completed")
         self.gear = self.target
@@ -436,23 +475,23 @@ class TransmissionController:
         self.target = None
         self.gear_since = t
         self.phase_name = "drive"
-        self.phase = DRIVE_OFF_PHASES["drive"]()
-        self.phase.declutching = declutching
-        self.lock_timer = 0.0
+        self.phase = Drive(declutching)
+        self.shift_phase = self.shift_state = None
 
     def _close_shift(self, t: float, outcome: str) -> None:
-        self.shift.end_s = t
-        self.shift.outcome = outcome
-        self.shifts.append(self.shift)
+        shift = self._shift()
+        shift.end_s = t
+        shift.outcome = outcome
+        self.shifts.append(shift)
         self.shift = None
 
-    def _braked_to_a_stop(self, t: float, m, throttle: float, brake: float) -> bool:
+    def _braked_to_a_stop(self, t: float, m: Measurements, throttle: float, brake: float) -> bool:
         """Braked off the pedal in a shift, with the engine in the shift's lower gear already at
         the point where the clutch must let go to keep it above the declutch speed (the car is
         coming to a stop): the shift ends there, aborted, and the drive phase lets both clutches
         go at their smooth rates, the car rolling on in neutral (as after any braked stop; a shift
         carried on would drag the engine below its idle)."""
-        shift = self.shift
+        shift = self._shift()
         if brake <= 0.0 or throttle > self.cal.drive_off.launch_throttle:
             return False
         lower = min(shift.from_gear, shift.to_gear)
@@ -465,10 +504,10 @@ class TransmissionController:
         self._back_to_drive(t, declutching=True)
         return True
 
-    def _change_of_mind(self, t: float, m, throttle: float, brake: float) -> None:
+    def _change_of_mind(self, t: float, m: Measurements, throttle: float, brake: float) -> None:
         """A request that reverses the shift under way: abort it while the on-coming clutch holds
         nothing, else shift back to the gear it came from, from where the shift has got to."""
-        shift = self.shift
+        shift = self._shift()
         request = self.schedule.desired(t, m, throttle, shift.to_gear, shift.start_s, braking=brake > 0.0)
         back = request.gear <= shift.from_gear if shift.upshift else request.gear >= shift.from_gear
         if not back or request.gear == shift.to_gear:
@@ -503,7 +542,7 @@ class TransmissionController:
 
     POWER_OFF_TO_ON = 2.0  # a power-off shift turns power-on above this many times the power-on torque
 
-    def _follow_power(self, t: float, m) -> None:
+    def _follow_power(self, t: float, m: Measurements) -> None:
         """A shift whose engine torque has changed sign turns into the other power type of its
         direction where its clutches could no longer do their part, as production TCUs do, and
         carries on from that type's inertia phase:
@@ -518,7 +557,7 @@ class TransmissionController:
         The other phases carry either sign: the on-coming clutch of an upshift's inertia phase
         pulls the engine down whatever its torque (what it cannot do the other clutch does), and
         a power-on downshift's engine is asked for its flare (rev matching)."""
-        shift = self.shift
+        shift = self._shift()
         demand = m.engine_torque_demand
         if shift.kind == "power_off_downshift" and demand > self.POWER_OFF_TO_ON * self.cal.power_on_torque:
             kind = "power_on_downshift"

@@ -1,0 +1,121 @@
+"""What every phase of the TCU shares: the read-only view of the controller a phase is given
+(`ControllerView`: the calibration, the clutch capacities the last step commanded, the
+measurement helpers) and the lock-up detector a phase keeps as its own state.
+
+A phase is a small object with its own state (timers, PIDs, what it remembered at entry); its
+`update` takes that state, the view and the measurements and returns commands (a record); the
+controller applies them. A phase never writes into the controller: the view's members are
+read-only (mypy checks it).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Protocol
+
+from dct_cosim.contract import Measurements
+from dct_cosim.control.calibration import Calibration
+from dct_cosim.control.schedule import ShiftSchedule
+
+NO_TORQUE_LIMIT = 1000.0  # N.m: an engine torque limit that never acts (the FMU input range)
+NO_TORQUE_REQUEST = -NO_TORQUE_LIMIT  # N.m: an engine torque request that asks nothing
+
+
+@dataclass(slots=True)
+class DriverInputs:
+    """The driver's side of a TCU sample."""
+
+    throttle: float           # the accelerator pedal, 0..1
+    brake: float              # N.m at the wheels, the driver's braking
+    grade: float              # rise over run, the inclination sensor
+    pedal_rate: float = 0.0   # 1/s, the pedal's rate, low-passed
+
+
+class ControllerView(Protocol):
+    """What a phase may read of the controller."""
+
+    @property
+    def cal(self) -> Calibration: ...
+
+    @property
+    def step(self) -> float: ...
+
+    @property
+    def capacity(self) -> Mapping[str, float]: ...  # N.m, each shaft's clutch as last commanded
+
+    @property
+    def schedule(self) -> ShiftSchedule: ...
+
+    @property
+    def last_throttle(self) -> float: ...
+
+    @property
+    def gear(self) -> int: ...
+
+    @property
+    def on_shaft(self) -> str: ...
+
+    @property
+    def idle_shaft(self) -> str: ...
+
+    @property
+    def mode(self) -> str: ...
+
+    @property
+    def demand_falling(self) -> bool: ...
+
+    @property
+    def gear_since(self) -> float: ...
+
+    @property
+    def preselected(self) -> Mapping[str, int]: ...
+
+    def shaft_speed(self, m: Measurements, shaft: str) -> float: ...
+
+    def slip(self, m: Measurements, shaft: str) -> float: ...
+
+    def shaft_acceleration(self, m: Measurements, gear: int) -> float: ...
+
+    def stopped(self, m: Measurements) -> bool: ...
+
+    def reference_torque(self, m: Measurements) -> float: ...
+
+    def clamp_capacity(self, m: Measurements) -> float: ...
+
+    def smooth_rate(self, gear: int) -> float: ...
+
+    def declutch_point(self, m: Measurements, gear: int | None = None) -> float: ...
+
+    def drive_off_gear(self, m: Measurements, throttle: float) -> int: ...
+
+    def drive_off_selection(self, m: Measurements, gear: int, needed: bool) -> int | None: ...
+
+    def engage(self, capacity: float, m: Measurements, t: float) -> tuple[float, bool]: ...
+
+    def launch_speed(self, throttle: float, m: Measurements) -> float: ...
+
+    def next_gear_towards(self, gear: int) -> int: ...
+
+    def synchronized(self, m: Measurements, shaft: str, t: float) -> bool: ...
+
+    def preselection(self, shaft: str, gear: int, t: float, for_shift: bool = False) -> int | None: ...
+
+    def released(self, shaft: str) -> float: ...
+
+    def ramped(self, shaft: str, target: float) -> float: ...
+
+
+class LockTimer:
+    """A clutch counts as locked once its slip has stayed below the lock slip for the hold time."""
+
+    def __init__(self) -> None:
+        self.held_s = 0.0
+
+    def locked(self, view: ControllerView, slip: float) -> bool:
+        clutch = view.cal.clutch
+        if abs(slip) < clutch.lock_slip:
+            self.held_s += view.step
+        else:
+            self.held_s = 0.0
+        return self.held_s >= clutch.lock_hold_s

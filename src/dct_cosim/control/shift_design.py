@@ -1,0 +1,43 @@
+"""The designed times and the type of a shift: how long an inertia phase and a handover take for
+the jerk target, and which power-type sequence a shift of given gears and engine torque takes
+(the phases themselves are in shifts.py; the schedule uses these times to plan)."""
+
+from __future__ import annotations
+
+import math
+
+from dct_cosim.control.calibration import Calibration
+
+
+def shift_type(from_gear: int, to_gear: int, engine_torque: float, power_on_torque: float) -> str:
+    power = "power_on" if engine_torque > power_on_torque else "power_off"
+    return f"{power}_{'upshift' if to_gear > from_gear else 'downshift'}"
+
+
+def inertia_time(cal: Calibration, kind: str, gap: float, carrier_gear: int, engine_torque: float,
+                 target_speed: float) -> float:
+    """The designed time of an inertia phase that changes the engine speed by `gap` (rad/s) with
+    the clutch of `carrier_gear` carrying: the calibration's, stretched where the inertia torque
+    the car would feel would change faster than the jerk target, and in a power-on downshift
+    where the engine, at `engine_torque` from the pedal, has too little spare torque to flare."""
+    shift = cal.shifts[kind]
+    duration = shift.inertia_s
+    if kind != "power_on_upshift":  # there the engine's torque cut takes the inertia torque
+        ratio = abs(cal.overall_ratio(carrier_gear))
+        felt = 1.0 - shift.engine_assist if kind.endswith("downshift") else 1.0  # the engine's share is not felt
+        # peak jerk of a half-cosine speed change: Je |gap| pi^2 / (2 T^2) * ratio / (r m)
+        duration = max(duration, math.pi * math.sqrt(
+            felt * cal.engine_inertia * abs(gap) * ratio
+            / (2.0 * cal.tire_radius * cal.drive_off.vehicle_mass * cal.jerk_target)))
+    if kind == "power_on_downshift":
+        # what the engine can give beyond the share the off-going clutch keeps on the wheels
+        spare = cal.engine_full_load(target_speed) - shift.min_drive_share * max(engine_torque, 0.0)
+        duration = max(duration, 0.5 * math.pi * abs(gap) * cal.engine_inertia / max(spare, 1.0))
+    return duration
+
+
+def handover_time(cal: Calibration, kind: str, wheel_torque_before: float, wheel_torque_after: float) -> float:
+    """The time of a handover that moves the wheels' torque (N.m) from `before` to `after` along a
+    half cosine whose peak jerk stays at the jerk target (at least the calibration's time)."""
+    step = abs(wheel_torque_after - wheel_torque_before) / (cal.tire_radius * cal.drive_off.vehicle_mass)
+    return max(cal.shifts[kind].handover_s, 0.5 * math.pi * step / cal.jerk_target)
