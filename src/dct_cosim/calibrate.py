@@ -82,7 +82,7 @@ def load_problem(path: Path | str) -> CalibrationProblem:
     names, bounds = [], []
     for name, spec in parameters.items():
         low, high = (spec or {}).get("min"), (spec or {}).get("max")
-        if not all(isinstance(v, (int, float)) for v in (low, high)) or not low < high:
+        if not (isinstance(low, (int, float)) and isinstance(high, (int, float))) or not low < high:
             raise SweepError(f"{path}: key 'parameters.{name}': expected numbers min < max, found {spec!r}")
         try:
             load_scenario(base_path, {f"calibration.{name}": float(low)})

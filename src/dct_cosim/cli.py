@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from dct_cosim.build import BUILD_DIR, DEFAULT_MODEL, BuildError, build_fmu
+from dct_cosim.contract import Plant
 from dct_cosim.master import Interrupted
 from dct_cosim.plant import PlantError
 from dct_cosim.scenario import DEFAULT_SCENARIO, ScenarioError
@@ -132,7 +133,7 @@ def _run_and_write(args: argparse.Namespace, scenario, out: Path, plotter) -> in
     from dct_cosim.metrics import compute_metrics
     from dct_cosim.results import write_results
 
-    plant = None
+    plant: Plant | None = None
     if args.plant == "reference":
         from dct_cosim.reference import ReferencePlant
 

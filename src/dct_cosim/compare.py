@@ -20,6 +20,7 @@ import json
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -125,8 +126,10 @@ def _mapped(mapping: Path | str, spec: dict, source: str) -> dict[str, tuple[str
             near = nearest_name(signal, MODEL_SIGNALS)
             raise CompareError(f"{mapping}: key 'columns.{signal}': the model has no signal {signal!r}"
                                + (f" (did you mean {near!r}?)" if near else ""))
-        mapped[signal] = (entry.get(source, entry.get("column")), float(entry.get("scale", 1.0)),
-                          float(entry.get("offset", 0.0)))
+        column = entry.get(source, entry.get("column"))
+        if not isinstance(column, str):
+            raise CompareError(f"{mapping}: key 'columns.{signal}': expected a {source} name, found {column!r}")
+        mapped[signal] = (column, float(entry.get("scale", 1.0)), float(entry.get("offset", 0.0)))
     by_source: dict[str, list[str]] = {}
     for signal, (name, _, _) in mapped.items():
         by_source.setdefault(name, []).append(signal)
@@ -264,7 +267,8 @@ def compare(first: Trace, second: Trace, signals: list[str] | None = None,
     if not stop > start:
         raise CompareError(f"{first.label} ({first.time[0]:g}..{first.time[-1]:g} s) and {second.label} "
                            f"do not overlap in time (common window {start:g}..{stop:g} s)")
-    report = {"first": first.label, "second": second.label, "window_s": [float(start), float(stop)], "signals": {}}
+    report: dict[str, Any] = {"first": first.label, "second": second.label, "window_s": [float(start), float(stop)],
+                              "signals": {}}
     passed = True
     for name in signals:
         # on the first side's time base for this signal, the second interpolated onto it
@@ -275,7 +279,7 @@ def compare(first: Trace, second: Trace, signals: list[str] | None = None,
         error = b - a
         scale = float(np.ptp(a)) or max(float(np.max(np.abs(a))), 1e-12)
         band = {**DEFAULT_BAND, **bands.get(name, {})}
-        entry = {
+        entry: dict[str, Any] = {
             "max_abs": float(np.max(np.abs(error))),
             "rms": float(np.sqrt(np.mean(error**2))),
             "range": scale,

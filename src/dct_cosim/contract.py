@@ -14,10 +14,13 @@ other module needs come from what it read, never typed again.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
 from difflib import get_close_matches
 from pathlib import Path
+from typing import Any, Protocol
 
+import numpy as np
 from fmpy import read_model_description
 
 
@@ -93,6 +96,22 @@ class Measurements:
 INPUTS: tuple[str, ...] = tuple(f.name for f in fields(PlantInputs))
 INTEGER_INPUTS = frozenset(f.name for f in fields(PlantInputs) if f.type == "int")  # the gear selections
 OUTPUTS: tuple[str, ...] = tuple(f.name for f in fields(Measurements))
+
+
+class Plant(Protocol):
+    """What the master needs of a plant: the contract's rows in and out, its variables by name
+    (each with a unit and a causality). The FMU plant and the reference plant offer it."""
+
+    @property
+    def variables(self) -> Mapping[str, Any]: ...
+
+    def start(self, parameters: Mapping[str, float] | None = None, start_time: float = 0.0,
+              start_inputs: Mapping[str, float] | None = None,
+              start_states: Mapping[str, float] | None = None) -> np.ndarray: ...
+
+    def step(self, inputs: Sequence[float], step_size: float) -> np.ndarray: ...
+
+    def close(self) -> None: ...
 
 
 class ContractError(ValueError):

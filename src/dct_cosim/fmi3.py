@@ -15,17 +15,32 @@ COPIED = ("name", "valueReference", "description", "causality", "variability", "
 TYPE_ATTRIBUTES = ("unit", "min", "max", "start", "nominal")
 
 
+def _child(element: ElementTree.Element, path: str) -> ElementTree.Element:
+    found = element.find(path)
+    if found is None:
+        raise ValueError(f"FMI 2.0 model description: no {path} in <{element.tag}>")
+    return found
+
+
+def _attribute(element: ElementTree.Element, key: str) -> str:
+    value = element.get(key)
+    if value is None:
+        raise ValueError(f"FMI 2.0 model description: <{element.tag}> has no {key}")
+    return value
+
+
 def description_from_fmi2(fmi2_xml: str, time_reference: int) -> str:
     """modelDescription.xml text for FMI 3.0 of the same model and binaries."""
     source = ElementTree.fromstring(fmi2_xml)
-    variables = source.find("ModelVariables").findall("ScalarVariable")
-    reference_of = {index: v.get("valueReference") for index, v in enumerate(variables, start=1)}
+    variables = _child(source, "ModelVariables").findall("ScalarVariable")
+    reference_of = {index: _attribute(v, "valueReference") for index, v in enumerate(variables, start=1)}
 
     root = ElementTree.Element("fmiModelDescription", {
-        "fmiVersion": "3.0", "modelName": source.get("modelName"), "instantiationToken": source.get("guid"),
+        "fmiVersion": "3.0", "modelName": _attribute(source, "modelName"),
+        "instantiationToken": _attribute(source, "guid"),
         "description": source.get("description", ""), "generationTool": source.get("generationTool", ""),
         "variableNamingConvention": source.get("variableNamingConvention", "flat")})
-    identifier = source.find("CoSimulation").get("modelIdentifier")
+    identifier = _attribute(_child(source, "CoSimulation"), "modelIdentifier")
     common = {"modelIdentifier": identifier, "canGetAndSetFMUState": "true", "canSerializeFMUState": "true",
               "providesDirectionalDerivatives": "false"}
     ElementTree.SubElement(root, "ModelExchange", {**common, "needsCompletedIntegratorStep": "false"})
@@ -43,22 +58,24 @@ def description_from_fmi2(fmi2_xml: str, time_reference: int) -> str:
         "variability": "continuous", "description": "Simulation time"})
     for variable in variables:
         typed = next(child for child in variable if child.tag in TYPES)
-        attributes = {key: variable.get(key) for key in COPIED if variable.get(key) is not None}
-        attributes.update({key: typed.get(key) for key in TYPE_ATTRIBUTES if typed.get(key) is not None})
+        attributes = {key: value for key in COPIED if (value := variable.get(key)) is not None}
+        attributes.update({key: value for key in TYPE_ATTRIBUTES if (value := typed.get(key)) is not None})
         if typed.tag != "Real":
             attributes.pop("unit", None)
-        if typed.get("derivative") is not None:
-            attributes["derivative"] = reference_of[int(typed.get("derivative"))]
+        derivative = typed.get("derivative")
+        if derivative is not None:
+            attributes["derivative"] = reference_of[int(derivative)]
         ElementTree.SubElement(model_variables, TYPES[typed.tag], attributes)
 
     structure = ElementTree.SubElement(root, "ModelStructure")
-    old = source.find("ModelStructure")
+    old = _child(source, "ModelStructure")
     for section, tag in (("Outputs", "Output"), ("Derivatives", "ContinuousStateDerivative"),
                          ("InitialUnknowns", "InitialUnknown")):
         for unknown in old.findall(f"{section}/Unknown"):
-            attributes = {"valueReference": reference_of[int(unknown.get("index"))]}
-            if unknown.get("dependencies") is not None:
-                attributes["dependencies"] = " ".join(reference_of[int(i)] for i in unknown.get("dependencies").split())
+            attributes = {"valueReference": reference_of[int(_attribute(unknown, "index"))]}
+            dependencies = unknown.get("dependencies")
+            if dependencies is not None:
+                attributes["dependencies"] = " ".join(reference_of[int(i)] for i in dependencies.split())
             ElementTree.SubElement(structure, tag, attributes)
     ElementTree.indent(root)
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ElementTree.tostring(root, encoding="unicode") + "\n"

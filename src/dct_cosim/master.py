@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from dct_cosim.build import build_fmu
-from dct_cosim.contract import INPUTS, OUTPUTS, Measurements, PlantInputs, read_contract
+from dct_cosim.contract import INPUTS, OUTPUTS, Measurements, Plant, PlantInputs, read_contract
 from dct_cosim.control.block import ControllerBlock
 from dct_cosim.control.driver import Driver, DriverBlock, SpeedFollower
 from dct_cosim.control.monitor import InvariantViolation, Monitor
@@ -108,7 +108,7 @@ def idle_gear_at_start(scenario: Scenario) -> int:
 
 
 def delivered_capacity(scenario: Scenario, model_defaults: Mapping[str, float], row: Sequence[float],
-                       outputs: Sequence[float]) -> float:
+                       outputs: Sequence[float] | np.ndarray) -> float:
     """Torque capacity (N.m) the clutch of the start gear delivers under the inputs `row`, at the
     friction coefficient the plant reports in `outputs` (the command is at the reference one)."""
     clutch = "clutch1" if shaft_of(scenario.start_gear) == "odd" else "clutch2"
@@ -250,7 +250,7 @@ COUPLINGS = ("gauss-seidel", "jacobi")
   step later. A closed-loop SSP of the three FMUs run in such a master gives this run."""
 
 
-def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None = None,
+def run(scenario: Scenario, plant: Plant | None = None, progress: bool | None = None,
         coupling: str = "gauss-seidel") -> RunResult:
     """Run a scenario; a failure (FMU error, divergence) ends the run but keeps what was computed."""
     if coupling not in COUPLINGS:
@@ -344,8 +344,8 @@ def run(scenario: Scenario, plant: FmuPlant | None = None, progress: bool | None
     if status == "ok" and tcu.refusals:
         status, error = "refused", "; ".join(refusal["reason"] for refusal in tcu.refusals)
     given = scenario.parameters
-    defaults = sorted(name for name, variable in plant.variables.items()
-                      if getattr(variable, "causality", None) == "parameter" and name not in given)
+    at_defaults = sorted(name for name, variable in plant.variables.items()
+                         if getattr(variable, "causality", None) == "parameter" and name not in given)
     return RunResult(scenario, time, outputs[:kept], inputs[:kept], units, tcu.records(),
-                     tcu.lock_time_s, status, error, list(tcu.refusals), wall, defaults, begin,
+                     tcu.lock_time_s, status, error, list(tcu.refusals), wall, at_defaults, begin,
                      list(tcu.protection.events))

@@ -212,6 +212,8 @@ def cycle_metrics(result: RunResult, shifts: list[dict]) -> dict:
     the WLTP tolerance band, distance, fuel and CO2, shifts by type, time in each gear, clutch
     energy and temperatures, the worst shift jerk."""
     cycle = result.scenario.cycle
+    if cycle is None:
+        raise ValueError(f"{result.scenario.name}: no drive cycle to take cycle metrics of")
     time, speed = result.time, result.signal("vehicle_speed")
     trace = np.interp(time, cycle.time, cycle.speed)
     error_kmh = (speed - trace) * 3.6

@@ -18,6 +18,7 @@ import signal
 import tempfile
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -222,7 +223,8 @@ def _write_files(result: RunResult, out: Path, metrics: dict, plots: bool, forma
         written.append(path)
     if "npz" in formats:
         buffer = io.BytesIO()
-        np.savez(buffer, time=result.time, **{name: table[:, 1 + i] for i, name in enumerate(names)},
+        arrays: dict[str, np.ndarray] = {name: table[:, 1 + i] for i, name in enumerate(names)}
+        np.savez(buffer, time=result.time, **arrays,  # type: ignore[arg-type]  # (numpy's stub: allow_pickle)
                  units=np.array([result.units[n] for n in names]), names=np.array(names))
         path = out / "timeseries.npz"
         write_atomic(path, buffer.getvalue())
@@ -289,7 +291,7 @@ class Plotter:
 
     def __init__(self) -> None:
         methods = multiprocessing.get_all_start_methods()
-        context = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+        context: Any = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
         self._connection, child = context.Pipe()
         self._process = context.Process(target=_serve_plots, args=(child,), name="dct-cosim-plots", daemon=True)
         self._process.start()
@@ -400,6 +402,8 @@ def plot_cycle(result: RunResult) -> bytes:
 
     plt = _pyplot()
     t, cycle = result.time, result.scenario.cycle
+    if cycle is None:
+        raise ValueError(f"{result.scenario.name}: no drive cycle to plot")
     figure, axes = plt.subplots(5, 1, figsize=(11, 12), sharex=True)
     trace = cycle.speed * 3.6
     axes[0].fill_between(cycle.time, trace - BAND_KMH, trace + BAND_KMH, color="0.85", lw=0, label="tolerance band")

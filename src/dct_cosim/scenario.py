@@ -629,7 +629,7 @@ def load_scenario(path: Path | str = DEFAULT_SCENARIO, overrides: dict[str, Any]
         start_speed = start.get("vehicle_speed_kmh", "number", default=0.0, check=_in(0.0, 250.0),
                                 expected="a speed in km/h, 0..250")
         start.finish()
-    shifts = []
+    shifts: list[tuple[float, int]] = []
     if "shift" in root.data:
         root.used.add("shift")
         entries = root.data["shift"]

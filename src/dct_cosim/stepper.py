@@ -13,6 +13,7 @@ import os
 import subprocess
 import tempfile
 from pathlib import Path
+from typing import Any
 
 from dct_cosim.build import BUILD_DIR, CFLAGS, BuildError, c_compiler
 
@@ -57,7 +58,7 @@ class Stepper(ctypes.Structure):
     ]
 
 
-FIELD_TYPES = dict(Stepper._fields_)
+FIELD_TYPES: dict[str, Any] = {field[0]: field[1] for field in Stepper._fields_}
 
 
 def library_path(out_dir: Path = BUILD_DIR / "stepper") -> Path:
@@ -85,15 +86,18 @@ def library_path(out_dir: Path = BUILD_DIR / "stepper") -> Path:
 _LIBRARY: ctypes.CDLL | None = None
 
 
-def _unconverted(function) -> ctypes._CFuncPtr:
+def _unconverted(function: Any) -> Any:
     """A C function of the stepper called without ctypes converting its arguments (they are
     ctypes objects already); returns the status as an int."""
-    unchecked = ctypes.CFUNCTYPE(ctypes.c_int)(ctypes.cast(function, ctypes.c_void_p).value)
-    unchecked.argtypes = None
+    address = ctypes.cast(function, ctypes.c_void_p).value
+    if address is None:  # pragma: no cover - a library without the symbol fails at its lookup first
+        raise OSError("stepper: a function at address 0")
+    unchecked = ctypes.CFUNCTYPE(ctypes.c_int)(address)
+    unchecked.argtypes = None  # type: ignore[assignment]  # (typeshed: a sequence; ctypes takes None: no conversion)
     return unchecked
 
 
-def functions() -> tuple[ctypes._CFuncPtr, ctypes._CFuncPtr, ctypes._CFuncPtr]:
+def functions() -> tuple[Any, Any, Any]:
     """stepper_set_inputs(stepper), stepper_get_outputs(stepper), stepper_step(stepper, step_size)."""
     global _LIBRARY
     if _LIBRARY is None:

@@ -74,7 +74,8 @@ def _design(path: Path, data: dict) -> tuple[list[str], list[dict[str, float]]]:
             raise SweepError(f"{path}: key '{key}': expected a table like {{ values = [...] }} or {{ min, max }}")
         if design == "random":
             low, high = spec.get("min"), spec.get("max")
-            if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (low, high)) or not low < high:
+            if not (isinstance(low, (int, float)) and isinstance(high, (int, float))) \
+                    or isinstance(low, bool) or isinstance(high, bool) or not low < high:
                 raise SweepError(f"{path}: key '{key}': expected numbers min < max, found min={low!r}, max={high!r}")
             columns.append([float(low), float(high)])
         else:
@@ -314,8 +315,8 @@ class Executor:
     def __init__(self, workers: int | None = None, scheduler: str | Any | None = None) -> None:
         self.scheduler = scheduler
         self.workers = workers or 1
-        self._pool = None
-        self._client = None
+        self._pool: Any = None    # a ProcessPoolExecutor while in use
+        self._client: Any = None  # a Dask client while in use
 
     def __enter__(self) -> Executor:
         if self.scheduler is not None:
@@ -343,11 +344,11 @@ class Executor:
                        target: Target | None = None) -> Iterable[tuple[Any, dict]]:
         jobs = list(jobs)
         if self._client is not None:
-            from dask.distributed import as_completed
+            from dask.distributed import as_completed as dask_completed
 
             futures = {self._client.submit(evaluate, base, values, target, pure=False): key for key, values in jobs}
             # the client is not the default one (connect): the collector is told its loop
-            for future in as_completed(futures, loop=self._client.loop):
+            for future in dask_completed(futures, loop=self._client.loop):
                 yield futures[future], future.result()
         elif self._pool is not None:
             from concurrent.futures import as_completed

@@ -209,8 +209,8 @@ class Drive(DriveOffPhase):
     def update(self, view: ControllerView, t: float, m: Measurements, inputs: DriverInputs) -> DriveOffCommands:
         cal, drive_off = view.cal, view.cal.drive_off
         on, idle = view.on_shaft, view.idle_shaft
-        commands = DriveOffCommands(idle_clutch=view.released(idle))  # (open after a shift; after one aborted it
-        # lets go smoothly)
+        idle_clutch = view.released(idle)  # (open after a shift; after one aborted it lets go smoothly)
+        commands = DriveOffCommands(idle_clutch=idle_clutch)
         off_pedal = inputs.throttle <= drive_off.launch_throttle
         braking = inputs.brake > 0.0
         request = view.schedule.desired(t, m, inputs.throttle, view.gear, view.gear_since, braking=braking)
@@ -229,8 +229,8 @@ class Drive(DriveOffPhase):
         elif not off_pedal and not over_speed:
             self.declutching = False  # back on the pedal: the clutch closes again
         if self.declutching:
-            commands.on_clutch = view.released(on)  # at the smooth rate
-            if commands.on_clutch <= 0.0 and commands.idle_clutch <= 0.0:
+            commands.on_clutch = on_clutch = view.released(on)  # at the smooth rate
+            if on_clutch <= 0.0 and idle_clutch <= 0.0:
                 commands.declutched, commands.next = True, "creep"
             return commands
         commands.on_clutch = view.ramped(on, view.clamp_capacity(m))

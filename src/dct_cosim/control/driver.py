@@ -28,7 +28,8 @@ class Driver:
                 np.maximum(self.brake.sample(times), 0.0))
 
     def update(self, t: float, vehicle_speed: float = 0.0) -> tuple[float, float]:
-        return self._pedals(t)
+        throttle, brake = self._pedals(t)
+        return throttle, brake
 
 
 @dataclass

@@ -90,7 +90,7 @@ class Monitor:
         if m.engine_speed > self.engine_limit:
             raise InvariantViolation(
                 f"over-rev: at t={t:.3f} s the engine turns at {m.engine_speed / RPM:.0f} rpm (rev limit "
-                f"{self.rev_limit / RPM:.0f} rpm): the wheels drove it")
+                f"{(self.rev_limit or 0.0) / RPM:.0f} rpm): the wheels drove it")
         self.count += 1
         if self.count == ENERGY_EVERY:
             self.count = 0

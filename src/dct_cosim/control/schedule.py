@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from dct_cosim.contract import Measurements
 from dct_cosim.control.calibration import Calibration
 from dct_cosim.control.shift_design import handover_time, inertia_time
 
@@ -160,7 +161,7 @@ class ShiftSchedule:
             self.forced.pop(0)
 
     # -- the idle shaft ---------------------------------------------------------------------
-    def preselect(self, m, brake: float, gear: int, preselected: int) -> int:
+    def preselect(self, m: Measurements, brake: float, gear: int, preselected: int) -> int:
         """The neighbour gear the car is heading for, by its acceleration and the pedal; never one
         that would spin the idle shaft too fast; the present choice is kept when undecided."""
         cal, schedule = self.cal, self.cal.schedule
@@ -176,7 +177,7 @@ class ShiftSchedule:
             return allowed[0]
         acceleration = m.vehicle_acceleration
         if brake > 0.0 or acceleration < -schedule.preselect_acceleration:
-            return down
+            return allowed[1]  # (down: both are allowed)
         if acceleration > schedule.preselect_acceleration:
-            return up
-        return preselected if preselected in allowed else up
+            return allowed[0]
+        return preselected if preselected in allowed else allowed[0]

@@ -132,17 +132,21 @@ class TorquePhase:
     def enter(self, view: ControllerView, state: ShiftState, t: float, m: Measurements) -> None:
         self.start = t
         self.clamp = view.capacity[state.off_going]
+        off_going, on_coming = state.calibration.off_going_torque, state.calibration.on_coming_torque
+        if off_going is None or on_coming is None:  # (the calibration loader gives both to these types)
+            raise ValueError(f"calibration: the {state.record.kind} has no torque phase tables")
+        self.off_going_torque, self.on_coming_torque = off_going, on_coming
 
     def update(self, view: ControllerView, state: ShiftState, t: float, m: Measurements) -> ShiftCommands:
         shift = state.calibration
         tau = t - self.start
         reference = view.reference_torque(m)
-        table = reference * shift.off_going_torque(tau)
+        table = reference * self.off_going_torque(tau)
         # from the clamp, not in a step: a driveline still ringing may carry more than the table's start
         off = table + max(self.clamp - table, 0.0) * max(0.0, 1.0 - tau / self.BLEND_S)
-        on = reference * shift.on_coming_torque(tau)
+        on = reference * self.on_coming_torque(tau)
         slipping = abs(view.slip(m, state.off_going)) > view.cal.clutch.slip_detect
-        released = tau >= shift.off_going_torque.end and off <= 0.0
+        released = tau >= self.off_going_torque.end and off <= 0.0
         return ShiftCommands(off, on, result=NEXT if slipping or released or tau > shift.torque_phase_timeout_s
                              else None)
 

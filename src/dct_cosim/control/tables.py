@@ -19,7 +19,7 @@ def half_cosine(x: float) -> float:
 class Table1D:
     """Piecewise-linear table y(x), held constant outside its breakpoints."""
 
-    def __init__(self, x: Sequence[float], y: Sequence[float], name: str = "table") -> None:
+    def __init__(self, x: Sequence[float] | np.ndarray, y: Sequence[float] | np.ndarray, name: str = "table") -> None:
         self.x = np.asarray(x, dtype=float)
         self.y = np.asarray(y, dtype=float)
         if self.x.ndim != 1 or self.x.shape != self.y.shape or len(self.x) < 1:

@@ -62,8 +62,8 @@ class Commands:
 
     clutch1: float = 0.0
     clutch2: float = 0.0
-    gear_odd: float = 1.0
-    gear_even: float = 0.0
+    gear_odd: int = 1
+    gear_even: int = 0
     engine_torque_max: float = NO_TORQUE_LIMIT   # torque intervention (spark retard): deliver at most this
     engine_torque_min: float = -NO_TORQUE_LIMIT  # torque request (throttle blip): deliver at least this
     hold_brake: float = 0.0                      # hill hold: wheel brake torque added to the driver's
@@ -110,7 +110,6 @@ class TransmissionController:
         self.lock_time_s: float | None = None
         self.shifts: list[ShiftRecord] = []
         self.shift: ShiftRecord | None = None
-        self.target: int | None = None
         self.request: tuple[int, str] | None = None  # (gear to shift to now, why) set by drive
         self.shift_calibration: ShiftType | None = None
         self.inertia_last = False
@@ -445,7 +444,6 @@ class TransmissionController:
     def _start_shift(self, t: float, m: Measurements, to_gear: int, reason: str, turned: bool = False) -> None:
         kind = shift_type(self.gear, to_gear, m.engine_torque_demand, self.cal.power_on_torque)
         self.shift = ShiftRecord(self.gear, to_gear, t, kind, reason=reason, turned=turned)
-        self.target = to_gear
         self.shift_calibration = self.cal.shifts[kind]
         self.inertia_last = SEQUENCES[kind][-1] == "inertia_phase"
         self.request = None
@@ -464,15 +462,15 @@ class TransmissionController:
 
     def _finish_shift(self, t: float, m: Measurements) -> None:
         self.capacity[self.off_going] = 0.0
+        to_gear = self._shift().to_gear
         self._close_shift(t, "completed")
-        self.gear = self.target
+        self.gear = to_gear
         self.schedule.forced_done(self.gear)
         self._back_to_drive(t)
 
     def _back_to_drive(self, t: float, declutching: bool = False) -> None:
         """A shift is over (done or aborted): in gear, the clutch ramps to its clamp (or, braked to
         a stop, the clutches let go)."""
-        self.target = None
         self.gear_since = t
         self.phase_name = "drive"
         self.phase = Drive(declutching)

@@ -67,7 +67,7 @@ class _Variable:
 
 def _array(parameters: Mapping[str, float], name: str) -> list[float]:
     """The values of an array parameter held as scalars 'name[1]', 'name[2]', ..."""
-    values = []
+    values: list[float] = []
     while f"{name}[{len(values) + 1}]" in parameters:
         values.append(parameters[f"{name}[{len(values) + 1}]"])
     if not values:
@@ -98,6 +98,12 @@ class ReferencePlant:
         self.base = {**contract.parameters, **vehicle_parameters}  # what the vehicle leaves out: the model's
         self.messages: list[str] = []
         self.time = 0.0
+        self.x = np.zeros(N_STATES)
+        self.gear: list[int | None] = [None, None]   # the gear selected on each shaft (odd, even)
+        self.in_gear: list[bool] = [False, False]    # ... and synchronized
+        self.status: list[int] = [SLIPPING, SLIPPING]  # each clutch
+        self.sync_loss_jumps = 0.0
+        self.last_u: list[float] = []
 
     # -- data --------------------------------------------------------------------------
     def _configure(self, parameters: Mapping[str, float]) -> None:
@@ -194,7 +200,7 @@ class ReferencePlant:
                 t_sync[s] = self.cone[g] * (1.0 if slip > 0 else -1.0 if slip < 0 else 0.0)
 
         # output-side inertia: every shaft in gear turns rigidly with w6
-        j6 = self.J_out + sum(self._shaft_inertia(s) * ratio[s] ** 2 for s in (ODD, EVEN) if ratio[s] is not None)
+        j6 = self.J_out + sum(self._shaft_inertia(s) * r ** 2 for s, r in enumerate(ratio) if r is not None)
         engaged = [s for s in (ODD, EVEN) if self.status[s] == ENGAGED]
         t_cl = [0.0, 0.0]
         for s in (ODD, EVEN):
@@ -206,7 +212,7 @@ class ReferencePlant:
         dx[W_E] = (te - t_in) / self.Ie                               # Eqs. (1), (10), (14), (18), (22)
         if not engaged:
             dw1 = (t_in - t_cl[ODD] - t_cl[EVEN]) / self.I1           # Eqs. (2), (23)
-            drive = sum(t_cl[s] * ratio[s] for s in (ODD, EVEN) if ratio[s] is not None)
+            drive = sum(t_cl[s] * r for s, r in enumerate(ratio) if r is not None)
             drive += sum(t_sync[s] * self._final_drive(self.gear[s]) for s in (ODD, EVEN) if t_sync[s])
             dw6 = (drive - t_out) / j6                                # Eqs. (15), (32)
         else:
@@ -214,7 +220,10 @@ class ReferencePlant:
             other = EVEN if k == ODD else ODD
             # engaged clutch k: w1 = r_k w6, so I1 joins the output side; Eqs. (3)-(4), (11)-(12), (19)-(20)
             r_k = ratio[k]
-            other_drive = t_cl[other] * (ratio[other] if ratio[other] is not None else 0.0)
+            if r_k is None:  # pragma: no cover - a clutch engages only with its gear in
+                raise PlantError("reference plant: an engaged clutch without its gear in")
+            other_ratio = ratio[other]
+            other_drive = t_cl[other] * (other_ratio if other_ratio is not None else 0.0)
             other_drive += t_sync[other] * self._final_drive(self.gear[other]) if t_sync[other] else 0.0
             dw6 = ((t_in - t_cl[other]) * r_k + other_drive - t_out) / (j6 + self.I1 * r_k**2)
             dw1 = r_k * dw6
@@ -252,19 +261,19 @@ class ReferencePlant:
         return [x[W_ODD + s] / self.gear_ratio[g] - self._final_drive(g) * x[W_6] if g is not None else 0.0
                 for s, g in enumerate(self.gear)]
 
-    def _final_drive(self, gear: int) -> float:
+    def _final_drive(self, gear: int | None) -> float:
         return self.ia2 if gear in (3, 4) else self.ia1
 
     def _output_inertia(self, skip: int | None = None) -> float:
         """I6, transfer shafts, and every input shaft in gear, reflected to the output shaft."""
-        return self.J_out + sum(self._shaft_inertia(o) * self.ratio[self.gear[o]] ** 2 for o in (ODD, EVEN)
-                                if o != skip and self.gear[o] is not None and self.in_gear[o])
+        return self.J_out + sum(self._shaft_inertia(o) * self.ratio[g] ** 2 for o, g in enumerate(self.gear)
+                                if o != skip and g is not None and self.in_gear[o])
 
     def _select_gears(self, u: Sequence[float]) -> None:
         """A newly selected gear starts synchronizing; a deselected one leaves its shaft free."""
         for s, value in ((ODD, u[3]), (EVEN, u[4])):
-            gear = int(round(value))
-            gear = gear if gear in self.ratio and (gear in (1, 3, 5, -1)) == (s == ODD) else None
+            number = int(round(value))
+            gear = number if number in self.ratio and (number in (1, 3, 5, -1)) == (s == ODD) else None
             if gear == self.gear[s]:
                 continue
             self.gear[s] = gear
@@ -306,10 +315,11 @@ class ReferencePlant:
         cap = (max(u[1], 0.0), max(u[2], 0.0))
         for s in (ODD, EVEN):
             slip = x[W_1] - x[W_ODD + s]
-            if (self.status[s] == SLIPPING and cap[s] > 0.0 and self.gear[s] is not None and self.in_gear[s]
+            gear = self.gear[s]
+            if (self.status[s] == SLIPPING and cap[s] > 0.0 and gear is not None and self.in_gear[s]
                     and (abs(slip) < STICK_BAND or slip * previous_slip[s] < 0.0) and ENGAGED not in self.status):
                 # join I1 to the shaft, momentum kept
-                r = self.ratio[self.gear[s]]
+                r = self.ratio[gear]
                 j6 = self._output_inertia()
                 w6 = (j6 * x[W_6] + self.I1 * r * x[W_1]) / (j6 + self.I1 * r * r)
                 self.status[s] = ENGAGED
@@ -323,9 +333,9 @@ class ReferencePlant:
         """State with w6 set and everything rigid with it moved along (r: ratio of a clutch engaging)."""
         x = self.x.copy()
         x[W_6] = w6
-        for o in (ODD, EVEN):
-            if self.gear[o] is not None and self.in_gear[o]:
-                x[W_ODD + o] = self.ratio[self.gear[o]] * w6
+        for o, gear in enumerate(self.gear):
+            if gear is not None and self.in_gear[o]:
+                x[W_ODD + o] = self.ratio[gear] * w6
         if r is not None:
             x[W_1] = r * w6
         elif ENGAGED in self.status:
