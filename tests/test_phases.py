@@ -1,0 +1,267 @@
+"""The TCU's phases one by one, without a plant: each is a function of its state, the controller's
+view and the measurements, so each can be given measurements by hand and its commands read.
+Commands at entry, at the edges, the exit conditions, and the sequence of each shift type."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import pytest
+
+from dct_cosim.contract import Measurements
+from dct_cosim.control.drive_off import Creep, Drive, Launch, Standstill
+from dct_cosim.control.phase import NO_TORQUE_REQUEST, DriverInputs
+from dct_cosim.control.shift_design import shift_type
+from dct_cosim.control.shifts import DONE, NEXT, SEQUENCES, Handover, InertiaPhase, ShiftRecord, ShiftState, TorquePhase
+from dct_cosim.control.tables import half_cosine
+from dct_cosim.control.tcu import TransmissionController, shaft_of
+from dct_cosim.scenario import SCENARIO_DIR, load_scenario
+
+STEP = 1e-3
+RPM = math.pi / 30
+
+
+@pytest.fixture(scope="module")
+def cal():
+    return load_scenario(SCENARIO_DIR / "upshift_1_2.toml").calibration
+
+
+def _tcu(cal, gear: int = 1, phase: str = "drive", idle: int | None = None) -> TransmissionController:
+    return TransmissionController(cal, STEP, start_gear=gear, start_phase=phase, idle_gear=idle)
+
+
+def _in_gear(cal, gear: int, vehicle_kmh: float, engine_rpm: float | None = None, **values: float) -> Measurements:
+    """Measurements of a car at `vehicle_kmh` in `gear`, the engine at `engine_rpm` (default: turning
+    with its gear), both shafts turning with their gears 1-2 apart."""
+    wheel = vehicle_kmh / 3.6 / cal.tire_radius
+    shaft = {g: wheel * abs(cal.overall_ratio(g)) for g in cal.gear_ratios}
+    engine = shaft[gear] if engine_rpm is None else engine_rpm * RPM
+    odd_gear, even_gear = (gear, gear + 1) if shaft_of(gear) == "odd" else (gear + 1, gear)
+    solid, hollow = shaft[odd_gear], shaft.get(even_gear, 0.0)
+    fields = dict(engine_speed=engine, engine_torque=100.0, engine_torque_demand=100.0, clutch_input_speed=engine,
+                  solid_shaft_speed=solid, hollow_shaft_speed=hollow, output_shaft_speed=wheel, wheel_speed=wheel,
+                  vehicle_speed=vehicle_kmh / 3.6, clutch1_slip_speed=engine - solid,
+                  clutch2_slip_speed=engine - hollow)
+    fields.update(values)
+    return Measurements(**fields)
+
+
+def _shift(cal, tcu: TransmissionController, to_gear: int, torque: float, t: float = 0.0) -> ShiftState:
+    kind = shift_type(tcu.gear, to_gear, torque, cal.power_on_torque)
+    record = ShiftRecord(tcu.gear, to_gear, t, kind)
+    return ShiftState(record, cal.shifts[kind], shaft_of(tcu.gear), shaft_of(to_gear), SEQUENCES[kind][-1]
+                      == "inertia_phase")
+
+
+# -- the shift types ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("from_gear, to_gear, torque, kind, phases", [
+    (1, 2, 150.0, "power_on_upshift", ("torque_phase", "inertia_phase")),
+    (3, 2, -20.0, "power_off_downshift", ("torque_phase", "inertia_phase")),
+    (5, 3, 150.0, "power_on_downshift", ("inertia_phase", "handover")),
+    (2, 3, -20.0, "power_off_upshift", ("inertia_phase", "handover")),
+])
+def test_each_shift_type_has_its_sequence(cal, from_gear, to_gear, torque, kind, phases):
+    assert shift_type(from_gear, to_gear, torque, cal.power_on_torque) == kind
+    assert SEQUENCES[kind] == phases
+
+
+# -- torque phase -------------------------------------------------------------------------------
+
+def test_the_torque_phase_blends_from_the_clamp_and_follows_its_tables(cal):
+    tcu = _tcu(cal)
+    clamp = tcu.capacity["odd"]
+    state = _shift(cal, tcu, 2, 150.0)
+    phase = TorquePhase()
+    m = _in_gear(cal, 1, 30.0, engine_torque=150.0, engine_torque_demand=150.0)
+    phase.enter(tcu, state, 0.0, m)
+    first = phase.update(tcu, state, 0.0, m)
+    tables = state.calibration
+    assert first.off_going == pytest.approx(clamp)  # the clamp at entry, not a step to the table
+    assert first.on_coming == pytest.approx(150.0 * tables.on_coming_torque(0.0))
+    assert first.result is None and first.torque_max is None and first.torque_min is None
+    later = phase.update(tcu, state, 0.1, m)  # past the blend: the tables alone
+    assert later.off_going == pytest.approx(150.0 * tables.off_going_torque(0.1))
+    assert later.on_coming == pytest.approx(150.0 * tables.on_coming_torque(0.1))
+
+
+def test_the_torque_phase_ends_when_the_off_going_clutch_slips_or_is_released(cal):
+    tcu = _tcu(cal)
+    state = _shift(cal, tcu, 2, 150.0)
+    phase = TorquePhase()
+    m = _in_gear(cal, 1, 30.0, engine_torque=150.0, engine_torque_demand=150.0)
+    phase.enter(tcu, state, 0.0, m)
+    assert phase.update(tcu, state, 0.01, m).result is None
+    slipping = dataclasses.replace(m, clutch1_slip_speed=1.5 * cal.clutch.slip_detect)
+    assert phase.update(tcu, state, 0.02, slipping).result == NEXT
+    end = state.calibration.off_going_torque.end
+    released = phase.update(tcu, state, end, m)
+    assert released.off_going == 0.0 and released.result == NEXT
+
+
+# -- inertia phase ------------------------------------------------------------------------------
+
+def test_the_upshift_inertia_phase_pulls_the_engine_down_with_the_on_coming_clutch(cal):
+    tcu = _tcu(cal, idle=2)
+    state = _shift(cal, tcu, 2, 150.0)
+    phase = InertiaPhase()
+    m = _in_gear(cal, 1, 30.0, engine_torque=150.0, engine_torque_demand=150.0)
+    m = dataclasses.replace(m, clutch2_slip_speed=m.engine_speed - m.hollow_shaft_speed)
+    phase.enter(tcu, state, 0.0, m)
+    assert phase.carrier == "even" and phase.gap > 0.0
+    commands = phase.update(tcu, state, 0.0, m)
+    assert commands.off_going == 0.0  # the off-going clutch is out: the torque phase released it
+    # the carrier takes the engine torque less the designed inertia torque (none at the start of the half cosine)
+    assert commands.on_coming == pytest.approx(150.0 - cal.engine_inertia * tcu.shaft_acceleration(m, 2), rel=1e-6)
+    assert commands.torque_max == pytest.approx(150.0)  # no speed change yet: nothing to cut
+    middle = phase.update(tcu, state, 0.5 * phase.duration, m)
+    cut = min(state.calibration.torque_reduction * 150.0, cal.engine_inertia * 0.5 * math.pi * phase.gap
+              / phase.duration)
+    assert middle.torque_max == pytest.approx(150.0 - cut, rel=1e-6)  # the spark cut takes the inertia torque
+    assert middle.result is None
+
+
+def test_the_inertia_phase_last_ends_once_the_on_coming_clutch_has_held_for_the_lock_time(cal):
+    tcu = _tcu(cal, idle=2)
+    state = _shift(cal, tcu, 2, 150.0)
+    phase = InertiaPhase()
+    m = _in_gear(cal, 1, 30.0, engine_torque=150.0, engine_torque_demand=150.0)
+    phase.enter(tcu, state, 0.0, m)
+    locked = dataclasses.replace(m, clutch2_slip_speed=0.5 * cal.clutch.lock_slip)
+    steps = round(cal.clutch.lock_hold_s / STEP)
+    results = [phase.update(tcu, state, (k + 1) * STEP, locked).result for k in range(steps)]
+    assert results[:-1] == [None] * (steps - 1) and results[-1] == DONE
+    slipping = dataclasses.replace(m, clutch2_slip_speed=2.0 * cal.clutch.lock_slip)
+    assert phase.update(tcu, state, 1.0, slipping).result is None  # the timer starts again
+
+
+def test_the_power_on_downshift_inertia_phase_flares_the_engine_on_the_off_going_clutch(cal):
+    tcu = _tcu(cal, gear=5, idle=4)
+    state = _shift(cal, tcu, 3, 150.0)
+    assert state.record.kind == "power_on_downshift" and not state.inertia_last
+    phase = InertiaPhase()
+    m = _in_gear(cal, 5, 80.0, engine_torque=150.0, engine_torque_demand=150.0)
+    third = m.output_shaft_speed * cal.overall_ratio(3)
+    m = dataclasses.replace(m, solid_shaft_speed=third, clutch1_slip_speed=m.engine_speed - third)
+    phase.enter(tcu, state, 0.0, m)
+    assert phase.carrier == "odd" and phase.gap < 0.0  # the engine is to rise to 3rd's speed
+    commands = phase.update(tcu, state, 0.0, m)
+    assert commands.on_coming == 0.0 and 0.0 <= commands.off_going <= 150.0
+    assert commands.torque_min is not None and commands.torque_min > 150.0  # rev matching on top of the pedal
+    assert commands.result is None
+    crossed = dataclasses.replace(m, clutch1_slip_speed=0.1)  # the engine has reached the on-coming shaft
+    assert phase.update(tcu, state, 0.2, crossed).result == NEXT
+
+
+# -- handover -----------------------------------------------------------------------------------
+
+def test_the_power_off_upshift_handover_ramps_one_clutch_out_and_the_other_in(cal):
+    tcu = _tcu(cal, gear=2, idle=3)
+    tcu.capacity.update(even=40.0, odd=5.0)
+    state = _shift(cal, tcu, 3, -20.0)
+    assert state.record.kind == "power_off_upshift"
+    phase = Handover()
+    m = _in_gear(cal, 2, 50.0, engine_torque=-20.0, engine_torque_demand=-20.0)
+    third = m.output_shaft_speed * cal.overall_ratio(3)
+    m = dataclasses.replace(m, engine_speed=third, solid_shaft_speed=third, clutch1_slip_speed=0.0)
+    phase.enter(tcu, state, 0.0, m)
+    start = phase.update(tcu, state, 0.0, m)
+    assert start.off_going == pytest.approx(40.0) and start.torque_min == NO_TORQUE_REQUEST
+    half = phase.update(tcu, state, 0.5 * phase.duration, m)
+    assert half.off_going == pytest.approx(40.0 * (1.0 - half_cosine(0.5)))
+    assert 5.0 < half.on_coming <= tcu.clamp_capacity(m)
+    steps = round(cal.clutch.lock_hold_s / STEP) + 1
+    results = [phase.update(tcu, state, phase.duration + k * STEP, m).result for k in range(steps)]
+    assert results[-1] == DONE and results[0] is None  # over, and locked for the hold time
+
+
+# -- drive-off phases ---------------------------------------------------------------------------
+
+def test_standstill_keeps_the_clutch_open_and_leaves_on_the_pedal_or_the_brake(cal):
+    tcu = _tcu(cal, phase="standstill")
+    phase = Standstill()
+    m = _in_gear(cal, 1, 0.0, engine_rpm=800.0)
+    held = phase.update(tcu, 0.0, m, DriverInputs(throttle=0.0, brake=500.0, grade=0.0))
+    assert held.on_clutch == 0.0 and held.next is None and held.follow_brake == 500.0 and not held.hold
+    launch = phase.update(tcu, 0.1, m, DriverInputs(throttle=0.3, brake=500.0, grade=0.0))
+    assert launch.next == "launch" and launch.hold
+    released = phase.update(tcu, 0.2, m, DriverInputs(throttle=0.0, brake=0.0, grade=0.0))
+    assert released.next == "creep" and released.hold
+
+
+def test_creep_rises_at_the_smooth_rate_and_stops_on_the_brake(cal):
+    tcu = _tcu(cal, phase="creep")
+    tcu.preselect_time["odd"] = -1.0  # 1st has been in for a while
+    phase = Creep()
+    m = _in_gear(cal, 1, 0.0, engine_rpm=800.0)
+    phase.enter(tcu, 0.0, m)
+    first = phase.update(tcu, 0.5, m, DriverInputs(throttle=0.0, brake=0.0, grade=0.0))
+    assert first.on_clutch == pytest.approx(tcu.smooth_rate(1) * STEP)  # from nothing, at the smooth rate
+    assert first.next is None and first.select is None
+    braked = phase.update(tcu, 0.6, m, DriverInputs(throttle=0.0, brake=cal.drive_off.brake_hold, grade=0.0))
+    assert braked.on_clutch == 0.0 and braked.next == "standstill"
+    assert phase.update(tcu, 0.7, m, DriverInputs(throttle=0.3, brake=0.0, grade=0.0)).next == "launch"
+
+
+def test_creep_rolling_on_the_pedal_chooses_the_gear_for_the_speed(cal):
+    tcu = _tcu(cal, phase="creep")
+    phase = Creep()
+    m = _in_gear(cal, 1, 40.0, engine_rpm=800.0)
+    phase.enter(tcu, 0.0, m)
+    assert phase.gear_change(tcu, m, DriverInputs(throttle=0.0, brake=0.0, grade=0.0)) is None  # off the pedal
+    gear = phase.gear_change(tcu, m, DriverInputs(throttle=0.3, brake=0.0, grade=0.0))
+    assert gear is not None and gear > 1 and gear == tcu.schedule.gear_for(m, 0.3)
+
+
+def test_launch_locks_into_drive_and_gives_up_when_the_pedal_is_lifted(cal):
+    tcu = _tcu(cal, phase="launch")
+    tcu.preselect_time["odd"] = -1.0
+    phase = Launch()
+    standing = _in_gear(cal, 1, 0.0, engine_rpm=1200.0)
+    phase.enter(tcu, 0.0, standing)
+    taking_up = phase.update(tcu, STEP, standing, DriverInputs(throttle=0.3, brake=0.0, grade=0.0))
+    assert 0.0 <= taking_up.on_clutch <= cal.drive_off.launch_rate * STEP + 1e-12  # the take-up rate
+    assert taking_up.next is None
+    lifted = phase.update(tcu, 2 * STEP, standing, DriverInputs(throttle=0.0, brake=0.0, grade=0.0))
+    assert lifted.next == "creep"
+    phase = Launch()
+    locked = _in_gear(cal, 1, 10.0)  # the engine turning with 1st
+    phase.enter(tcu, 0.0, locked)
+    steps = round(cal.clutch.lock_hold_s / STEP)
+    results = [phase.update(tcu, (k + 1) * STEP, locked, DriverInputs(0.3, 0.0, 0.0)).next for k in range(steps)]
+    assert results[-1] == "drive" and results[0] is None
+
+
+def test_launch_rolling_faster_than_the_engine_asks_the_engine_up_first(cal):
+    tcu = _tcu(cal, phase="launch")
+    tcu.preselect_time["odd"] = -1.0
+    phase = Launch()
+    m = _in_gear(cal, 1, 20.0, engine_rpm=800.0)  # 1st's shaft well above the engine
+    phase.enter(tcu, 0.0, m)
+    commands = phase.update(tcu, STEP, m, DriverInputs(throttle=0.3, brake=0.0, grade=0.0))
+    assert commands.on_clutch == 0.0  # the clutch waits for the engine (it would brake the car)
+    assert commands.torque_min is not None and commands.torque_min > m.engine_torque_demand
+
+
+def test_drive_declutches_off_the_pedal_at_low_speed_into_creep_in_first(cal):
+    tcu = _tcu(cal, gear=2, idle=3)
+    phase = Drive()
+    slow = _in_gear(cal, 2, 8.0, engine_torque=-10.0, engine_torque_demand=-10.0)
+    assert slow.engine_speed < cal.drive_off.declutch_speed
+    first = phase.update(tcu, 1.0, slow, DriverInputs(throttle=0.0, brake=0.0, grade=0.0))
+    # let go at the smooth rate of its gear
+    assert phase.declutching and first.on_clutch == pytest.approx(tcu.capacity["even"] - tcu.smooth_rate(2) * STEP)
+    tcu.capacity.update(even=0.0, odd=0.0)
+    done = phase.update(tcu, 1.1, slow, DriverInputs(throttle=0.0, brake=0.0, grade=0.0))
+    assert done.declutched and done.next == "creep"
+
+
+def test_drive_asks_for_a_shift_once_the_next_gear_is_preselected_and_in(cal):
+    tcu = _tcu(cal, gear=1, idle=2)
+    tcu.preselect_time["even"] = tcu.gear_since = -10.0
+    phase = Drive()
+    fast = _in_gear(cal, 1, 30.0, engine_rpm=6500.0)  # past the upshift speed
+    commands = phase.update(tcu, 5.0, fast, DriverInputs(throttle=0.3, brake=0.0, grade=0.0))
+    assert commands.next == "shift" and commands.shift is not None and commands.shift[0] == 2
+    assert commands.on_clutch is not None and commands.preselect is None
