@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import importlib
+import os
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 import pytest
@@ -40,16 +43,33 @@ def launch_and_shift_inputs(step: float = 1e-3, stop: float = 5.0) -> tuple[np.n
     return time, np.column_stack([throttle, clutch1, clutch2, gear_odd, gear_even, grade])
 
 
+def missing(what: str, install: str) -> NoReturn:
+    """An optional tool a test needs is not there: a skip that names it and how to install it, or,
+    under CI (CI set), a failure, so that nothing silently stops being tested."""
+    message = f"{what}: {install} (.ci/run installs it)"
+    if os.environ.get("CI"):
+        pytest.fail(message)
+    pytest.skip(message)
+
+
 def ecospy_or_skip():
     """The Ecos importer, or a skip that says what is missing: the Python package, or the TBB
-    library its native part loads (the Debian package libtbb12, which .ci/run installs)."""
+    library its native part loads (the Debian package libtbb12)."""
     try:
         import ecospy
     except ImportError:
-        pytest.skip("Ecos is not installed (pip install ecospy)")
+        missing("Ecos is not installed", "pip install ecospy")
     except OSError as error:
-        pytest.skip(f"Ecos cannot load its native library ({error}): apt-get install libtbb12")
+        missing(f"Ecos cannot load its native library ({error})", "apt-get install libtbb12")
     return ecospy
+
+
+def module_or_skip(name: str, install: str):
+    """An optional Python module, or `missing`."""
+    try:
+        return importlib.import_module(name)
+    except ImportError:
+        missing(f"{name} is not installed", install)
 
 
 def ecos_step(simulation, names, values, outputs) -> list[float]:

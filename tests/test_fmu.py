@@ -8,7 +8,7 @@ import zipfile
 
 import numpy as np
 import pytest
-from conftest import DRIVELINE_INPUTS, ecos_step, ecospy_or_skip, launch_and_shift_inputs
+from conftest import DRIVELINE_INPUTS, ecos_step, ecospy_or_skip, launch_and_shift_inputs, missing
 from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.build import build_platform_binary
 from fmpy.validation import validate_fmu
@@ -161,6 +161,8 @@ def test_model_description_declares_base_units_log_categories_and_tolerance(fmu)
 
 
 def test_the_shipped_sources_rebuild_with_fmpy_to_the_same_results(fmu, tmp_path):
+    if shutil.which("cmake") is None:
+        missing("cmake is not installed (fmpy's build of the shipped sources runs it)", "apt-get install cmake")
     unpacked = tmp_path / "fmu"
     with zipfile.ZipFile(fmu()) as archive:
         archive.extractall(unpacked)

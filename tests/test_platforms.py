@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import HARNESS_DIR
+from conftest import HARNESS_DIR, missing, module_or_skip
 from fmpy import read_model_description
 
 from dct_cosim.build import LAYOUTS, _fmi_headers, build_fmu
@@ -31,9 +31,7 @@ SIGNALS = ["engine_speed", "clutch_input_speed", "hollow_shaft_speed", "vehicle_
 def _needs(tool: str) -> str:
     found = shutil.which(tool)
     if found is None:
-        if os.environ.get("CI"):
-            pytest.fail(f"{tool} is not installed (.ci/run installs it)")
-        pytest.skip(f"{tool} is not installed")
+        missing(f"{tool} is not installed", f"apt-get install {'wine64' if tool == 'wine' else tool}")
     return found
 
 
@@ -62,7 +60,7 @@ def _macho_exports(data: bytes) -> list[set[str]]:
 
 @pytest.fixture(scope="module")
 def fmu_everywhere(tmp_path_factory):
-    pytest.importorskip("ziglang")
+    module_or_skip("ziglang", "pip install ziglang==0.17.1")
     out = tmp_path_factory.mktemp("platforms")
     path = build_fmu(out_dir=out, platforms=LAYOUTS[2].platforms)
     folder = out / "extracted"
@@ -147,7 +145,7 @@ def test_the_windows_dll_under_wine_replays_like_the_linux_library(fmu_everywher
 
 
 def test_the_fmi3_fmu_holds_a_library_per_architecture(tmp_path):
-    pytest.importorskip("ziglang")
+    module_or_skip("ziglang", "pip install ziglang==0.17.1")
     path = build_fmu(out_dir=tmp_path, fmi_version=3, platforms=LAYOUTS[3].platforms)
     folder = tmp_path / "extracted"
     with zipfile.ZipFile(path) as archive:

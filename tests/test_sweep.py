@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import module_or_skip
 
 from dct_cosim.calibrate import calibrate, load_problem
 from dct_cosim.scenario import SCENARIO_DIR, load_scenario
@@ -34,7 +35,7 @@ def test_a_sweep_on_a_dask_cluster_by_its_address_equals_the_runs_done_one_by_on
     # given the scheduler's address; every row as the same run done alone, the workers' FMU
     # copies removed afterwards
     fmu()
-    pytest.importorskip("dask.distributed")
+    module_or_skip("dask.distributed", "pip install 'dask[distributed]'")
     address = f"tcp://127.0.0.1:{_free_port()}"
     worker_tmp = tmp_path / "worker_tmp"
     worker_tmp.mkdir()
