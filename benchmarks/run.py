@@ -26,11 +26,11 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from dct_cosim.build import build_fmu  # noqa: E402
 from dct_cosim.contract import INPUTS, OUTPUTS  # noqa: E402
+from dct_cosim.executors import Executor  # noqa: E402
 from dct_cosim.master import make_plant, run  # noqa: E402
 from dct_cosim.plant import FmuPlant  # noqa: E402
 from dct_cosim.reference import ReferencePlant  # noqa: E402
 from dct_cosim.scenario import SCENARIO_DIR, load_scenario  # noqa: E402
-from dct_cosim.sweep import Executor  # noqa: E402
 
 SPEEDS = ["engine_speed", "clutch_input_speed", "solid_shaft_speed", "hollow_shaft_speed", "output_shaft_speed",
           "wheel_speed"]
@@ -135,7 +135,7 @@ def batch(runs: int, workers: int) -> float:
 def sweep_overhead(repeats: int) -> float:
     """Share of a sweep point's time (a 2 s upshift) that is not the run itself: loading the
     scenario with its values, the metrics, the row."""
-    from dct_cosim.sweep import evaluate
+    from dct_cosim.executors import evaluate
 
     base = str(SCENARIO_DIR / "upshift_1_2_short.toml")
     evaluate(base, {})  # the worker's plant is loaded once

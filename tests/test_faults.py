@@ -19,15 +19,16 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from dct_cosim import sweep as sweep_module
+from dct_cosim import executors as executors_module
 from dct_cosim.calibrate import CalibrationFailed, calibrate, load_problem
 from dct_cosim.cli import main
 from dct_cosim.compare import CompareError, compare, load_bands, load_trace
+from dct_cosim.executors import SweepError
 from dct_cosim.master import make_plant, run
 from dct_cosim.plant import PlantError
 from dct_cosim.results import is_result_folder
 from dct_cosim.scenario import SCENARIO_DIR, ScenarioError, load_scenario
-from dct_cosim.sweep import SweepError, load_sweep, read_table, run_sweep
+from dct_cosim.sweep import load_sweep, read_table, run_sweep
 
 VEHICLE = SCENARIO_DIR / "vehicles" / "focus.toml"
 CALIBRATION = SCENARIO_DIR / "calibration" / "focus.toml"
@@ -314,7 +315,7 @@ def _free_port() -> int:
 
 
 def test_a_scheduler_address_that_is_no_scheduler_fails_fast_and_leaves_nothing(tmp_path, monkeypatch):
-    monkeypatch.setattr(sweep_module, "SCHEDULER_TIMEOUT_S", 2.0)
+    monkeypatch.setattr(executors_module, "SCHEDULER_TIMEOUT_S", 2.0)
     sweep = load_sweep(_small_sweep(tmp_path))
     web, web_port = _serve(ThreadingHTTPServer, SimpleHTTPRequestHandler)
     banner, banner_port = _serve(socketserver.ThreadingTCPServer, _Banner)
@@ -423,9 +424,9 @@ def test_a_calibration_where_every_run_fails_writes_nothing(tmp_path, monkeypatc
 
     def failing(base, values, target=None):
         return {"status": "failed", "error": "PlantError: engine stalled",
-                **{m: float("nan") for m in sweep_module.METRICS}}
+                **{m: float("nan") for m in executors_module.METRICS}}
 
-    monkeypatch.setattr(sweep_module, "evaluate", failing)
+    monkeypatch.setattr(executors_module, "evaluate", failing)
     problem = load_problem(_problem(tmp_path))
     with pytest.raises(CalibrationFailed, match="engine stalled"):
         calibrate(problem, tmp_path / "out")

@@ -14,8 +14,9 @@ import pytest
 from conftest import module_or_skip
 
 from dct_cosim.calibrate import calibrate, load_problem
+from dct_cosim.executors import SweepError, evaluate
 from dct_cosim.scenario import SCENARIO_DIR, load_scenario
-from dct_cosim.sweep import SweepError, evaluate, load_sweep, read_table, run_sweep
+from dct_cosim.sweep import load_sweep, read_table, run_sweep
 
 GRID = SCENARIO_DIR / "sweeps" / "upshift_ramps.toml"
 

@@ -35,9 +35,10 @@ from typing import Any
 
 import numpy as np
 
-from dct_cosim.results import finite_json, write_atomic
-from dct_cosim.scenario import ScenarioError, dump_toml, load_scenario, read_toml_file, set_path, split_path
-from dct_cosim.sweep import Executor, SweepError, Target, load_target
+from dct_cosim.executors import Executor, SweepError
+from dct_cosim.files import dump_toml, finite_json, read_toml_file, set_path, split_path, write_atomic
+from dct_cosim.scenario import ScenarioError, load_scenario
+from dct_cosim.targets import Target, load_target
 
 PENALTY = 100.0
 
@@ -92,7 +93,7 @@ def load_problem(path: Path | str) -> CalibrationProblem:
         names.append(name)
         bounds.append((float(low), float(high)))
     weights = data.get("objective") or {}
-    from dct_cosim.sweep import METRICS
+    from dct_cosim.executors import METRICS
 
     for metric, weight in weights.items():
         if metric not in METRICS or not isinstance(weight, (int, float)):

@@ -62,48 +62,6 @@ def _export_reference(args: argparse.Namespace) -> int:
     return 0
 
 
-def _summary(metrics: dict) -> str:
-    lines = [f"scenario {metrics['scenario']}: {metrics['status']}"
-             + (f" ({metrics['error']})" if metrics["error"] else ""),
-             f"  simulated {metrics['simulated_s']:.3f} s in {metrics['wall_s']:.2f} s wall"]
-    if metrics.get("lock_time_s") is not None:
-        lines.append(f"  launch: CL1 locked at {metrics['lock_time_s']:.3f} s")
-    cycle = metrics.get("cycle")
-    if cycle:
-        kinds = ", ".join(f"{n} {k.replace('_', ' ')}" for k, n in sorted(cycle["shifts_by_kind"].items()))
-        lines += [f"  {cycle['name']}: {cycle['distance_km']:.2f} km, trace error RMS "
-                  f"{cycle['trace_rms_error_kmh']:.2f} km/h, max {cycle['trace_max_error_kmh']:.2f} km/h, "
-                  f"outside the tolerance band {100 * cycle['outside_tolerance_share']:.2f} % of the time",
-                  f"  fuel {cycle['fuel_l_per_100km']:.2f} l/100 km, CO2 {cycle['co2_g_per_km']:.0f} g/km; "
-                  f"{cycle['shifts']} shifts ({kinds}); worst shift jerk {cycle['worst_shift_jerk_mps3']:.1f} m/s3",
-                  f"  clutch energy CL1 {cycle['clutch1_energy_kJ']:.0f} kJ, CL2 {cycle['clutch2_energy_kJ']:.0f} kJ; "
-                  f"clutch temperature peak {cycle['peak_clutch_temperature_C']:.0f} degC, final "
-                  f"{cycle['final_clutch_temperature_C']:.0f} degC"]
-    shifts = metrics["shifts"] if not cycle else []  # a cycle's hundreds of shifts are in metrics.json
-    for shift in shifts:
-        state = "" if shift["completed"] else f" ({shift['outcome']})"
-        lines.append(f"  shift {shift['from_gear']}-{shift['to_gear']} ({shift['kind'].replace('_', ' ')}"
-                     f"{', skip' if shift['skip'] else ''}) at {shift['start_s']:.3f} s: "
-                     f"torque phase {_s(shift['torque_phase_s'])}, inertia phase {_s(shift['inertia_phase_s'])}, "
-                     f"total {_s(shift['duration_s'])}, jerk {shift.get('peak_jerk_mps3', 0.0):.1f} m/s3, "
-                     f"flare {shift.get('engine_flare_rpm', 0.0):.0f} rpm{state}")
-    if "creep" in metrics:
-        creep = metrics["creep"]
-        lines.append(f"  creep: {creep['mean_speed_kmh']:.2f} km/h (target {creep['target_kmh']:.1f}), "
-                     f"max error {creep['max_abs_speed_error_kmh']:.2f} km/h")
-    lines.append(f"  clutch energy CL1 {metrics['clutch1_energy_J'] / 1e3:.2f} kJ, "
-                 f"CL2 {metrics['clutch2_energy_J'] / 1e3:.2f} kJ; peak jerk {metrics['peak_jerk_mps3']:.1f} m/s3; "
-                 f"min engine speed {metrics['min_engine_speed_rpm']:.0f} rpm")
-    if metrics["parameters_at_model_defaults"]:
-        lines.append(f"  {len(metrics['parameters_at_model_defaults'])} FMU parameters not in the vehicle file "
-                     "ran at their Modelica defaults (listed in metrics.json)")
-    return "\n".join(lines)
-
-
-def _s(value: float | None) -> str:
-    return "-" if value is None else f"{value:.3f} s"
-
-
 def _run(args: argparse.Namespace) -> int:
     from dct_cosim.results import Plotter, check_output_folder, output_lock
     from dct_cosim.scenario import load_scenario
@@ -130,7 +88,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def _run_and_write(args: argparse.Namespace, scenario, out: Path, plotter) -> int:
     from dct_cosim.master import run
-    from dct_cosim.metrics import compute_metrics
+    from dct_cosim.metrics import compute_metrics, summary_text
     from dct_cosim.results import write_results
 
     plant: Plant | None = None
@@ -157,7 +115,7 @@ def _run_and_write(args: argparse.Namespace, scenario, out: Path, plotter) -> in
         # a drive cycle's hundreds of thousands of rows go to NPZ only unless CSV is asked for
         formats = args.format or (("npz",) if scenario.cycle is not None else ("csv", "npz"))
         write_results(result, out, metrics, plots=not args.no_plots, formats=formats, plotter=plotter)
-    print(_summary(metrics))
+    print(summary_text(metrics))
     if metrics["coarse_samples"]:
         print(f"dct-cosim: note: {metrics['coarse_samples']}", file=sys.stderr)
     if received:
@@ -234,7 +192,7 @@ def _drives(args: argparse.Namespace) -> int:
     import json
 
     from dct_cosim.drives import DriveRanges, failure_table, run_drives, write_drive
-    from dct_cosim.results import write_atomic
+    from dct_cosim.files import write_atomic
 
     out = Path(args.out or "results/drives")
     if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not (out / "drives.json").is_file())):

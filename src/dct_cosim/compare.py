@@ -25,8 +25,8 @@ from typing import Any
 import numpy as np
 
 from dct_cosim.contract import INPUTS, OUTPUTS, nearest_name
-from dct_cosim.results import figure_png, write_atomic
-from dct_cosim.scenario import read_toml_file
+from dct_cosim.figures import figure_png
+from dct_cosim.files import read_toml_file, write_atomic
 
 DEFAULT_SIGNALS = ["engine_speed", "clutch_input_speed", "output_shaft_speed", "wheel_speed", "vehicle_speed"]
 DEFAULT_BAND = {"rms": 0.02, "max": 0.05}  # fractions of the signal's range

@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from dct_cosim.results import write_atomic
-from dct_cosim.scenario import SCENARIO_DIR, dump_toml
+from dct_cosim.files import dump_toml, write_atomic
+from dct_cosim.scenario import SCENARIO_DIR
 
 # what every drive is held to (the manoeuvre battery's criteria, scenarios/battery)
 SHIFT_TIME_S = 1.2          # every shift completes within this
@@ -228,10 +228,10 @@ def judge_drive(seed: int, ranges: DriveRanges = DriveRanges()) -> DriveOutcome:
     """Run random drive `seed` on this process's plant and judge it."""
     import tempfile
 
+    from dct_cosim.executors import worker_plant
     from dct_cosim.master import run
     from dct_cosim.metrics import compute_metrics
     from dct_cosim.scenario import load_scenario
-    from dct_cosim.sweep import worker_plant
 
     document = random_drive(seed, ranges)
     with tempfile.TemporaryDirectory(prefix="dct-drive-") as folder:
@@ -245,7 +245,7 @@ def run_drives(seeds: list[int], jobs: int = 1, ranges: DriveRanges = DriveRange
     from concurrent.futures import ProcessPoolExecutor, as_completed
     from multiprocessing import get_context
 
-    from dct_cosim.sweep import close_worker_plant, worker_start
+    from dct_cosim.executors import close_worker_plant, worker_start
 
     if jobs <= 1:
         try:

@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from dct_cosim.contract import INPUTS
+from dct_cosim.files import write_atomic
 from dct_cosim.master import run
-from dct_cosim.results import write_atomic
 from dct_cosim.scenario import SCENARIO_DIR, load_scenario
 
 GOLDEN_DIR = Path(__file__).resolve().parents[2] / "tests" / "golden"

@@ -24,23 +24,11 @@ import numpy as np
 
 from dct_cosim.build import remove_dead_work_folders
 from dct_cosim.contract import INPUTS, INTEGER_INPUTS, OUTPUTS
+from dct_cosim.figures import MARGINS, figure_png, pyplot
+from dct_cosim.files import finite_json, write_atomic
 from dct_cosim.master import RunResult
 
 RAD_S_TO_RPM = 30 / math.pi
-
-
-def write_atomic(path: Path, data: bytes) -> None:
-    """Write bytes to `path` through a temporary file in the same folder and a rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            stream.write(data)
-        os.chmod(temporary, 0o644)  # mkstemp creates 0600; results are for everyone to read
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
 
 
 def _csv(header: list[str], columns: np.ndarray) -> bytes:
@@ -183,18 +171,6 @@ def atomic_folder(out_dir: Path | str):
         raise
 
 
-def finite_json(value):
-    """Metrics for JSON: a number that is not finite (not computed, or a run that never started)
-    becomes null."""
-    if isinstance(value, dict):
-        return {k: finite_json(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [finite_json(v) for v in value]
-    if isinstance(value, (float, np.floating)) and not math.isfinite(value):
-        return None
-    return value
-
-
 FORMATS = ("csv", "npz", "mf4")
 
 
@@ -272,7 +248,7 @@ def plot_all(result: RunResult) -> dict[str, bytes]:
 def _serve_plots(connection) -> None:
     """The plot process: import matplotlib at once, then draw the one run it is sent."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and ends this process
-    _pyplot()
+    pyplot()
     try:
         result = connection.recv()
     except EOFError:
@@ -333,30 +309,6 @@ class Plotter:
         self.close()
 
 
-def _pyplot():
-    """matplotlib's pyplot on the Agg backend, imported on first use."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-# Fixed margins rather than tight_layout, which draws the whole figure once more to measure it
-# (two thirds of the time of a plot)
-MARGINS = {"left": 0.1, "right": 0.97, "top": 0.96, "bottom": 0.05, "hspace": 0.1}
-
-
-def figure_png(figure, dpi: int = 100) -> bytes:
-    """A matplotlib figure as PNG bytes (for write_atomic); the figure is closed."""
-    plt = _pyplot()
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format="png", dpi=dpi)
-    plt.close(figure)
-    return buffer.getvalue()
-
-
 def _json_default(value):
     if isinstance(value, (np.floating, np.integer)):
         return value.item()
@@ -365,7 +317,7 @@ def _json_default(value):
 
 def plot_overview(result: RunResult) -> bytes:
     """The paper-style figure: clutch torques, engine and clutch speeds, output torque, vehicle speed."""
-    plt = _pyplot()
+    plt = pyplot()
     t = result.time
     figure, axes = plt.subplots(4, 1, figsize=(8, 10), sharex=True)
     axes[0].plot(t, result.signal("clutch1_torque"), label="CL1 torque")
@@ -400,7 +352,7 @@ def plot_cycle(result: RunResult) -> bytes:
     from dct_cosim.cycles import BAND_KMH, FUEL_DENSITY
     from dct_cosim.metrics import engaged_gear
 
-    plt = _pyplot()
+    plt = pyplot()
     t, cycle = result.time, result.scenario.cycle
     if cycle is None:
         raise ValueError(f"{result.scenario.name}: no drive cycle to plot")

@@ -17,7 +17,6 @@ list items as `calibration.power_on_upshift.on_coming_torque_ratio[1][0]`).
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import hashlib
 import io
@@ -27,25 +26,17 @@ import math
 import os
 import sys
 import time as clock
-from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from dct_cosim.results import figure_png, write_atomic
-from dct_cosim.scenario import ScenarioError, load_scenario, read_toml_file
-
-METRICS = ["completed", "shift_duration_s", "torque_phase_s", "inertia_phase_s", "shift_peak_jerk_mps3", "shift_vdv",
-           "peak_jerk_mps3", "vdv", "max_tie_up_Nm", "fuel_l_per_100km", "cycle_shifts", "cycle_outside_share",
-           "clutch_energy_J", "clutch1_energy_J", "clutch2_energy_J", "engine_flare_rpm", "min_engine_speed_rpm",
-           "max_output_torque_Nm", "min_output_torque_Nm", "torque_phase_min_output_torque_ratio", "lock_time_s",
-           "fit_error", "wall_s"]
-
-
-class SweepError(ValueError):
-    """A sweep file is malformed."""
+from dct_cosim.executors import METRICS, Executor, SweepError
+from dct_cosim.figures import figure_png
+from dct_cosim.files import read_toml_file, write_atomic
+from dct_cosim.scenario import ScenarioError, load_scenario
+from dct_cosim.targets import Target, load_target
 
 
 @dataclass
@@ -134,239 +125,6 @@ def load_sweep(path: Path | str) -> Sweep:
 
 # -- one run, in whichever process executes it ----------------------------------------------------
 
-_PLANT = None  # one FMU instance per worker process, reused across its runs (fmi2Reset)
-
-
-def worker_plant():
-    global _PLANT
-    if _PLANT is None:
-        from dct_cosim.master import make_plant
-
-        _PLANT = make_plant()
-    return _PLANT
-
-
-def close_worker_plant() -> None:
-    """Free this process's FMU instance and remove its extracted copy."""
-    global _PLANT
-    if _PLANT is not None:
-        _PLANT.close()
-        _PLANT = None
-
-
-def worker_start() -> None:
-    """In each local worker: die with the parent (Linux), and clean up on the way out."""
-    import ctypes
-    import multiprocessing.util
-    import signal
-
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):  # pragma: no cover - not Linux
-        pass
-
-    def terminate(signum, frame):
-        close_worker_plant()
-        os._exit(128 + signum)
-
-    signal.signal(signal.SIGTERM, terminate)
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
-    multiprocessing.util.Finalize(None, close_worker_plant, exitpriority=10)
-
-
-def flatten_metrics(metrics: dict) -> dict[str, float]:
-    """The sweep's metric columns from a run's metrics.json content."""
-    shift = metrics["shifts"][0] if metrics["shifts"] else {}
-    row = {name: metrics.get(name) for name in METRICS}
-    row["completed"] = float(all(s["completed"] for s in metrics["shifts"])) if metrics["shifts"] else float("nan")
-    row["shift_duration_s"] = shift.get("duration_s")
-    row["torque_phase_s"] = shift.get("torque_phase_s")
-    row["inertia_phase_s"] = shift.get("inertia_phase_s")
-    row["torque_phase_min_output_torque_ratio"] = shift.get("torque_phase_min_output_torque_ratio")
-    row["shift_vdv"] = shift.get("vdv")
-    cycle = metrics.get("cycle", {})  # a drive cycle: what a shift-schedule study weighs
-    row["fuel_l_per_100km"] = cycle.get("fuel_l_per_100km")
-    row["cycle_shifts"] = cycle.get("shifts")
-    row["cycle_outside_share"] = cycle.get("outside_tolerance_share")
-    row["clutch_energy_J"] = metrics["clutch1_energy_J"] + metrics["clutch2_energy_J"]
-    return {k: (float("nan") if v is None else float(v)) for k, v in row.items()}
-
-
-@dataclass(frozen=True)
-class Target:
-    """A measured log the runs are fitted to: its file, mapping, signals and alignment."""
-
-    log: str
-    mapping: str | None
-    signals: tuple[str, ...]
-    align: tuple[str, float] | None = None
-
-
-_LOGS: dict[Target, Any] = {}  # each worker reads a target log once
-
-
-def load_target(table: Any, path: Path, error: type[ValueError]) -> Target:
-    """The [target] table of a sweep or calibration file; the log is read once to check it."""
-    from dct_cosim.compare import CompareError, load_trace
-
-    if not isinstance(table, dict):
-        raise error(f"{path}: key 'target': expected a table with log, signals (and map, align_signal)")
-    allowed = {"log", "map", "signals", "align_signal", "align_value"}
-    unknown = sorted(set(table) - allowed)
-    if unknown:
-        raise error(f"{path}: unknown key 'target.{unknown[0]}' (expected one of {', '.join(sorted(allowed))})")
-    log, mapping, signals = table.get("log"), table.get("map"), table.get("signals")
-    if not isinstance(log, str):
-        raise error(f"{path}: key 'target.log': expected the path of a measured log (.mf4 or .csv)")
-    if mapping is not None and not isinstance(mapping, str):
-        raise error(f"{path}: key 'target.map': expected the path of a mapping file")
-    if not isinstance(signals, list) or not signals or not all(isinstance(s, str) for s in signals):
-        raise error(f"{path}: key 'target.signals': expected a list of model signal names")
-    align = None
-    if "align_signal" in table:
-        value = table.get("align_value")
-        if not isinstance(table["align_signal"], str) or not isinstance(value, (int, float)):
-            raise error(f"{path}: keys 'target.align_signal', 'target.align_value': expected a signal and a number")
-        align = (table["align_signal"], float(value))
-    target = Target(str((path.parent / log).resolve()), str((path.parent / mapping).resolve()) if mapping else None,
-                    tuple(signals), align)
-    try:
-        trace = load_trace(target.log, target.mapping)
-    except CompareError as failure:
-        raise error(f"{path}: key 'target.log': {failure}") from failure
-    missing = [s for s in signals if s not in trace.signals]
-    if missing:
-        raise error(f"{path}: key 'target.signals': {missing} not in the log {target.log}")
-    return target
-
-
-def fit_error(result, target: Target) -> float:
-    """Mean over the target's signals of the RMS error against the log, as a fraction of each
-    signal's range in the log."""
-    from dct_cosim.compare import Trace, align, compare, load_trace
-    from dct_cosim.contract import OUTPUTS
-
-    if target not in _LOGS:
-        _LOGS[target] = load_trace(target.log, target.mapping)
-    measured = _LOGS[target]
-    run = Trace(result.scenario.name, result.time, {n: result.signal(n) for n in OUTPUTS})
-    if target.align:
-        run = align(measured, run, *target.align)
-    report = compare(measured, run, list(target.signals))
-    return float(np.mean([entry["rms_normalised"] for entry in report["signals"].values()]))
-
-
-def evaluate(base: str, values: dict[str, float], target: Target | None = None) -> dict[str, Any]:
-    """Run the base scenario with `values`; never raises: a failure is a row with its error."""
-    from dct_cosim.master import run
-    from dct_cosim.metrics import compute_metrics
-
-    try:
-        scenario = load_scenario(base, values)
-        result = run(scenario, plant=worker_plant(), progress=False)
-        metrics = compute_metrics(result)
-        row = {"status": result.status, "error": result.error or "", **flatten_metrics(metrics)}
-        if target is not None and result.status == "ok":
-            row["fit_error"] = fit_error(result, target)
-        return row
-    except Exception as error:  # a failed run is recorded, the sweep goes on
-        return {"status": "failed", "error": f"{type(error).__name__}: {error}", **{m: float("nan") for m in METRICS}}
-
-
-# -- executors ---------------------------------------------------------------------------------------
-
-SCHEDULER_TIMEOUT_S = 10.0
-
-
-def connect(address: str):
-    """A Dask client for a scheduler address, or one SweepError within the timeout: nothing
-    listening, not a Dask scheduler (a web server, a banner), or an address that is not one."""
-    import queue
-    import threading
-
-    from dask.distributed import Client
-
-    answer: queue.Queue = queue.Queue()
-
-    def attempt():
-        try:
-            answer.put(Client(address, timeout=SCHEDULER_TIMEOUT_S, set_as_default=False))
-        except BaseException as error:  # whatever a foreign peer makes the client raise
-            answer.put(error)
-
-    # the handshake with a peer that never answers like a scheduler can outlive the client's own
-    # timeout: bound the whole attempt, in a daemon thread that cannot hold up the exit
-    threading.Thread(target=attempt, daemon=True, name="dask-connect").start()
-    limit = SCHEDULER_TIMEOUT_S + 5.0
-    try:
-        result = answer.get(timeout=limit)
-    except queue.Empty:
-        raise SweepError(f"--scheduler {address}: no Dask scheduler answered within {limit:.0f} s "
-                         "(is it the scheduler's port, not the dashboard's?)") from None
-    if isinstance(result, BaseException):
-        raise SweepError(f"--scheduler {address}: not a reachable Dask scheduler ({type(result).__name__}: "
-                         f"{str(result)[:200]})") from result
-    return result
-
-
-class Executor:
-    """Runs `evaluate` calls on a local process pool or a Dask cluster; yields (key, row) as they finish."""
-
-    def __init__(self, workers: int | None = None, scheduler: str | Any | None = None) -> None:
-        self.scheduler = scheduler
-        self.workers = workers or 1
-        self._pool: Any = None    # a ProcessPoolExecutor while in use
-        self._client: Any = None  # a Dask client while in use
-
-    def __enter__(self) -> Executor:
-        if self.scheduler is not None:
-            self._client = self.scheduler if hasattr(self.scheduler, "submit") else connect(self.scheduler)
-        elif self.workers > 1:
-            import multiprocessing
-            from concurrent.futures import ProcessPoolExecutor
-
-            self._pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("fork"),
-                                             initializer=worker_start)
-        return self
-
-    def __exit__(self, *exc) -> None:
-        if self._pool is not None:
-            self._pool.shutdown(cancel_futures=True)
-        if self._client is not None:
-            with contextlib.suppress(Exception):  # a worker already gone has nothing left to free
-                self._client.run(close_worker_plant)  # the workers free their FMU copies
-        if self._client is not None and self._client is not self.scheduler:
-            self._client.close()
-        if self._pool is None and self._client is None:
-            close_worker_plant()  # the runs ran in this process
-
-    def imap_unordered(self, base: str, jobs: Iterable[tuple[Any, dict]],
-                       target: Target | None = None) -> Iterable[tuple[Any, dict]]:
-        jobs = list(jobs)
-        if self._client is not None:
-            from dask.distributed import as_completed as dask_completed
-
-            futures = {self._client.submit(evaluate, base, values, target, pure=False): key for key, values in jobs}
-            # the client is not the default one (connect): the collector is told its loop
-            for future in dask_completed(futures, loop=self._client.loop):
-                yield futures[future], future.result()
-        elif self._pool is not None:
-            from concurrent.futures import as_completed
-
-            futures = {self._pool.submit(evaluate, base, values, target): key for key, values in jobs}
-            for future in as_completed(futures):
-                yield futures[future], future.result()
-        else:
-            for key, values in jobs:
-                yield key, evaluate(base, values, target)
-
-    def map(self, base: str, values: list[dict], target: Target | None = None) -> list[dict]:
-        """Rows in the order of `values` (for optimisers)."""
-        rows: dict[int, dict] = dict(self.imap_unordered(base, enumerate(values), target))
-        return [rows[i] for i in range(len(values))]
-
-
-# -- the table -------------------------------------------------------------------------------------
 
 def _columns(sweep: Sweep) -> list[str]:
     return ["run", "status", "error", *sweep.names, *METRICS]

@@ -9,7 +9,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from dct_cosim.results import write_atomic
+from dct_cosim.files import write_atomic
 
 BLOCKS = {"Controller": "ControllerSlave", "Driver": "DriverSlave"}  # FMU file stem -> slave class
 GENERATOR = "PythonFMU"

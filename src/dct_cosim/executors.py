@@ -1,0 +1,196 @@
+"""Where the runs of a sweep or a calibration are done: one process, a pool of local worker
+processes, or a Dask cluster by its scheduler's address (`Executor`); each run is `evaluate`:
+the base scenario with a point's values, run, and its metrics flattened into a table row.
+A worker process keeps one plant FMU instance for all its runs (`worker_plant`)."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections.abc import Iterable
+from typing import Any
+
+from dct_cosim.scenario import load_scenario
+from dct_cosim.targets import Target, fit_error
+
+METRICS = ["completed", "shift_duration_s", "torque_phase_s", "inertia_phase_s", "shift_peak_jerk_mps3", "shift_vdv",
+           "peak_jerk_mps3", "vdv", "max_tie_up_Nm", "fuel_l_per_100km", "cycle_shifts", "cycle_outside_share",
+           "clutch_energy_J", "clutch1_energy_J", "clutch2_energy_J", "engine_flare_rpm", "min_engine_speed_rpm",
+           "max_output_torque_Nm", "min_output_torque_Nm", "torque_phase_min_output_torque_ratio", "lock_time_s",
+           "fit_error", "wall_s"]
+
+
+class SweepError(ValueError):
+    """A sweep file is malformed."""
+
+
+_PLANT = None  # one FMU instance per worker process, reused across its runs (fmi2Reset)
+
+
+def worker_plant():
+    global _PLANT
+    if _PLANT is None:
+        from dct_cosim.master import make_plant
+
+        _PLANT = make_plant()
+    return _PLANT
+
+
+def close_worker_plant() -> None:
+    """Free this process's FMU instance and remove its extracted copy."""
+    global _PLANT
+    if _PLANT is not None:
+        _PLANT.close()
+        _PLANT = None
+
+
+def worker_start() -> None:
+    """In each local worker: die with the parent (Linux), and clean up on the way out."""
+    import ctypes
+    import multiprocessing.util
+    import signal
+
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):  # pragma: no cover - not Linux
+        pass
+
+    def terminate(signum, frame):
+        close_worker_plant()
+        os._exit(128 + signum)
+
+    signal.signal(signal.SIGTERM, terminate)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    multiprocessing.util.Finalize(None, close_worker_plant, exitpriority=10)
+
+
+def flatten_metrics(metrics: dict) -> dict[str, float]:
+    """The sweep's metric columns from a run's metrics.json content."""
+    shift = metrics["shifts"][0] if metrics["shifts"] else {}
+    row = {name: metrics.get(name) for name in METRICS}
+    row["completed"] = float(all(s["completed"] for s in metrics["shifts"])) if metrics["shifts"] else float("nan")
+    row["shift_duration_s"] = shift.get("duration_s")
+    row["torque_phase_s"] = shift.get("torque_phase_s")
+    row["inertia_phase_s"] = shift.get("inertia_phase_s")
+    row["torque_phase_min_output_torque_ratio"] = shift.get("torque_phase_min_output_torque_ratio")
+    row["shift_vdv"] = shift.get("vdv")
+    cycle = metrics.get("cycle", {})  # a drive cycle: what a shift-schedule study weighs
+    row["fuel_l_per_100km"] = cycle.get("fuel_l_per_100km")
+    row["cycle_shifts"] = cycle.get("shifts")
+    row["cycle_outside_share"] = cycle.get("outside_tolerance_share")
+    row["clutch_energy_J"] = metrics["clutch1_energy_J"] + metrics["clutch2_energy_J"]
+    return {k: (float("nan") if v is None else float(v)) for k, v in row.items()}
+
+
+def evaluate(base: str, values: dict[str, float], target: Target | None = None) -> dict[str, Any]:
+    """Run the base scenario with `values`; never raises: a failure is a row with its error."""
+    from dct_cosim.master import run
+    from dct_cosim.metrics import compute_metrics
+
+    try:
+        scenario = load_scenario(base, values)
+        result = run(scenario, plant=worker_plant(), progress=False)
+        metrics = compute_metrics(result)
+        row = {"status": result.status, "error": result.error or "", **flatten_metrics(metrics)}
+        if target is not None and result.status == "ok":
+            row["fit_error"] = fit_error(result, target)
+        return row
+    except Exception as error:  # a failed run is recorded, the sweep goes on
+        return {"status": "failed", "error": f"{type(error).__name__}: {error}", **{m: float("nan") for m in METRICS}}
+
+
+# -- executors ---------------------------------------------------------------------------------------
+
+
+SCHEDULER_TIMEOUT_S = 10.0
+
+
+def connect(address: str):
+    """A Dask client for a scheduler address, or one SweepError within the timeout: nothing
+    listening, not a Dask scheduler (a web server, a banner), or an address that is not one."""
+    import queue
+    import threading
+
+    from dask.distributed import Client
+
+    answer: queue.Queue = queue.Queue()
+
+    def attempt():
+        try:
+            answer.put(Client(address, timeout=SCHEDULER_TIMEOUT_S, set_as_default=False))
+        except BaseException as error:  # whatever a foreign peer makes the client raise
+            answer.put(error)
+
+    # the handshake with a peer that never answers like a scheduler can outlive the client's own
+    # timeout: bound the whole attempt, in a daemon thread that cannot hold up the exit
+    threading.Thread(target=attempt, daemon=True, name="dask-connect").start()
+    limit = SCHEDULER_TIMEOUT_S + 5.0
+    try:
+        result = answer.get(timeout=limit)
+    except queue.Empty:
+        raise SweepError(f"--scheduler {address}: no Dask scheduler answered within {limit:.0f} s "
+                         "(is it the scheduler's port, not the dashboard's?)") from None
+    if isinstance(result, BaseException):
+        raise SweepError(f"--scheduler {address}: not a reachable Dask scheduler ({type(result).__name__}: "
+                         f"{str(result)[:200]})") from result
+    return result
+
+
+class Executor:
+    """Runs `evaluate` calls on a local process pool or a Dask cluster; yields (key, row) as they finish."""
+
+    def __init__(self, workers: int | None = None, scheduler: str | Any | None = None) -> None:
+        self.scheduler = scheduler
+        self.workers = workers or 1
+        self._pool: Any = None    # a ProcessPoolExecutor while in use
+        self._client: Any = None  # a Dask client while in use
+
+    def __enter__(self) -> Executor:
+        if self.scheduler is not None:
+            self._client = self.scheduler if hasattr(self.scheduler, "submit") else connect(self.scheduler)
+        elif self.workers > 1:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+
+            self._pool = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("fork"),
+                                             initializer=worker_start)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(cancel_futures=True)
+        if self._client is not None:
+            with contextlib.suppress(Exception):  # a worker already gone has nothing left to free
+                self._client.run(close_worker_plant)  # the workers free their FMU copies
+        if self._client is not None and self._client is not self.scheduler:
+            self._client.close()
+        if self._pool is None and self._client is None:
+            close_worker_plant()  # the runs ran in this process
+
+    def imap_unordered(self, base: str, jobs: Iterable[tuple[Any, dict]],
+                       target: Target | None = None) -> Iterable[tuple[Any, dict]]:
+        jobs = list(jobs)
+        if self._client is not None:
+            from dask.distributed import as_completed as dask_completed
+
+            futures = {self._client.submit(evaluate, base, values, target, pure=False): key for key, values in jobs}
+            # the client is not the default one (connect): the collector is told its loop
+            for future in dask_completed(futures, loop=self._client.loop):
+                yield futures[future], future.result()
+        elif self._pool is not None:
+            from concurrent.futures import as_completed
+
+            futures = {self._pool.submit(evaluate, base, values, target): key for key, values in jobs}
+            for future in as_completed(futures):
+                yield futures[future], future.result()
+        else:
+            for key, values in jobs:
+                yield key, evaluate(base, values, target)
+
+    def map(self, base: str, values: list[dict], target: Target | None = None) -> list[dict]:
+        """Rows in the order of `values` (for optimisers)."""
+        rows: dict[int, dict] = dict(self.imap_unordered(base, enumerate(values), target))
+        return [rows[i] for i in range(len(values))]
+
+
+# -- the table -------------------------------------------------------------------------------------
