@@ -14,7 +14,7 @@ from scipy.optimize import fsolve
 from dct_cosim.build import BuildError, build_fmu
 from dct_cosim.plant import FmuPlant, PlantError
 
-# DCT.Examples.TableInterpolation
+# DCTTests.TableInterpolation
 CURVE_KNOTS, CURVE_VALUES = [-1.0, 0.0, 0.5, 2.0, 3.5], [2.0, -1.0, 4.0, 4.5, 0.0]
 MAP_KNOTS_1, MAP_KNOTS_2 = [0.0, 1.0, 3.0], [-2.0, 0.0, 1.0, 4.0]
 MAP_VALUES = [[1.0, 2.0, 3.0, 4.0], [2.0, 2.0, -1.0, 0.0], [5.0, 6.0, 7.0, 9.0]]
@@ -68,14 +68,14 @@ def _expected(u1, u2, curve_values=CURVE_VALUES, map_values=MAP_VALUES):
 
 def test_tables_match_numpy_and_scipy_at_knots_between_and_outside(fmu):
     u1, u2 = _table_points(np.random.default_rng(7))
-    out = _evaluate(Slave(fmu("DCT.Examples.TableInterpolation")), u1, u2)
+    out = _evaluate(Slave(fmu("DCTTests.TableInterpolation")), u1, u2)
     curve, surface = _expected(u1, u2)
     assert np.max(np.abs(out[:, 0] - curve)) < 1e-12
     assert np.max(np.abs(out[:, 1] - surface)) < 1e-12
 
 
 def test_array_parameters_are_tunable_through_the_fmu(fmu):
-    path = fmu("DCT.Examples.TableInterpolation")
+    path = fmu("DCTTests.TableInterpolation")
     names = {v.name: v for v in read_model_description(str(path)).modelVariables}
     assert names["map.values[2,3]"].causality == "parameter" and names["curve.knots[4]"].variability == "tunable"
     curve_values = list(CURVE_VALUES)
@@ -91,19 +91,19 @@ def test_array_parameters_are_tunable_through_the_fmu(fmu):
 
 
 def test_knots_that_do_not_increase_are_an_fmi_error_naming_the_table(fmu):
-    plant = FmuPlant(fmu("DCT.Examples.TableInterpolation"), ["u1", "u2"], ["y_curve"])
+    plant = FmuPlant(fmu("DCTTests.TableInterpolation"), ["u1", "u2"], ["y_curve"])
     with pytest.raises(PlantError, match=r"'curve\.spacing\[2\]' = -1\.5 is outside"):
         plant.start({"curve.knots[3]": -1.5})  # below knot 2
     plant.close()
 
 
 def test_inertia_chain_built_with_arrays_oscillates_at_its_analytic_eigenfrequencies(fmu):
-    # DCT.Examples.InertiaChain: n = 4 inertias J = 0.01 and springs c = 1000, fixed at one end.
+    # DCTTests.InertiaChain: n = 4 inertias J = 0.01 and springs c = 1000, fixed at one end.
     # Eigenfrequencies of a fixed-free chain: w_k = 2 sqrt(c/J) sin((2k-1) pi / (2 (2n+1))).
     n, j, c = 4, 0.01, 1000.0
     stiffness = np.diag([2 * c] * (n - 1) + [c]) - np.diag([c] * (n - 1), 1) - np.diag([c] * (n - 1), -1)
     squared, shapes = np.linalg.eigh(stiffness / j)
-    path = fmu("DCT.Examples.InertiaChain")
+    path = fmu("DCTTests.InertiaChain")
     for k in range(1, n + 1):
         omega = 2 * np.sqrt(c / j) * np.sin((2 * k - 1) * np.pi / (2 * (2 * n + 1)))
         assert abs(np.sqrt(squared[k - 1]) - omega) < 1e-9 * omega
@@ -120,8 +120,8 @@ def test_inertia_chain_built_with_arrays_oscillates_at_its_analytic_eigenfrequen
 
 
 def test_coupled_nonlinear_algebraic_loop_against_scipy(fmu):
-    # DCT.Examples.AlgebraicLoop: y1 + a y2^3 = u + x, y1^3 - y2 + exp(0.1 y1 y2) = 2u, a = 2
-    path = fmu("DCT.Examples.AlgebraicLoop")
+    # DCTTests.AlgebraicLoop: y1 + a y2^3 = u + x, y1^3 - y2 + exp(0.1 y1 y2) = 2u, a = 2
+    path = fmu("DCTTests.AlgebraicLoop")
     kernel = extract(str(path))
     with open(f"{kernel}/sources/model_kernel.c") as source:
         assert "MODEL_BLOCK_SIZE[] = { 2," in source.read()  # one coupled 2x2 block
@@ -140,9 +140,9 @@ def test_coupled_nonlinear_algebraic_loop_against_scipy(fmu):
 
 
 def test_matrix_expressions_lower_to_the_analytic_solution(fmu):
-    # DCT.Examples.MatrixDecay: der(x) = -A x + b, x(0) = (1, 1)
+    # DCTTests.MatrixDecay: der(x) = -A x + b, x(0) = (1, 1)
     a, b, x0 = np.array([[1.0, 2.0], [3.0, 4.0]]), np.ones(2), np.ones(2)
-    result = simulate_fmu(fmu("DCT.Examples.MatrixDecay"), stop_time=2.0, output_interval=0.01,
+    result = simulate_fmu(fmu("DCTTests.MatrixDecay"), stop_time=2.0, output_interval=0.01,
                           output=["x[1]", "x[2]", "x_sum", "x_dot_b"], relative_tolerance=1e-8)
     steady = np.linalg.solve(a, b)
     analytic = np.array([steady + expm(-a * t) @ (x0 - steady) for t in result["time"]])
@@ -154,7 +154,7 @@ def test_matrix_expressions_lower_to_the_analytic_solution(fmu):
 
 
 def test_a_model_without_units_is_a_valid_fmu(fmu):
-    path = fmu("DCT.Examples.TableInterpolation")
+    path = fmu("DCTTests.TableInterpolation")
     assert validate_fmu(str(path)) == []
     assert read_model_description(str(path)).unitDefinitions == []
 

@@ -209,4 +209,18 @@ equation
   stored_energy = engine.kinetic_energy + clutchInput.kinetic_energy + solidShaft.kinetic_energy
     + hollowShaft.kinetic_energy + outputShaft.kinetic_energy + vehicle.kinetic_energy
     + vehicle.potential_energy + inputShaft.stored_energy + halfShafts.stored_energy;
+  annotation(Documentation(info="<html><p>The dry DCT driveline of Liu et al. (2009), Fig. 2, with the paper's Table 1 gear and
+final drive ratios: the engine (<code>Sources.Engine</code>) drives the clutch input through the
+input shaft's damper (Eq. (6)); clutch CL1 drives the solid shaft with the odd gears (1, 3, 5) and
+reverse, clutch CL2 the hollow shaft with the even gears (2, 4, 6); each gear is put on its transfer
+shaft by a synchronizer; transfer shaft 1 (gears 1, 2, 5, 6, R) and transfer shaft 2 (gears 3, 4)
+drive the output shaft through the final drives ia1 and ia2; the half shafts (Eq. (7)) drive the
+vehicle (Eq. (8), with wheel brakes and grade). The clutches' heat goes into
+<code>Thermal.DualClutchHousing</code>.</p>
+<p>Inputs are the controller's commands (throttle, the clutch capacities, the gear selected on each
+shaft, the engine torque limit and request, the wheel brake) and the road grade; outputs are what a
+transmission controller measures (speeds, slips, torques, temperatures, the engine's torque
+estimate) and the energy account: engine work = stored energy + clutch, synchronizer, damper, road
+and brake losses, to the solver's tolerance. The inertias the paper does not give are reasoned in
+the vehicle file <code>scenarios/vehicles/focus.toml</code>.</p></html>"));
 end Driveline;

@@ -25,4 +25,7 @@ package Units "SI unit types used by the library"
   type HeatFlowRate = Real(final quantity="Power", final unit="W") "Heat flow rate";
   type MassFlowRate = Real(final quantity="MassFlowRate", final unit="kg/s") "Mass flow rate";
   type SpecificFuelConsumption = Real(final unit="g/(kW.h)", min=0) "Brake specific fuel consumption";
+  annotation(Documentation(info="<html><p>SI unit types used by every quantity of the library (angle, speed, torque, inertia,
+stiffness, damping, power, energy, temperature, heat capacity and conductance, ...), each with its
+quantity and unit, as the Modelica Standard Library's <code>Modelica.Units.SI</code> has them.</p></html>"));
 end Units;

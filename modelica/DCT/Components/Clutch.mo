@@ -20,4 +20,14 @@ equation
   mu = friction.y;
   tau_capacity = noEvent(min(max(tau_capacity_command, 0), tau_capacity_max))*mu/mu_ref;
   heatPort.Q_flow = -loss_power;
+  annotation(Documentation(info="<html><p>A dry friction clutch. The controller commands a torque capacity at the reference
+friction coefficient <code>mu_ref</code>; the clutch delivers it at the friction coefficient of its
+facing now, mu(T, slip) from the <code>friction</code> table against the interface temperature and
+the slip speed: tau_capacity = clip(command, 0, tau_capacity_max) * mu / mu_ref (the clamp force the
+actuator sets is what the command stands for). The torque follows
+<code>Interfaces.PartialFriction</code>: the paper's Eq. (9), stuck (the torque the rest of the
+driveline needs) or slipping (the capacity with the sign of the slip), without events. The
+dissipated power leaves through <code>heatPort</code> into the thermal network.</p>
+<p>The default facing is a dry organic one: mu rises slightly with the slip speed (no judder) and
+fades above 250 degC, as dry DCT facings do (see the vehicle file for the sources of the table).</p></html>"));
 end Clutch;

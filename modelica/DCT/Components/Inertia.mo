@@ -9,4 +9,6 @@ equation
   flange_b.w = w;
   J*der(w) = flange_a.tau + flange_b.tau;
   kinetic_energy = 0.5*J*w*w;
+  annotation(Documentation(info="<html><p>A rigid rotating inertia: J * der(w) is the sum of the torques at its two flanges,
+which turn with it; it reports its kinetic energy 0.5 J w^2 for the energy account.</p></html>"));
 end Inertia;

@@ -9,4 +9,7 @@ equation
   tau = c*phi_rel + d*w_rel;
   loss_power = d*w_rel*w_rel;
   stored_energy = 0.5*c*phi_rel*phi_rel;
+  annotation(Documentation(info="<html><p>A linear torsional spring and damper in parallel: tau = c * phi_rel + d * w_rel
+(the paper's Eqs. (6) and (7) for the input shaft with the clutch damper and the half shafts). It
+reports the damper's dissipated power and the spring's stored energy.</p></html>"));
 end SpringDamper;

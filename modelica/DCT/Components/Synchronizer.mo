@@ -1,10 +1,9 @@
 within DCT.Components;
 model Synchronizer "Gear synchronizer: cone friction until synchronous, then the dog teeth lock"
-  // bristle nominal 3e-3, not the friction elements' 1e-3: locked, the bristles carry the gear's
-  // torque against the dog teeth's 5000 N.m, so 1e-3 resolved it to 0.25 mN.m and made the
-  // integrator follow their 1 ms relaxation after every clutch command of a shift; 3e-3 still
-  // resolves 0.75 mN.m (1e-2 let 1 ms and 0.1 ms communication steps differ by 1.1e-3 of a
-  // clutch torque's range in stop-and-go)
+  // bristle nominal 3e-3, coarser than the other friction elements' 1e-3: locked, the bristles
+  // carry the gear's torque against the dog teeth's 5000 N.m, and a finer nominal would make the
+  // integrator resolve their relaxation after every clutch command; 3e-3 still resolves the
+  // torque to under a mN.m, a coarser one lets the result depend on the communication step
   extends Interfaces.PartialFriction(phi_breakaway=2e-3, bristle(nominal=3e-3));
   parameter Units.Torque tau_cone(min=0) = 60 "Cone torque capacity while synchronizing";
   parameter Units.Torque tau_dog(min=0) = 5000 "Holding capacity of the engaged dog teeth";
@@ -30,4 +29,15 @@ equation
   dog_target = noEvent(if engaged > 0.5 then 1 - (1 - synchronous)*(1 - latched) else 0);
   t_dog*der(dog) = dog_target - dog;
   tau_capacity = noEvent(if engaged > 0.5 then tau_cone + (tau_dog - tau_cone)*dog else 0);
+  annotation(Documentation(info="<html><p>A gear synchronizer and its dog clutch. While its gear is selected
+(<code>engaged</code> = 1) the cone brakes the shaft towards synchronism with the capacity
+<code>tau_cone</code>; near synchronism (slip below <code>w_dog</code>) the sleeve passes into the dog
+teeth over <code>t_dog</code> and the capacity rises to the teeth's <code>tau_dog</code>: the gear is
+locked. Once three quarters in, the sleeve stays in until the gear is deselected (a hysteresis made
+of smooth steps, no events), and in neutral the capacity is zero. The torque follows the event-free
+friction of <code>Interfaces.PartialFriction</code>, so the cone's slip and the engagement are
+resolved by the integrator's error control, the same whatever the communication step.</p>
+<p>The paper treats a synchronizer as a switch that joins the shaft to its gear at synchronism; this
+one has the cone's braking and the sleeve's travel, so a preselection with a speed difference costs
+the energy the cone dissipates.</p></html>"));
 end Synchronizer;

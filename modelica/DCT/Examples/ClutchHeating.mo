@@ -29,4 +29,9 @@ equation
   heat_stored = housing.stored_heat;
   der(heat_to_ambient) = housing.heat_to_ambient_rate;
   mu = clutch.mu;
+  annotation(Documentation(info="<html><p>A clutch of constant command between two inertias, its dissipated power into the
+dual clutch's thermal network (CL2 idle): the facing temperature rises while the clutch slips and
+the heat then spreads into the plates and the housing. The clutch loss integrated here equals the
+kinetic energy lost by the inertias, and the heat stored in the network plus the heat to ambient
+equals the clutch loss.</p></html>"));
 end ClutchHeating;

@@ -18,4 +18,8 @@ equation
   clutch_torque = clutch.tau;
   driving_speed = driving.w;
   driven_speed = driven.w;
+  annotation(Documentation(info="<html><p>Two free inertias joined by a clutch of constant capacity and constant friction
+coefficient: the clutch slips, the driving inertia decelerates and the driven one accelerates at
+tau/J each, and they lock at the common speed of their momentum, (J_a w_a + J_b w_b)/(J_a + J_b),
+after which the clutch transmits no torque (the paper's Eq. (9), stuck).</p></html>"));
 end ClutchLockup;

@@ -18,4 +18,7 @@ equation
   input_speed = gear.flange_a.w;
   output_speed = speedSensor.w;
   output_torque = torqueSensor.tau;
+  annotation(Documentation(info="<html><p>A constant torque through an ideal gear into an inertia: the output speed is the
+input speed over the ratio and the output torque the input torque times the ratio, the load
+accelerating at ratio * tau_in / J.</p></html>"));
 end GearKinematics;

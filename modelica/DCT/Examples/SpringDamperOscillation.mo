@@ -10,4 +10,6 @@ equation
   connect(spring.flange_b, inertia.flange_a);
   twist = spring.phi_rel;
   speed = inertia.w;
+  annotation(Documentation(info="<html><p>An inertia on a spring-damper to the housing, released from a twist: a damped
+oscillation at the natural frequency sqrt(c/J) with the damping ratio d/(2 sqrt(c J)).</p></html>"));
 end SpringDamperOscillation;

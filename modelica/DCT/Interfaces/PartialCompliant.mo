@@ -9,4 +9,8 @@ equation
   der(phi_rel) = w_rel;
   flange_a.tau = tau;
   flange_b.tau = -tau;
+  annotation(Documentation(info="<html><p>A compliance between two flanges that carries its own relative twist
+<code>phi_rel</code> as a state (der(phi_rel) = w_rel), so a shaft's twist is independent of any
+absolute angle; the extending class sets the torque from the twist and the relative speed. The
+paper's input and output shafts, Eqs. (6) and (7), extend it.</p></html>"));
 end PartialCompliant;

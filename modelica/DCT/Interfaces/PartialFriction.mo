@@ -27,4 +27,15 @@ equation
   // stored would miss the work a changing capacity does on them (a synchronizer's dog teeth
   // engaging, a clutch command) and leave the energy account open by a joule per engagement
   loss_power = tau*slip_speed;
+  annotation(Documentation(info="<html><p>Friction between two flanges without events. A normalised bristle
+deflection <code>bristle</code> follows the slip: phi_breakaway * der(bristle) = slip - |slip| *
+bristle (smoothed near zero by <code>w_smooth</code>), so it is elastic while stuck (stiffness
+tau_capacity/phi_breakaway, true stiction) and saturates at +-1 while slipping, where the torque is
+the full capacity (kinetic friction, the paper's Eq. (9) for a slipping clutch). A damping term
+acts near stiction only, and the torque never exceeds the capacity. The extending class sets the
+capacity <code>tau_capacity</code>.</p>
+<p>All the power into the element, tau*slip, is counted as loss (the bristles' elastic energy, at
+most half the capacity times the breakaway angle, with it), so the energy account of a model closes
+however the capacity changes. Reference: Canudas de Wit et al. (1995), a new model for control of
+systems with friction, IEEE TAC 40(3) (the LuGre model this is a normalised form of).</p></html>"));
 end PartialFriction;

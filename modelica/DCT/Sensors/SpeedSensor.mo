@@ -5,4 +5,5 @@ model SpeedSensor "Ideal absolute speed sensor"
 equation
   flange.tau = 0;
   w = flange.w;
+  annotation(Documentation(info="<html><p>An ideal absolute speed sensor: it outputs the flange's speed and takes no torque.</p></html>"));
 end SpeedSensor;

@@ -99,4 +99,17 @@ equation
   fuel_flow = running*(1 - fuel_cut)*overrun*fuelMap.y*noEvent(max(tau, fuelMap.knots_2[1]))*noEvent(max(w, 0))/3.6e9;
   power = tau*w;
   kinetic_energy = 0.5*J*w*w;
+  annotation(Documentation(info="<html><p>The engine as the driveline sees it: the inertia of its output assembly driven by the
+torque it makes. Full-load torque against speed (<code>fullLoad</code>) and the drag of a closed
+throttle (a constant and a speed term) bound the torque; the pedal map (<code>partLoad</code>) gives
+the fraction of the way from drag to full load for the throttle at a speed (a torque-based pedal
+map). The charge follows the throttle through the intake manifold, a first-order lag with the time
+constant 4 pi V_m / (eta_v V_d w) (a four-stroke draws its displacement every two revolutions), then
+burns a fixed crank angle later (an induction lag phi/w). An idle governor adds torque below the idle
+speed; the engine controller's torque limit (spark retard, fast: <code>t_spark</code>) and torque
+request (air path, slow: <code>t_air</code>) act on the demand. An event-free rev limiter cuts the
+cylinders progressively over a band below the limit; below the stall speed combustion stops and
+stays off. Fuel flow is the BSFC map (<code>fuelMap</code>) at the delivered torque, cut on overrun.
+</p><p>The maps and the manifold, displacement and induction parameters are set per vehicle (the vehicle
+file names their sources).</p></html>"));
 end Engine;

@@ -4,4 +4,5 @@ model Torque "External torque acting on a flange (positive accelerates it)"
   input Units.Torque tau "Applied torque";
 equation
   flange.tau = -tau;
+  annotation(Documentation(info="<html><p>An external torque acting on a flange, positive in the direction of positive speed.</p></html>"));
 end Torque;

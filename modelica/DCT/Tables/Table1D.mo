@@ -12,4 +12,7 @@ equation
   // expression, event free, no extra unknowns; exact at the first knot and beyond the ends.
   y = values[1] + sum((values[i + 1] - values[i])*noEvent(min(1, max(0, (u - knots[i])/spacing[i])))
     for i in 1:size(knots, 1) - 1);
+  annotation(Documentation(info="<html><p>Piecewise-linear y(u) on strictly increasing knots: values[1] plus, over each knot
+interval, its rise times the clamped fraction of the interval u has passed. Outside the knots the
+end values hold. No events: the kink at a knot is resolved by the integrator's error control.</p></html>"));
 end Table1D;

@@ -28,4 +28,7 @@ equation
   end for;
   weight_2[size(knots_2, 1)] = noEvent(min(1, max(0, (u2 - knots_2[size(knots_2, 1) - 1])/spacing_2[size(knots_2, 1) - 1])));
   y = sum(values[i, j]*weight_1[i]*weight_2[j] for i in 1:size(knots_1, 1), j in 1:size(knots_2, 1));
+  annotation(Documentation(info="<html><p>Bilinear y(u1, u2) on strictly increasing knots in each input: each input gives its
+rows (columns) a hat-function weight, two of them non-zero and summing to one, and y is the
+weighted sum of the table values. Outside the knots the edge values hold.</p></html>"));
 end Table2D;

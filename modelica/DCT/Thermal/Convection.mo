@@ -8,4 +8,7 @@ model Convection "Convective heat transfer whose conductance grows with a speed 
 equation
   G = G_0 + G_speed*noEvent(abs(speed));
   Q_flow = G*dT;
+  annotation(Documentation(info="<html><p>Convective heat transfer whose conductance grows with a speed (the clutch's rotation in
+the bell, the air flow past the housing): Q_flow = (G_0 + G_speed |speed|) dT, natural convection at
+rest plus a forced part.</p></html>"));
 end Convection;

@@ -57,4 +57,14 @@ equation
   stored_heat = C_facing*(facing1.T + facing2.T - 2*T_ambient) + C_pressurePlate*(pressurePlate1.T + pressurePlate2.T - 2*T_ambient)
     + C_centrePlate*(centrePlate.T - T_ambient) + C_housing*(housing.T - T_ambient);
   heat_to_ambient_rate = housingToAmbient.Q_flow;
+  annotation(Documentation(info="<html><p>The heat paths of a dry dual clutch. Each clutch's friction interface (a thin
+facing layer) takes its dissipated power and conducts it into the two plates it touches: its
+pressure plate and the centre plate the two clutches share. The plates lose heat to the housing
+through the air in the bell (convection that grows with the clutch speed), and the housing to
+ambient (convection that grows with the vehicle speed). The facing temperatures are what the
+clutches' friction coefficients depend on; the heat stored in every capacitor and the heat to
+ambient close the energy account.</p><p>Heat capacities are those of the parts' masses (cast iron
+plates, an aluminium housing); the conductances are set so that a hard launch heats a facing by a
+few tens of kelvin and a hill hold on the clutch by hundreds over a minute, as dry DCTs do
+(the vehicle file gives the reasoning).</p></html>"));
 end DualClutchHousing;

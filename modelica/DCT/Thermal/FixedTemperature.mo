@@ -4,4 +4,5 @@ model FixedTemperature "Boundary at a fixed temperature (ambient)"
   parameter Units.Temperature T = 293.15 "Boundary temperature";
 equation
   port.T = T;
+  annotation(Documentation(info="<html><p>A boundary at a fixed temperature (the ambient): it takes any heat flow.</p></html>"));
 end FixedTemperature;

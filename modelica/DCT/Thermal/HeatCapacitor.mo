@@ -7,4 +7,5 @@ model HeatCapacitor "Lumped thermal mass: heat capacity at one temperature"
 equation
   port.T = T;
   C*der(T) = port.Q_flow;
+  annotation(Documentation(info="<html><p>A lumped thermal mass at one temperature: C der(T) is the heat flow into its port.</p></html>"));
 end HeatCapacitor;

@@ -38,4 +38,10 @@ equation
   road_loss_power = (f_roll*m_total*g_n*cos_grade*tanh(v/v_roll) + 0.5*rho_air*c_d*area*v*noEvent(abs(v)))*v;
   kinetic_energy = 0.5*J_eq*w*w;
   potential_energy = m_total*g_n*height;
+  annotation(Documentation(info="<html><p>Longitudinal vehicle dynamics on the wheel axis (the paper's Eq. (8)): the equivalent
+inertia J_wheels + m r^2 accelerated by the axle torque against the road load, rolling resistance
+f m g cos(grade) (built up over <code>v_roll</code> so that a standing car is not pushed backwards),
+aerodynamic drag 0.5 rho c_d A v |v| and the grade force m g sin(grade), all times the tyre radius.
+It reports the speed, the acceleration, the road's loss power, and the kinetic and potential
+energy for the energy account.</p></html>"));
 end Vehicle;

@@ -1,4 +1,4 @@
-within DCT.Examples;
+within DCTTests;
 model AlgebraicLoop "Two coupled nonlinear algebraic equations beside a state: the coupled-block Newton path"
   parameter Real a = 2 "Coupling coefficient";
   input Real u(start=1) "Input";
@@ -10,4 +10,5 @@ equation
   y1 + a*y2*y2*y2 = u + x;
   y1*y1*y1 - y2 + exp(0.1*y1*y2) = 2*u;
   der(x) = -x + 0.1*y1;
+  annotation(Documentation(info="<html><p>A nonlinear algebraic loop of two equations in two unknowns driven by a state: the generated Newton solve, checked against the equations' residuals at every output.</p></html>"));
 end AlgebraicLoop;
