@@ -24,7 +24,8 @@ from dct_cosim.vehicle import Vehicle
 
 
 def _gear_table(table: Table, name: str, throttle: list[float]) -> dict[int, Table1D]:
-    sub = table.get(name, "table")
+    sub = table.get(name, "table", expected="a table of shift speed lines in km/h by gear (\"1\" = [...]), one "
+                                            "speed per throttle breakpoint")
     result = {}
     for key in sub.data:
         if not key.isdigit() or not 1 <= int(key) <= 6:
@@ -57,7 +58,7 @@ def _check_hysteresis(schedule: Table, lines: Schedule) -> None:
 
 
 def _gains(table: Table, name: str) -> dict:
-    sub = table.get(name, "table")
+    sub = table.get(name, "table", expected="a table of PID gains kp, ki, kd (>= 0), optional derivative_filter_s")
     result = {k: sub.get(k, "number", check=lambda v: v >= 0, expected="number >= 0 (a gain)")
               for k in ("kp", "ki", "kd")}
     result["derivative_filter_s"] = sub.get("derivative_filter_s", "number", default=0.01, check=positive)
@@ -73,7 +74,8 @@ def _rpm(table: Table, name: str, low: float = 0.0, high: float = 20000.0) -> fl
 def _shift_type(root: Table, kind: str) -> tuple[ShiftType, Table]:
     """One [<shift type>] table: the torque-phase tables where the torque phase comes first,
     a handover time where it follows the inertia phase."""
-    table = root.get(kind, "table")
+    table = root.get(kind, "table", expected=f"a table: the {kind.replace('_', ' ')}'s phase times, tables and PID "
+                                              f"({' then '.join(SEQUENCES[kind]).replace('_', ' ')})")
     torque_first = SEQUENCES[kind][0] == "torque_phase"
     shift = ShiftType(
         inertia_s=table.get("inertia_phase_design_s", "number", check=in_range(0.05, 2.0),
@@ -133,8 +135,12 @@ def load_calibration(path: Path | str, vehicle: Vehicle, overrides: dict[str, An
     """Read a calibration file (PID gains, tables, schedule) for a vehicle."""
     path = Path(path).resolve()
     root = Table(read_with_overrides(path, overrides), path)
-    tables = {name: root.get(name, "table") for name in ("clutch", "drive_off", "launch", "creep", "hill_hold",
-                                                          "synchronizer", "shift", "schedule")}
+    tables = {name: root.get(name, "table", expected=f"a table: {about}") for name, about in (
+        ("clutch", "the clutches' actuator limits, clamp and lock detection"),
+        ("drive_off", "when the car counts as stopped, launching, held and declutched"),
+        ("launch", "launch control: engine speed target, take-up and PID"), ("creep", "creep: target speed and PID"),
+        ("hill_hold", "the hill hold's grade, time and release"), ("synchronizer", "preselection settling"),
+        ("shift", "what counts as a power-on shift"), ("schedule", "the shift schedule and its protections"))}
     clutch, drive_off, launch, creep = tables["clutch"], tables["drive_off"], tables["launch"], tables["creep"]
     hill, sync, shift, schedule = tables["hill_hold"], tables["synchronizer"], tables["shift"], tables["schedule"]
     throttle = schedule.get("throttle", "numbers", check=lambda v: all(0 <= x <= 1 for x in v)
@@ -219,14 +225,15 @@ def load_calibration(path: Path | str, vehicle: Vehicle, overrides: dict[str, An
         torque_restore_rate=shift.get("torque_restore_Nm_per_s", "number", check=positive),
         jerk_target=shift.get("jerk_target_mps3", "number", check=in_range(0.5, 100.0)),
     )
-    limits = root.get("limits", "table", default=None)
+    limits = root.get("limits", "table", default=None, expected="a table: what the run-time monitor fails a run for")
     if limits is not None:
         tables["limits"] = limits
         calibration.limits = Limits(
             facing_temperature=limits.get("facing_temperature_C", "number", check=in_range(50.0, 1000.0)) + 273.15,
             engagement_energy_J=limits.get("engagement_energy_kJ", "number", check=positive) * 1e3,
             tie_up_Nm=limits.get("tie_up_Nm", "number", check=positive))
-    engine_control = root.get("engine_control", "table", default=None)
+    engine_control = root.get("engine_control", "table", default=None,
+                              expected="a table: the engine controller's driveability functions")
     if engine_control is not None:
         tables["engine_control"] = engine_control
         calibration.driveability = Driveability(

@@ -17,6 +17,7 @@ import re
 import tempfile
 import tomllib
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -39,8 +40,23 @@ def finite_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
+@dataclass(frozen=True)
+class KeyRead:
+    """One key a loader asked a file for: the schema as the loaders check it (see `Table.readings`)."""
+
+    path: Path             # the file
+    key: str               # dotted path in the file, list items as [k]
+    kind: str              # number, integer, string, boolean, table, numbers, pairs, file
+    default: Any           # ... (Ellipsis): required
+    expected: str          # what the loader says it expects (range, unit)
+
+
 class Table:
-    """A TOML table being read: remembers the file and the dotted path for messages."""
+    """A TOML table being read: remembers the file and the dotted path for messages. While
+    `Table.readings` is a list, every key asked for is appended to it (the documentation of the
+    file formats is made from what the loaders ask, so it cannot drift from them)."""
+
+    readings: list[KeyRead] | None = None
 
     def __init__(self, data: dict, path: Path, prefix: str = "") -> None:
         self.data, self.path, self.prefix = data, path, prefix
@@ -57,12 +73,14 @@ class Table:
     def get(self, name: str, kind: str, default: Any = ..., check: Callable[[Any], bool] | None = None,
             expected: str | None = None) -> Any:
         self.used.add(name)
+        expectation = expected or (str(check) if isinstance(check, Check) else kind)
+        if Table.readings is not None:
+            Table.readings.append(KeyRead(self.path, self.key(name), kind, default, expectation))
         if name not in self.data:
             if default is ...:
-                raise self.error(name, expected or kind, missing=True)
+                raise self.error(name, expectation, missing=True)
             return default
         value = self.data[name]
-        expectation = expected or kind
         if kind == "number":
             if not finite_number(value):
                 raise self.error(name, expectation, value)
@@ -80,6 +98,10 @@ class Table:
             if not isinstance(value, dict):
                 raise self.error(name, expectation, value)
             return Table(value, self.path, f"{self.key(name)}.")
+        elif kind == "tables":
+            if not isinstance(value, list) or not all(isinstance(item, dict) for item in value):
+                raise self.error(name, expectation, value)
+            return [Table(item, self.path, f"{self.key(name)}[{index}].") for index, item in enumerate(value)]
         elif kind == "numbers":
             if not isinstance(value, list) or not value or not all(finite_number(v) for v in value):
                 raise self.error(name, expectation, value)
@@ -201,12 +223,24 @@ def set_path(data: dict, key: str, value: Any, path: Path) -> None:
             node = node[part]
 
 
-def in_range(low: float, high: float) -> Callable[[float], bool]:
-    return lambda v: low <= v <= high
+class Check:
+    """A check of a value that says what it lets through (for messages and the documentation)."""
+
+    def __init__(self, test: Callable[[float], bool], text: str) -> None:
+        self.test, self.text = test, text
+
+    def __call__(self, value: float) -> bool:
+        return self.test(value)
+
+    def __str__(self) -> str:
+        return self.text
 
 
-def positive(v: float) -> bool:
-    return v > 0
+def in_range(low: float, high: float) -> Check:
+    return Check(lambda v: low <= v <= high, f"a number in {low:g}..{high:g}")
+
+
+positive = Check(lambda v: v > 0, "a number > 0")
 
 
 def write_atomic(path: Path, data: bytes) -> None:

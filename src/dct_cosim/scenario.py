@@ -62,7 +62,7 @@ CYCLE_RECORD_STEP = 0.01  # s: a drive cycle keeps its outputs every 10 ms (an h
 
 def _follower(driver: Table) -> FollowerGains:
     """The [driver.follower] table: the speed-following driver's gains (all optional)."""
-    table = driver.get("follower", "table", default=None)
+    table = driver.get("follower", "table", default=None, expected="a table of the speed follower's gains")
     gains = FollowerGains()
     if table is None:
         return gains
@@ -95,11 +95,11 @@ def load_scenario(path: Path | str = DEFAULT_SCENARIO, overrides: dict[str, Any]
     path = Path(path).resolve()
     parts = split_overrides(overrides)
     root = Table(read_with_overrides(path, parts["scenario"]), path)
-    name = root.get("name", "string")
-    description = root.get("description", "string", default="")
+    name = root.get("name", "string", expected="a string: the scenario's name (the default result folder)")
+    description = root.get("description", "string", default="", expected="a string describing the scenario")
     vehicle_path = root.file("vehicle")
     calibration_path = root.file("calibration")
-    driver = root.get("driver", "table")
+    driver = root.get("driver", "table", expected="a table: the pedals over time, or a drive cycle")
     cycle, follower = None, None
     if "cycle" in driver.data:
         # a driver who follows a speed trace instead of pedal tables
@@ -119,7 +119,8 @@ def load_scenario(path: Path | str = DEFAULT_SCENARIO, overrides: dict[str, Any]
                                f"(1 s and the duration)")
     mode = root.get("mode", "string", default="drive", check=lambda v: v in ("drive", "creep"),
                     expected="'drive' or 'creep'")
-    schedule = root.get("schedule", "boolean", default=True)
+    schedule = root.get("schedule", "boolean", default=True,
+                        expected="true or false: the TCU shifts on its schedule (false: only the [[shift]] requests)")
     throttle = driver.get("throttle", "pairs", default=[(0.0, 0.0)] if cycle else ...,
                           expected="a list of [time_s, throttle] pairs")
     for _time, value in throttle:
@@ -132,7 +133,7 @@ def load_scenario(path: Path | str = DEFAULT_SCENARIO, overrides: dict[str, Any]
     if cycle is not None and ("throttle" in driver.data or "brake" in driver.data):
         raise driver.error("cycle", "either a cycle or throttle and brake tables, not both", "both")
     driver.finish()
-    road = root.get("road", "table", default=None)
+    road = root.get("road", "table", default=None, expected="a table: the grade and an extra mass")
     grade = [(0.0, 0.0)]
     extra_mass = 0.0
     if road is not None:
@@ -143,7 +144,7 @@ def load_scenario(path: Path | str = DEFAULT_SCENARIO, overrides: dict[str, Any]
         extra_mass = road.get("extra_mass_kg", "number", default=0.0, check=in_range(0.0, 5000.0),
                               expected="an extra mass in kg, 0..5000")
         road.finish()
-    start = root.get("start", "table", default=None)
+    start = root.get("start", "table", default=None, expected="a table: a start moving in gear")
     start_gear, start_speed = 1, 0.0
     if start is not None:
         start_gear = start.get("gear", "integer", default=1, check=lambda v: v == -1 or 1 <= v <= 6,
@@ -152,25 +153,20 @@ def load_scenario(path: Path | str = DEFAULT_SCENARIO, overrides: dict[str, Any]
                                 expected="a speed in km/h, 0..250")
         start.finish()
     shifts: list[tuple[float, int]] = []
-    if "shift" in root.data:
-        root.used.add("shift")
-        entries = root.data["shift"]
-        if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
-            raise root.error("shift", "an array of tables [[shift]]", entries)
-        for index, entry in enumerate(entries):
-            item = Table(entry, path, f"shift[{index}].")
-            time_s = item.get("time_s", "number", check=lambda v: 0.0 <= v < duration,
-                              expected=f"a time in [0, {duration}) s (a shift at the end never happens)")
-            to_gear = item.get("to_gear", "integer", check=lambda v: 1 <= v <= 6, expected="a gear 1..6")
-            item.finish()
-            previous_gear = shifts[-1][1] if shifts else None
-            previous_time = shifts[-1][0] if shifts else -1.0
-            if time_s <= previous_time:
-                raise item.error("time_s", f"a time after the previous shift's {previous_time} s", time_s)
-            if to_gear == previous_gear:
-                raise item.error("to_gear", f"a gear other than the previous request's {previous_gear}", to_gear)
-            shifts.append((time_s, to_gear))
-    plant = root.get("plant", "table", default=None)
+    for item in root.get("shift", "tables", default=[], expected="an array of tables [[shift]]: a request for a "
+                                                                  "gear at a time (the schedule's requests beside)"):
+        time_s = item.get("time_s", "number", check=lambda v: 0.0 <= v < duration,
+                          expected=f"a time in [0, {duration}) s (a shift at the end never happens)")
+        to_gear = item.get("to_gear", "integer", check=lambda v: 1 <= v <= 6, expected="a gear 1..6")
+        item.finish()
+        previous_gear = shifts[-1][1] if shifts else None
+        previous_time = shifts[-1][0] if shifts else -1.0
+        if time_s <= previous_time:
+            raise item.error("time_s", f"a time after the previous shift's {previous_time} s", time_s)
+        if to_gear == previous_gear:
+            raise item.error("to_gear", f"a gear other than the previous request's {previous_gear}", to_gear)
+        shifts.append((time_s, to_gear))
+    plant = root.get("plant", "table", default=None, expected="a table of FMU parameter values over the vehicle's")
     overrides = {}
     if plant is not None:
         for key in plant.data:

@@ -26,9 +26,9 @@ def load_vehicle(path: Path | str, overrides: dict[str, Any] | None = None) -> V
     """Read a vehicle data file: [vehicle] name/description and [plant] FMU parameters."""
     path = Path(path).resolve()
     root = Table(read_with_overrides(path), path)
-    meta = root.get("vehicle", "table")
-    description = meta.get("description", "string", default="")
-    meta.get("name", "string")
+    meta = root.get("vehicle", "table", expected="a table: the vehicle's name and description")
+    description = meta.get("description", "string", default="", expected="a string describing the vehicle")
+    meta.get("name", "string", expected="a string: the vehicle's name")
     meta.finish()
     plant = root.get("plant", "table", expected="a table of FMU parameter values")
     parameters: dict[str, float] = {}

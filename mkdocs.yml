@@ -1,0 +1,33 @@
+site_name: dct-cosim
+site_description: Dual clutch transmission co-simulation and calibration
+docs_dir: docs
+site_dir: site
+theme:
+  name: material
+hooks:
+  - src/dct_cosim/docgen.py
+plugins:
+  - search
+  - mkdocstrings:
+      handlers:
+        python:
+          paths: [src]
+          options:
+            show_source: false
+            docstring_style: google
+nav:
+  - Getting started: index.md
+  - Running a scenario and its results: results.md
+  - The model: model.md
+  - The controller: controller.md
+  - Scenarios and drive cycles: scenarios.md
+  - Sweeps and calibration: sweeps.md
+  - Comparing with measured logs: compare.md
+  - The FMU in other tools: fmi-tools.md
+  - Speed: benchmark.md
+  - Troubleshooting: troubleshooting.md
+  - The house: layout.md
+  - Reference:
+      - File formats: reference/formats.md
+      - The Modelica library: reference/modelica.md
+      - API: api.md

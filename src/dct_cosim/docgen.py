@@ -1,0 +1,151 @@
+"""The reference pages of the documentation site, made from the code so that they cannot drift
+from it: the file formats from what the loaders ask of every bundled file (`Table.readings`),
+the Modelica library from its classes' description strings and Documentation annotations.
+
+`python -m dct_cosim.docgen DIR` writes `formats.md` and `modelica.md` into DIR; as the site's
+mkdocs hook (mkdocs.yml) it writes them into `docs/reference` before every build.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import html
+import re
+import sys
+from pathlib import Path
+
+from dct_cosim.build import MODELICA_DIR
+from dct_cosim.files import KeyRead, Table
+from dct_cosim.scenario import SCENARIO_DIR, load_scenario
+
+ROLES = ("scenario", "vehicle", "calibration")
+KINDS = {"number": "number", "integer": "integer", "string": "string", "boolean": "boolean", "table": "table",
+         "numbers": "list of numbers", "pairs": "list of [x, y] pairs",
+         "tables": "array of tables"}
+
+
+def _role(path: Path) -> str:
+    folder = path.parent.name
+    return "vehicle" if folder == "vehicles" else "calibration" if folder == "calibration" else "scenario"
+
+
+def bundled_scenarios() -> list[Path]:
+    """Every scenario file the project ships (its vehicles and calibrations come with them)."""
+    return sorted(p for folder in (SCENARIO_DIR, SCENARIO_DIR / "battery", SCENARIO_DIR / "drives")
+                  for p in folder.glob("*.toml"))
+
+
+def key_readings() -> dict[str, list[KeyRead]]:
+    """What the loaders ask of the bundled files, by role, each key once (list items as [])."""
+    Table.readings = []
+    try:
+        for path in bundled_scenarios():
+            load_scenario(path)
+        readings = Table.readings
+    finally:
+        Table.readings = None
+    by_role: dict[str, dict[str, KeyRead]] = {role: {} for role in ROLES}
+    for reading in readings:
+        key = re.sub(r"\[\d+\]", "[]", reading.key)
+        if key.startswith("plant.") and key.count(".") >= 1:  # the FMU's parameters, by their names
+            key = "plant.<parameter>"
+        by_role[_role(reading.path)].setdefault(key, dataclasses.replace(reading, key=key))
+    return {role: list(keys.values()) for role, keys in by_role.items()}
+
+
+def _default(reading: KeyRead) -> str:
+    if reading.default is ...:
+        return "required"
+    if reading.default is None:
+        return "optional"
+    return f"`{reading.default!r}`" if not isinstance(reading.default, list) else "`" + repr(reading.default) + "`"
+
+
+def formats_page() -> str:
+    """Markdown: every key of scenario, vehicle and calibration files, its type, default and what it must be."""
+    lines = ["# File formats", "",
+             "Generated from what the loaders ask of every bundled file (`dct_cosim.docgen`): a key a loader",
+             "accepts is listed here, with the type it checks, its default and what it expects (ranges and",
+             "units as the error messages state them). Paths inside a file are relative to that file;",
+             "list items are written `name[]`.", ""]
+    titles = {"scenario": "Scenario files (`scenarios/*.toml`)",
+              "vehicle": "Vehicle files (`scenarios/vehicles/*.toml`)",
+              "calibration": "Calibration files (`scenarios/calibration/*.toml`)"}
+    for role, readings in key_readings().items():
+        lines += [f"## {titles[role]}", "", "| key | type | default | expected |", "|---|---|---|---|"]
+        for reading in readings:
+            expected = reading.expected.replace("|", "\\|")
+            lines.append(f"| `{reading.key}` | {KINDS.get(reading.kind, reading.kind)} | {_default(reading)} "
+                         f"| {expected} |")
+        if role == "vehicle":
+            lines += ["", "The `[plant]` table holds the Driveline FMU's parameters by their Modelica names "
+                          "(`\"vehicle.m\" = 1400.0`; arrays and tables as TOML lists); a name the FMU does not "
+                          "have as a tunable parameter is refused before a run."]
+        lines.append("")
+    return "\n".join(lines)
+
+
+_CLASS = re.compile(r'^(?:partial\s+)?(package|model|connector|block|record|type)\s+(\w+)\s+"([^"]*)"', re.M)
+_INFO = re.compile(r'Documentation\(info="((?:[^"\\]|\\.)*)"\)', re.S)
+
+
+def modelica_classes(root: Path = MODELICA_DIR) -> list[tuple[str, str, str, str]]:
+    """(qualified name, kind, description string, Documentation info text) of every class file."""
+    classes = []
+    for path in sorted(root.rglob("*.mo")):
+        text = path.read_text()
+        match = _CLASS.search(text)
+        if match is None:
+            continue
+        parts = path.relative_to(root).with_suffix("").parts
+        name = ".".join(parts[:-1] if parts[-1] == "package" else parts)
+        info = _INFO.search(text)
+        body = info.group(1).replace('\\"', '"') if info else ""
+        classes.append((name, match.group(1), match.group(3), body))
+    return classes
+
+
+def _text(info: str) -> str:
+    """The Documentation's HTML as Markdown-safe text (paragraphs kept)."""
+    info = re.sub(r"</?html>", "", info)
+    info = re.sub(r"<p>", "\n\n", info)
+    info = re.sub(r"</?(code)>", "`", info)
+    info = re.sub(r"</?(i)>", "*", info)
+    info = re.sub(r"<[^>]+>", "", info)
+    return html.unescape(re.sub(r"[ \t]*\n[ \t]*(?!\n)", " ", info)).strip()
+
+
+def modelica_page() -> str:
+    """Markdown: the library's classes with their description and documentation, by package."""
+    lines = ["# The Modelica library", "",
+             "Generated from the classes in `modelica/` (`dct_cosim.docgen`): each class's description",
+             "string and its `Documentation(info=...)`, as a Modelica tool shows them.", ""]
+    for name, kind, description, info in modelica_classes():
+        depth = min(name.count(".") + 2, 4)
+        lines += [f"{'#' * depth} `{name}` ({kind})", "", f"*{description}*", ""]
+        if info:
+            lines += [_text(info), ""]
+    return "\n".join(lines)
+
+
+def write_pages(folder: Path) -> list[Path]:
+    """Write the generated pages into `folder`."""
+    folder.mkdir(parents=True, exist_ok=True)
+    pages = {"formats.md": formats_page(), "modelica.md": modelica_page()}
+    written = []
+    for name, text in pages.items():
+        path = folder / name
+        if not path.exists() or path.read_text() != text:
+            path.write_text(text)
+        written.append(path)
+    return written
+
+
+def on_pre_build(config: dict, **kwargs: object) -> None:
+    """mkdocs hook: the generated pages, before every build."""
+    write_pages(Path(config["docs_dir"]) / "reference")
+
+
+if __name__ == "__main__":
+    for page in write_pages(Path(sys.argv[1] if len(sys.argv) > 1 else "docs/reference")):
+        print(page)

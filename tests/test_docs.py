@@ -1,0 +1,60 @@
+"""The documentation: the site builds with --strict (a broken link or a missing reference fails),
+the file-format reference holds every key of every bundled file, every Modelica class is
+documented."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+import tomllib
+
+from dct_cosim.build import MODELICA_DIR, PROJECT_ROOT
+from dct_cosim.docgen import bundled_scenarios, formats_page, key_readings, modelica_classes
+from dct_cosim.scenario import SCENARIO_DIR
+
+
+def _keys(table: dict, prefix: str = "") -> list[str]:
+    keys = []
+    for key, value in table.items():
+        keys.append(prefix + key)
+        if isinstance(value, dict):
+            keys += _keys(value, f"{prefix}{key}.")
+        elif isinstance(value, list) and value and all(isinstance(item, dict) for item in value):
+            for item in value:
+                keys += _keys(item, f"{prefix}{key}[].")
+    return keys
+
+
+def test_the_site_builds_strictly(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-q", "-d", str(tmp_path / "site")],
+                          cwd=PROJECT_ROOT, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert (tmp_path / "site" / "reference" / "formats" / "index.html").is_file()
+    assert "dct_cosim.master.run" in (tmp_path / "site" / "api" / "index.html").read_text()
+
+
+def test_every_key_of_every_bundled_file_is_in_the_file_format_reference():
+    documented = {role: {reading.key for reading in readings} for role, readings in key_readings().items()}
+    files = {"scenario": bundled_scenarios(), "vehicle": sorted((SCENARIO_DIR / "vehicles").glob("*.toml")),
+             "calibration": sorted((SCENARIO_DIR / "calibration").glob("*.toml"))}
+    for role, paths in files.items():
+        for path in paths:
+            for key in _keys(tomllib.loads(path.read_text())):
+                key = "plant.<parameter>" if key.startswith("plant.") else key
+                assert key in documented[role], f"{path.name}: key {key!r} is not in the {role} file reference"
+    # and each says what it expects, not only its type
+    for readings in key_readings().values():
+        for reading in readings:
+            assert reading.expected not in ("number", "integer", "string", "boolean", "table", "numbers", "pairs"), \
+                reading.key
+    page = formats_page()
+    assert "| `launch.pid.kp` | number | required |" in page
+
+
+def test_every_modelica_class_has_its_documentation():
+    classes = modelica_classes()
+    files = sorted(MODELICA_DIR.rglob("*.mo"))
+    assert len(classes) == len(files) and len(classes) > 40
+    for name, _kind, description, info in classes:
+        assert description and len(re.sub(r"<[^>]+>", "", info)) > 40, f"{name}: no Documentation(info=...)"
