@@ -58,3 +58,16 @@ def test_every_modelica_class_has_its_documentation():
     assert len(classes) == len(files) and len(classes) > 40
     for name, _kind, description, info in classes:
         assert description and len(re.sub(r"<[^>]+>", "", info)) > 40, f"{name}: no Documentation(info=...)"
+
+
+def test_every_key_of_the_bundled_sweep_and_problem_files_is_declared_and_documented():
+    from dct_cosim.calibrate import PROBLEM_KEYS
+    from dct_cosim.sweep import SWEEP_KEYS
+
+    page = formats_page()
+    for folder, declared in (("sweeps", SWEEP_KEYS), ("tuning", PROBLEM_KEYS)):
+        for path in sorted((SCENARIO_DIR / folder).glob("*.toml")):
+            for key in tomllib.loads(path.read_text()):
+                assert key in declared, f"{path.name}: key {key!r} is not declared"
+    for key in (*SWEEP_KEYS, *PROBLEM_KEYS):
+        assert f"| `{key}` |" in page

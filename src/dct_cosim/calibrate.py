@@ -58,14 +58,31 @@ class CalibrationProblem:
     target: Target | None = None  # a measured log to fit (objective key fit_error)
 
 
+PROBLEM_KEYS = {  # the keys of a calibration problem file, declared once (the loader and the docs read them)
+    "base": "the scenario whose calibration is tuned, relative to the problem file (required)",
+    "output": "the file name of the tuned calibration, written into --out (.toml, no folder; required)",
+    "parameters": "a table of calibration paths to tune, each { min, max } (required)",
+    "objective": "a table of weights by metric (the sweep table's columns, fit_error with a target)",
+    "limits": "a table of constraints a candidate must meet (the LIMITS below)",
+    "seed": "the optimiser's seed (default 0)",
+    "max_generations": "generations of the differential evolution (default 6)",
+    "population": "its population per parameter (default 5)",
+    "target": "a measured log the runs are fitted to (the [target] table)",
+}
+LIMITS = {  # the constraints a problem's [limits] may set
+    "min_torque_phase_output_ratio": "the output torque may fall no lower in the torque phase, as a share of before",
+    "min_engine_speed_rpm": "the engine may fall no lower (rpm)",
+    "max_shift_duration_s": "a shift may take no longer (s)",
+    "min_shift_duration_s": "a shift may take no less (s)",
+}
+
+
 def load_problem(path: Path | str) -> CalibrationProblem:
     path = Path(path).resolve()
     data = read_toml_file(path, SweepError)
-    allowed = {"base", "output", "seed", "max_generations", "population", "parameters", "objective", "limits",
-               "target"}
-    unknown = sorted(set(data) - allowed)
+    unknown = sorted(set(data) - set(PROBLEM_KEYS))
     if unknown:
-        raise SweepError(f"{path}: unknown key '{unknown[0]}' (expected one of {', '.join(sorted(allowed))})")
+        raise SweepError(f"{path}: unknown key '{unknown[0]}' (expected one of {', '.join(sorted(PROBLEM_KEYS))})")
     base = data.get("base")
     if not isinstance(base, str) or not (path.parent / base).is_file():
         where = (path.parent / base).resolve() if isinstance(base, str) else None
@@ -100,8 +117,7 @@ def load_problem(path: Path | str) -> CalibrationProblem:
             raise SweepError(f"{path}: key 'objective.{metric}': expected a weight for one of {METRICS}")
     limits = data.get("limits") or {}
     for limit in limits:
-        if limit not in ("min_torque_phase_output_ratio", "min_engine_speed_rpm", "max_shift_duration_s",
-                         "min_shift_duration_s"):
+        if limit not in LIMITS:
             raise SweepError(f"{path}: key 'limits.{limit}': unknown limit")
     target = load_target(data["target"], path, SweepError) if "target" in data else None
     if "fit_error" in weights and target is None:

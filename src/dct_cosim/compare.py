@@ -99,7 +99,15 @@ def load_trace(path: Path | str, mapping: Path | str | None = None) -> Trace:
 
 
 MODEL_SIGNALS = [*OUTPUTS, *INPUTS]  # what a mapping file may map a log's columns to
-MAPPING_KEYS = {"column": ("time", "time_scale", "columns"), "channel": ("columns",)}
+MAPPING_KEYS = {  # the keys of a mapping file, for a CSV log (column) and an MDF4 log (channel), declared once
+    "column": {"time": "the log's time column (required)", "time_scale": "seconds per unit of it (default 1)",
+               "columns": "model signal = column name, or { column, scale, offset }"},
+    "channel": {"columns": "model signal = channel name, or { channel, scale, offset } (units from the file)"},
+}
+BAND_KEYS = {  # a tolerance file: [signal] with these, fractions of the signal's range in the run
+    "rms": f"the RMS error allowed (default {DEFAULT_BAND['rms']})",
+    "max": f"the largest error allowed (default {DEFAULT_BAND['max']})",
+}
 
 
 def _mapped(mapping: Path | str, spec: dict, source: str) -> dict[str, tuple[str, float, float]]:
@@ -242,7 +250,7 @@ def load_bands(path: Path | str, signals: list[str] | None = None) -> dict[str, 
         if name not in known:
             raise CompareError(f"{path}: key '{name}': not a compared signal (expected one of {sorted(known)})")
         for key, value in band.items():
-            if key not in DEFAULT_BAND:
+            if key not in BAND_KEYS:
                 raise CompareError(f"{path}: key '{name}.{key}': unknown band (expected rms or max)")
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0:
                 raise CompareError(f"{path}: key '{name}.{key}': expected a fraction >= 0, found {value!r}")

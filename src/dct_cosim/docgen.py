@@ -82,7 +82,31 @@ def formats_page() -> str:
                           "(`\"vehicle.m\" = 1400.0`; arrays and tables as TOML lists); a name the FMU does not "
                           "have as a tunable parameter is refused before a run."]
         lines.append("")
+    lines += _declared_sections()
     return "\n".join(lines)
+
+
+def _declared_sections() -> list[str]:
+    """The files whose keys their modules declare as tables of descriptions (sweeps, calibration
+    problems, targets, mapping and tolerance files)."""
+    from dct_cosim.calibrate import LIMITS, PROBLEM_KEYS
+    from dct_cosim.compare import BAND_KEYS, MAPPING_KEYS
+    from dct_cosim.sweep import SWEEP_KEYS
+    from dct_cosim.targets import TARGET_KEYS
+
+    sections = [("Sweep files (`scenarios/sweeps/*.toml`)", SWEEP_KEYS, ""),
+                ("Calibration problem files (`scenarios/tuning/*.toml`)", PROBLEM_KEYS, ""),
+                ("A calibration problem's `[limits]`", LIMITS, "limits."),
+                ("A sweep's or calibration problem's `[target]`", TARGET_KEYS, "target."),
+                ("Mapping files of a CSV log (`--map`)", MAPPING_KEYS["column"], ""),
+                ("Mapping files of an MDF4 log (`--map`)", MAPPING_KEYS["channel"], ""),
+                ("Tolerance files (`--tolerance`): `[signal]` tables of", BAND_KEYS, "")]
+    lines = []
+    for title, keys, prefix in sections:
+        lines += [f"## {title}", "", "| key | what |", "|---|---|"]
+        lines += [f"| `{prefix}{key}` | {text.replace('|', chr(92) + '|')} |" for key, text in keys.items()]
+        lines.append("")
+    return lines
 
 
 _CLASS = re.compile(r'^(?:partial\s+)?(package|model|connector|block|record|type)\s+(\w+)\s+"([^"]*)"', re.M)

@@ -38,6 +38,16 @@ from dct_cosim.files import read_toml_file, write_atomic
 from dct_cosim.scenario import ScenarioError, load_scenario
 from dct_cosim.targets import Target, load_target
 
+SWEEP_KEYS = {  # the keys of a sweep file, declared once: the loader checks against them, the docs list them
+    "base": "the scenario file the runs vary, relative to the sweep file (required)",
+    "design": "grid (every combination), list (the i-th value of each) or random (a Latin hypercube); default grid",
+    "parameters": "a table of dotted paths into the scenario, vehicle or calibration file: { values = [...] } "
+                  "(grid, list) or { min, max } (random)",
+    "runs": "random designs: how many runs",
+    "seed": "random designs: the seed (default 0)",
+    "target": "a measured log the runs are fitted to (the [target] table below): every run gets a fit_error",
+}
+
 
 @dataclass
 class Sweep:
@@ -103,9 +113,9 @@ def load_sweep(path: Path | str) -> Sweep:
     """Read a sweep file and check every run's scenario before any run starts."""
     path = Path(path).resolve()
     data = read_toml_file(path, SweepError)
-    unknown = sorted(set(data) - {"base", "design", "parameters", "runs", "seed", "target"})
+    unknown = sorted(set(data) - set(SWEEP_KEYS))
     if unknown:
-        raise SweepError(f"{path}: unknown key '{unknown[0]}' (expected base, design, parameters, runs, seed, target)")
+        raise SweepError(f"{path}: unknown key '{unknown[0]}' (expected {', '.join(SWEEP_KEYS)})")
     base = data.get("base")
     if not isinstance(base, str):
         raise SweepError(f"{path}: key 'base': expected the path of the base scenario, found {base!r}")

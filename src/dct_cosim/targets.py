@@ -24,16 +24,24 @@ class Target:
 _LOGS: dict[Target, Any] = {}  # each worker reads a target log once
 
 
+TARGET_KEYS = {  # the keys of a sweep's or calibration problem's [target] table, declared once
+    "log": "the measured log, .mf4 or .csv, relative to the file (required)",
+    "map": "its mapping file (columns or channels onto the model's signals)",
+    "signals": "the model signals to fit (required)",
+    "align_signal": "a signal whose first crossing of align_value aligns the log with each run",
+    "align_value": "the value it crosses",
+}
+
+
 def load_target(table: Any, path: Path, error: type[ValueError]) -> Target:
     """The [target] table of a sweep or calibration file; the log is read once to check it."""
     from dct_cosim.compare import CompareError, load_trace
 
     if not isinstance(table, dict):
         raise error(f"{path}: key 'target': expected a table with log, signals (and map, align_signal)")
-    allowed = {"log", "map", "signals", "align_signal", "align_value"}
-    unknown = sorted(set(table) - allowed)
+    unknown = sorted(set(table) - set(TARGET_KEYS))
     if unknown:
-        raise error(f"{path}: unknown key 'target.{unknown[0]}' (expected one of {', '.join(sorted(allowed))})")
+        raise error(f"{path}: unknown key 'target.{unknown[0]}' (expected one of {', '.join(sorted(TARGET_KEYS))})")
     log, mapping, signals = table.get("log"), table.get("map"), table.get("signals")
     if not isinstance(log, str):
         raise error(f"{path}: key 'target.log': expected the path of a measured log (.mf4 or .csv)")
