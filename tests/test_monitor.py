@@ -8,8 +8,9 @@ from types import SimpleNamespace
 
 import pytest
 
+from dct_cosim import master
 from dct_cosim.control.monitor import InvariantViolation, Monitor
-from dct_cosim.control.tcu import Commands, TransmissionController
+from dct_cosim.control.tcu import Commands
 from dct_cosim.master import make_plant, run
 from dct_cosim.scenario import SCENARIO_DIR, load_scenario
 
@@ -33,15 +34,24 @@ def test_a_good_run_breaks_no_invariant(plant):
 
 def test_a_selected_gear_other_than_the_believed_one_fails_the_run(plant, monkeypatch):
     # the old launch-in-3rd: the controller believes 1st while its odd shaft still selects 3rd
-    update = TransmissionController.update
+    # (the sabotage wraps the controller block the master makes: a compiled class takes no patch)
+    make = master.controller_for
 
-    def sabotaged(self, t, m, *args, **kwargs):
-        commands = update(self, t, m, *args, **kwargs)
-        if t > 0.5:
-            commands.gear_odd = 3
-        return commands
+    class Sabotaged:
+        def __init__(self, scenario):
+            self.block = make(scenario)
+            self.tcu = self.block.tcu
 
-    monkeypatch.setattr(TransmissionController, "update", sabotaged)
+        def start(self, driver):
+            return self.block.start(driver)
+
+        def step(self, t, m, driver):
+            commands = self.block.step(t, m, driver)
+            if t > 0.5:  # what the TCU commands, and so what reaches the plant
+                self.tcu.commands.gear_odd = commands.gear_odd = 3
+            return commands
+
+    monkeypatch.setattr(master, "controller_for", Sabotaged)
     result = _run(plant, "launch.toml")
     assert result.status == "failed"
     assert result.error.startswith("gear: at t=") and "believes gear 1 on the odd shaft" in result.error

@@ -94,7 +94,7 @@ class Measurements:
 
 
 INPUTS: tuple[str, ...] = tuple(f.name for f in fields(PlantInputs))
-INTEGER_INPUTS = frozenset(f.name for f in fields(PlantInputs) if f.type == "int")  # the gear selections
+INTEGER_INPUTS = frozenset(f.name for f in fields(PlantInputs) if f.type in ("int", int))  # the gear selections
 OUTPUTS: tuple[str, ...] = tuple(f.name for f in fields(Measurements))
 
 

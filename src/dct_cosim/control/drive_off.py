@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 from dct_cosim.contract import Measurements
 from dct_cosim.control.calibration import Calibration
@@ -43,7 +44,7 @@ class DriveOffCommands:
 class DriveOffPhase:
     """What every drive-off phase has: a name, an entry, and a gear it may choose before its update."""
 
-    name = ""
+    name: ClassVar[str] = ""
 
     def enter(self, view: ControllerView, t: float, m: Measurements) -> None:
         pass
@@ -60,7 +61,7 @@ class DriveOffPhase:
 class Standstill(DriveOffPhase):
     """Stopped with the brake pressed: the clutch open (no creep against the brake, no heat)."""
 
-    name = "standstill"
+    name: ClassVar[str] = "standstill"
 
     def update(self, view: ControllerView, t: float, m: Measurements, inputs: DriverInputs) -> DriveOffCommands:
         drive_off = view.cal.drive_off
@@ -77,7 +78,7 @@ class Creep(DriveOffPhase):
     """Off the pedal: the clutch slips to hold the creep speed (PID on the speed error); the
     brake takes the creep torque away, and stopped with the brake on the clutch opens."""
 
-    name = "creep"
+    name: ClassVar[str] = "creep"
 
     def enter(self, view: ControllerView, t: float, m: Measurements) -> None:
         drive_off = view.cal.drive_off
@@ -132,9 +133,9 @@ class Launch(DriveOffPhase):
     roll back as the pedal goes down), and the anti-stall opens the clutch as the engine nears
     stall."""
 
-    name = "launch"
-    ACCELERATION_FILTER_S = 0.05  # the shaft's acceleration, low-passed against driveline shuffle
-    REV_MATCH_S = 0.3             # s: a rolling re-engagement brings the engine up to its shaft this fast
+    name: ClassVar[str] = "launch"
+    ACCELERATION_FILTER_S: ClassVar[float] = 0.05  # the shaft's acceleration, low-passed against driveline shuffle
+    REV_MATCH_S: ClassVar[float] = 0.3       # s: a rolling re-engagement brings the engine up to its shaft this fast
 
     def enter(self, view: ControllerView, t: float, m: Measurements) -> None:
         drive_off = view.cal.drive_off
@@ -201,7 +202,7 @@ class Drive(DriveOffPhase):
     gear the car is heading for; at low engine speed off the pedal the clutch slips again (creep,
     in 1st)."""
 
-    name = "drive"
+    name: ClassVar[str] = "drive"
 
     def __init__(self, declutching: bool = False) -> None:
         self.declutching = declutching  # the clutches are letting go (a coast or a braked stop), see update
@@ -293,7 +294,7 @@ class HillHold:
         else:
             self.held = 0.0
 
-    LOAD_MARGIN = 1.3  # the car may carry more than the TCU assumes
+    LOAD_MARGIN: ClassVar[float] = 1.3  # the car may carry more than the TCU assumes
 
     def holding_torque(self, grade_uphill: float) -> float:
         """Brake torque (N.m at the wheels) that holds the car on the grade, with the load margin

@@ -85,9 +85,9 @@ class ClutchProtection:
         for shaft in ("odd", "even"):
             self._states(t, shaft)
 
-    ADAPT_FILTER_S = 0.05     # s: the engine's acceleration and the friction factor are low-passed
-    ADAPT_MIN_NM = 10.0       # N.m: a command this small says too little about the friction
-    ADAPT_MIN_SLIP = 5.0      # rad/s: nor does a clutch that hardly slips
+    ADAPT_FILTER_S = 0.05  # s: the engine's acceleration and the friction factor are low-passed
+    ADAPT_MIN_NM = 10.0  # N.m: a command this small says too little about the friction
+    ADAPT_MIN_SLIP = 5.0  # rad/s: nor does a clutch that hardly slips
 
     def _adapt(self, m, capacity: dict[str, float], slips: dict[str, float]) -> None:
         dt = self.every * self.step

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 from dct_cosim.contract import Measurements
 from dct_cosim.control.calibration import ShiftType
@@ -125,9 +126,9 @@ class TorquePhase:
     down from its clamp over the first 50 ms; it ends when the off-going clutch breaks away or
     has been released."""
 
-    name = "torque_phase"
+    name: ClassVar[str] = "torque_phase"
 
-    BLEND_S = 0.05  # the off-going clutch comes down from its clamp to the table over this time
+    BLEND_S: ClassVar[float] = 0.05  # the off-going clutch comes down from its clamp to the table over this time
 
     def enter(self, view: ControllerView, state: ShiftState, t: float, m: Measurements) -> None:
         self.start = t
@@ -170,8 +171,8 @@ class InertiaPhase:
     The designed time is stretched where the inertia torque the car would feel would change
     faster than the jerk target (a skip shift, a high engine speed)."""
 
-    name = "inertia_phase"
-    BLEND_S = 0.1  # s: a turned shift's clutches come from where they were to the phase's commands
+    name: ClassVar[str] = "inertia_phase"
+    BLEND_S: ClassVar[float] = 0.1  # s: a turned shift's clutches come from where they were to the phase's commands
 
     def enter(self, view: ControllerView, state: ShiftState, t: float, m: Measurements) -> None:
         cal, shift, record = view.cal, state.calibration, state.record
@@ -260,7 +261,7 @@ class Handover:
     one leaves on the engine, so the engine does not sag below the new speed. Done when both
     ramps are over and the on-coming clutch is locked."""
 
-    name = "handover"
+    name: ClassVar[str] = "handover"
 
     def enter(self, view: ControllerView, state: ShiftState, t: float, m: Measurements) -> None:
         cal, record = view.cal, state.record

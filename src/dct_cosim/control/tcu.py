@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 from dct_cosim.contract import Measurements
 from dct_cosim.control.calibration import Calibration, ShiftType
@@ -358,15 +359,7 @@ class TransmissionController:
             if following is not None:
                 self._leave_drive_off(t, m, following)
         else:
-            if not self._braked_to_a_stop(t, m, throttle, brake):
-                self._change_of_mind(t, m, throttle, brake)
-            if self.shift is not None:
-                self._follow_power(t, m)
-                result = self._apply_shift(t, m)
-                if result == NEXT:
-                    self._enter_shift_phase(t, m, SEQUENCES[self.shift.kind].index(self.phase_name) + 1)
-                elif result == DONE:
-                    self._finish_shift(t, m)
+            self._shift_sample(t, m, throttle, brake)
         commands = self.commands
         commands.clutch1 = self.capacity["odd"]
         commands.clutch2 = self.capacity["even"]
@@ -381,6 +374,21 @@ class TransmissionController:
             if self.capacity[self.on_shaft] <= 0.0:
                 commands.engine_torque_max = min(commands.engine_torque_max, 0.0)
         return commands
+
+    def _shift_sample(self, t: float, m: Measurements, throttle: float, brake: float) -> None:
+        """A sample in a shift: braked to a stop or a change of mind may end or turn it; what is left
+        follows the engine's power and steps its phase."""
+        if not self._braked_to_a_stop(t, m, throttle, brake):
+            self._change_of_mind(t, m, throttle, brake)
+        shift = self.shift  # read again: the calls above may have ended it or begun another
+        if shift is None:
+            return
+        self._follow_power(t, m)
+        result = self._apply_shift(t, m)
+        if result == NEXT:
+            self._enter_shift_phase(t, m, SEQUENCES[shift.kind].index(self.phase_name) + 1)
+        elif result == DONE:
+            self._finish_shift(t, m)
 
     def _apply(self, t: float, commands: DriveOffCommands, grade: float) -> str | None:
         """Carry out a drive-off phase's commands; the phase it goes to."""
@@ -538,7 +546,7 @@ class TransmissionController:
                 return self.shift.to_gear
         return self.gear if shaft == self.on_shaft else self.preselected[shaft]
 
-    POWER_OFF_TO_ON = 2.0  # a power-off shift turns power-on above this many times the power-on torque
+    POWER_OFF_TO_ON: ClassVar[float] = 2.0  # a power-off shift turns power-on above this many times the power-on torque
 
     def _follow_power(self, t: float, m: Measurements) -> None:
         """A shift whose engine torque has changed sign turns into the other power type of its

@@ -1,0 +1,63 @@
+"""The controller compiled (mypyc) and as Python source give the same runs to the bit; an edited
+source is run from its Python until it is compiled again."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+from conftest import missing
+
+from dct_cosim import compilation
+from dct_cosim.control import tcu
+from dct_cosim.scenario import SCENARIO_DIR
+
+SCENARIOS = ["upshift_1_2_short", "battery/kickdown_6_3", "battery/tip_in_tip_out", "battery/hill_start_20pct",
+             "battery/change_of_mind_3_4_3", "battery/coast_down_to_stop", "battery/reverse_launch"]
+FINGERPRINT = """
+import hashlib, json, sys
+from dct_cosim import compilation
+from dct_cosim.master import run
+from dct_cosim.scenario import SCENARIO_DIR, load_scenario
+digests = {}
+for name in sys.argv[1:]:
+    result = run(load_scenario(SCENARIO_DIR / f"{name}.toml"), progress=False)
+    digests[name] = hashlib.sha256(result.outputs.tobytes() + result.inputs.tobytes()
+                                   + json.dumps(result.shifts, default=str).encode()).hexdigest()
+print(json.dumps({"mode": compilation.MODE, "digests": digests}))
+"""
+
+
+def _fingerprints(pure: bool) -> dict:
+    environment = {**os.environ, "DCT_COSIM_PURE_PYTHON": "1" if pure else "0"}
+    done = subprocess.run([sys.executable, "-c", FINGERPRINT, *SCENARIOS], capture_output=True, text=True,
+                          env=environment, timeout=900)
+    assert done.returncode == 0, done.stderr[-3000:]
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def test_the_compiled_and_the_python_controller_run_the_battery_alike(fmu):
+    fmu()
+    if not compilation.compiled_modules():
+        missing("the controller is not compiled", "a C compiler (gcc) and pip install -e . compile it")
+    compiled, pure = _fingerprints(pure=False), _fingerprints(pure=True)
+    assert compiled["mode"] == "compiled" and pure["mode"].startswith("pure Python")
+    assert compiled["digests"] == pure["digests"]
+
+
+def test_an_edited_source_is_stale_and_the_rest_is_not(tmp_path):
+    source = compilation._source("dct_cosim.control.tcu")
+    digest = hashlib.sha256(source.read_bytes()).hexdigest()
+    assert compilation.stale_sources({"dct_cosim.control.tcu": digest}) == []
+    assert compilation.stale_sources({"dct_cosim.control.tcu": "0" * 64}) == ["dct_cosim.control.tcu"]
+
+
+def test_this_process_runs_the_way_it_says(fmu):
+    assert compilation.is_compiled(tcu) == (compilation.MODE == "compiled")
+    assert (SCENARIO_DIR / "upshift_1_2_short.toml").is_file()
+    if os.environ.get("CI") and compilation.MODE != "compiled":
+        pytest.fail(f"CI installs the compiled controller; this one runs {compilation.MODE}")
