@@ -135,7 +135,10 @@ def _compare(args: argparse.Namespace) -> int:
     import json
 
     from dct_cosim.compare import align, compare, load_bands, load_trace, write_comparison
+    from dct_cosim.results import check_files_folder, output_lock
 
+    inputs = tuple(p for p in (args.first, args.second, args.map, args.tolerance) if p)
+    out = check_files_folder(args.out, inputs) if args.out else None
     first = load_trace(args.first)
     second = load_trace(args.second, args.map)
     if args.align:
@@ -143,18 +146,20 @@ def _compare(args: argparse.Namespace) -> int:
     signals = args.signals.split(",") if args.signals else None
     bands = load_bands(args.tolerance, signals) if args.tolerance else None
     report = compare(first, second, signals, bands)
-    if args.out:
-        write_comparison(first, second, report, args.out)
+    if out is not None:
+        with output_lock(out):
+            write_comparison(first, second, report, out)
     print(json.dumps(report, indent=2))
     return 0 if report["passed"] else 1
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from dct_cosim.results import output_lock
+    from dct_cosim.results import check_files_folder, output_lock
     from dct_cosim.sweep import load_sweep, read_table, run_sweep
 
     sweep = load_sweep(args.sweep)
-    out = Path(args.out) if args.out else Path("results") / f"sweep_{sweep.path.stem}"
+    out = check_files_folder(Path(args.out) if args.out else Path("results") / f"sweep_{sweep.path.stem}",
+                             (sweep.path, sweep.base))
     scheduler = args.scheduler
     with output_lock(out):  # two sweeps into one folder would mix their tables
         table = run_sweep(sweep, out, workers=args.workers, scheduler=scheduler, resume=args.resume, progress=None)
@@ -166,10 +171,11 @@ def _sweep(args: argparse.Namespace) -> int:
 
 def _calibrate(args: argparse.Namespace) -> int:
     from dct_cosim.calibrate import CalibrationFailed, calibrate, load_problem
-    from dct_cosim.results import output_lock
+    from dct_cosim.results import check_files_folder, output_lock
 
     problem = load_problem(args.problem)
-    out = Path(args.out) if args.out else Path("results") / f"calibrate_{problem.path.stem}"
+    out = check_files_folder(Path(args.out) if args.out else Path("results") / f"calibrate_{problem.path.stem}",
+                             (problem.path, problem.base))
     try:
         with output_lock(out):
             report = calibrate(problem, out, workers=args.workers, scheduler=args.scheduler, force=args.force)

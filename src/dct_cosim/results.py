@@ -103,6 +103,23 @@ def check_output_folder(out_dir: Path | str) -> Path:
     return out
 
 
+def check_files_folder(out_dir: Path | str, inputs: tuple[Path | str, ...] = ()) -> Path:
+    """Fail before any work when a command that adds its own files to a folder (sweep, calibrate,
+    compare) cannot: `--out` is a file, a run's result folder (which holds that run alone: a later
+    run there would replace it whole, the added files with it), or one of the command's inputs.
+    A symlink is followed: the files go where it points."""
+    given = Path(out_dir)
+    out = given.resolve()
+    if out.exists() and not out.is_dir():
+        raise OSError(f"--out {given}: exists and is not a folder")
+    for source in inputs:
+        if out == Path(source).resolve():
+            raise OSError(f"--out {given}: is an input of this command ({source}); give another folder")
+    if out.is_dir() and is_result_folder(out):
+        raise OSError(f"--out {given}: is a run's result folder, which holds that run alone; give another folder")
+    return out
+
+
 class OutputBusy(ValueError):
     """Another process is writing into the same output folder."""
 
