@@ -1,7 +1,7 @@
 /* One communication step of an FMI 2.0 Co-Simulation instance in one call from Python: the Real
    and the Integer inputs each set only when they differ from what the instance holds, then
-   fmi2DoStep, then every output read. Made as four ctypes calls, with the comparisons in
-   Python, this glue cost a third as much as the FMU's own work at a 1 ms step.
+   fmi2DoStep, then every output read: one call into C instead of four ctypes calls with the
+   comparisons in Python, whose cost was of the order of the FMU's own work at a 1 ms step.
 
    The caller fills `inputs` (all inputs, in its order) and reads `outputs`; the instance's
    functions come from the importer that loaded it (fmpy), so any FMI 2.0 FMU can be stepped. */

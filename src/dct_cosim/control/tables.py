@@ -89,8 +89,8 @@ class Table2D:
 
 class StepSampler:
     """A function of time read at a run's steps, t = k * step: evaluated for a block of steps at
-    once (one vectorised call in place of table bisections at every step, which cost the pedal
-    driver 0.9 us a step and a drive cycle's speed follower 2.7 us) and read back by t. A time
+    once (one vectorised call in place of a table bisection at every step, a drive cycle's speed
+    follower doing several a step) and read back by t. A time
     off that grid is evaluated on its own; the numbers are the same either way.
 
     `function` maps an array of times to a tuple of arrays; a call returns the tuple of values at t.
