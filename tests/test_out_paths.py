@@ -104,3 +104,31 @@ def test_a_command_writes_only_into_its_out(world, tmp_path_factory, command, ki
                "export-reference-plant": ("file", "foreign", "result", "empty", "input_file", "under_file")}
     if kind in refused[command]:
         assert code == 2, f"{command} --out {kind} (link {link}): exit {code}"  # not written into, nor over
+
+
+def test_a_mount_point_is_written_in_place(world, tmp_path):
+    # a Docker volume (docker run -v $PWD/results:/results): the folder cannot be replaced by a
+    # rename, so the result's files replace the old ones one by one
+    import json
+    import subprocess
+
+    base, scenario, _ = world
+    mount = tmp_path / "volume"
+    mount.mkdir()
+    if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64m", "tmpfs", str(mount)],
+                                           capture_output=True).returncode != 0:
+        pytest.skip("mounting a tmpfs needs root here")
+    try:
+        arguments = ["run", str(scenario), "--quiet", "--no-plots", "--out", str(mount)]
+        assert main(arguments) == 0
+        assert json.loads((mount / "metrics.json").read_text())["status"] == "ok"
+        first = (mount / "timeseries.npz").stat().st_mtime_ns
+        assert main([*arguments, "--format", "npz"]) == 0  # again, fewer files: the CSVs of the first go
+        names = sorted(p.name for p in mount.iterdir())
+        assert "timeseries.csv" not in names and "timeseries.npz" in names and not any(n.startswith(".") for n in names)
+        assert (mount / "timeseries.npz").stat().st_mtime_ns >= first
+        (mount / "notes.txt").write_text("mine\n")
+        assert main(arguments) == 2  # someone's file in it: refused, untouched
+        assert (mount / "notes.txt").read_text() == "mine\n"
+    finally:
+        subprocess.run(["umount", str(mount)], check=False)

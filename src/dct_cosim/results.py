@@ -38,6 +38,7 @@ def _csv(header: list[str], columns: np.ndarray) -> bytes:
     return text.getvalue().encode()
 
 
+IN_PLACE_WORK = ".dct-cosim.tmp-"  # the work folder of a result written in place (into a mount point)
 RESULT_FILES = {"timeseries.csv", "timeseries.npz", "timeseries.mf4", "inputs.csv", "start_values.json",
                 "metrics.json", "overview.png", "cycle.png"}
 
@@ -78,18 +79,15 @@ def is_result_folder(folder: Path) -> bool:
 
 def check_output_folder(out_dir: Path | str) -> Path:
     """Fail before any work when a result folder cannot be written there: a file, a folder that
-    is not empty and not a run's results (a result folder replaces what was there), a mount point
-    (it cannot be replaced by a rename), or no permission. A symlink is followed: the result goes
-    where it points."""
+    is not empty and not a run's results (a result folder replaces what was there), or no
+    permission. A symlink is followed: the result goes where it points. A mount point is written
+    in place (see `atomic_folder`)."""
     given = Path(out_dir)
     out = given.resolve()
     if out.exists() and not out.is_dir():
         raise OSError(f"--out {given}: exists and is not a folder")
     if out.is_dir():
-        if os.path.ismount(out):
-            raise OSError(f"--out {given}: is a mount point, which a result folder cannot replace; "
-                          f"give a folder inside it")
-        contents = sorted(p.name for p in out.iterdir())
+        contents = sorted(p.name for p in out.iterdir() if not p.name.startswith(IN_PLACE_WORK))
         foreign = [name for name in contents if name not in RESULT_FILES]
         if contents and (foreign or not is_result_folder(out)):
             raise OSError(f"--out {given}: holds files that are not a run's results "
@@ -167,9 +165,26 @@ def output_lock(out_dir: Path | str):
 @contextmanager
 def atomic_folder(out_dir: Path | str):
     """Write a folder as a whole: files go into a hidden sibling that replaces `out_dir` at the
-    end, so a reader sees the old folder or the new one, never a mix. Leftovers of a killed
-    writer are removed on the next write."""
+    end, so a reader sees the old folder or the new one, never a mix. A mount point (a Docker
+    volume) cannot be replaced by a rename: the files go into a hidden folder inside it and
+    replace the old result's files one by one, each whole, the marker (metrics.json) last.
+    Leftovers of a killed writer are removed on the next write."""
     out = check_output_folder(out_dir)
+    if out.is_dir() and os.path.ismount(out):
+        remove_dead_work_folders(out, IN_PLACE_WORK)
+        work = Path(tempfile.mkdtemp(prefix=f"{IN_PLACE_WORK}{os.getpid()}-", dir=out))
+        try:
+            yield work
+            for old in out.iterdir():
+                if old.name in RESULT_FILES and not (work / old.name).exists():
+                    old.unlink()  # (a file the new result has not: the folder holds one run)
+            for new in sorted(work.iterdir(), key=lambda p: p.name == "metrics.json"):
+                os.replace(new, out / new.name)
+            work.rmdir()
+        except BaseException:
+            shutil.rmtree(work, ignore_errors=True)
+            raise
+        return
     out.parent.mkdir(parents=True, exist_ok=True)
     remove_dead_work_folders(out.parent, f".{out.name}.tmp-")  # a killed writer's (a live one's is kept)
     work = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-{os.getpid()}-", dir=out.parent))
