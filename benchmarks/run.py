@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import platform
 import re
 import resource
@@ -24,6 +25,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
+from dct_cosim import compilation  # noqa: E402
 from dct_cosim.build import build_fmu  # noqa: E402
 from dct_cosim.contract import INPUTS, OUTPUTS  # noqa: E402
 from dct_cosim.executors import Executor  # noqa: E402
@@ -107,6 +109,35 @@ def median_run(scenario, plant, repeats: int) -> tuple[float, float, object]:
     return statistics.median(walls), statistics.median(shares), result
 
 
+def step_split(scenario, result, wall: float, fmu_share: float, repeats: int) -> dict[str, float]:
+    """Where a step's time goes (us a step): the FMU calls (timed in the run), the controller block
+    and the driver block (each replayed over the run's recorded measurements, least of `repeats`),
+    and the rest: the master's loop, the run-time monitor and the recording."""
+    from dct_cosim.contract import Measurements
+    from dct_cosim.master import controller_for, driver_for
+
+    rows = [Measurements(*row.tolist()) for row in result.outputs]
+    steps = len(rows) - 1
+    controller_s = driver_s = math.inf
+    for _ in range(max(repeats, 2)):
+        controller, driver = controller_for(scenario), driver_for(scenario)
+        pedals = [driver.step(0.0)] + [driver.step(k * scenario.step_s, rows[k].vehicle_speed) for k in range(steps)]
+        driver = driver_for(scenario)
+        start = time.perf_counter()
+        for k in range(steps):
+            driver.step(k * scenario.step_s, rows[k].vehicle_speed)
+        driver_s = min(driver_s, time.perf_counter() - start)
+        controller.start(pedals[0])
+        start = time.perf_counter()
+        for k in range(steps):
+            controller.step(k * scenario.step_s, rows[k], pedals[k + 1])
+        controller_s = min(controller_s, time.perf_counter() - start)
+    total, fmu = wall / steps * 1e6, wall * fmu_share / steps * 1e6
+    controller_us, driver_us = controller_s / steps * 1e6, driver_s / steps * 1e6
+    return {"total_us": total, "fmu_us": fmu, "controller_us": controller_us, "driver_us": driver_us,
+            "master_monitor_recording_us": total - fmu - controller_us - driver_us}
+
+
 def replay(plant, inputs: np.ndarray, step: float) -> np.ndarray:
     """Open-loop replay of recorded inputs; returns the speeds at every step."""
     index = [plant.outputs.index(name) for name in SPEEDS]
@@ -183,6 +214,7 @@ def main() -> int:
     with make_plant() as plant:
         run(scenario, plant=plant, progress=False)  # warm up
         wall, fmu_share, result = median_run(scenario, plant, repeats)
+        split = step_split(scenario, result, wall, fmu_share, repeats)
         # accuracy over the whole run, or over the launch (first 3 s) in quick mode
         inputs = result.inputs[:3001] if args.quick else result.inputs
         loose = replay(plant, inputs, scenario.step_s)
@@ -256,6 +288,8 @@ def main() -> int:
             "batch_scaling": rate_2 / rate_1,
             "fmu_time_s": wall * fmu_share,
             "python_time_s": wall * (1 - fmu_share),
+            "step_split_us": split,
+            "controller": compilation.MODE,
         },
     }
     if args.json:
@@ -265,6 +299,10 @@ def main() -> int:
         print(f"1-2 upshift, 10 s simulated at a 1 ms step ({detail['machine']}, median of {repeats}):")
         print(f"  wall {wall:.3f} s = {figures['realtime_factor']:.0f} x real time; FMU calls {100 * fmu_share:.0f} %, "
               f"Python (controller, logging) {100 * (1 - fmu_share):.0f} %")
+        print(f"  a step, {split['total_us']:.1f} us: FMU {split['fmu_us']:.1f}, "
+              f"controller {split['controller_us']:.1f} ({compilation.MODE}), driver {split['driver_us']:.1f}, "
+              f"master, monitor and recording "
+              f"{split['master_monitor_recording_us']:.1f}")
         print(f"  reference plant (numpy RK4): {reference_wall:.3f} s, {figures['ratio_vs_reference']:.1f} x slower; "
               f"its max speed error {reference_error:.2e} rad/s")
         print(f"  fmpy simulate_fmu replaying the inputs: {simulate_wall:.3f} s, "

@@ -25,3 +25,8 @@ def test_benchmark_quick_mode_reports_every_figure(fmu):
     counts = [figures[key] for key in ("fmu_evaluations", "fmu_internal_steps", "fmu_rejected_steps", "fmu_jacobians")]
     assert all(isinstance(count, int) for count in counts)
     assert counts[0] > counts[1] >= 10_000 > counts[2] and counts[3] > 0  # at least a step per 1 ms of 10 s
+    # where a step's time goes, in parts that add up
+    split = figures["detail"]["step_split_us"]
+    parts = ("fmu_us", "controller_us", "driver_us", "master_monitor_recording_us")
+    assert all(split[part] > 0 for part in parts[:3])
+    assert abs(sum(split[part] for part in parts) - split["total_us"]) < 1e-6 * split["total_us"]
