@@ -61,3 +61,21 @@ def test_this_process_runs_the_way_it_says(fmu):
     assert (SCENARIO_DIR / "upshift_1_2_short.toml").is_file()
     if os.environ.get("CI") and compilation.MODE != "compiled":
         pytest.fail(f"CI installs the compiled controller; this one runs {compilation.MODE}")
+
+
+def test_a_scenario_copies_and_pickles_whole_compiled_or_not(fmu):
+    # (the native classes mypyc makes are made again only through their __init__)
+    import copy
+    import pickle
+
+    import numpy as np
+
+    from dct_cosim.master import run
+    from dct_cosim.scenario import load_scenario
+
+    fmu()
+    scenario = load_scenario(SCENARIO_DIR / "upshift_1_2_short.toml")
+    original = run(scenario, progress=False)
+    for again in (copy.deepcopy(scenario), pickle.loads(pickle.dumps(scenario))):
+        assert again.calibration is not scenario.calibration
+        assert np.array_equal(run(again, progress=False).outputs, original.outputs)

@@ -23,6 +23,8 @@ from typing import Any, Protocol
 import numpy as np
 from fmpy import read_model_description
 
+from dct_cosim.copying import by_fields
+
 
 @dataclass(slots=True)
 class PlantInputs:
@@ -43,6 +45,9 @@ class PlantInputs:
         """The inputs as a row in `INPUTS` order."""
         return (self.throttle, self.clutch1_capacity, self.clutch2_capacity, self.gear_odd, self.gear_even,
                 self.grade, self.brake_torque, self.engine_torque_max, self.engine_torque_min)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return by_fields(self)
 
 
 @dataclass(slots=True)
@@ -91,6 +96,9 @@ class Measurements:
     fuel_flow: float = 0.0
     fuel_mass: float = 0.0
     wheel_brake_torque: float = 0.0
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return by_fields(self)
 
 
 INPUTS: tuple[str, ...] = tuple(f.name for f in fields(PlantInputs))

@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 from dct_cosim.control.tables import Table1D
+from dct_cosim.copying import by_fields
 
 RPM = math.pi / 30  # rad/s per rpm
 
@@ -25,6 +27,9 @@ class ClutchLimits:
     lock_slip: float         # rad/s, |slip| below this counts as locked ...
     lock_hold_s: float       # ... once it has stayed there this long
     slip_detect: float       # rad/s, a clutch slipping this fast has broken away
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return by_fields(self)
 
 
 @dataclass
@@ -52,12 +57,18 @@ class DriveOff:
     hill_hold_release_s: float     # the held brake is released over this time
     vehicle_mass: float            # kg, the mass the TCU assumes (for the grade load)
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        return by_fields(self)
+
 
 @dataclass
 class Synchronizer:
     settle_s: float   # time for the sleeve to pass the dog teeth after synchronism
     slip: float       # rad/s, synchronizer slip that counts as engaged
     after_shift_s: float = 0.0  # no new preselection this soon after a shift (its lock-up settles)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return by_fields(self)
 
 
 @dataclass
@@ -79,6 +90,9 @@ class ShiftType:
     engine_assist: float = 0.0      # share of the inertia torque asked of the engine (rev matching)
     engine_assist_lead_s: float = 0.0   # ... asked this far ahead (the engine's air path lags)
     min_drive_share: float = 0.0    # power-on downshift: the off-going clutch keeps this share of the pedal torque
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return by_fields(self)
 
 
 @dataclass
@@ -102,6 +116,9 @@ class Schedule:
     preselect_acceleration: float       # m/s2: accelerating faster than this, preselect the next gear up
     kickdown_max_s: float = 1.0         # s: a kick-down goes no lower than a gear it would take longer to reach
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        return by_fields(self)
+
 
 @dataclass
 class Limits:
@@ -110,6 +127,9 @@ class Limits:
     facing_temperature: float = 823.15     # K: no clutch friction interface hotter
     engagement_energy_J: float = 150e3     # J of slip energy one engagement may put into a clutch
     tie_up_Nm: float = 20.0                # N.m the two clutches may carry against each other
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return by_fields(self)
 
 
 @dataclass
@@ -120,6 +140,9 @@ class Driveability:
     lag_s: float = 0.04             # s: time constant of the torque request's approach to the pedal
     anti_jerk_gain: float = 10.0    # N.m per rad/s of engine speed ahead of the wheels in gear
     anti_jerk_limit: float = 30.0   # N.m: the correction is bounded to this
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return by_fields(self)
 
 
 @dataclass
@@ -141,6 +164,9 @@ class ThermalEstimate:
     plate_to_housing_speed: float = 0.02   # ... plus this per rad/s of clutch speed
     housing_to_ambient: float = 10.0   # W/K at rest ...
     housing_to_ambient_speed: float = 1.0  # ... plus this per m/s of vehicle speed
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return by_fields(self)
 
 
 @dataclass
@@ -171,3 +197,6 @@ class Calibration:
     def overall_ratio(self, gear: int) -> float:
         """Engine-side speed over output-shaft speed in `gear` (negative in reverse)."""
         return self.gear_ratios[gear] * self.final_drive[gear]
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return by_fields(self)

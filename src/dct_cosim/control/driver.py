@@ -5,10 +5,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from dct_cosim.control.tables import StepSampler, Table1D
+from dct_cosim.copying import by_fields
 
 
 class Driver:
@@ -43,6 +45,9 @@ class FollowerGains:
     brake_Nm: float = 2500.0       # wheel brake torque for a demand of -1 (full braking effort)
     preview_s: float = 0.5         # the driver looks this far ahead on the trace
     stop_brake_Nm: float = 800.0   # holding brake while the trace stands still
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return by_fields(self)
 
 
 class SpeedFollower:

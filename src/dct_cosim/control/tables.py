@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 from bisect import bisect_right
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -29,6 +30,9 @@ class Table1D:
         self.name = name
         self._xs = [float(v) for v in self.x]
         self._ys = [float(v) for v in self.y]
+
+    def __reduce__(self) -> tuple[Any, ...]:  # (copies and pickles of the compiled class: copying.py)
+        return (Table1D, (self._xs, self._ys, self.name))
 
     def __call__(self, x: float) -> float:
         xs, ys = self._xs, self._ys
@@ -85,6 +89,9 @@ class Table2D:
 
     def __call__(self, u1: float, u2: float) -> float:
         return Table1D(self.knots_1, [row(u2) for row in self.rows], name=self.name)(u1)
+
+    def __reduce__(self) -> tuple[Any, ...]:  # (copies and pickles of the compiled class: copying.py)
+        return (Table2D, (self.knots_1, [row._ys for row in self.rows], self.name))
 
 
 class StepSampler:
