@@ -58,7 +58,7 @@ def _default(reading: KeyRead) -> str:
         return "required"
     if reading.default is None:
         return "optional"
-    return f"`{reading.default!r}`" if not isinstance(reading.default, list) else "`" + repr(reading.default) + "`"
+    return f"`{reading.default!r}`"
 
 
 def formats_page() -> str:

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from dct_cosim.contract import Measurements
-from dct_cosim.control.calibration import Calibration, ShiftType
+from dct_cosim.control.calibration import Calibration
 from dct_cosim.control.drive_off import DRIVE_OFF_PHASES, Drive, DriveOffCommands, DriveOffPhase, HillHold
 from dct_cosim.control.phase import NO_TORQUE_LIMIT, NO_TORQUE_REQUEST, DriverInputs
 from dct_cosim.control.protection import ClutchProtection
@@ -112,8 +112,6 @@ class TransmissionController:
         self.shifts: list[ShiftRecord] = []
         self.shift: ShiftRecord | None = None
         self.request: tuple[int, str] | None = None  # (gear to shift to now, why) set by drive
-        self.shift_calibration: ShiftType | None = None
-        self.inertia_last = False
         self.shift_phase: TorquePhase | InertiaPhase | Handover | None = None  # the phase of the shift under way
         self.shift_state: ShiftState | None = None
         self.commands = Commands(gear_odd=self.preselected["odd"], gear_even=self.preselected["even"])
@@ -452,19 +450,17 @@ class TransmissionController:
     def _start_shift(self, t: float, m: Measurements, to_gear: int, reason: str, turned: bool = False) -> None:
         kind = shift_type(self.gear, to_gear, m.engine_torque_demand, self.cal.power_on_torque)
         self.shift = ShiftRecord(self.gear, to_gear, t, kind, reason=reason, turned=turned)
-        self.shift_calibration = self.cal.shifts[kind]
-        self.inertia_last = SEQUENCES[kind][-1] == "inertia_phase"
         self.request = None
         self._enter_shift_phase(t, m, 0)
 
     def _enter_shift_phase(self, t: float, m: Measurements, index: int) -> None:
         shift = self._shift()
-        if self.shift_calibration is None:  # pragma: no cover - a programming error
-            raise AssertionError("TCU: a shift without its calibration")
         name = SEQUENCES[shift.kind][index]
         self.phase_name = name
         self.shift_phase = SHIFT_PHASES[name]()
-        self.shift_state = ShiftState(shift, self.shift_calibration, self.off_going, self.on_coming, self.inertia_last)
+        # what the phase knows of its shift, from the shift's type as it is now (a power turn changes it)
+        self.shift_state = ShiftState(shift, self.cal.shifts[shift.kind], self.off_going, self.on_coming,
+                                      SEQUENCES[shift.kind][-1] == "inertia_phase")
         shift.phases.append((name, t))
         self.shift_phase.enter(self, self.shift_state, t, m)
 
@@ -574,8 +570,6 @@ class TransmissionController:
         shift.conversions.append({"time_s": t, "from": shift.kind, "to": kind, "phase": self.phase_name})
         shift.kind = kind
         shift.turned = True
-        self.shift_calibration = self.cal.shifts[kind]
-        self.inertia_last = SEQUENCES[kind][-1] == "inertia_phase"
         self._enter_shift_phase(t, m, SEQUENCES[kind].index("inertia_phase"))
 
     def records(self) -> list[dict]:
