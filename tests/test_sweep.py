@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import json
 import os
 import signal
 import socket
@@ -15,6 +17,7 @@ from conftest import module_or_skip
 
 from dct_cosim.calibrate import calibrate, load_problem
 from dct_cosim.executors import SweepError, evaluate
+from dct_cosim.results import OutputBusy
 from dct_cosim.scenario import SCENARIO_DIR, load_scenario
 from dct_cosim.sweep import load_sweep, read_table, run_sweep
 
@@ -31,47 +34,104 @@ def _free_port() -> int:
         return probe.getsockname()[1]
 
 
-def test_a_sweep_on_a_dask_cluster_by_its_address_equals_the_runs_done_one_by_one(tmp_path, fmu):
-    # as users run it: a `dask scheduler` and a `dask worker` process on loopback, and the CLI
-    # given the scheduler's address; every row as the same run done alone, the workers' FMU
-    # copies removed afterwards
-    fmu()
+@contextlib.contextmanager
+def _cluster(tmp_path: Path, workers: int = 1):
+    """A `dask scheduler` and `workers` `dask worker` processes (two worker processes each) on
+    loopback, as a user starts them; yields the address and the worker commands' processes, each
+    the leader of its own process group. Everything is stopped on the way out."""
     module_or_skip("dask.distributed", "pip install 'dask[distributed]'")
     address = f"tcp://127.0.0.1:{_free_port()}"
     worker_tmp = tmp_path / "worker_tmp"
     worker_tmp.mkdir()
-    dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
-    processes = [subprocess.Popen(dask + ["--host", "127.0.0.1", "--port", address.rsplit(":", 1)[1],
-                                          "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "start_new_session": True}
+    scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                                  "--port", address.rsplit(":", 1)[1], "--no-dashboard"], **quiet)
+    processes = [scheduler]
     try:
         time.sleep(2.0)
-        processes.append(subprocess.Popen(
-            [sys.executable, "-m", "distributed.cli.dask_worker", address, "--nworkers", "2", "--nthreads", "1",
-             "--no-dashboard", "--local-directory", str(tmp_path / "dask-space")],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env={**os.environ, "TMPDIR": str(worker_tmp)}))
-        out = tmp_path / "cluster"
-        done = subprocess.run([sys.executable, "-m", "dct_cosim.cli", "sweep", str(GRID), "--scheduler", address,
-                               "--out", str(out)], capture_output=True, text=True, timeout=600)
-        assert done.returncode == 0, done.stderr
-        copies = [p for p in worker_tmp.rglob("modelDescription.xml")]
+        for number in range(workers):
+            processes.append(subprocess.Popen(
+                [sys.executable, "-m", "distributed.cli.dask_worker", address, "--nworkers", "2", "--nthreads", "1",
+                 "--no-dashboard", "--local-directory", str(tmp_path / f"dask-space-{number}")],
+                env={**os.environ, "TMPDIR": str(worker_tmp)}, **quiet))
+        yield address, processes[1:]
     finally:
         for process in reversed(processes):
-            process.terminate()
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(process.pid, signal.SIGTERM)
         for process in processes:
             process.wait(timeout=30)
+
+
+def _cli(*arguments: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "dct_cosim.cli", *arguments], capture_output=True, text=True,
+                          timeout=600)
+
+
+def _assert_rows_are_the_runs_done_alone(table: Path) -> None:
     sweep = load_sweep(GRID)
-    rows = _rows_by_run(out / "sweep.csv")
+    rows = _rows_by_run(table)
     assert sorted(rows) == list(range(len(sweep.runs)))
     for index, values in enumerate(sweep.runs):
         alone = evaluate(str(sweep.base), values)
         row = rows[index]
-        assert row["status"] == alone["status"] == "ok"
+        assert row["status"] == alone["status"] == "ok", row["error"]
         for metric, value in alone.items():
             if metric in ("status", "error", "wall_s"):
                 continue
             assert row[metric] == repr(value), metric  # exactly the same numbers
+
+
+def test_a_sweep_and_a_calibration_on_a_dask_cluster_by_its_address_equal_the_local_ones(tmp_path, fmu):
+    # as users run them: the CLI given the scheduler's address; every sweep row as the same run
+    # done alone, the calibration's report as the same problem tuned by local workers, the
+    # workers' FMU copies removed afterwards
+    fmu()
+    problem = tmp_path / "tune.toml"
+    text = (SCENARIO_DIR / "tuning" / "upshift_1_2.toml").read_text()
+    text = text.replace('base = "../upshift_1_2_short.toml"', f'base = "{SCENARIO_DIR / "upshift_1_2_short.toml"}"')
+    problem.write_text(text.replace("max_generations = 6", "max_generations = 1").replace("population = 4",
+                                                                                          "population = 2"))
+    with _cluster(tmp_path) as (address, _):
+        swept = _cli("sweep", str(GRID), "--scheduler", address, "--out", str(tmp_path / "cluster"))
+        assert swept.returncode == 0, swept.stderr
+        tuned = _cli("calibrate", str(problem), "--scheduler", address, "--out", str(tmp_path / "tuned_cluster"))
+        assert tuned.returncode in (0, 1), tuned.stderr
+        copies = list((tmp_path / "worker_tmp").rglob("modelDescription.xml"))
+    _assert_rows_are_the_runs_done_alone(tmp_path / "cluster" / "sweep.csv")
     assert copies == []  # the workers freed their extracted FMUs
-    assert (out / "sweep_front.png").stat().st_size > 0
+    assert (tmp_path / "cluster" / "sweep_front.png").stat().st_size > 0
+    local = _cli("calibrate", str(problem), "--workers", "2", "--out", str(tmp_path / "tuned_local"))
+    assert local.returncode == tuned.returncode, local.stderr
+    reports = [json.loads((tmp_path / name / "focus_tuned.report.json").read_text())
+               for name in ("tuned_cluster", "tuned_local")]
+    for report in reports:
+        for end in ("before", "after"):
+            report[end]["metrics"].pop("wall_s")
+    for key in ("evaluations", "before", "after"):
+        assert reports[0][key] == reports[1][key], key  # the same runs, the same numbers
+
+
+def test_a_worker_lost_in_the_middle_of_a_sweep_costs_only_its_runs(tmp_path, fmu):
+    # two `dask worker` commands; one is killed (all its processes, no goodbye) once rows come in:
+    # the cluster redoes the runs it held on the other, and every row is still the run done alone
+    fmu()
+    out = tmp_path / "lost"
+    with _cluster(tmp_path, workers=2) as (address, workers):
+        sweep = subprocess.Popen([sys.executable, "-m", "dct_cosim.cli", "sweep", str(GRID), "--scheduler", address,
+                                  "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        table = out / "sweep.csv"
+        deadline = time.time() + 300
+        while time.time() < deadline and sweep.poll() is None:
+            if table.exists() and len(table.read_text().splitlines()) >= 3:  # header and 2 runs
+                break
+            time.sleep(0.02)
+        rows_at_kill = len(table.read_text().splitlines()) - 1
+        os.killpg(workers[0].pid, signal.SIGKILL)
+        _, stderr = sweep.communicate(timeout=600)
+    assert sweep.returncode == 0, stderr
+    assert rows_at_kill < len(load_sweep(GRID).runs)  # the kill came in the middle
+    _assert_rows_are_the_runs_done_alone(table)
 
 
 def test_killed_sweep_resumes_with_every_run_exactly_once(tmp_path, fmu):
@@ -97,6 +157,36 @@ def test_killed_sweep_resumes_with_every_run_exactly_once(tmp_path, fmu):
     final = _rows_by_run(table)
     for index, row in partial.items():
         assert final[index] == row  # what finished before the kill was kept, not redone
+
+
+def test_a_second_sweep_into_a_table_being_written_is_refused_naming_the_writer(tmp_path, fmu):
+    # the table is held by the sweep writing it, whoever calls (the CLI holds the folder too)
+    fmu()
+    out = tmp_path / "busy"
+    writer = subprocess.Popen([sys.executable, "-m", "dct_cosim.cli", "sweep", str(GRID), "--out", str(out),
+                               "--workers", "1"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.time() + 120
+        while time.time() < deadline and not (out / ".sweep.csv.lock").exists():
+            time.sleep(0.02)
+        with pytest.raises(OutputBusy, match=f"process {writer.pid}"):
+            run_sweep(load_sweep(GRID), out, resume=True, progress=False)
+    finally:
+        writer.kill()
+        writer.wait()
+
+
+def test_a_run_whose_worker_died_is_a_failed_row_saying_so():
+    from concurrent.futures import Future
+    from concurrent.futures.process import BrokenProcessPool
+
+    from dct_cosim.executors import METRICS, _outcome
+
+    lost: Future = Future()
+    lost.set_exception(BrokenProcessPool("A process in the process pool was terminated abruptly"))
+    row = _outcome(lost)
+    assert row["status"] == "failed" and row["error"].startswith("lost: its worker died (BrokenProcessPool")
+    assert set(METRICS) <= set(row)
 
 
 @pytest.mark.parametrize("text, message", [

@@ -96,7 +96,21 @@ def evaluate(base: str, values: dict[str, float], target: Target | None = None) 
             row["fit_error"] = fit_error(result, target)
         return row
     except Exception as error:  # a failed run is recorded, the sweep goes on
-        return {"status": "failed", "error": f"{type(error).__name__}: {error}", **{m: float("nan") for m in METRICS}}
+        return failed_row(f"{type(error).__name__}: {error}")
+
+
+def failed_row(error: str) -> dict[str, Any]:
+    """A table row for a run that gave no metrics, with why."""
+    return {"status": "failed", "error": error, **{m: float("nan") for m in METRICS}}
+
+
+def _outcome(future: Any) -> dict[str, Any]:
+    """A finished future's row; a run its worker never returned (the worker process died, the
+    cluster lost it more often than the scheduler retries) is a failed row saying so."""
+    try:
+        return future.result()
+    except Exception as error:
+        return failed_row(f"lost: its worker died ({type(error).__name__}: {str(error)[:200]})")
 
 
 # -- executors ---------------------------------------------------------------------------------------
@@ -176,13 +190,13 @@ class Executor:
             futures = {self._client.submit(evaluate, base, values, target, pure=False): key for key, values in jobs}
             # the client is not the default one (connect): the collector is told its loop
             for future in dask_completed(futures, loop=self._client.loop):
-                yield futures[future], future.result()
+                yield futures[future], _outcome(future)
         elif self._pool is not None:
             from concurrent.futures import as_completed
 
             futures = {self._pool.submit(evaluate, base, values, target): key for key, values in jobs}
             for future in as_completed(futures):
-                yield futures[future], future.result()
+                yield futures[future], _outcome(future)
         else:
             for key, values in jobs:
                 yield key, evaluate(base, values, target)

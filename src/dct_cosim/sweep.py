@@ -35,6 +35,7 @@ import numpy as np
 from dct_cosim.executors import METRICS, Executor, SweepError
 from dct_cosim.figures import figure_png
 from dct_cosim.files import read_toml_file, write_atomic
+from dct_cosim.results import output_lock
 from dct_cosim.scenario import ScenarioError, load_scenario
 from dct_cosim.targets import Target, load_target
 
@@ -208,13 +209,15 @@ def _prepare_table(sweep: Sweep, out: Path, columns: list[str], resume: bool) ->
 
 def run_sweep(sweep: Sweep, out_dir: Path | str, workers: int | None = None, scheduler: Any = None,
               resume: bool = False, progress: bool | None = None) -> Path:
-    """Run every run not yet in out_dir/sweep.csv; rows are appended as runs finish."""
+    """Run every run not yet in out_dir/sweep.csv; rows are appended as runs finish. The table
+    is held for this process while it runs (a second sweep into it is refused, naming this one)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     table = out / "sweep.csv"
     columns = _columns(sweep)
     show = sys.stderr.isatty() if progress is None else progress
-    with Executor(workers, scheduler) as executor:  # a scheduler that is not one fails here, before the table
+    # a scheduler that is not one fails in the executor's start, before the table
+    with output_lock(table), Executor(workers, scheduler) as executor:
         done = _prepare_table(sweep, out, columns, resume)
         pending = [(i, values) for i, values in enumerate(sweep.runs) if i not in done]
         started, finished, failures = clock.perf_counter(), 0, 0
