@@ -15,6 +15,7 @@ from pathlib import Path
 import pytest
 
 from dct_cosim.cli import main
+from dct_cosim.results import RESULT_FILES
 from dct_cosim.scenario import SCENARIO_DIR
 
 KINDS = ("missing", "empty", "file", "foreign", "result", "input_file", "under_file", "nested_missing")
@@ -132,3 +133,138 @@ def test_a_mount_point_is_written_in_place(world, tmp_path):
         assert (mount / "notes.txt").read_text() == "mine\n"
     finally:
         subprocess.run(["umount", str(mount)], check=False)
+
+
+# -- a property test: random --out spellings for every command that writes ------------------------
+
+OUTPUTS = {  # the names each command writes (an existing file of another name is never replaced)
+    "run": RESULT_FILES,
+    "sweep": {"sweep.csv", "sweep.design.json", "sweep_metrics.png", "sweep_front.png"},
+    "calibrate": {"focus_tuned.toml", "focus_tuned.report.json"},
+    "compare": {"comparison.json", "comparison.png"},
+    "ssp": {"out.ssp", "link.ssp", "chain.ssp"},
+    "export-controller": {"Controller.fmu", "Driver.fmu"},
+    "export-reference-plant": {"out.fmu", "link.fmu", "chain.fmu"},
+    "drives": {"drives.json"},
+}
+TARGETS = ("missing", "nested_missing", "empty", "file", "foreign", "result", "world", "under_file",
+           "scenario", "vehicle", "calibration", "sweep_file", "problem", "the_fmu", "fmu_folder")
+
+
+def _random_world(root: Path, result: Path) -> dict[str, Path]:
+    """A fresh copy of everything a command reads, with a user's notes beside it."""
+    world = root / "world"
+    for name in ("vehicles/focus.toml", "calibration/focus.toml"):
+        (world / name).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy(SCENARIO_DIR / name, world / name)
+    (world / "short.toml").write_text(
+        'name = "short"\nvehicle = "vehicles/focus.toml"\ncalibration = "calibration/focus.toml"\n'
+        'duration_s = 0.05\n[driver]\nthrottle = [[0.0, 0.2]]\n')
+    (world / "shift.toml").write_text(
+        'name = "shift"\nvehicle = "vehicles/focus.toml"\ncalibration = "calibration/focus.toml"\n'
+        'duration_s = 1.3\nschedule = false\n[start]\ngear = 1\nvehicle_speed_kmh = 22.0\n'
+        '[driver]\nthrottle = [[0.0, 0.3]]\n[[shift]]\ntime_s = 0.05\nto_gear = 2\n')
+    (world / "grid.toml").write_text('base = "short.toml"\n[parameters]\n'
+                                     '"calibration.launch.pid.kp" = { values = [0.1, 0.2] }\n')
+    (world / "tune.toml").write_text(
+        'base = "shift.toml"\noutput = "focus_tuned.toml"\nseed = 1\nmax_generations = 1\npopulation = 1\n'
+        '[parameters]\n"power_on_upshift.inertia_phase_design_s" = { min = 0.2, max = 0.4 }\n'
+        '[objective]\nshift_duration_s = 1.0\n')
+    (world / "notes.txt").write_text("mine\n")
+    shutil.copytree(result, world / "result")
+    return {"scenario": world / "short.toml", "vehicle": world / "vehicles" / "focus.toml",
+            "calibration": world / "calibration" / "focus.toml", "sweep_file": world / "grid.toml",
+            "problem": world / "tune.toml", "result": world / "result", "world": world}
+
+
+def _random_target(rng, case: Path, world: dict[str, Path], kind: str, command: str) -> Path:
+    from dct_cosim.build import BUILD_DIR
+
+    if kind in world:
+        return world[kind]
+    if kind == "the_fmu":
+        return BUILD_DIR / "Driveline.fmu"
+    if kind == "fmu_folder":
+        return BUILD_DIR
+    own = {"ssp": "out.ssp", "export-reference-plant": "out.fmu"}.get(command)  # a file of its kind, mostly
+    name = rng.choice([own, own, "out"] if own else ["out", "out", "out.ssp", "out.fmu"])
+    target = {"missing": case / name, "nested_missing": case / "deeper" / "still" / name,
+              "empty": case / name, "file": case / name, "foreign": case / name,
+              "under_file": case / "a_file" / name}[kind]
+    if kind == "empty":
+        target.mkdir()
+    elif kind == "file":
+        target.write_text("my notes\n")
+    elif kind == "foreign":
+        target.mkdir()
+        (target / "notes.txt").write_text("mine\n")
+    elif kind == "under_file":
+        (case / "a_file").write_text("x\n")
+    return target
+
+
+def _spelled(rng, case: Path, target: Path) -> str:
+    """`target` as a user might type it: through zero, one or two symlinks, absolute, relative to
+    the working folder (`case`) or with a detour through `..`."""
+    for name in rng.sample(["link", "chain"], rng.choice([0, 0, 1, 2])):
+        pointer = case / (name + target.suffix)
+        pointer.symlink_to(target)
+        target = pointer
+    spelling = rng.choice(["absolute", "relative", "detour"])
+    if spelling == "relative":
+        return os.path.relpath(target, case)
+    if spelling == "detour":
+        return str(target.parent / "." / ".." / target.parent.name / target.name)
+    return str(target)
+
+
+def _arguments(command: str, world: dict[str, Path]) -> list[str]:
+    return {"run": ["run", str(world["scenario"]), "--quiet", "--no-plots"],
+            "sweep": ["sweep", str(world["sweep_file"]), "--workers", "1"],
+            "calibrate": ["calibrate", str(world["problem"])],
+            "compare": ["compare", str(world["result"]), str(world["result"])],
+            "ssp": ["ssp", "--vehicle", str(world["vehicle"])],
+            "export-controller": ["export-controller", str(world["scenario"])],
+            "export-reference-plant": ["export-reference-plant"],
+            "drives": ["drives", "--count", "1", "--duration", "0.3", "--quiet"]}[command]
+
+
+@pytest.mark.parametrize("seed", range(int(os.environ.get("OUT_PATH_CASES", "60"))))
+def test_random_out_paths_never_change_an_input_or_someone_elses_file(world, tmp_path, monkeypatch, seed):
+    # (OUT_PATH_CASES=300 for a longer battery) for a random command, --out a random existing or
+    # missing thing, spelled at random: no input
+    # changes, no existing file of a name that is not the command's output is replaced or removed,
+    # nothing is written outside the output, a refusal writes nothing, a success writes its output
+    # where the path resolves to
+    import random
+
+    from dct_cosim.build import BUILD_DIR
+
+    rng = random.Random(seed)
+    _, _, result = world
+    command = rng.choice(sorted(OUTPUTS))
+    kind = rng.choice(TARGETS)
+    paths = _random_world(tmp_path, result)
+    case = tmp_path / "case"
+    case.mkdir()
+    target = _random_target(rng, case, paths, kind, command)
+    out = _spelled(rng, case, target)
+    monkeypatch.chdir(case)
+    watched = (tmp_path, BUILD_DIR)
+    before = {k: v for root in watched for k, v in _snapshot(root).items()}
+    resolved = Path(os.path.realpath(case / out))
+    code = main([*_arguments(command, paths), "--out", out])
+    after = {k: v for root in watched for k, v in _snapshot(root).items()}
+    label = f"seed {seed}: {command} --out {out} ({kind}) exit {code}"
+    assert code in (0, 1, 2), label
+    changed = {path for path in set(before) | set(after) if before.get(path) != after.get(path)}
+    if code == 2:
+        assert not changed, f"{label}: refused but wrote {sorted(changed)[:3]}"
+    for path in changed:
+        assert Path(path).resolve().is_relative_to(resolved) or Path(path).resolve() == resolved, \
+            f"{label}: wrote outside its output: {path}"
+        if path in before:
+            assert Path(path).name in OUTPUTS[command], f"{label}: replaced or removed {path}"
+    if code == 0:
+        assert any(Path(p).resolve() == resolved or Path(p).resolve().is_relative_to(resolved)
+                   for p in changed), f"{label}: said ok but wrote nothing where --out resolves"

@@ -199,29 +199,32 @@ def _drives(args: argparse.Namespace) -> int:
 
     from dct_cosim.drives import DriveRanges, failure_table, run_drives, write_drive
     from dct_cosim.files import write_atomic
+    from dct_cosim.results import check_files_folder, output_lock
 
-    out = Path(args.out or "results/drives")
-    if out.exists() and (not out.is_dir() or (any(out.iterdir()) and not (out / "drives.json").is_file())):
-        print(f"dct-cosim: --out {out}: exists and is not a folder of random drives (no drives.json); "
+    given = args.out or "results/drives"
+    out = check_files_folder(given)  # a symlink followed, a file or a run's result folder refused
+    if out.is_dir() and any(out.iterdir()) and not (out / "drives.json").is_file():
+        print(f"dct-cosim: --out {given}: holds files that are not random drives' (no drives.json); "
               "choose another", file=sys.stderr)
         return 2
     seeds = list(range(args.first, args.first + args.count))
     outcomes = []
-    for outcome in run_drives(seeds, args.workers or 1, DriveRanges(duration_s=args.duration)):
-        outcomes.append(outcome)
-        if outcome.violations and not args.quiet:
-            print(f"drive {outcome.seed}: {'; '.join(outcome.violations)}")
-    out.mkdir(parents=True, exist_ok=True)
-    failed = [o for o in outcomes if o.violations]
-    for outcome in failed:  # each failure kept as a scenario a user can run again
-        write_drive(outcome.document, out / f"{outcome.document['name']}.toml")
-    table = failure_table(outcomes)
-    report = {"drives": len(outcomes), "failed": len(failed), "duration_s": args.duration,
-              "failures_by_cause": {cause: {"count": len(s), "seeds": s} for cause, s in table.items()},
-              "outcomes": [{"seed": o.seed, "status": o.status, "violations": o.violations}
-                           for o in sorted(outcomes, key=lambda o: o.seed)]}
-    write_atomic(out / "drives.json", (json.dumps(report, indent=1) + "\n").encode())
-    print(f"{len(outcomes) - len(failed)} of {len(outcomes)} random drives ok; results in {out}")
+    with output_lock(out):
+        for outcome in run_drives(seeds, args.workers or 1, DriveRanges(duration_s=args.duration)):
+            outcomes.append(outcome)
+            if outcome.violations and not args.quiet:
+                print(f"drive {outcome.seed}: {'; '.join(outcome.violations)}")
+        out.mkdir(parents=True, exist_ok=True)
+        failed = [o for o in outcomes if o.violations]
+        for outcome in failed:  # each failure kept as a scenario a user can run again
+            write_drive(outcome.document, out / f"{outcome.document['name']}.toml")
+        table = failure_table(outcomes)
+        report = {"drives": len(outcomes), "failed": len(failed), "duration_s": args.duration,
+                  "failures_by_cause": {cause: {"count": len(s), "seeds": s} for cause, s in table.items()},
+                  "outcomes": [{"seed": o.seed, "status": o.status, "violations": o.violations}
+                               for o in sorted(outcomes, key=lambda o: o.seed)]}
+        write_atomic(out / "drives.json", (json.dumps(report, indent=1) + "\n").encode())
+    print(f"{len(outcomes) - len(failed)} of {len(outcomes)} random drives ok; results in {given}")
     for cause, seeds_of in sorted(table.items(), key=lambda item: -len(item[1])):
         print(f"  {len(seeds_of):5d}  {cause}")
     return 1 if failed else 0

@@ -244,7 +244,9 @@ positive = Check(lambda v: v > 0, "a number > 0")
 
 
 def write_atomic(path: Path, data: bytes) -> None:
-    """Write bytes to `path` through a temporary file in the same folder and a rename."""
+    """Write bytes to `path` through a temporary file in the same folder and a rename. A symlink
+    (a dangling one too) is written through: its target gets the bytes, the link stays."""
+    path = Path(os.path.realpath(path))
     path.parent.mkdir(parents=True, exist_ok=True)
     handle, temporary = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
     try:
