@@ -231,11 +231,10 @@ def _arguments(command: str, world: dict[str, Path]) -> list[str]:
 
 @pytest.mark.parametrize("seed", range(int(os.environ.get("OUT_PATH_CASES", "60"))))
 def test_random_out_paths_never_change_an_input_or_someone_elses_file(world, tmp_path, monkeypatch, seed):
-    # (OUT_PATH_CASES=300 for a longer battery) for a random command, --out a random existing or
-    # missing thing, spelled at random: no input
+    # for a random command, --out a random existing or missing thing, spelled at random: no input
     # changes, no existing file of a name that is not the command's output is replaced or removed,
     # nothing is written outside the output, a refusal writes nothing, a success writes its output
-    # where the path resolves to
+    # where the path resolves to (OUT_PATH_CASES=300 for a longer battery)
     import random
 
     from dct_cosim.build import BUILD_DIR
