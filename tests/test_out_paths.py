@@ -267,3 +267,20 @@ def test_random_out_paths_never_change_an_input_or_someone_elses_file(world, tmp
     if code == 0:
         assert any(Path(p).resolve() == resolved or Path(p).resolve().is_relative_to(resolved)
                    for p in changed), f"{label}: said ok but wrote nothing where --out resolves"
+
+
+def test_a_work_folder_removed_while_written_is_an_error_and_nothing_is_put_in_place(tmp_path):
+    # (a temporary-files cleaner, another process): the writes after it would make the folder
+    # again with part of the result; that part must never replace the old result
+    from dct_cosim.files import write_atomic
+    from dct_cosim.results import atomic_folder
+
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "metrics.json").write_text('{"scenario": "old", "status": "ok"}\n')
+    with pytest.raises(OSError, match="work folder was removed"), atomic_folder(out) as work:
+        write_atomic(work / "timeseries.csv", b"t\n0\n")
+        shutil.rmtree(work)
+        write_atomic(work / "metrics.json", b'{"scenario": "new", "status": "ok"}\n')
+    assert (out / "metrics.json").read_text() == '{"scenario": "old", "status": "ok"}\n'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # and no part-result left beside it

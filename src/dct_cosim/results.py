@@ -173,8 +173,10 @@ def atomic_folder(out_dir: Path | str):
     if out.is_dir() and os.path.ismount(out):
         remove_dead_work_folders(out, IN_PLACE_WORK)
         work = Path(tempfile.mkdtemp(prefix=f"{IN_PLACE_WORK}{os.getpid()}-", dir=out))
+        mark = _mark(work)
         try:
             yield work
+            _still_there(work, mark)
             for old in out.iterdir():
                 if old.name in RESULT_FILES and not (work / old.name).exists():
                     old.unlink()  # (a file the new result has not: the folder holds one run)
@@ -188,8 +190,10 @@ def atomic_folder(out_dir: Path | str):
     out.parent.mkdir(parents=True, exist_ok=True)
     remove_dead_work_folders(out.parent, f".{out.name}.tmp-")  # a killed writer's (a live one's is kept)
     work = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-{os.getpid()}-", dir=out.parent))
+    mark = _mark(work)
     try:
         yield work
+        _still_there(work, mark)
         os.chmod(work, 0o755)
         if out.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-{os.getpid()}-", dir=out.parent))
@@ -201,6 +205,30 @@ def atomic_folder(out_dir: Path | str):
     except BaseException:
         shutil.rmtree(work, ignore_errors=True)
         raise
+
+
+WORK_MARK = ".writer"  # in a work folder while it is written: which writer made it
+
+
+def _mark(work: Path) -> str:
+    """Mark a new work folder as this writer's (a folder made again by a later write has no mark)."""
+    token = f"{os.getpid()}-{os.urandom(8).hex()}"
+    (work / WORK_MARK).write_text(token)
+    return token
+
+
+def _still_there(work: Path, mark: str) -> None:
+    """A work folder removed while it was written (and made again by a later write) holds part
+    of the result at most: an error, never put in place. The mark goes before it is."""
+    try:
+        same = (work / WORK_MARK).read_text() == mark
+    except OSError:
+        same = False
+    if same:
+        (work / WORK_MARK).unlink()
+    else:
+        raise OSError(f"{work}: the work folder was removed while the results were written (by another "
+                      "process?); nothing was put in place")
 
 
 FORMATS = ("csv", "npz", "mf4")
