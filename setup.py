@@ -1,5 +1,5 @@
-"""The per-step Python compiled with mypyc where a C compiler is there (the controller package and
-the contract's records): the same source, the same results, a few times faster. Without a
+"""The per-step Python compiled with mypyc where a C compiler is there (the controller package, the
+contract's records and the master's step loop): the same source, the same results, a few times faster. Without a
 compiler, or with DCT_COSIM_PURE_PYTHON=1, the package installs as pure Python. The modules
 compiled and their sources' digests go to `src/dct_cosim/compiled.json`: a source edited after
 the build makes the package run pure Python (with a warning) until it is built again."""
@@ -15,7 +15,7 @@ from setuptools import setup
 ROOT = Path(__file__).resolve().parent
 PACKAGE = ROOT / "src" / "dct_cosim"
 COMPILED = sorted(str(p.relative_to(ROOT / "src")) for p in (PACKAGE / "control").glob("*.py")
-                  if p.name != "__init__.py") + ["dct_cosim/contract.py"]
+                  if p.name != "__init__.py") + ["dct_cosim/contract.py", "dct_cosim/master_loop.py"]
 
 
 def _extensions() -> list:

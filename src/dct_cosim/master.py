@@ -19,11 +19,10 @@ from dct_cosim.control.driver import Driver, DriverBlock, SpeedFollower
 from dct_cosim.control.monitor import InvariantViolation, Monitor
 from dct_cosim.control.tables import Table1D, Table2D
 from dct_cosim.control.tcu import KMH, TransmissionController, shaft_of
+from dct_cosim.master_loop import StepLoop
 from dct_cosim.plant import FmuPlant, PlantError
 from dct_cosim.road import road_load_of
 from dct_cosim.scenario import Scenario
-
-STALL_SPEED = 300 * 3.141592653589793 / 30  # rad/s: below this the engine has stalled
 
 # bytes a kept sample costs over a run and the writing of its results (the arrays, the CSV and NPZ
 # buffers, the metrics' copies of signals), per signal
@@ -275,6 +274,7 @@ def run(scenario: Scenario, plant: Plant | None = None, progress: bool | None = 
     status, error, done = "ok", None, 0
     begin: dict[str, float] = {}
     last = np.zeros(len(OUTPUTS))
+    loop: StepLoop | None = None
     wall = clock.perf_counter()
     try:
         # A first start, on the controller's initial commands, gives the outputs the first step's
@@ -300,27 +300,8 @@ def run(scenario: Scenario, plant: Plant | None = None, progress: bool | None = 
         outputs[0] = last
         m = Measurements(*last.tolist())
         monitor.check_energy(0.0, m)
-        for k in range(steps):
-            t = k * dt
-            if jacobi:  # the blocks step on one another's outputs of the step before
-                row = commands.row()
-                commands, pedals = controller.step(t, m, pedals), driver.step(t, m.vehicle_speed)
-            else:
-                row = first_row if k == 0 else controller.step(t, m, driver.step(t, m.vehicle_speed)).row()
-            if k % every == 0:
-                inputs[k // every] = row
-            # the plant keeps its own clock (t += dt), as other importers do, so that a replay of
-            # the recorded inputs in another tool reproduces the run to round-off
-            last = plant.step(row, dt)
-            if (k + 1) % every == 0:
-                outputs[(k + 1) // every] = last
-            m = Measurements(*last.tolist())
-            done = k + 1
-            if m.engine_stalled > 0.5 or m.engine_speed < STALL_SPEED:
-                raise PlantError(f"engine stalled at t={t + dt:.3f} s ({m.engine_speed * 30 / np.pi:.0f} rpm)")
-            monitor.check(t + dt, tcu, m)
-            if bar.enabled:
-                bar.update(done, t + dt)
+        loop = StepLoop(plant, controller, driver, monitor, bar, inputs, outputs, dt, every, jacobi)
+        loop.run(steps, commands, pedals, first_row, m)
     except (PlantError, InvariantViolation) as failure:
         status, error = "failed", str(failure)
     except (KeyboardInterrupt, Interrupted) as stop:
@@ -329,6 +310,8 @@ def run(scenario: Scenario, plant: Plant | None = None, progress: bool | None = 
         error = f"interrupted by {'SIGINT (Ctrl-C)' if isinstance(stop, KeyboardInterrupt) else stop} " \
                 f"at t={done * dt:.3f} s"
     finally:
+        if loop is not None and loop.done:
+            done, last = loop.done, loop.last
         bar.close()
         wall = clock.perf_counter() - wall
         units = {name: plant.variables[name].unit or "1" for name in OUTPUTS + INPUTS}
