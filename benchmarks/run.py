@@ -192,6 +192,38 @@ print(json.dumps({"wall_s": time.perf_counter() - start, "status": result.status
 """
 
 
+LONG_PROBE = """
+import json, resource, sys, tempfile, time
+from dct_cosim.master import run
+from dct_cosim.metrics import compute_metrics
+from dct_cosim.results import write_results
+from dct_cosim.scenario import load_scenario
+scenario = load_scenario(sys.argv[1])
+scenario.duration_s = float(sys.argv[2])
+scenario.record_step_s = scenario.step_s
+start = time.perf_counter()
+result = run(scenario, progress=False)
+metrics = compute_metrics(result)
+with tempfile.TemporaryDirectory() as folder:
+    write_results(result, folder + "/out", metrics, plots=True, formats=("npz",))
+print(json.dumps({"wall_s": time.perf_counter() - start, "status": result.status,
+                  "spilled": result.output_samples.spilled,
+                  "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+"""
+
+
+def long_run(duration_s: float) -> dict:
+    """Peak memory of a run that keeps every 1 ms step (the WLTC 3b driven for `duration_s`), with
+    its metrics and its results written (NPZ and the plots), in a fresh process: flat in the
+    run's length once the samples go to disk."""
+    import subprocess
+    import sys
+
+    text = subprocess.run([sys.executable, "-c", LONG_PROBE, str(SCENARIO_DIR / "wltc3b.toml"), str(duration_s)],
+                          check=True, capture_output=True, text=True).stdout
+    return json.loads(text)
+
+
 def cycle_run(duration_s: float) -> dict:
     """Wall time and peak memory of the WLTC 3b driven for `duration_s`, in a fresh process."""
     import subprocess
@@ -253,6 +285,8 @@ def main() -> int:
 
     # a drive cycle, whole and a sixth of it: memory must not grow with the length of the run
     cycles = {} if args.quick else {"wltc_300s": cycle_run(300.0), "wltc_1800s": cycle_run(1800.0)}
+    # every step kept: in quick mode a short run, only that the probe works
+    long_runs = {f"{d:g}s": long_run(d) for d in ((5.0,) if args.quick else (300.0, 3600.0))}
 
     overhead = sweep_overhead(3 if args.quick else 10)
     rate_1 = batch(batch_runs, 1)
@@ -277,7 +311,9 @@ def main() -> int:
         **counts,
         "wltc_wall_s": cycles.get("wltc_1800s", {}).get("wall_s"),
         "wltc_peak_rss_mb": cycles.get("wltc_1800s", {}).get("peak_rss_mb"),
+        "every_step_kept_peak_rss_mb": {name: figure["peak_rss_mb"] for name, figure in long_runs.items()},
         "detail": {
+            "every_step_kept": long_runs,
             "wltc_300s_peak_rss_mb": cycles.get("wltc_300s", {}).get("peak_rss_mb"),
             "machine": f"{platform.machine()}, {platform.python_implementation()} {platform.python_version()}",
             "repeats": repeats,
@@ -320,6 +356,9 @@ def main() -> int:
             print(f"  WLTC 3b (1800 s at 1 ms, outputs kept every 10 ms): {figures['wltc_wall_s']:.1f} s wall, "
                   f"peak memory {figures['wltc_peak_rss_mb']:.0f} MB ({detail['wltc_300s_peak_rss_mb']:.0f} MB "
                   "for 300 s of it)")
+        print("  every 1 ms step kept, results written (WLTC 3b): " + ", ".join(
+            f"{name} peak memory {figure['peak_rss_mb']:.0f} MB in {figure['wall_s']:.0f} s"
+            + (" (samples on disk)" if figure["spilled"] else "") for name, figure in long_runs.items()))
     return 0
 
 

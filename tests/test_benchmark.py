@@ -30,3 +30,6 @@ def test_benchmark_quick_mode_reports_every_figure(fmu):
     parts = ("fmu_us", "controller_us", "driver_us", "master_monitor_recording_us")
     assert all(split[part] > 0 for part in parts[:3])
     assert abs(sum(split[part] for part in parts) - split["total_us"]) < 1e-6 * split["total_us"]
+    # the long-run memory probe ran (a short run in quick mode) and said ok
+    assert figures["detail"]["every_step_kept"]["5s"]["status"] == "ok"
+    assert figures["every_step_kept_peak_rss_mb"]["5s"] > 0

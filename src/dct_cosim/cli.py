@@ -112,8 +112,10 @@ def _run_and_write(args: argparse.Namespace, scenario, out: Path, plotter) -> in
     if long_run:
         print("post-processing: writing the results and plots ...", file=sys.stderr, flush=True)
     with _deferred_signals() as received:  # what was computed is written whole, then the signal counts
-        # a drive cycle's hundreds of thousands of rows go to NPZ only unless CSV is asked for
-        formats = args.format or (("npz",) if scenario.cycle is not None else ("csv", "npz"))
+        # a drive cycle's, or a long run's, hundreds of thousands of rows go to NPZ only unless CSV
+        # is asked for (an hour at 1 ms is a 2.8 GB CSV)
+        long = scenario.cycle is not None or result.output_samples.spilled
+        formats = args.format or (("npz",) if long else ("csv", "npz"))
         write_results(result, out, metrics, plots=not args.no_plots, formats=formats, plotter=plotter)
     print(summary_text(metrics))
     if metrics["coarse_samples"]:
@@ -268,7 +270,7 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     run.add_argument("--format", type=_formats, default=None,
                      help="time series files, comma-separated from csv, npz, mf4 (ASAM MDF4) "
-                          "(default: csv,npz; npz for a drive cycle)")
+                          "(default: csv,npz; npz for a drive cycle or a run of more than 131 072 samples)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--coupling", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
                      help="how the blocks pass values in a step: the controller acts on the plant's outputs at once "

@@ -4,6 +4,7 @@ driver and the transmission controller acting between steps."""
 from __future__ import annotations
 
 import os
+import shutil
 import sys
 import time as clock
 from collections.abc import Mapping, Sequence
@@ -12,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dct_cosim import recording
 from dct_cosim.build import build_fmu
 from dct_cosim.contract import INPUTS, OUTPUTS, Measurements, Plant, PlantInputs, read_contract
 from dct_cosim.control.block import ControllerBlock
@@ -21,6 +23,7 @@ from dct_cosim.control.tables import Table1D, Table2D
 from dct_cosim.control.tcu import KMH, TransmissionController, shaft_of
 from dct_cosim.master_loop import StepLoop
 from dct_cosim.plant import FmuPlant, PlantError
+from dct_cosim.recording import Samples
 from dct_cosim.road import road_load_of
 from dct_cosim.scenario import Scenario
 
@@ -50,16 +53,28 @@ def available_memory() -> int | None:
 
 
 def check_memory(scenario: Scenario, rows: int) -> None:
-    """Refuse a run whose `rows` kept samples of every signal would not fit in free memory, with
-    the figures and the way out."""
-    need = rows * (len(OUTPUTS) + len(INPUTS)) * BYTES_PER_VALUE
+    """Refuse a run whose `rows` kept samples of every signal would not fit: in free memory the
+    samples kept there (a long run keeps at most `recording.IN_MEMORY_ROWS`), on the disk of the
+    temporary directory the rest; with the figures and the way out."""
+    signals = len(OUTPUTS) + len(INPUTS)
+    need = min(rows, recording.IN_MEMORY_ROWS) * signals * BYTES_PER_VALUE
     free = available_memory()
     if free is not None and need > free:
         every = need / free * (scenario.record_step_s or scenario.step_s)
         raise MemoryBudgetError(
-            f"{scenario.path}: {rows} kept samples of {len(OUTPUTS) + len(INPUTS)} signals need about "
+            f"{scenario.path}: {rows} kept samples of {signals} signals need about "
             f"{need / 2**30:.1f} GiB with the result files, {free / 2**30:.1f} GiB are free: keep fewer "
             f"samples (record_step_s of {every:.2g} s or more) or make the run shorter (duration_s)")
+    if rows > recording.IN_MEMORY_ROWS:
+        disk = rows * signals * 16  # the spilled samples and the NPZ written from them
+        root = recording.spill_root()
+        room = shutil.disk_usage(root).free
+        if disk > room:
+            raise MemoryBudgetError(
+                f"{scenario.path}: {rows} kept samples of {signals} signals need about {disk / 2**30:.1f} GiB "
+                f"on the disk of {root} while the run goes, {room / 2**30:.1f} GiB are free: keep fewer "
+                f"samples (record_step_s of {disk / room * (scenario.record_step_s or scenario.step_s):.2g} s "
+                "or more), make the run shorter, or point TMPDIR at a larger disk")
 
 
 class Interrupted(Exception):
@@ -72,8 +87,8 @@ class RunResult:
 
     scenario: Scenario
     time: np.ndarray            # output sample times, from 0 (initial values) to the last step
-    outputs: np.ndarray         # len(time) x len(OUTPUTS)
-    inputs: np.ndarray          # inputs applied from time[k] to time[k+1]; last row repeats
+    output_samples: Samples     # len(time) rows of OUTPUTS
+    input_samples: Samples      # inputs applied from time[k] to time[k+1]; last row repeats
     units: dict[str, str]
     shifts: list[dict]
     lock_time_s: float | None
@@ -90,10 +105,26 @@ class RunResult:
         """Time between kept samples (the step, or the scenario's record step)."""
         return float(self.time[1] - self.time[0]) if len(self.time) > 1 else self.scenario.step_s
 
+    @property
+    def outputs(self) -> np.ndarray:
+        """len(time) x len(OUTPUTS); a long run's is read from disk whole: `signal` and
+        `rows` read less."""
+        return self.output_samples.array()
+
+    @property
+    def inputs(self) -> np.ndarray:
+        """len(time) x len(INPUTS) (see `outputs`)."""
+        return self.input_samples.array()
+
     def signal(self, name: str) -> np.ndarray:
+        """One output or input at every kept sample."""
         if name in OUTPUTS:
-            return self.outputs[:, OUTPUTS.index(name)]
-        return self.inputs[:, INPUTS.index(name)]
+            return self.output_samples.column(OUTPUTS.index(name))
+        return self.input_samples.column(INPUTS.index(name))
+
+    def rows(self, start: int, stop: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Samples start to stop (excluded): their times, outputs and inputs."""
+        return self.time[start:stop], self.output_samples.block(start, stop), self.input_samples.block(start, stop)
 
 
 SYNC_NAMES = {1: "sync1", 2: "sync2", 3: "sync3", 4: "sync4", 5: "sync5", 6: "sync6", -1: "syncR"}
@@ -262,8 +293,7 @@ def run(scenario: Scenario, plant: Plant | None = None, progress: bool | None = 
     check_memory(scenario, steps // every + 2)
     own_plant = plant is None
     plant = plant or make_plant()
-    outputs = np.full((steps // every + 2, len(OUTPUTS)), np.nan)
-    inputs = np.full((steps // every + 2, len(INPUTS)), np.nan)
+    outputs, inputs = Samples(len(OUTPUTS)), Samples(len(INPUTS))
     driver = driver_for(scenario)
     controller = controller_for(scenario)
     tcu = controller.tcu
@@ -297,7 +327,7 @@ def run(scenario: Scenario, plant: Plant | None = None, progress: bool | None = 
                                  throttle=commands.throttle)
         last = plant.start(scenario.parameters, start_inputs=dict(zip(INPUTS, first_row, strict=True)),
                            start_states=begin)
-        outputs[0] = last
+        outputs.append(last)
         m = Measurements(*last.tolist())
         monitor.check_energy(0.0, m)
         loop = StepLoop(plant, controller, driver, monitor, bar, inputs, outputs, dt, every, jacobi)
@@ -319,16 +349,21 @@ def run(scenario: Scenario, plant: Plant | None = None, progress: bool | None = 
             plant.close()
     kept = done // every + 1
     time = np.arange(kept) * every * dt
+    outputs.truncate(kept)  # (an interrupt between a step's recording and its count)
+    if len(outputs) == 0:  # the start failed
+        outputs.append(np.full(len(OUTPUTS), np.nan))
     if done % every:  # a run that ended between two kept samples keeps its last state too
-        outputs[kept] = last
+        outputs.append(last)
         time = np.append(time, done * dt)
         kept += 1
-    inputs[kept - 1] = inputs[kept - 2] if kept > 1 else inputs[kept - 1]
+    inputs.truncate(kept - 1)
+    while len(inputs) < kept:  # the last row repeats (nothing applied after the last sample)
+        inputs.append(inputs.last() if len(inputs) else np.full(len(INPUTS), np.nan))
     if status == "ok" and tcu.refusals:
         status, error = "refused", "; ".join(refusal["reason"] for refusal in tcu.refusals)
     given = scenario.parameters
     at_defaults = sorted(name for name, variable in plant.variables.items()
                          if getattr(variable, "causality", None) == "parameter" and name not in given)
-    return RunResult(scenario, time, outputs[:kept], inputs[:kept], units, tcu.records(),
+    return RunResult(scenario, time, outputs.finish(), inputs.finish(), units, tcu.records(),
                      tcu.lock_time_s, status, error, list(tcu.refusals), wall, at_defaults, begin,
                      list(tcu.protection.events))

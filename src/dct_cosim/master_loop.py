@@ -14,6 +14,7 @@ from dct_cosim.control.driver import DriverBlock, DriverOutputs
 from dct_cosim.control.monitor import Monitor
 from dct_cosim.control.tcu import TransmissionController
 from dct_cosim.plant import PlantError
+from dct_cosim.recording import Samples
 
 STALL_SPEED = 300 * 3.141592653589793 / 30  # rad/s: below this the engine has stalled
 
@@ -28,11 +29,11 @@ class Controller(Protocol):
 
 
 class StepLoop:
-    """One run's steps after the plant's start. `inputs` and `outputs` are the recording arrays
-    (a row every `every` steps; the outputs' row 0 is the start); `progress` is the master's bar."""
+    """One run's steps after the plant's start. `inputs` and `outputs` keep a row every `every`
+    steps (`recording.Samples`; the outputs' first row is the start); `progress` is the master's bar."""
 
     def __init__(self, plant: Plant, controller: Controller, driver: DriverBlock, monitor: Monitor,
-                 progress: Any, inputs: Any, outputs: Any, dt: float, every: int, jacobi: bool) -> None:
+                 progress: Any, inputs: Samples, outputs: Samples, dt: float, every: int, jacobi: bool) -> None:
         self.plant = plant
         self.controller = controller
         self.driver = driver
@@ -60,14 +61,14 @@ class StepLoop:
                 commands, pedals = controller.step(t, m, pedals), driver.step(t, m.vehicle_speed)
             else:
                 row = first_row if k == 0 else controller.step(t, m, driver.step(t, m.vehicle_speed)).row()
-            if k % every == 0:
-                inputs[k // every] = row
             # the plant keeps its own clock (t += dt), as other importers do, so that a replay of
             # the recorded inputs in another tool reproduces the run to round-off
             last = plant.step(row, dt)
             self.last = last
+            if k % every == 0:  # (kept once applied: a step that failed applied nothing)
+                inputs.append(row)
             if (k + 1) % every == 0:
-                outputs[(k + 1) // every] = last
+                outputs.append(last)
             m = Measurements(*last.tolist())
             self.done = k + 1
             if m.engine_stalled > 0.5 or m.engine_speed < STALL_SPEED:

@@ -90,17 +90,20 @@ def write_mdf(result: RunResult, path: Path | str) -> Path:
 
     path = Path(path)
     names = OUTPUTS + INPUTS
-    table = np.column_stack([result.outputs, result.inputs]) if len(result.time) else np.empty((0, len(names)))
+
+    def block(start: int) -> tuple[np.ndarray, np.ndarray]:
+        time, outputs, inputs = result.rows(start, start + CHUNK)
+        return time, np.column_stack([outputs, inputs]) if len(time) else np.empty((0, len(names)))
+
     mdf = MDF(version="4.10")
     mdf.header.comment = _header(result)
-    first = slice(0, min(CHUNK, len(result.time)))
-    group = mdf.append([Signal(table[first, i].astype(float), result.time[first], name=name,
+    time, table = block(0)
+    group = mdf.append([Signal(table[:, i].astype(float), time, name=name,
                                unit=result.units.get(name, ""), comment=name) for i, name in enumerate(names)],
                        comment=f"{result.scenario.name} at {result.scenario.step_s:g} s")
-    for start in range(CHUNK, len(result.time), CHUNK):
-        block = slice(start, start + CHUNK)
-        mdf.extend(group, [(result.time[block], None)] + [(table[block, i].astype(float), None)
-                                                          for i in range(len(names))])
+    for start in range(CHUNK, len(result.time), CHUNK):  # block by block: a long run is never whole in memory
+        time, table = block(start)
+        mdf.extend(group, [(time, None)] + [(table[:, i].astype(float), None) for i in range(len(names))])
     for event in _shift_events(result):
         mdf.events.append(event)
     mdf.save(path, overwrite=True)

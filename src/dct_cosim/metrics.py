@@ -14,10 +14,22 @@ RAD_S_TO_RPM = 30 / math.pi
 JERK_FILTER_HZ = 10.0  # jerk is taken from the acceleration low-passed at this frequency
 
 
+FILTER_BLOCK = 65_536  # samples a filter turns into Python floats at a time (an hour at 1 ms is 3.6 million)
+
+
 def _first_order(x: np.ndarray, alpha: float) -> np.ndarray:
     """y[k] = y[k-1] + alpha (x[k] - y[k-1]) from y[0] = x[0], on Python floats: a loop over numpy's
-    elements is ten times slower, and scipy.signal's lfilter takes 0.7 s to import."""
-    return np.fromiter(accumulate(x.tolist(), lambda y, v: y + alpha * (v - y)), dtype=float, count=len(x))
+    elements is ten times slower, and scipy.signal's lfilter takes 0.7 s to import. Block by block,
+    the last y carried over: the same numbers, in memory of one block."""
+    out = np.empty(len(x))
+    step = lambda y, v: y + alpha * (v - y)  # noqa: E731
+    for start in range(0, len(x), FILTER_BLOCK):
+        part = x[start:start + FILTER_BLOCK].tolist()
+        values = accumulate(part, step) if start == 0 else accumulate(part, step, initial=float(out[start - 1]))
+        if start:
+            next(values)  # (the carried-over y itself)
+        out[start:start + len(part)] = np.fromiter(values, dtype=float, count=len(part))
+    return out
 
 
 def _lowpass(signal: np.ndarray, dt: float, cutoff_hz: float) -> np.ndarray:
@@ -137,11 +149,16 @@ def compute_metrics(result: RunResult) -> dict:
     dt = result.sample_s
     settle_s = SETTLE_S if scenario.start_speed_kmh > 0 else 0.0
     settled = result.time >= min(settle_s, result.time[-1])
+    # each whole signal read for what is taken of it and let go: a long run's are read from disk
     engine = result.signal("engine_speed")
+    engine_range_rpm = float(np.min(engine) * RAD_S_TO_RPM), float(np.max(engine) * RAD_S_TO_RPM)
     output_torque = result.signal("output_shaft_torque")
-    acceleration = result.signal("vehicle_acceleration")
-    speed = result.signal("vehicle_speed")
-    jerk_signal = jerk(result) if len(engine) > 2 else np.zeros_like(engine)
+    output_torque_range = float(np.min(output_torque)), float(np.max(output_torque))
+    del engine, output_torque
+    vdv = vibration_dose_value(result.signal("vehicle_acceleration")[settled], dt)
+    final_speed_kmh = float(result.signal("vehicle_speed")[-1] * 3.6)
+    samples = len(result.time)
+    jerk_signal = jerk(result) if samples > 2 else np.zeros(samples)
     shifts = [dict(s) for s in result.shifts]
     for k, shift in enumerate(shifts):
         until = shifts[k + 1]["start_s"] if k + 1 < len(shifts) else math.inf
@@ -159,21 +176,21 @@ def compute_metrics(result: RunResult) -> dict:
         "coarse_samples": coarse_samples(result),
         "shifts": shifts,
         "shift_count": sum(1 for s in shifts if s["completed"]),
-        "peak_jerk_mps3": float(np.max(np.abs(jerk_signal[settled]))) if len(engine) > 2 else float("nan"),
+        "peak_jerk_mps3": float(np.max(np.abs(jerk_signal[settled]))) if samples > 2 else float("nan"),
         "shift_peak_jerk_mps3": max((s.get("peak_jerk_mps3", 0.0) for s in shifts), default=0.0),
-        "vdv": vibration_dose_value(acceleration[settled], dt),
+        "vdv": vdv,
         "clutch1_energy_J": float(result.signal("clutch1_loss")[-1]),
         "clutch2_energy_J": float(result.signal("clutch2_loss")[-1]),
         "max_clutch1_temperature_C": float(np.max(result.signal("clutch1_temperature")) - 273.15),
         "max_clutch2_temperature_C": float(np.max(result.signal("clutch2_temperature")) - 273.15),
-        "max_engine_speed_rpm": float(np.max(engine) * RAD_S_TO_RPM),
+        "max_engine_speed_rpm": engine_range_rpm[1],
         "fuel_g": float(result.signal("fuel_mass")[-1] * 1e3),
         "engine_flare_rpm": max((s.get("engine_flare_rpm", 0.0) for s in shifts), default=0.0),
         "max_tie_up_Nm": max((s.get("tie_up_Nm", 0.0) for s in shifts), default=0.0),
-        "min_engine_speed_rpm": float(np.min(engine) * RAD_S_TO_RPM),
-        "max_output_torque_Nm": float(np.max(output_torque)),
-        "min_output_torque_Nm": float(np.min(output_torque)),
-        "final_vehicle_speed_kmh": float(speed[-1] * 3.6),
+        "min_engine_speed_rpm": engine_range_rpm[0],
+        "max_output_torque_Nm": output_torque_range[1],
+        "min_output_torque_Nm": output_torque_range[0],
+        "final_vehicle_speed_kmh": final_speed_kmh,
         "roll_back_m": roll_back(result),
         "gears_reached": sorted({start_gear} | {s["to_gear"] for s in shifts if s["completed"]}),
     }
@@ -186,6 +203,7 @@ def compute_metrics(result: RunResult) -> dict:
     if scenario.mode == "creep":
         target = scenario.calibration.drive_off.creep_speed_kmh
         settled = result.time >= min(0.5 * scenario.duration_s, result.time[-1])
+        speed = result.signal("vehicle_speed")
         error = speed[settled] * 3.6 - target
         metrics["creep"] = {
             "target_kmh": target,

@@ -16,6 +16,7 @@ import os
 import shutil
 import signal
 import tempfile
+from collections.abc import Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -38,6 +39,47 @@ def _csv(header: list[str], columns: np.ndarray) -> bytes:
     return text.getvalue().encode()
 
 
+WRITE_ROWS = 16_384  # samples formatted and written at a time: a long run is written block by block
+
+
+def _blocks(result: RunResult, with_outputs: bool = True):
+    """The run's samples as (time, outputs, inputs) blocks of WRITE_ROWS rows (outputs empty when
+    not wanted): memory holds one block, whatever the run's length."""
+    for start in range(0, len(result.time), WRITE_ROWS):
+        stop = start + WRITE_ROWS
+        outputs = result.output_samples.block(start, stop) if with_outputs else np.empty((0, 0))
+        yield result.time[start:stop], outputs, result.input_samples.block(start, stop)
+
+
+def _write_csv(path: Path, header: list[str], tables) -> Path:
+    """A CSV written block by block (inside a work folder: the folder's replacement makes it whole)."""
+    with open(path, "wb") as stream:
+        stream.write((",".join(header) + "\n").encode())
+        for table in tables:
+            text = io.StringIO()
+            np.savetxt(text, table, delimiter=",", fmt="%.17g")
+            stream.write(text.getvalue().encode())
+    return path
+
+
+def _write_npz(path: Path, result: RunResult, names: Sequence[str]) -> Path:
+    """timeseries.npz as numpy's savez writes it (one .npy member per signal, time, units, names),
+    one signal in memory at a time."""
+    import zipfile
+
+    def member(archive: zipfile.ZipFile, name: str, array: np.ndarray) -> None:
+        with archive.open(f"{name}.npy", "w", force_zip64=True) as stream:
+            np.lib.format.write_array(stream, np.asanyarray(array), allow_pickle=False)
+
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_STORED, allowZip64=True) as archive:
+        member(archive, "time", result.time)
+        for name in names:
+            member(archive, name, result.signal(name))
+        member(archive, "units", np.array([result.units[n] for n in names]))
+        member(archive, "names", np.array(names))
+    return path
+
+
 IN_PLACE_WORK = ".dct-cosim.tmp-"  # the work folder of a result written in place (into a mount point)
 RESULT_FILES = {"timeseries.csv", "timeseries.npz", "timeseries.mf4", "inputs.csv", "start_values.json",
                 "metrics.json", "overview.png", "cycle.png"}
@@ -48,7 +90,7 @@ def replay_start_values(result: RunResult) -> dict[str, float | int]:
     parameters, its first step's inputs (gear selections as integers) and the states of its
     settled start."""
     first = {name: (int(value) if name in INTEGER_INPUTS else float(value))
-             for name, value in zip(INPUTS, result.inputs[0], strict=True)}
+             for name, value in zip(INPUTS, result.input_samples.block(0, 1)[0], strict=True)}
     return {**result.scenario.parameters, **first, **result.start_values}
 
 
@@ -251,20 +293,12 @@ def _write_files(result: RunResult, out: Path, metrics: dict, plots: bool, forma
     if plots and plotter is not None:
         plotter.submit(result)
     names = OUTPUTS + INPUTS
-    table = np.column_stack([result.time, result.outputs, result.inputs])
     header = ["time [s]"] + [f"{name} [{result.units[name]}]" for name in names]
     if "csv" in formats:
-        path = out / "timeseries.csv"
-        write_atomic(path, _csv(header, table))
-        written.append(path)
+        written.append(_write_csv(out / "timeseries.csv", header,
+                                  (np.column_stack(block) for block in _blocks(result))))
     if "npz" in formats:
-        buffer = io.BytesIO()
-        arrays: dict[str, np.ndarray] = {name: table[:, 1 + i] for i, name in enumerate(names)}
-        np.savez(buffer, time=result.time, **arrays,  # type: ignore[arg-type]  # (numpy's stub: allow_pickle)
-                 units=np.array([result.units[n] for n in names]), names=np.array(names))
-        path = out / "timeseries.npz"
-        write_atomic(path, buffer.getvalue())
-        written.append(path)
+        written.append(_write_npz(out / "timeseries.npz", result, names))
     if "mf4" in formats:
         from dct_cosim.mdf import write_mdf
 
@@ -274,10 +308,9 @@ def _write_files(result: RunResult, out: Path, metrics: dict, plots: bool, forma
     # each row holds from its time to the next (zero-order hold at the communication step). A run
     # that kept only every n-th step (a drive cycle) has no replayable inputs, so none are written.
     if result.sample_s <= result.scenario.step_s * (1 + 1e-9):
-        path = out / "inputs.csv"
-        write_atomic(path, _csv(["time", *INPUTS], np.column_stack([result.time, result.inputs])))
-        written.append(path)
-        if np.all(np.isfinite(result.inputs[0])):  # (a run that failed at its start applied none)
+        written.append(_write_csv(out / "inputs.csv", ["time", *INPUTS],
+                                  (np.column_stack([time, inputs]) for time, _, inputs in _blocks(result, False))))
+        if np.all(np.isfinite(result.input_samples.block(0, 1)[0])):  # (a run that failed at its start applied none)
             path = out / "start_values.json"
             write_atomic(path, (json.dumps(replay_document(result), indent=2, allow_nan=False) + "\n").encode())
             written.append(path)
@@ -375,23 +408,39 @@ def _json_default(value):
     raise TypeError(f"cannot write {type(value).__name__} to JSON")
 
 
+PLOT_POINTS = 200_000  # samples a plot line draws at most: of a longer run, every n-th
+
+
+def _stride(result: RunResult) -> int:
+    return max(1, -(-len(result.time) // PLOT_POINTS))
+
+
+def _thinned(result: RunResult):
+    """The times and a signal reader a plot draws from: every sample of a run up to PLOT_POINTS,
+    every n-th of a longer one (a plot is some 1000 pixels wide; an hour at 1 ms is 3.6 million)."""
+    stride = _stride(result)
+    # a copy of the thinned samples: a view would keep a long run's whole signal (mapped from its
+    # file) resident for as long as the figure lives
+    return result.time[::stride], lambda name: np.array(result.signal(name)[::stride])
+
+
 def plot_overview(result: RunResult) -> bytes:
     """The paper-style figure: clutch torques, engine and clutch speeds, output torque, vehicle speed."""
     plt = pyplot()
-    t = result.time
+    t, trace = _thinned(result)
     figure, axes = plt.subplots(4, 1, figsize=(8, 10), sharex=True)
-    axes[0].plot(t, result.signal("clutch1_torque"), label="CL1 torque")
-    axes[0].plot(t, result.signal("clutch2_torque"), label="CL2 torque")
-    axes[0].plot(t, result.signal("clutch1_capacity"), "--", lw=0.8, label="CL1 capacity command")
-    axes[0].plot(t, result.signal("clutch2_capacity"), "--", lw=0.8, label="CL2 capacity command")
+    axes[0].plot(t, trace("clutch1_torque"), label="CL1 torque")
+    axes[0].plot(t, trace("clutch2_torque"), label="CL2 torque")
+    axes[0].plot(t, trace("clutch1_capacity"), "--", lw=0.8, label="CL1 capacity command")
+    axes[0].plot(t, trace("clutch2_capacity"), "--", lw=0.8, label="CL2 capacity command")
     axes[0].set_ylabel("torque [N.m]")
-    axes[1].plot(t, result.signal("engine_speed") * RAD_S_TO_RPM, label="engine")
-    axes[1].plot(t, result.signal("solid_shaft_speed") * RAD_S_TO_RPM, label="CL1 (solid shaft)")
-    axes[1].plot(t, result.signal("hollow_shaft_speed") * RAD_S_TO_RPM, label="CL2 (hollow shaft)")
+    axes[1].plot(t, trace("engine_speed") * RAD_S_TO_RPM, label="engine")
+    axes[1].plot(t, trace("solid_shaft_speed") * RAD_S_TO_RPM, label="CL1 (solid shaft)")
+    axes[1].plot(t, trace("hollow_shaft_speed") * RAD_S_TO_RPM, label="CL2 (hollow shaft)")
     axes[1].set_ylabel("speed [rpm]")
-    axes[2].plot(t, result.signal("output_shaft_torque"), label="output shaft torque To")
+    axes[2].plot(t, trace("output_shaft_torque"), label="output shaft torque To")
     axes[2].set_ylabel("torque [N.m]")
-    axes[3].plot(t, result.signal("vehicle_speed") * 3.6, label="vehicle speed")
+    axes[3].plot(t, trace("vehicle_speed") * 3.6, label="vehicle speed")
     axes[3].set_ylabel("speed [km/h]")
     axes[3].set_xlabel("time [s]")
     for shift in result.shifts:
@@ -413,23 +462,23 @@ def plot_cycle(result: RunResult) -> bytes:
     from dct_cosim.metrics import engaged_gear
 
     plt = pyplot()
-    t, cycle = result.time, result.scenario.cycle
+    (t, trace), cycle = _thinned(result), result.scenario.cycle
     if cycle is None:
         raise ValueError(f"{result.scenario.name}: no drive cycle to plot")
     figure, axes = plt.subplots(5, 1, figsize=(11, 12), sharex=True)
-    trace = cycle.speed * 3.6
-    axes[0].fill_between(cycle.time, trace - BAND_KMH, trace + BAND_KMH, color="0.85", lw=0, label="tolerance band")
-    axes[0].plot(cycle.time, trace, "k", lw=0.6, label=f"{cycle.name} trace")
-    axes[0].plot(t, result.signal("vehicle_speed") * 3.6, lw=0.8, label="vehicle speed")
+    wanted = cycle.speed * 3.6
+    axes[0].fill_between(cycle.time, wanted - BAND_KMH, wanted + BAND_KMH, color="0.85", lw=0, label="tolerance band")
+    axes[0].plot(cycle.time, wanted, "k", lw=0.6, label=f"{cycle.name} trace")
+    axes[0].plot(t, trace("vehicle_speed") * 3.6, lw=0.8, label="vehicle speed")
     axes[0].set_ylabel("speed [km/h]")
-    axes[1].step(t, engaged_gear(result), where="post", lw=0.8)
+    axes[1].step(t, engaged_gear(result)[:: _stride(result)], where="post", lw=0.8)
     axes[1].set_ylabel("gear")
-    axes[2].plot(t, result.signal("engine_speed") * RAD_S_TO_RPM, lw=0.6)
+    axes[2].plot(t, trace("engine_speed") * RAD_S_TO_RPM, lw=0.6)
     axes[2].set_ylabel("engine [rpm]")
-    axes[3].plot(t, result.signal("clutch1_temperature") - 273.15, lw=0.8, label="CL1")
-    axes[3].plot(t, result.signal("clutch2_temperature") - 273.15, lw=0.8, label="CL2")
+    axes[3].plot(t, trace("clutch1_temperature") - 273.15, lw=0.8, label="CL1")
+    axes[3].plot(t, trace("clutch2_temperature") - 273.15, lw=0.8, label="CL2")
     axes[3].set_ylabel("clutch [degC]")
-    axes[4].plot(t, result.signal("fuel_mass") / FUEL_DENSITY, lw=0.8)
+    axes[4].plot(t, trace("fuel_mass") / FUEL_DENSITY, lw=0.8)
     axes[4].set_ylabel("fuel [l]")
     axes[4].set_xlabel("time [s]")
     for axis in axes:

@@ -1,0 +1,187 @@
+"""A run's kept samples, row by row, in a memory that does not grow with the run's length.
+
+A run appends one row of its signals at each kept sample. The rows are gathered in blocks; while
+the run is short the blocks stay in memory (one array at the end, as the results have always
+been), and once a run has kept more than `IN_MEMORY_ROWS` rows, every block goes to disk as it
+fills, one raw float64 file per signal in a spill folder of the temporary directory. Reading a
+signal then reads its file: memory holds one block while the run goes and one signal, or a block
+of rows, while the results are written.
+
+A spill folder belongs to the process that made it and goes with its `Samples` (or with the
+process: the next run removes the folders of processes no longer alive)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+import weakref
+from pathlib import Path
+
+import numpy as np
+
+BLOCK_ROWS = 16_384     # rows gathered before a block is kept or written
+IN_MEMORY_ROWS = 1 << 17  # rows kept in memory at most: 131 072 (52 MB for the 50 signals of a run)
+SPILL_PREFIX = "dct-cosim-samples-"
+
+
+def spill_root() -> Path:
+    """Where spill folders go: the temporary directory (TMPDIR)."""
+    return Path(tempfile.gettempdir())
+
+
+def _remove(folder: str, owner: int) -> None:
+    """Remove a spill folder, in the process that made it only (a forked child that ends does not)."""
+    if os.getpid() == owner:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+class Samples:
+    """Rows of `columns` float64 values, appended one at a time; read by column or by block."""
+
+    def __init__(self, columns: int, in_memory_rows: int | None = None) -> None:
+        self.columns = columns
+        self.rows = 0
+        self.in_memory_rows = IN_MEMORY_ROWS if in_memory_rows is None else in_memory_rows
+        self._block = np.empty((BLOCK_ROWS, columns))
+        self._fill = 0
+        self._blocks: list[np.ndarray] = []  # filled blocks in memory (until spilled)
+        self._all: np.ndarray | None = None  # in memory, after finish(): every row
+        self.folder: Path | None = None      # the spill folder once spilled
+        self._files: list = []
+
+    # -- writing ---------------------------------------------------------------------------------
+
+    def append(self, row) -> None:
+        """One row (a sequence or an array of `columns` numbers)."""
+        self._block[self._fill] = row
+        self._fill += 1
+        self.rows += 1
+        if self._fill == BLOCK_ROWS:
+            self._keep_block()
+
+    def _keep_block(self) -> None:
+        block, self._fill = self._block[: self._fill], 0
+        if self.folder is None and self.rows <= self.in_memory_rows:
+            self._blocks.append(block.copy())
+            return
+        if self.folder is None:
+            self._spill()
+        self._write(block)
+
+    def _spill(self) -> None:
+        """From now on to disk: a folder of one file per column, the blocks kept so far first."""
+        root = spill_root()
+        from dct_cosim.build import remove_dead_work_folders
+
+        remove_dead_work_folders(root, SPILL_PREFIX)  # a killed run's
+        self.folder = Path(tempfile.mkdtemp(prefix=f"{SPILL_PREFIX}{os.getpid()}-", dir=root))
+        weakref.finalize(self, _remove, str(self.folder), os.getpid())
+        self._files = [open(self.folder / f"{i}.f64", "wb") for i in range(self.columns)]  # noqa: SIM115
+        for block in self._blocks:
+            self._write(block)
+        self._blocks = []
+
+    def _write(self, block: np.ndarray) -> None:
+        for i, handle in enumerate(self._files):
+            handle.write(np.ascontiguousarray(block[:, i]).tobytes())
+
+    def truncate(self, rows: int) -> None:
+        """Keep the first `rows` rows (before finish)."""
+        if rows >= self.rows:
+            return
+        drop = self.rows - rows
+        if drop <= self._fill:  # within the block being filled: the usual case
+            self._fill -= drop
+            self.rows = rows
+            return
+        self._flush_partial()
+        if self.folder is not None:
+            for handle in self._files:
+                handle.flush()
+                os.truncate(handle.fileno(), rows * 8)
+                handle.seek(rows * 8)
+        else:
+            self._blocks = [np.concatenate(self._blocks)[:rows]] if rows else []
+        self.rows = rows
+
+    def last(self) -> np.ndarray:
+        """A copy of the last row appended (while writing)."""
+        if self._fill:
+            return self._block[self._fill - 1].copy()
+        if self._blocks:
+            return self._blocks[-1][-1].copy()
+        if self.folder is None or self.rows == 0:
+            raise IndexError("no rows")
+        row = np.empty(self.columns)
+        for i, handle in enumerate(self._files):
+            handle.flush()
+            row[i] = np.fromfile(self.folder / f"{i}.f64", dtype=np.float64, count=1, offset=(self.rows - 1) * 8)[0]
+        return row
+
+    def _flush_partial(self) -> None:
+        if self._fill:
+            block, self._fill = self._block[: self._fill], 0
+            if self.folder is None:
+                self._blocks.append(block.copy())
+            else:
+                self._write(block)
+
+    def finish(self) -> Samples:
+        """No more rows: in memory, one array of them all; spilled, the files closed."""
+        self._flush_partial()
+        if self.folder is None:
+            self._all = np.concatenate(self._blocks) if self._blocks else np.empty((0, self.columns))
+            self._blocks = []
+        else:
+            for handle in self._files:
+                handle.close()
+            self._files = []
+        self._block = np.empty((0, self.columns))
+        return self
+
+    # -- reading (after finish) ---------------------------------------------------------------
+
+    @property
+    def spilled(self) -> bool:
+        """Are the rows on disk (a long run) rather than in memory?"""
+        return self.folder is not None
+
+    def array(self) -> np.ndarray:
+        """Every row (rows x columns): the array itself in memory, read whole from disk when spilled."""
+        if self._all is not None:
+            return self._all
+        return self.block(0, self.rows)
+
+    def column(self, index: int) -> np.ndarray:
+        """One column, every row (spilled: mapped from its file, read-only; a window of it reads
+        only that part)."""
+        if self._all is not None:
+            return self._all[:, index]
+        assert self.folder is not None, "Samples read before finish()"
+        if self.rows == 0:
+            return np.empty(0)
+        return np.memmap(self.folder / f"{index}.f64", dtype=np.float64, mode="r", shape=(self.rows,))
+
+    def block(self, start: int, stop: int) -> np.ndarray:
+        """Rows start to stop (stop excluded), every column."""
+        stop = min(stop, self.rows)
+        if self._all is not None:
+            return self._all[start:stop]
+        assert self.folder is not None, "Samples read before finish()"
+        count = max(stop - start, 0)
+        out = np.empty((count, self.columns))
+        for i in range(self.columns):
+            out[:, i] = np.fromfile(self.folder / f"{i}.f64", dtype=np.float64, count=count, offset=start * 8)
+        return out
+
+    def __len__(self) -> int:
+        return self.rows
+
+    def __getstate__(self) -> dict:
+        # a helper process (the plotter) reads a spilled run's files; the folder stays its maker's
+        return {name: value for name, value in self.__dict__.items() if name != "_files"}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._files = []
