@@ -102,15 +102,30 @@ def test_a_spilled_run_writes_the_results_of_the_run_kept_in_memory(tmp_path, mo
     assert main(["run", scenario, "--out", str(tmp_path / "disk"), "--quiet"]) == 0
     assert spills  # it did go to disk
     names = sorted(p.name for p in (tmp_path / "disk").iterdir())
-    assert "timeseries.npz" in names and "timeseries.csv" not in names and "overview.png" in names
+    assert "overview.png" in names
+    for name in ("timeseries.csv", "inputs.csv"):  # written block by block from disk: the same bytes
+        assert (tmp_path / "memory" / name).read_bytes() == (tmp_path / "disk" / name).read_bytes()
     memory, disk = (np.load(tmp_path / name / "timeseries.npz") for name in ("memory", "disk"))
     assert sorted(memory.files) == sorted(disk.files)
     for name in memory.files:
         assert np.array_equal(memory[name], disk[name]), name
-    assert (tmp_path / "memory" / "inputs.csv").read_bytes() == (tmp_path / "disk" / "inputs.csv").read_bytes()
     first, second = (json.loads((tmp_path / name / "metrics.json").read_text()) for name in ("memory", "disk"))
     for metrics in (first, second):
         metrics.pop("wall_s", None)
     assert first == second
     gc.collect()
     assert not list(recording.spill_root().glob(f"{recording.SPILL_PREFIX}{os.getpid()}-*"))  # gone with the run
+
+
+def test_a_run_of_more_samples_than_a_default_csv_holds_writes_npz_only_unless_asked(tmp_path, monkeypatch, fmu):
+    from dct_cosim import cli
+    from dct_cosim.scenario import SCENARIO_DIR
+
+    fmu()
+    monkeypatch.setattr(cli, "CSV_ROWS", 1000)  # the short upshift's 2001 samples are "many"
+    scenario = str(SCENARIO_DIR / "upshift_1_2_short.toml")
+    assert cli.main(["run", scenario, "--out", str(tmp_path / "long"), "--quiet", "--no-plots"]) == 0
+    assert not (tmp_path / "long" / "timeseries.csv").exists() and (tmp_path / "long" / "timeseries.npz").exists()
+    assert cli.main(["run", scenario, "--out", str(tmp_path / "asked"), "--quiet", "--no-plots",
+                     "--format", "csv"]) == 0
+    assert (tmp_path / "asked" / "timeseries.csv").exists()

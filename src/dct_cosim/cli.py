@@ -114,7 +114,7 @@ def _run_and_write(args: argparse.Namespace, scenario, out: Path, plotter) -> in
     with _deferred_signals() as received:  # what was computed is written whole, then the signal counts
         # a drive cycle's, or a long run's, hundreds of thousands of rows go to NPZ only unless CSV
         # is asked for (an hour at 1 ms is a 2.8 GB CSV)
-        long = scenario.cycle is not None or result.output_samples.spilled
+        long = scenario.cycle is not None or len(result.time) > CSV_ROWS
         formats = args.format or (("npz",) if long else ("csv", "npz"))
         write_results(result, out, metrics, plots=not args.no_plots, formats=formats, plotter=plotter)
     print(summary_text(metrics))
@@ -232,6 +232,9 @@ def _drives(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
+CSV_ROWS = 1_000_000  # samples a run's default CSV holds at most (16.7 min at 1 ms, about 780 MB)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="dct-cosim", description="Dual clutch transmission co-simulation")
     commands = parser.add_subparsers(dest="command", required=True)
@@ -270,7 +273,7 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     run.add_argument("--format", type=_formats, default=None,
                      help="time series files, comma-separated from csv, npz, mf4 (ASAM MDF4) "
-                          "(default: csv,npz; npz for a drive cycle or a run of more than 131 072 samples)")
+                          f"(default: csv,npz; npz for a drive cycle or a run of more than {CSV_ROWS:,} samples)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--coupling", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
                      help="how the blocks pass values in a step: the controller acts on the plant's outputs at once "
