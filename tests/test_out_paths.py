@@ -48,9 +48,8 @@ def world(tmp_path_factory, fmu):
     return base, scenario, result
 
 
-def _target(folder: Path, kind: str, link: bool, inputs: list[Path], result: Path) -> Path:
-    """Make what --out is to be, in `folder`."""
-    target = folder / "out"
+def _made(target: Path, kind: str) -> Path:
+    """An empty folder, a file of someone's notes or a folder of them at `target`, as `kind` says."""
     if kind == "empty":
         target.mkdir()
     elif kind == "file":
@@ -58,7 +57,13 @@ def _target(folder: Path, kind: str, link: bool, inputs: list[Path], result: Pat
     elif kind == "foreign":
         target.mkdir()
         (target / "notes.txt").write_text("mine\n")
-    elif kind == "result":
+    return target
+
+
+def _target(folder: Path, kind: str, link: bool, inputs: list[Path], result: Path) -> Path:
+    """Make what --out is to be, in `folder`."""
+    target = _made(folder / "out", kind)
+    if kind == "result":
         shutil.copytree(result, target)
     elif kind == "input_file":
         target = inputs[0]
@@ -191,16 +196,9 @@ def _random_target(rng, case: Path, world: dict[str, Path], kind: str, command: 
     target = {"missing": case / name, "nested_missing": case / "deeper" / "still" / name,
               "empty": case / name, "file": case / name, "foreign": case / name,
               "under_file": case / "a_file" / name}[kind]
-    if kind == "empty":
-        target.mkdir()
-    elif kind == "file":
-        target.write_text("my notes\n")
-    elif kind == "foreign":
-        target.mkdir()
-        (target / "notes.txt").write_text("mine\n")
-    elif kind == "under_file":
+    if kind == "under_file":
         (case / "a_file").write_text("x\n")
-    return target
+    return _made(target, kind)
 
 
 def _spelled(rng, case: Path, target: Path) -> str:
