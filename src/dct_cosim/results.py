@@ -32,13 +32,6 @@ from dct_cosim.master import RunResult
 RAD_S_TO_RPM = 30 / math.pi
 
 
-def _csv(header: list[str], columns: np.ndarray) -> bytes:
-    text = io.StringIO()
-    text.write(",".join(header) + "\n")
-    np.savetxt(text, columns, delimiter=",", fmt="%.17g")
-    return text.getvalue().encode()
-
-
 WRITE_ROWS = 16_384  # samples formatted and written at a time: a long run is written block by block
 
 
