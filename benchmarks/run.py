@@ -32,7 +32,8 @@ from dct_cosim.executors import Executor  # noqa: E402
 from dct_cosim.master import make_plant, run  # noqa: E402
 from dct_cosim.plant import FmuPlant  # noqa: E402
 from dct_cosim.reference import ReferencePlant  # noqa: E402
-from dct_cosim.scenario import SCENARIO_DIR, load_scenario  # noqa: E402
+from dct_cosim.resources import SCENARIO_DIR  # noqa: E402
+from dct_cosim.scenario import load_scenario  # noqa: E402
 
 SPEEDS = ["engine_speed", "clutch_input_speed", "solid_shaft_speed", "hollow_shaft_speed", "output_shaft_speed",
           "wheel_speed"]

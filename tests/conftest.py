@@ -2,8 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
 import importlib
 import os
+import signal
+import socket
+import subprocess
+import sys
+import time
 from pathlib import Path
 from typing import NoReturn
 
@@ -82,3 +88,40 @@ def ecos_step(simulation, names, values, outputs) -> list[float]:
             simulation.set_real(f"plant::{name}", float(value))
     simulation.step(1)
     return [simulation.get_real(f"plant::{name}") for name in outputs]
+
+
+def free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+@contextlib.contextmanager
+def dask_cluster(tmp_path: Path, workers: int = 1, env: dict[str, str] | None = None):
+    """A `dask scheduler` and `workers` `dask worker` processes (two worker processes each) on
+    loopback, as a user starts them, in this process's environment or `env`; yields the address and
+    the worker commands' processes, each the leader of its own process group. Everything is
+    stopped on the way out."""
+    module_or_skip("dask.distributed", "pip install 'dask[distributed]'")
+    address = f"tcp://127.0.0.1:{free_port()}"
+    worker_tmp = tmp_path / "worker_tmp"
+    worker_tmp.mkdir()
+    env = dict(env or os.environ)
+    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "start_new_session": True}
+    scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                                  "--port", address.rsplit(":", 1)[1], "--no-dashboard"], env=env, **quiet)
+    processes = [scheduler]
+    try:
+        time.sleep(2.0)
+        for number in range(workers):
+            processes.append(subprocess.Popen(
+                [sys.executable, "-m", "distributed.cli.dask_worker", address, "--nworkers", "2", "--nthreads", "1",
+                 "--no-dashboard", "--local-directory", str(tmp_path / f"dask-space-{number}")],
+                env={**env, "TMPDIR": str(worker_tmp)}, **quiet))
+        yield address, processes[1:]
+    finally:
+        for process in reversed(processes):
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(process.pid, signal.SIGTERM)
+        for process in processes:
+            process.wait(timeout=30)

@@ -10,8 +10,9 @@ import zipfile
 
 import pytest
 
-from dct_cosim.build import MODELICA_DIR, BuildError, build_fmu
+from dct_cosim.build import BuildError, build_fmu
 from dct_cosim.cli import main
+from dct_cosim.resources import MODELICA_DIR
 
 
 def test_second_build_is_skipped(tmp_path):

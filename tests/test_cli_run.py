@@ -8,7 +8,7 @@ import numpy as np
 from fmpy import read_csv
 
 from dct_cosim.cli import main
-from dct_cosim.scenario import SCENARIO_DIR
+from dct_cosim.resources import SCENARIO_DIR
 
 
 def test_default_run_writes_every_result(tmp_path, capsys, fmu):

@@ -14,7 +14,7 @@ from conftest import missing
 
 from dct_cosim import compilation
 from dct_cosim.control import tcu
-from dct_cosim.scenario import SCENARIO_DIR
+from dct_cosim.resources import SCENARIO_DIR
 
 SCENARIOS = ["upshift_1_2_short", "battery/kickdown_6_3", "battery/tip_in_tip_out", "battery/hill_start_20pct",
              "battery/change_of_mind_3_4_3", "battery/coast_down_to_stop", "battery/reverse_launch"]
@@ -22,7 +22,8 @@ FINGERPRINT = """
 import hashlib, json, sys
 from dct_cosim import compilation
 from dct_cosim.master import run
-from dct_cosim.scenario import SCENARIO_DIR, load_scenario
+from dct_cosim.resources import SCENARIO_DIR
+from dct_cosim.scenario import load_scenario
 digests = {}
 for name in sys.argv[1:]:
     result = run(load_scenario(SCENARIO_DIR / f"{name}.toml"), progress=False)

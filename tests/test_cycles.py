@@ -15,7 +15,8 @@ from dct_cosim.cycles import CYCLE_DIR, FUEL_DENSITY, MILE, US_GALLON, Cycle, Cy
 from dct_cosim.epa_records import EPA_DIR, find_test, load_test_records
 from dct_cosim.master import make_plant, run
 from dct_cosim.metrics import against_measured, compute_metrics, economy, ftp75_composite
-from dct_cosim.scenario import SCENARIO_DIR, ScenarioError, load_scenario
+from dct_cosim.resources import SCENARIO_DIR
+from dct_cosim.scenario import ScenarioError, load_scenario
 
 KMH = 1 / 3.6
 

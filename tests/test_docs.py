@@ -8,10 +8,12 @@ import re
 import subprocess
 import sys
 import tomllib
+from pathlib import Path
 
-from dct_cosim.build import MODELICA_DIR, PROJECT_ROOT
-from dct_cosim.docgen import bundled_scenarios, formats_page, key_readings, modelica_classes
-from dct_cosim.scenario import SCENARIO_DIR
+from dct_cosim.docgen import formats_page, key_readings, modelica_classes
+from dct_cosim.resources import MODELICA_DIR, SCENARIO_DIR, bundled_scenarios
+
+REPOSITORY = Path(__file__).resolve().parents[1]  # where mkdocs.yml is
 
 
 def _keys(table: dict, prefix: str = "") -> list[str]:
@@ -27,9 +29,11 @@ def _keys(table: dict, prefix: str = "") -> list[str]:
 
 
 def test_the_site_builds_strictly(tmp_path):
-    done = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-q", "-d", str(tmp_path / "site")],
-                          cwd=PROJECT_ROOT, capture_output=True, text=True, timeout=600)
+    # not -q: it drops the warnings that --strict counts, and the build would pass with them
+    done = subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-d", str(tmp_path / "site")],
+                          cwd=REPOSITORY, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
+    assert not re.search(r"^WARNING\s+-", done.stderr, re.M), done.stderr[-3000:]
     assert (tmp_path / "site" / "reference" / "formats" / "index.html").is_file()
     assert "dct_cosim.master.run" in (tmp_path / "site" / "api" / "index.html").read_text()
 

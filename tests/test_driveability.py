@@ -15,7 +15,8 @@ from dct_cosim.contract import INPUTS, OUTPUTS
 from dct_cosim.control.protection import ClutchProtection
 from dct_cosim.master import make_plant, run
 from dct_cosim.metrics import jerk
-from dct_cosim.scenario import SCENARIO_DIR, load_scenario
+from dct_cosim.resources import SCENARIO_DIR
+from dct_cosim.scenario import load_scenario
 
 BATTERY = SCENARIO_DIR / "battery"
 

@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import os
 import signal
-import socket
 import socketserver
 import subprocess
 import sys
@@ -16,6 +15,7 @@ from http.server import SimpleHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 
 import pytest
+from conftest import free_port
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -26,8 +26,9 @@ from dct_cosim.compare import CompareError, compare, load_bands, load_trace
 from dct_cosim.executors import SweepError
 from dct_cosim.master import make_plant, run
 from dct_cosim.plant import PlantError
+from dct_cosim.resources import SCENARIO_DIR
 from dct_cosim.results import is_result_folder
-from dct_cosim.scenario import SCENARIO_DIR, ScenarioError, load_scenario
+from dct_cosim.scenario import ScenarioError, load_scenario
 from dct_cosim.sweep import load_sweep, read_table, run_sweep
 
 VEHICLE = SCENARIO_DIR / "vehicles" / "focus.toml"
@@ -368,19 +369,13 @@ def _serve(server_class, handler) -> tuple[object, int]:
     return server, server.server_address[1]
 
 
-def _free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return probe.getsockname()[1]
-
-
 def test_a_scheduler_address_that_is_no_scheduler_fails_fast_and_leaves_nothing(tmp_path, monkeypatch):
     monkeypatch.setattr(executors_module, "SCHEDULER_TIMEOUT_S", 2.0)
     sweep = load_sweep(_small_sweep(tmp_path))
     web, web_port = _serve(ThreadingHTTPServer, SimpleHTTPRequestHandler)
     banner, banner_port = _serve(socketserver.ThreadingTCPServer, _Banner)
     try:
-        for port in (_free_port(), web_port, banner_port):
+        for port in (free_port(), web_port, banner_port):
             out = tmp_path / f"out_{port}"
             start = time.perf_counter()
             with pytest.raises(SweepError, match=f"--scheduler tcp://127.0.0.1:{port}"):

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from conftest import HARNESS_DIR
 
-from dct_cosim.build import RUNTIME_DIR
+from dct_cosim.resources import RUNTIME_DIR
 
 
 @pytest.fixture(scope="module")

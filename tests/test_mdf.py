@@ -13,7 +13,8 @@ from dct_cosim.calibrate import calibrate, load_problem
 from dct_cosim.cli import main
 from dct_cosim.compare import CompareError, align, compare, load_trace
 from dct_cosim.master import make_plant, run
-from dct_cosim.scenario import SCENARIO_DIR, load_scenario
+from dct_cosim.resources import SCENARIO_DIR
+from dct_cosim.scenario import load_scenario
 
 SHORT = SCENARIO_DIR / "upshift_1_2_short.toml"
 

@@ -31,7 +31,7 @@ def test_the_lowpass_has_zero_phase_and_unit_gain():
 
 def _short_upshift(folder, extra: str):
     """The short 1-2 upshift with `extra` root keys, written in `folder` (its files named absolutely)."""
-    from dct_cosim.scenario import SCENARIO_DIR
+    from dct_cosim.resources import SCENARIO_DIR
 
     text = (SCENARIO_DIR / "upshift_1_2_short.toml").read_text()
     for name in ("vehicles/focus.toml", "calibration/focus.toml"):
@@ -91,7 +91,8 @@ def test_metrics_read_part_by_part_are_the_whole_runs(monkeypatch, fmu):
 
     from dct_cosim import metrics
     from dct_cosim.master import run
-    from dct_cosim.scenario import SCENARIO_DIR, load_scenario
+    from dct_cosim.resources import SCENARIO_DIR
+    from dct_cosim.scenario import load_scenario
 
     fmu()
     for name, duration in (("wltc3b.toml", 40.0), ("whole_drive.toml", 25.0), ("creep.toml", None),

@@ -12,7 +12,8 @@ from dct_cosim import master
 from dct_cosim.control.monitor import InvariantViolation, Monitor
 from dct_cosim.control.tcu import Commands
 from dct_cosim.master import make_plant, run
-from dct_cosim.scenario import SCENARIO_DIR, load_scenario
+from dct_cosim.resources import SCENARIO_DIR
+from dct_cosim.scenario import load_scenario
 
 RPM = 3.141592653589793 / 30
 

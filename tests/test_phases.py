@@ -16,7 +16,8 @@ from dct_cosim.control.shift_design import shift_type
 from dct_cosim.control.shifts import DONE, NEXT, SEQUENCES, Handover, InertiaPhase, ShiftRecord, ShiftState, TorquePhase
 from dct_cosim.control.tables import half_cosine
 from dct_cosim.control.tcu import TransmissionController, shaft_of
-from dct_cosim.scenario import SCENARIO_DIR, load_scenario
+from dct_cosim.resources import SCENARIO_DIR
+from dct_cosim.scenario import load_scenario
 
 STEP = 1e-3
 RPM = math.pi / 30

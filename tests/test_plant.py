@@ -16,7 +16,8 @@ from dct_cosim.contract import INPUTS
 from dct_cosim.master import make_plant, run
 from dct_cosim.metrics import compute_metrics
 from dct_cosim.plant import FmuPlant, PlantError
-from dct_cosim.scenario import SCENARIO_DIR, load_scenario
+from dct_cosim.resources import SCENARIO_DIR
+from dct_cosim.scenario import load_scenario
 from dct_cosim.vehicle import load_vehicle
 
 RPM = math.pi / 30

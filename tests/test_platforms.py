@@ -21,7 +21,8 @@ from fmpy import read_model_description
 from dct_cosim.build import LAYOUTS, _fmi_headers, build_fmu
 from dct_cosim.contract import INPUTS
 from dct_cosim.master import make_plant, run
-from dct_cosim.scenario import SCENARIO_DIR, load_scenario
+from dct_cosim.resources import SCENARIO_DIR
+from dct_cosim.scenario import load_scenario
 
 HARNESS = HARNESS_DIR / "fmi2_replay.c"
 SIGNALS = ["engine_speed", "clutch_input_speed", "hollow_shaft_speed", "vehicle_speed", "clutch1_torque",

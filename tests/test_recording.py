@@ -89,7 +89,7 @@ def test_a_spilled_run_writes_the_results_of_the_run_kept_in_memory(tmp_path, mo
     # the short 1-2 upshift, once in memory and once spilled to disk every 512 rows: the same
     # metrics, the same time series; written as a long run (NPZ by default, no CSV)
     from dct_cosim.cli import main
-    from dct_cosim.scenario import SCENARIO_DIR
+    from dct_cosim.resources import SCENARIO_DIR
 
     fmu()
     scenario = str(SCENARIO_DIR / "upshift_1_2_short.toml")
@@ -119,7 +119,7 @@ def test_a_spilled_run_writes_the_results_of_the_run_kept_in_memory(tmp_path, mo
 
 def test_a_run_of_more_samples_than_a_default_csv_holds_writes_npz_only_unless_asked(tmp_path, monkeypatch, fmu):
     from dct_cosim import cli
-    from dct_cosim.scenario import SCENARIO_DIR
+    from dct_cosim.resources import SCENARIO_DIR
 
     fmu()
     monkeypatch.setattr(cli, "CSV_ROWS", 1000)  # the short upshift's 2001 samples are "many"

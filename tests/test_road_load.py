@@ -11,7 +11,7 @@ import pytest
 from fmpy import simulate_fmu
 
 from dct_cosim.files import ScenarioError
-from dct_cosim.scenario import SCENARIO_DIR
+from dct_cosim.resources import SCENARIO_DIR
 from dct_cosim.vehicle import MPH, POUND_FORCE, RoadLoad, load_vehicle
 
 PAPER_CAR = SCENARIO_DIR / "vehicles" / "focus.toml"

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from dct_cosim.scenario import SCENARIO_DIR, ScenarioError, load_scenario
+from dct_cosim.resources import SCENARIO_DIR
+from dct_cosim.scenario import ScenarioError, load_scenario
 
 VEHICLE = SCENARIO_DIR / "vehicles" / "focus.toml"
 CALIBRATION = SCENARIO_DIR / "calibration" / "focus.toml"

@@ -10,7 +10,8 @@ from fmpy import read_model_description
 
 from dct_cosim.master import make_plant, run
 from dct_cosim.metrics import compute_metrics
-from dct_cosim.scenario import SCENARIO_DIR, load_scenario
+from dct_cosim.resources import SCENARIO_DIR
+from dct_cosim.scenario import load_scenario
 from dct_cosim.vehicle import load_vehicle
 
 RPM = math.pi / 30

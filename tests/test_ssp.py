@@ -10,7 +10,7 @@ import pytest
 from fmpy import read_model_description
 
 from dct_cosim.cli import main
-from dct_cosim.scenario import SCENARIO_DIR
+from dct_cosim.resources import SCENARIO_DIR
 from dct_cosim.ssp import write_ssp
 from dct_cosim.vehicle import load_vehicle
 

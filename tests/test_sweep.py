@@ -2,23 +2,22 @@
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 import pytest
-from conftest import module_or_skip
+from conftest import dask_cluster
 
 from dct_cosim.calibrate import calibrate, load_problem
 from dct_cosim.executors import SweepError, evaluate
+from dct_cosim.resources import SCENARIO_DIR
 from dct_cosim.results import OutputBusy
-from dct_cosim.scenario import SCENARIO_DIR, load_scenario
+from dct_cosim.scenario import load_scenario
 from dct_cosim.sweep import load_sweep, read_table, run_sweep
 
 GRID = SCENARIO_DIR / "sweeps" / "upshift_ramps.toml"
@@ -26,41 +25,6 @@ GRID = SCENARIO_DIR / "sweeps" / "upshift_ramps.toml"
 
 def _rows_by_run(table: Path) -> dict[int, dict]:
     return {int(row["run"]): {k: v for k, v in row.items() if k != "wall_s"} for row in read_table(table)}
-
-
-def _free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return probe.getsockname()[1]
-
-
-@contextlib.contextmanager
-def _cluster(tmp_path: Path, workers: int = 1):
-    """A `dask scheduler` and `workers` `dask worker` processes (two worker processes each) on
-    loopback, as a user starts them; yields the address and the worker commands' processes, each
-    the leader of its own process group. Everything is stopped on the way out."""
-    module_or_skip("dask.distributed", "pip install 'dask[distributed]'")
-    address = f"tcp://127.0.0.1:{_free_port()}"
-    worker_tmp = tmp_path / "worker_tmp"
-    worker_tmp.mkdir()
-    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "start_new_session": True}
-    scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
-                                  "--port", address.rsplit(":", 1)[1], "--no-dashboard"], **quiet)
-    processes = [scheduler]
-    try:
-        time.sleep(2.0)
-        for number in range(workers):
-            processes.append(subprocess.Popen(
-                [sys.executable, "-m", "distributed.cli.dask_worker", address, "--nworkers", "2", "--nthreads", "1",
-                 "--no-dashboard", "--local-directory", str(tmp_path / f"dask-space-{number}")],
-                env={**os.environ, "TMPDIR": str(worker_tmp)}, **quiet))
-        yield address, processes[1:]
-    finally:
-        for process in reversed(processes):
-            with contextlib.suppress(ProcessLookupError):
-                os.killpg(process.pid, signal.SIGTERM)
-        for process in processes:
-            process.wait(timeout=30)
 
 
 def _cli(*arguments: str) -> subprocess.CompletedProcess:
@@ -92,7 +56,7 @@ def test_a_sweep_and_a_calibration_on_a_dask_cluster_by_its_address_equal_the_lo
     text = text.replace('base = "../upshift_1_2_short.toml"', f'base = "{SCENARIO_DIR / "upshift_1_2_short.toml"}"')
     problem.write_text(text.replace("max_generations = 6", "max_generations = 1").replace("population = 4",
                                                                                           "population = 2"))
-    with _cluster(tmp_path) as (address, _):
+    with dask_cluster(tmp_path) as (address, _):
         swept = _cli("sweep", str(GRID), "--scheduler", address, "--out", str(tmp_path / "cluster"))
         assert swept.returncode == 0, swept.stderr
         tuned = _cli("calibrate", str(problem), "--scheduler", address, "--out", str(tmp_path / "tuned_cluster"))
@@ -117,7 +81,7 @@ def test_a_worker_lost_in_the_middle_of_a_sweep_costs_only_its_runs(tmp_path, fm
     # the cluster redoes the runs it held on the other, and every row is still the run done alone
     fmu()
     out = tmp_path / "lost"
-    with _cluster(tmp_path, workers=2) as (address, workers):
+    with dask_cluster(tmp_path, workers=2) as (address, workers):
         sweep = subprocess.Popen([sys.executable, "-m", "dct_cosim.cli", "sweep", str(GRID), "--scheduler", address,
                                   "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         table = out / "sweep.csv"

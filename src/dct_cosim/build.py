@@ -30,12 +30,8 @@ from pathlib import Path
 
 from dct_cosim.dependencies import add_output_dependencies, jacobian_pattern_source, kernel_constant
 from dct_cosim.fmi3 import build_description, description_from_fmi2
+from dct_cosim.resources import BUILD_DIR, CACHE_VARIABLE, MODELICA_DIR, RUNTIME_DIR, TARGET_DIR
 
-PROJECT_ROOT = Path(__file__).resolve().parents[2]
-MODELICA_DIR = PROJECT_ROOT / "modelica"
-TARGET_DIR = PROJECT_ROOT / "fmu" / "target"
-RUNTIME_DIR = PROJECT_ROOT / "fmu" / "runtime"
-BUILD_DIR = PROJECT_ROOT / "fmu" / "build"
 DEFAULT_MODEL = "DCT.Driveline"
 RUMOCA_VERSION = "0.10.2"
 # -O3 (no fast-math: IEEE arithmetic, the same results as -O2 bit for bit in every replay
@@ -103,6 +99,20 @@ def model_source(model: str, modelica_dir: Path = MODELICA_DIR) -> Path:
     if not path.is_file():
         raise BuildError(f"model {model!r}: no file {path} (expected one class per file under {modelica_dir})")
     return path
+
+
+def writable_folder(folder: Path) -> Path:
+    """`folder`, made where it is missing, or a BuildError when it cannot be written (a read-only
+    package or cache folder) that says how to build elsewhere."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as error:
+        raise BuildError(f"cannot write the build folder {folder} ({error.strerror or error}): set "
+                         f"{CACHE_VARIABLE} to a folder you can write (the FMU and the C stepper are built "
+                         "there)") from error
+    return folder
 
 
 def _fmi_headers(version: int = 2) -> Path:
@@ -325,8 +335,8 @@ def build_fmu(model: str = DEFAULT_MODEL, out_dir: Path | str | None = None, for
         extra = tuple(p for p in layout.cross if p in has | set(extra))
     stamp = sources_stamp + "".join(f"\n{p}" for p in extra)
 
+    writable_folder(out_dir)
     remove_dead_work_folders(out_dir, f"{identifier}-")
-    out_dir.mkdir(parents=True, exist_ok=True)
     # the work folder is named after this process, so that a later build can tell a killed one's
     with tempfile.TemporaryDirectory(prefix=f"{identifier}-{os.getpid()}-", dir=out_dir) as work:
         work_dir = Path(work)

@@ -8,10 +8,11 @@ import signal
 import sys
 from pathlib import Path
 
-from dct_cosim.build import BUILD_DIR, DEFAULT_MODEL, BuildError, build_fmu
+from dct_cosim.build import DEFAULT_MODEL, BuildError, build_fmu
 from dct_cosim.contract import Plant
 from dct_cosim.master import Interrupted, raise_interrupted
 from dct_cosim.plant import PlantError
+from dct_cosim.resources import BUILD_DIR
 from dct_cosim.scenario import DEFAULT_SCENARIO, ScenarioError
 
 
@@ -201,6 +202,29 @@ def _calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _scenarios(args: argparse.Namespace) -> int:
+    import tomllib
+
+    from dct_cosim.resources import SCENARIO_DIR, bundled_scenarios
+
+    print(f"bundled scenarios in {SCENARIO_DIR} (run one by its name: dct-cosim run NAME; "
+          "copy them all to start your own: dct-cosim init DIR)")
+    for path in bundled_scenarios():
+        name = path.relative_to(SCENARIO_DIR).with_suffix("").as_posix()
+        description = tomllib.loads(path.read_text(encoding="utf-8-sig")).get("description", "")
+        print(f"  {name:42s} {description}")
+    return 0
+
+
+def _init(args: argparse.Namespace) -> int:
+    from dct_cosim.resources import copy_scenarios
+
+    copy_scenarios(Path(args.folder))
+    print(f"the bundled scenarios, vehicles, calibrations, cycles, sweeps and calibration problems copied to "
+          f"{args.folder}; run one with: dct-cosim run {Path(args.folder) / 'upshift_1_2.toml'}")
+    return 0
+
+
 def _drive_car(args: argparse.Namespace) -> tuple[str, str]:
     """The car the random drives run on, its files read once up front: (vehicle, calibration)."""
     from dct_cosim.calibration_file import load_calibration
@@ -288,7 +312,9 @@ def main(argv: list[str] | None = None) -> int:
     reference.add_argument("--out", help="the .fmu to write (default: fmu/build/ReferencePlant.fmu)")
     reference.set_defaults(handler=_export_reference)
     run = commands.add_parser("run", help="run a scenario (default: the paper's 1-2 upshift)")
-    run.add_argument("scenario", nargs="?", default=str(DEFAULT_SCENARIO), help="scenario TOML file")
+    run.add_argument("scenario", nargs="?", default=str(DEFAULT_SCENARIO),
+                     help="scenario TOML file, or a bundled scenario's name (dct-cosim scenarios lists them; "
+                          "default: upshift_1_2)")
     run.add_argument("--out", help="result folder (default: results/<scenario name>)")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     run.add_argument("--format", type=_formats, default=None,
@@ -342,6 +368,12 @@ def main(argv: list[str] | None = None) -> int:
     drives.add_argument("--vehicle", help="the car's vehicle file (default: the bundled Focus)")
     drives.add_argument("--calibration", help="its calibration file (default: the bundled Focus's)")
     drives.set_defaults(handler=_drives)
+    scenarios = commands.add_parser("scenarios", help="list the bundled scenarios (run one by its name)")
+    scenarios.set_defaults(handler=_scenarios)
+    init = commands.add_parser("init", help="copy the bundled scenarios, with their vehicles, calibrations, cycles, "
+                               "sweeps and calibration problems, into a new folder to start your own")
+    init.add_argument("folder", help="the folder to make (missing or empty; nothing in it is replaced)")
+    init.set_defaults(handler=_init)
     args = parser.parse_args(argv)
     previous = signal.signal(signal.SIGTERM, raise_interrupted)
     try:

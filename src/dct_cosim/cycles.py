@@ -15,7 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-CYCLE_DIR = Path(__file__).resolve().parents[2] / "scenarios" / "cycles"
+from dct_cosim.resources import SCENARIO_DIR
+
+CYCLE_DIR = SCENARIO_DIR / "cycles"
 KMH = 1 / 3.6
 FUEL_DENSITY = 0.745       # kg/l, EN 228 petrol
 CARBON_MASS_FRACTION = 0.865  # EN 228 petrol (E0); the EPA's test fuels are 0.86-0.87

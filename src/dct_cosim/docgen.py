@@ -14,9 +14,9 @@ import re
 import sys
 from pathlib import Path
 
-from dct_cosim.build import MODELICA_DIR
 from dct_cosim.files import KeyRead, Table
-from dct_cosim.scenario import SCENARIO_DIR, load_scenario
+from dct_cosim.resources import MODELICA_DIR, bundled_scenarios
+from dct_cosim.scenario import load_scenario
 
 ROLES = ("scenario", "vehicle", "calibration")
 KINDS = {"number": "number", "integer": "integer", "string": "string", "boolean": "boolean", "table": "table",
@@ -27,12 +27,6 @@ KINDS = {"number": "number", "integer": "integer", "string": "string", "boolean"
 def _role(path: Path) -> str:
     folder = path.parent.name
     return "vehicle" if folder == "vehicles" else "calibration" if folder == "calibration" else "scenario"
-
-
-def bundled_scenarios() -> list[Path]:
-    """Every scenario file the project ships (its vehicles and calibrations come with them)."""
-    folders = (SCENARIO_DIR, *(SCENARIO_DIR / name for name in ("battery", "drives", "cars")))
-    return sorted(p for folder in folders for p in folder.glob("*.toml"))
 
 
 def key_readings() -> dict[str, list[KeyRead]]:

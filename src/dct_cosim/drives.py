@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from dct_cosim.files import dump_toml, write_atomic
-from dct_cosim.scenario import SCENARIO_DIR
+from dct_cosim.resources import SCENARIO_DIR
 
 # what every drive is held to (the manoeuvre battery's criteria, scenarios/battery)
 SHIFT_TIME_S = 1.2          # every shift completes within this

@@ -8,7 +8,9 @@ import csv
 from dataclasses import dataclass
 from pathlib import Path
 
-EPA_DIR = Path(__file__).resolve().parents[2] / "scenarios" / "vehicles" / "epa"
+from dct_cosim.resources import SCENARIO_DIR
+
+EPA_DIR = SCENARIO_DIR / "vehicles" / "epa"
 
 
 @dataclass(frozen=True)

@@ -197,7 +197,8 @@ _PATH_PART = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
 
 
 def split_path(key: str) -> list[str | int]:
-    """'power_on_upshift.off_going_torque_ratio[2][0]' -> ['power_on_upshift', 'off_going_torque_ratio', 2, 0]."""
+    """A dotted path into its parts: `power_on_upshift.off_going_torque_ratio[2][0]` gives
+    `['power_on_upshift', 'off_going_torque_ratio', 2, 0]`."""
     parts: list[str | int] = []
     for name, index in _PATH_PART.findall(key):
         parts.append(int(index) if index else name)

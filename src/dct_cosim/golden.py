@@ -22,7 +22,8 @@ import numpy as np
 from dct_cosim.contract import INPUTS
 from dct_cosim.files import write_atomic
 from dct_cosim.master import run
-from dct_cosim.scenario import SCENARIO_DIR, load_scenario
+from dct_cosim.resources import SCENARIO_DIR
+from dct_cosim.scenario import load_scenario
 
 GOLDEN_DIR = Path(__file__).resolve().parents[2] / "tests" / "golden"
 CASES = ("upshift_1_2", "downshift_5_4")

@@ -17,9 +17,9 @@ from dct_cosim.control.driver import FollowerGains
 from dct_cosim.cycles import KMH, Cycle, CycleError, load_cycle
 from dct_cosim.files import ScenarioError, Table, in_range, read_with_overrides
 from dct_cosim.gearbox import MAX_FORWARD_GEARS
+from dct_cosim.resources import SCENARIO_DIR
 from dct_cosim.vehicle import Vehicle, load_vehicle, plant_values
 
-SCENARIO_DIR = Path(__file__).resolve().parents[2] / "scenarios"
 DEFAULT_SCENARIO = SCENARIO_DIR / "upshift_1_2.toml"
 
 
@@ -87,14 +87,29 @@ def split_overrides(overrides: dict[str, Any] | None) -> dict[str, dict[str, Any
     return result
 
 
+def scenario_path(given: Path | str) -> Path:
+    """The scenario file a user names: a path to a .toml file, or the name of a bundled scenario
+    as `dct-cosim scenarios` lists it, without `.toml` (`launch`, `battery/kickdown_6_3`). A path
+    that ends in .toml is always a path, never looked up among the bundled ones."""
+    path = Path(given)
+    if path.suffix == "" and not path.exists():
+        bundled = SCENARIO_DIR / f"{given}.toml"
+        if bundled.is_file():
+            return bundled
+        raise ScenarioError(f"{given}: no such file, nor a bundled scenario of that name "
+                            "(dct-cosim scenarios lists them; a file's path ends in .toml)")
+    return path.resolve()
+
+
 def load_scenario(path: Path | str = DEFAULT_SCENARIO, overrides: dict[str, Any] | None = None) -> Scenario:
-    """Read and validate a scenario file, its vehicle and its calibration.
+    """Read and validate a scenario file, its vehicle and its calibration; `path` as
+    `scenario_path` takes it (a file, or a bundled scenario's name).
 
     `overrides` replaces values by dotted path before validation, e.g.
-    {'calibration.power_on_upshift.inertia_phase_design_s': 0.7, 'vehicle.plant.vehicle.m': 1500.0,
-    'scenario.road.extra_mass_kg': 200.0, 'calibration.power_on_upshift.on_coming_torque_ratio[1][0]': 0.3}.
+    `{'calibration.power_on_upshift.inertia_phase_design_s': 0.7, 'vehicle.plant.vehicle.m': 1500.0,
+    'scenario.road.extra_mass_kg': 200.0, 'calibration.power_on_upshift.on_coming_torque_ratio[1][0]': 0.3}`.
     """
-    path = Path(path).resolve()
+    path = scenario_path(path)
     parts = split_overrides(overrides)
     root = Table(read_with_overrides(path, parts["scenario"]), path)
     name = root.get("name", "string", expected="a string: the scenario's name (the default result folder)")

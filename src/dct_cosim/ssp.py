@@ -24,7 +24,8 @@ from fmpy import read_model_description
 from dct_cosim.build import add_member
 from dct_cosim.contract import OUTPUTS
 from dct_cosim.files import write_atomic
-from dct_cosim.scenario import SCENARIO_DIR, Scenario, load_scenario
+from dct_cosim.resources import SCENARIO_DIR
+from dct_cosim.scenario import Scenario, load_scenario
 from dct_cosim.vehicle import load_vehicle
 
 NAMESPACES = ('xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '

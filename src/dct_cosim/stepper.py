@@ -15,7 +15,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from dct_cosim.build import BUILD_DIR, CFLAGS, BuildError, c_compiler
+from dct_cosim.build import CFLAGS, BuildError, c_compiler, writable_folder
+from dct_cosim.resources import BUILD_DIR
 
 SOURCE = Path(__file__).with_name("stepper.c")
 
@@ -68,7 +69,7 @@ def library_path(out_dir: Path = BUILD_DIR / "stepper") -> Path:
     if library.is_file():
         return library
     cc = c_compiler()
-    out_dir.mkdir(parents=True, exist_ok=True)
+    writable_folder(out_dir)
     handle, partial = tempfile.mkstemp(prefix="stepper-", suffix=".so", dir=out_dir)
     os.close(handle)
     try:
