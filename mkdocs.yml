@@ -17,6 +17,7 @@ plugins:
             docstring_style: google
 nav:
   - Getting started: index.md
+  - Installing: install.md
   - Running a scenario and its results: results.md
   - The model: model.md
   - The controller: controller.md
