@@ -43,7 +43,7 @@ class _Slave:
         self.types = {v.name: v.type for v in description.modelVariables}
         self.fmu = FMU2Slave(guid=description.guid, unzipDirectory=extract(str(path)),
                              modelIdentifier=description.coSimulation.modelIdentifier, instanceName=name)
-        self.fmu.instantiate()
+        self.fmu.instantiate(loggingOn=True)  # the blocks' messages on stdout (fmpy's logger prints them)
 
     def get(self, names) -> list:
         return [self.fmu.getInteger([self.refs[n]])[0] if self.types[n] == "Integer"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import importlib
 import os
+import random
 import signal
 import socket
 import subprocess
@@ -15,8 +16,37 @@ from typing import NoReturn
 
 import numpy as np
 import pytest
+from hypothesis import settings
+from hypothesis.database import DirectoryBasedExampleDatabase
 
 from dct_cosim.build import build_fmu
+
+# Hypothesis draws new examples in every run (no derandomize): from a seed drawn anew, or given with
+# --hypothesis-seed=N or HYPOTHESIS_SEED=N to run the same examples again; the seed is printed at the
+# top and the bottom of the run, and a failing example is kept in the example database
+# (.hypothesis/examples), which replays it first the next time.
+settings.register_profile("dct-cosim", derandomize=False, print_blob=True, database=DirectoryBasedExampleDatabase(
+    str(Path(__file__).resolve().parents[1] / ".hypothesis" / "examples")))
+settings.load_profile("dct-cosim")
+HYPOTHESIS_SEED = pytest.StashKey[int]()
+
+
+def pytest_configure(config):
+    import hypothesis.core
+
+    given = config.getoption("hypothesis_seed", None) or os.environ.get("HYPOTHESIS_SEED")
+    seed = int(given) if given else random.SystemRandom().randrange(2**32)
+    hypothesis.core.global_force_seed = seed
+    config.stash[HYPOTHESIS_SEED] = seed
+
+
+def pytest_report_header(config):
+    return f"hypothesis seed {config.stash[HYPOTHESIS_SEED]} (the same examples again: HYPOTHESIS_SEED=N)"
+
+
+def pytest_terminal_summary(terminalreporter, exitstatus, config):
+    terminalreporter.write_line(f"hypothesis seed {config.stash[HYPOTHESIS_SEED]}")
+
 
 HARNESS_DIR = Path(__file__).parent / "harness"  # small C programs that drive the FMU's C code
 DRIVELINE_INPUTS = ["throttle", "clutch1_capacity", "clutch2_capacity", "gear_odd", "gear_even", "grade"]

@@ -9,12 +9,24 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dct_cosim.drives import ENERGY, LIMIT_RPM, MIN_ENGINE_RPM, SHIFT_JERK, SHIFT_TIME_S, TIE_UP_NM
+from dct_cosim import drives
 from dct_cosim.master import make_plant, run
 from dct_cosim.metrics import compute_metrics
-from dct_cosim.scenario import SCENARIO_DIR, load_scenario
+from dct_cosim.resources import SCENARIO_DIR
+from dct_cosim.scenario import load_scenario
 
 BATTERY = sorted((SCENARIO_DIR / "battery").glob("*.toml"))
+
+# What a production TCU is held to, owned here (not read from the code under test): every shift
+# done within 1.2 s with a peak jerk below 15 m/s3 and less than 20 N.m of tie-up, the engine
+# between 650 rpm and the rev limiter's full cut (6800 rpm and its 30 rpm hysteresis), and the
+# energy account closed to 1e-4 of the throughput.
+SHIFT_TIME_S = 1.2
+SHIFT_JERK = 15.0
+TIE_UP_NM = 20.0
+MIN_ENGINE_RPM = 650.0
+LIMIT_RPM = 6830.0
+ENERGY = 1e-4
 RPM = math.pi / 30
 
 # what each scenario must show beyond the common criteria
@@ -53,6 +65,13 @@ EXPECT = {
 def plant(fmu):
     with make_plant(fmu()) as instance:
         yield instance
+
+
+def test_the_random_drives_judge_no_more_leniently_than_the_battery():
+    # `dct-cosim drives` says which random drives fail by its own limits: none looser than these
+    assert drives.SHIFT_TIME_S <= SHIFT_TIME_S and drives.SHIFT_JERK <= SHIFT_JERK
+    assert drives.TIE_UP_NM <= TIE_UP_NM and drives.ENERGY <= ENERGY
+    assert drives.MIN_ENGINE_RPM >= MIN_ENGINE_RPM and drives.LIMIT_RPM <= LIMIT_RPM
 
 
 def test_the_battery_is_broad():

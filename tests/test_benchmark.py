@@ -20,7 +20,9 @@ def test_benchmark_quick_mode_reports_every_figure(fmu):
     figures = json.loads(output)
     assert KEYS <= set(figures)
     assert all(isinstance(figures[key], float) and figures[key] > 0 for key in KEYS)
-    assert figures["max_speed_error_rad_s"] < 0.5  # accuracy is a correctness property, not a timing
+    # accuracy is a correctness property, not a timing: the speeds against a run at a tolerance of
+    # 1e-8, measured 7.2e-4 rad/s (the integrator's error control), held within 5e-3
+    assert figures["max_speed_error_rad_s"] < 5e-3
     # the integrator's own counts, read from the statistics the FMU logs when terminated
     counts = [figures[key] for key in ("fmu_evaluations", "fmu_internal_steps", "fmu_rejected_steps", "fmu_jacobians")]
     assert all(isinstance(count, int) for count in counts)

@@ -20,7 +20,8 @@ from dct_cosim.contract import OUTPUTS
 from dct_cosim.export.slaves import CONTROLLER_OUTPUTS, DRIVER_SIGNALS
 from dct_cosim.master import RunResult, run
 from dct_cosim.metrics import compute_metrics
-from dct_cosim.scenario import SCENARIO_DIR, load_scenario
+from dct_cosim.resources import SCENARIO_DIR
+from dct_cosim.scenario import load_scenario
 
 SHORT = SCENARIO_DIR / "upshift_1_2_short.toml"   # a settled start in 1st, a 1-2 upshift
 HILL = SCENARIO_DIR / "battery" / "hill_start_20pct.toml"  # brake, grade, hill hold, launch
@@ -137,6 +138,8 @@ def test_a_block_refuses_a_step_other_than_its_scenarios(short, tmp_path):
     done = subprocess.run([sys.executable, str(HOST), "fmpy", str(changed), "3", str(tmp_path / "x.npy")],
                           capture_output=True, text=True, timeout=600)
     assert done.returncode != 0 and "fmi2DoStep" in done.stderr
+    # and it is the step that was refused, by the block that was given it: not any failure of any step
+    assert "communication step 0.01 s: this block samples at the scenario's step 0.001 s" in done.stdout, done.stdout
 
 
 def test_export_controller_writes_both_fmus_and_no_other_file(tmp_path, capsys):

@@ -11,7 +11,7 @@ import pytest
 
 from dct_cosim.cli import main
 from dct_cosim.contract import INPUTS, INTEGER_INPUTS, OUTPUTS, ContractError, read_contract
-from dct_cosim.scenario import SCENARIO_DIR
+from dct_cosim.resources import SCENARIO_DIR
 
 
 def _variant(source, target, edit) -> None:
@@ -55,8 +55,10 @@ def test_a_plant_without_the_contract_is_refused_naming_every_variable_at_fault(
     assert "no input 'grade'" in message
 
 
-def test_run_drives_another_plant_fmu_that_offers_the_contract_and_refuses_one_that_does_not(fmu, tmp_path,
-                                                                                              capsys):
+def test_run_takes_a_plant_fmu_by_its_path_and_refuses_one_without_the_contract(fmu, tmp_path, capsys):
+    # a copy of the project's FMU under another name runs as the project's own, to the bit: the
+    # --plant path adds nothing of its own (a plant that is really another, the paper's equations
+    # exported as an FMU, is test_closed_loop's test_the_reference_plant_as_an_fmu_runs_as_it_does_in_process)
     scenario = str(SCENARIO_DIR / "upshift_1_2_short.toml")
     copy = tmp_path / "their_plant.fmu"
     _variant(fmu(), copy, lambda xml: xml)
@@ -64,7 +66,7 @@ def test_run_drives_another_plant_fmu_that_offers_the_contract_and_refuses_one_t
                  "--quiet"]) == 0
     assert main(["run", scenario, "--out", str(tmp_path / "ours"), "--no-plots", "--quiet"]) == 0
     theirs, ours = np.load(tmp_path / "theirs" / "timeseries.npz"), np.load(tmp_path / "ours" / "timeseries.npz")
-    assert all(np.array_equal(theirs[name], ours[name]) for name in OUTPUTS)  # the same model: the same run
+    assert all(np.array_equal(theirs[name], ours[name]) for name in OUTPUTS)  # the same FMU: the same run
     renamed = tmp_path / "renamed.fmu"
     _variant(fmu(), renamed, lambda xml: xml.replace('name="clutch2_torque"', 'name="clutch2Torque"'))
     capsys.readouterr()

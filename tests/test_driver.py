@@ -49,9 +49,12 @@ def test_the_pedal_driver_clamps_its_tables():
 
 
 def test_the_speed_follower_reads_its_trace_as_one_lookup_a_step_would():
+    # a drive: standing, a random walk about 30 km/h (accelerating and slowing), standing again
     rng = np.random.default_rng(8)
     time = np.arange(0.0, 60.0, 1.0)
-    speed = np.clip(np.cumsum(rng.normal(0.0, 1.0, len(time))), 0.0, None)
+    speed = np.clip(8.0 + np.cumsum(rng.normal(0.0, 1.0, len(time))), 0.0, None)
+    speed[:4] = speed[-10:] = 0.0
+    taken = {"stopped": 0, "throttle": 0, "brake": 0}
     gains = FollowerGains()
     follower = SpeedFollower(time, speed, 1e-3, gains)
     trace = Table1D(time, speed)
@@ -67,6 +70,7 @@ def test_the_speed_follower_reads_its_trace_as_one_lookup_a_step_would():
         if target < 0.05 and now < 0.05 and vehicle < 0.5:
             integral = 0.0
             assert (throttle, brake) == (0.0, gains.stop_brake_Nm)
+            taken["stopped"] += 1
             continue
         error = now - vehicle
         demand = gains.acceleration * acceleration + gains.speed * target + gains.kp * error + gains.ki * integral
@@ -74,3 +78,6 @@ def test_the_speed_follower_reads_its_trace_as_one_lookup_a_step_would():
             integral += error * 1e-3
         expected = (min(demand, 1.0), 0.0) if demand >= 0.0 else (0.0, min(-demand, 1.0) * gains.brake_Nm)
         assert (throttle, brake) == expected
+        taken["throttle" if demand >= 0.0 else "brake"] += 1
+    # every branch of the law is taken, each many times (of 7143 steps)
+    assert min(taken.values()) > 300, taken

@@ -11,7 +11,7 @@ import tempfile
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, given, seed, settings
 from hypothesis import strategies as st
 
 from dct_cosim.cli import main
@@ -31,7 +31,8 @@ from dct_cosim.drives import (
 )
 from dct_cosim.master import make_plant, run
 from dct_cosim.metrics import compute_metrics
-from dct_cosim.scenario import SCENARIO_DIR, load_scenario
+from dct_cosim.resources import SCENARIO_DIR
+from dct_cosim.scenario import load_scenario
 
 CI_DRIVES = 40
 REGRESSIONS = sorted((SCENARIO_DIR / "drives").glob("*.toml"))
@@ -96,11 +97,9 @@ def plant(fmu):
         yield instance
 
 
-@settings(max_examples=12, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(drive=drives())
-def test_no_drive_says_ok_while_its_time_series_shows_a_broken_invariant(drive, plant):
-    # whatever the drive, the verdict can be trusted: a run that says ok shows no drive-off in a
-    # gear above 2nd and no facing past the limit, and its energy account closes
+def _verdict_holds(drive: Drive, plant) -> None:
+    """A run that says ok shows no drive-off in a gear above 2nd and no facing past the limit, and
+    its energy account closes; one that does not says why."""
     with tempfile.TemporaryDirectory() as folder:
         scenario = load_scenario(write_drive(drive_document(drive, "property"), Path(folder) / "p.toml"))
     result = run(scenario, plant=plant, progress=False)
@@ -109,6 +108,28 @@ def test_no_drive_says_ok_while_its_time_series_shows_a_broken_invariant(drive, 
         assert abs(compute_metrics(result)["energy_J"]["imbalance_ratio"]) <= 1e-4
     else:
         assert result.error
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(drive=drives())
+def test_no_drive_says_ok_while_its_time_series_shows_a_broken_invariant(drive, plant):
+    # whatever the drive (new ones every run), the verdict can be trusted
+    _verdict_holds(drive, plant)
+
+
+# the seed hypothesis derived from the property test's source while it was derandomized: the same
+# twelve drives it ran then
+FIRST_SEED = int("14526449693396597449535135916202089699677738393239219532243115754960718469293309250"
+                 "334390875201709300674155557876429")
+
+
+@seed(FIRST_SEED)
+@settings(max_examples=12, deadline=None, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(drive=drives())
+def test_the_drives_the_property_was_first_held_to_still_hold_it(drive, plant):
+    # the fixed set of twelve the property test ran before it drew new drives, kept as regressions
+    _verdict_holds(drive, plant)
 
 
 @pytest.mark.parametrize("path", REGRESSIONS, ids=[p.stem for p in REGRESSIONS])
@@ -122,14 +143,25 @@ def test_the_regression_drives_are_there():
 
 
 def test_the_cli_runs_random_drives_and_keeps_the_failures(tmp_path, fmu, capsys):
+    # a calibration whose monitor allows a clutch 0.2 kJ an engagement: every drive that engages a
+    # clutch fails, is counted, and is kept as a scenario that fails again when run
     fmu()
+    strict = tmp_path / "strict.toml"
+    text = (SCENARIO_DIR / "calibration" / "focus.toml").read_text()
+    strict.write_text(text.replace("engagement_energy_kJ = 150.0", "engagement_energy_kJ = 0.2"))
     out = tmp_path / "drives"
-    code = main(["drives", "--count", "3", "--duration", "4", "--workers", "2", "--out", str(out), "--quiet"])
+    code = main(["drives", "--count", "3", "--duration", "4", "--workers", "2", "--out", str(out), "--quiet",
+                 "--calibration", str(strict)])
     printed = capsys.readouterr().out
-    assert "of 3 random drives ok" in printed
-    report = (out / "drives.json").read_text()
-    assert '"drives": 3' in report
-    assert code == (1 if '"failed": 0' not in report else 0)
+    report = json.loads((out / "drives.json").read_text())
+    assert report["drives"] == 3 and report["failed"] >= 2 and code == 1
+    assert f"{3 - report['failed']} of 3 random drives ok" in printed
+    kept = sorted(out.glob("*.toml"))
+    failed = [o for o in report["outcomes"] if o["violations"]]
+    assert len(kept) == len(failed) == report["failed"]
+    for path in kept:  # each failure, run again from its file, fails as it did
+        again = run(load_scenario(path), progress=False)
+        assert again.status == "failed" and "engagement" in again.error, (path.name, again.error)
     (tmp_path / "other").mkdir()
     (tmp_path / "other" / "mine.txt").write_text("keep")
     assert main(["drives", "--count", "1", "--out", str(tmp_path / "other")]) == 2  # not a drives folder
@@ -145,8 +177,8 @@ def test_the_random_drives_run_on_any_car_through_the_cli(tmp_path, fmu):
     done = subprocess.run([sys.executable, "-m", "dct_cosim", "drives", "--count", "2", "--first", "9800",
                            "--duration", "4", "--workers", "2", "--vehicle", str(car), "--out", str(out), "--quiet"],
                           capture_output=True, text=True, timeout=300)
-    assert done.returncode in (0, 1), done.stderr
     report = json.loads((out / "drives.json").read_text())
+    assert done.returncode == (1 if report["failed"] else 0), done.stderr  # the exit says what the report does
     assert report["drives"] == 2 and report["vehicle"] == str(car.resolve())
     assert report["calibration"].endswith("calibration/focus.toml")
     bad = tmp_path / "bad.toml"

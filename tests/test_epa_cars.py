@@ -11,7 +11,8 @@ import pytest
 
 from dct_cosim.master import run
 from dct_cosim.metrics import compute_metrics
-from dct_cosim.scenario import SCENARIO_DIR, load_scenario
+from dct_cosim.resources import SCENARIO_DIR
+from dct_cosim.scenario import load_scenario
 
 TESTS = ("ftp75", "hwfet", "us06")
 
@@ -46,8 +47,23 @@ def test_the_focus_ftp75_is_within_5_percent_of_the_car(focus):
     assert math.isfinite(measured["model_mpg"]) and abs(measured["error"]) <= 0.05, measured
 
 
-@pytest.mark.xfail(strict=True, reason="the engine is a representative Willans-line map: HWFET reads 13.5 % "
-                                       "low until the car's measured engine map is in (issue 26)")
+# The model's misses while its engines are representative maps (issue 40): the error of the model's mpg
+# against the car's measured, as the runs give it now. Each is held where it is (within a point), so
+# that a change of the model that moves it shows; a move the other way than expected is no less news.
+KNOWN_MISSES = {("focus", "hwfet"): -0.135, ("elantra", "ftp75"): 0.096, ("elantra", "hwfet"): -0.055}
+KNOWN_MISS_BAND = 0.01
+
+
+@pytest.mark.parametrize(("car", "name"), sorted(KNOWN_MISSES))
+def test_the_known_misses_have_not_moved(car, name, request):
+    outcome = request.getfixturevalue(car)[name]
+    error = outcome["cycle"]["against_measured"][name]["error"]
+    assert abs(error - KNOWN_MISSES[car, name]) <= KNOWN_MISS_BAND, (car, name, error)
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="the engine is a representative Willans-line map: HWFET reads 13.5 % low until the "
+                          "car's measured engine map is in (issue 40)")
 def test_the_focus_hwfet_is_within_5_percent_of_the_car(focus):
     measured = focus["hwfet"]["cycle"]["against_measured"]["hwfet"]
     assert abs(measured["error"]) <= 0.05, measured
@@ -84,9 +100,10 @@ def test_the_elantra_drives_the_city_and_highway_tests_and_its_cold_start_costs_
     assert [measured[f"bag{n}"]["measured_mpg"] for n in (1, 2, 3)] == list(ftp.bags_mpg)
 
 
-@pytest.mark.xfail(strict=True, reason="a representative engine (the Focus's 2.0 L map scaled to 1.6 L) and the "
-                                       "D7UF1's gear ratios: the FTP-75 reads 9.6 % high, the HWFET 5.5 % low "
-                                       "until the car's measured engine map and gearing are in (issue 26)")
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="a representative engine (the Focus's 2.0 L map scaled to 1.6 L) and the D7UF1's gear "
+                          "ratios: the FTP-75 reads 9.6 % high, the HWFET 5.5 % low until the car's measured "
+                          "engine map and gearing are in (issue 40)")
 @pytest.mark.parametrize("name", ["ftp75", "hwfet"])
 def test_the_elantra_is_within_5_percent_of_its_record(elantra, name):
     assert abs(elantra[name]["cycle"]["against_measured"][name]["error"]) <= 0.05

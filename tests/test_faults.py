@@ -5,12 +5,14 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import socketserver
 import subprocess
 import sys
 import threading
 import time
+from collections import Counter
 from http.server import SimpleHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 
@@ -126,46 +128,61 @@ def _signals_as_in_a_shell() -> None:
 def test_a_signal_at_any_moment_stops_the_run_between_two_steps(tmp_path, monkeypatch, fmu):
     """SIGINT and SIGTERM at random moments of a run (kept samples in blocks of 8, spilled past 40,
     so that many an interrupt falls on a hand-over): each run stops between two steps, says so, and
-    keeps rows that are, to the bit, the first rows of the run left alone."""
+    keeps rows that are, to the bit, the first rows of the run left alone. The moment is set by the
+    run's own progress, not by the clock: a timer started at a random step sends the signal after a
+    random fraction of a millisecond (landing wherever the loop then is), and the run waits for it
+    fifty steps later if it has not come yet (a loaded machine), so every trial is interrupted."""
     import numpy as np
 
     from dct_cosim import recording
-    from dct_cosim.master import Interrupted, make_plant, raise_interrupted, run
+    from dct_cosim.master import make_plant, raise_interrupted, run
     from dct_cosim.scenario import load_scenario
 
     monkeypatch.setattr(recording, "BLOCK_ROWS", 8)
     monkeypatch.setattr(recording, "IN_MEMORY_ROWS", 40)
-    before = signal.signal(signal.SIGTERM, raise_interrupted)  # as the CLI has it
+    # as the CLI has them (and Python in a shell: a test run in the background starts with SIGINT ignored)
+    before = signal.signal(signal.SIGTERM, raise_interrupted)
+    before_int = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         scenario = load_scenario(_scenario(tmp_path))
+        steps = round(scenario.duration_s / scenario.step_s)
         with make_plant(fmu()) as plant:
-            started = time.perf_counter()
             whole = run(scenario, plant=plant, progress=False)
-            wall = time.perf_counter() - started
             assert whole.status == "ok", whole.error
-            rng = np.random.default_rng(2026)
+            rng = np.random.default_rng()
             stopped = 0
             for trial in range(12):
                 signum = (signal.SIGINT, signal.SIGTERM)[trial % 2]
-                timer = threading.Timer(float(rng.uniform(0.1, 0.9)) * wall, os.kill, (os.getpid(), signum))
-                timer.start()
-                result = None
-                try:
-                    result = run(scenario, plant=plant, progress=False)
-                    timer.join()
-                except (KeyboardInterrupt, Interrupted):
-                    timer.join()
-                    if result is None:  # in the start's milliseconds, before any step: raised
-                        continue
-                    # (the run ended before the timer: the signal came after it, while waiting here)
+                at, delay = int(rng.integers(steps // 10, steps // 2)), float(rng.uniform(0.0, 1e-3))
+                sent = threading.Event()
+
+                def send(signum=signum, sent=sent):
+                    os.kill(os.getpid(), signum)
+                    sent.set()
+
+                calls = [0]
+                step = type(plant).step
+
+                def stepped(row, dt, calls=calls, at=at, delay=delay, sent=sent, send=send, step=step):
+                    calls[0] += 1
+                    if calls[0] == at:
+                        threading.Timer(delay, send).start()
+                    elif calls[0] == at + 50:
+                        assert sent.wait(30.0)
+                    return step(plant, row, dt)
+
+                monkeypatch.setattr(plant, "step", stepped, raising=False)
+                result = run(scenario, plant=plant, progress=False)
+                monkeypatch.delattr(plant, "step")
+                assert sent.is_set()
                 _same_start_of(result, whole, signum)
                 stopped += result.status == "interrupted"
     finally:
         restored = signal.signal(signal.SIGTERM, before)
-    # the handlers before are back
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
-    assert restored is raise_interrupted
-    assert stopped >= 9
+        restored_int = signal.signal(signal.SIGINT, before_int)
+    # the handlers the runs found are back
+    assert restored_int is signal.default_int_handler and restored is raise_interrupted
+    assert stopped == 12
 
 
 def _same_start_of(result, whole, signum) -> None:
@@ -291,24 +308,55 @@ def test_compare_faults(tmp_path):
         load_trace(_log(tmp_path, "t,x", ["0,1", "1,2"]), mapping)
 
 
-@settings(max_examples=400, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(header=st.lists(st.sampled_from(["time", "engine_speed", "vehicle_speed", "x", "time [s]", ""]), min_size=1,
-                       max_size=4),
-       cells=st.lists(st.lists(st.one_of(st.floats(allow_nan=True), st.text(max_size=3)), min_size=1, max_size=4),
-                      max_size=6))
-def test_random_csv_logs_never_give_a_traceback(tmp_path, header, cells):
-    path = tmp_path / "random.csv"
-    path.write_text(",".join(header) + "\n" + "\n".join(",".join(str(c) for c in row) for row in cells) + "\n")
+CSV_CELLS = st.one_of(st.floats(allow_nan=True, allow_infinity=True).map(repr), st.integers(-3, 3).map(str),
+                      st.sampled_from(["", "x", "1e3", " 2", "nan"]))
+
+
+def test_random_csv_logs_never_give_a_traceback(tmp_path):
+    # logs that mostly load (a time column and compared signals, numeric cells), so that compare()
+    # itself is reached by most of them; the share that gets past each stage is held
     reference = load_trace(_log(tmp_path, "time,engine_speed,vehicle_speed", ["0,1,2", "1,2,3", "2,3,1"], "ref.csv"))
-    try:
-        compare(reference, load_trace(path))
-    except CompareError:
-        pass
+    stages: Counter[str] = Counter()
+
+    logger = st.permutations(["engine_speed", "vehicle_speed", "x"]).flatmap(
+        lambda names: st.integers(1, 3).map(lambda count: ["time", *names[:count]]))  # a logger's header
+    anything = st.lists(st.sampled_from(["time", "engine_speed", "vehicle_speed", "x", "time [s]", ""]), min_size=1,
+                        max_size=4)
+
+    @settings(max_examples=400, deadline=None)
+    @given(header=st.one_of(logger, logger, logger, anything),  # three in four a logger's
+        rows=st.one_of(st.integers(2, 8), st.integers(0, 8)), data=st.data())
+    def check(header, rows, data):
+        numeric = data.draw(st.integers(0, 3), "numeric") > 0  # three in four logs are numbers only
+        cell = st.floats(-1e3, 1e3).map(repr) if numeric else CSV_CELLS
+        cells = [[data.draw(cell) for _ in header] for _ in range(rows)]
+        if numeric and header[0] == "time":  # times that grow, as a logger writes them
+            for number, row in enumerate(cells):
+                row[0] = repr(0.1 * number)
+        path = tmp_path / "random.csv"
+        path.write_text(",".join(header) + "\n" + "\n".join(",".join(row) for row in cells) + "\n")
+        try:
+            trace = load_trace(path)
+        except CompareError:
+            stages["refused by load_trace"] += 1
+            return
+        try:
+            report = compare(reference, trace)
+        except CompareError:
+            stages["refused by compare"] += 1
+            return
+        stages["compared"] += 1
+        assert isinstance(report["passed"], bool)
+
+    check()
+    total = sum(stages.values())
+    print(f"random CSV logs: {dict(stages)} of {total}")
+    # about 45 % compared and 50 % refused on loading, measured over many seeds
+    assert stages["compared"] >= 0.2 * total and stages["refused by load_trace"] >= 0.05 * total, stages
 
 
-TOML_VALUES = st.recursive(st.one_of(st.integers(-5, 5), st.floats(allow_nan=True), st.text(max_size=4),
-                                     st.booleans()),
+TOML_TEXT = st.text(st.characters(blacklist_categories=("Cs",)), max_size=4)  # TOML holds no lone surrogate
+TOML_VALUES = st.recursive(st.one_of(st.integers(-5, 5), st.floats(allow_nan=True), TOML_TEXT, st.booleans()),
                            lambda children: st.lists(children, max_size=3) | st.dictionaries(
                                st.sampled_from(["throttle", "brake", "grade", "time_s", "to_gear", "gear", "x",
                                                 "extra_mass_kg", "vehicle_speed_kmh"]), children,
@@ -330,21 +378,54 @@ def _toml(value) -> str:
     return "{" + ", ".join(f"{k} = {_toml(v)}" for k, v in value.items()) + "}"
 
 
-@settings(max_examples=400, deadline=None, derandomize=True,
-          suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(document=st.dictionaries(st.sampled_from(["name", "duration_s", "step_s", "mode", "schedule", "driver",
-                                                 "road", "start", "shift", "plant", "vehicle", "calibration"]),
-                                TOML_VALUES, max_size=6))
-def test_random_scenario_documents_never_give_a_traceback(tmp_path, document):
-    base = {"vehicle": str(VEHICLE), "calibration": str(CALIBRATION), "duration_s": 1.0,
+# values each key of a scenario takes when it is right, drawn beside the random ones, so that many
+# documents get past the first checks and reach the later ones
+SCENARIO_VALUES = {
+    "name": st.sampled_from(["a", "random_drive"]), "duration_s": st.sampled_from([0.5, 1.0, 2.0]),
+    "step_s": st.sampled_from([1e-3, 2e-3]), "mode": st.sampled_from(["launch", "drive"]),
+    "schedule": st.booleans(),
+    "driver": st.sampled_from([{"throttle": [[0.0, 0.2]]},
+                               {"throttle": [[0.0, 0.1], [1.0, 0.3]], "brake": [[0.0, 0.0]]}]),
+    "road": st.sampled_from([{"grade": [[0.0, 0.0]]}, {"extra_mass_kg": 100.0}]),
+    "start": st.sampled_from([{"gear": 1, "vehicle_speed_kmh": 10.0}, {}]),
+    "shift": st.sampled_from([[{"time_s": 0.5, "to_gear": 2}], []]),
+}
+
+
+def _stage(error: ScenarioError) -> str:
+    """Where a document was refused: the key its error names."""
+    found = re.search(r"key '([^']+)'", str(error))
+    return found.group(1).split(".")[0].split("[")[0] if found else "the file"
+
+
+def test_random_scenario_documents_never_give_a_traceback(tmp_path):
+    # random values (TOML that can be read: no lone surrogates) over a valid scenario; a refusal is
+    # a ScenarioError, any other exception fails; the share refused at each key, and loaded, is held
+    base = {"name": "fuzzed", "vehicle": str(VEHICLE), "calibration": str(CALIBRATION), "duration_s": 1.0,
             "driver": {"throttle": [[0.0, 0.2]]}}
-    base.update(document)
-    path = tmp_path / "random.toml"
-    path.write_text("\n".join(f"{k} = {_toml(v)}" for k, v in base.items()) + "\n")
-    try:
-        load_scenario(path)
-    except ScenarioError:
-        pass
+    stages: Counter[str] = Counter()
+
+    @settings(max_examples=400, deadline=None)
+    @given(document=st.dictionaries(st.sampled_from([*SCENARIO_VALUES, "plant", "vehicle", "calibration"]),
+                                    TOML_VALUES, max_size=3),
+           right=st.dictionaries(st.sampled_from(list(SCENARIO_VALUES)), st.just(None), max_size=4), data=st.data())
+    def check(document, right, data):
+        chosen = {**base, **document, **{key: data.draw(SCENARIO_VALUES[key], key) for key in right}}
+        path = tmp_path / "random.toml"
+        path.write_text("\n".join(f"{k} = {_toml(v)}" for k, v in chosen.items()) + "\n")
+        try:
+            load_scenario(path)
+        except ScenarioError as error:
+            stages[_stage(error)] += 1
+            return
+        stages["loaded"] += 1
+
+    check()
+    total = sum(stages.values())
+    print(f"random scenario documents: {dict(stages)} of {total}")
+    # about 20 % loaded, 15 % refused at the name, measured over many seeds
+    assert stages["loaded"] >= 0.1 * total and stages["name"] <= 0.3 * total, stages
+    assert len([stage for stage in stages if stage != "loaded"]) >= 6, stages  # refused at many keys
 
 
 # -- sweeps -----------------------------------------------------------------------------------------
@@ -514,7 +595,7 @@ def test_a_shift_that_never_completes_fails_the_run(tmp_path, fmu):
     assert result.status == "failed" and "shift 1-2" in result.error and "has not completed" in result.error
 
 
-@settings(max_examples=200, deadline=None, derandomize=True,
+@settings(max_examples=200, deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(plant=st.dictionaries(st.sampled_from(["i1", "vehicle.m", "engine.fullLoad.values", "engine.map", "x.y",
                                               "clutch1.friction.values", "vehicle.r_tire"]), TOML_VALUES, max_size=4),
@@ -533,7 +614,7 @@ def test_random_vehicle_files_never_give_a_traceback(tmp_path, plant, meta):
         pass
 
 
-@settings(max_examples=200, deadline=None, derandomize=True,
+@settings(max_examples=200, deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(document=st.dictionaries(st.sampled_from(["base", "design", "parameters", "runs", "seed", "target"]),
                                 TOML_VALUES, max_size=5))

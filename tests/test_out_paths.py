@@ -13,10 +13,11 @@ import shutil
 from pathlib import Path
 
 import pytest
+from conftest import missing
 
 from dct_cosim.cli import main
+from dct_cosim.resources import SCENARIO_DIR
 from dct_cosim.results import RESULT_FILES
-from dct_cosim.scenario import SCENARIO_DIR
 
 KINDS = ("missing", "empty", "file", "foreign", "result", "input_file", "under_file", "nested_missing")
 
@@ -108,8 +109,13 @@ def test_a_command_writes_only_into_its_out(world, tmp_path_factory, command, ki
     refused = {"run": ("file", "foreign", "input_file", "under_file"),  # a result folder replaces what is there
                "compare": ("file", "input_file", "under_file", "result"),  # it adds its two files to a folder
                "export-reference-plant": ("file", "foreign", "result", "empty", "input_file", "under_file")}
-    if kind in refused[command]:
+    link_without_suffix = command == "export-reference-plant" and link  # the link's name is no FMU's
+    if kind in refused[command] or link_without_suffix:
         assert code == 2, f"{command} --out {kind} (link {link}): exit {code}"  # not written into, nor over
+    else:  # every other --out is written, where the path resolves
+        assert code == 0, f"{command} --out {kind} (link {link}): exit {code}"
+        assert changed and all(Path(path).resolve().is_relative_to(target_was) or Path(path).resolve() == target_was
+                               for path in changed), f"{command} --out {kind} (link {link}) wrote nothing there"
 
 
 def test_a_mount_point_is_written_in_place(world, tmp_path):
@@ -123,7 +129,7 @@ def test_a_mount_point_is_written_in_place(world, tmp_path):
     mount.mkdir()
     if os.geteuid() != 0 or subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64m", "tmpfs", str(mount)],
                                            capture_output=True).returncode != 0:
-        pytest.skip("mounting a tmpfs needs root here")
+        missing("mounting a tmpfs (a volume's mount point)", "run the tests as root, where mount works")
     try:
         arguments = ["run", str(scenario), "--quiet", "--no-plots", "--out", str(mount)]
         assert main(arguments) == 0
@@ -152,6 +158,8 @@ OUTPUTS = {  # the names each command writes (an existing file of another name i
     "export-reference-plant": {"out.fmu", "link.fmu", "chain.fmu"},
     "drives": {"drives.json"},
 }
+WRITABLE = ("missing", "nested_missing")  # --out of every command may be a new path
+WRITES_A_FILE = {"ssp": ".ssp", "export-reference-plant": ".fmu"}  # the others write into a folder
 TARGETS = ("missing", "nested_missing", "empty", "file", "foreign", "result", "world", "under_file",
            "scenario", "vehicle", "calibration", "sweep_file", "problem", "the_fmu", "fmu_folder")
 
@@ -183,7 +191,7 @@ def _random_world(root: Path, result: Path) -> dict[str, Path]:
 
 
 def _random_target(rng, case: Path, world: dict[str, Path], kind: str, command: str) -> Path:
-    from dct_cosim.build import BUILD_DIR
+    from dct_cosim.resources import BUILD_DIR
 
     if kind in world:
         return world[kind]
@@ -235,7 +243,7 @@ def test_random_out_paths_never_change_an_input_or_someone_elses_file(world, tmp
     # where the path resolves to (OUT_PATH_CASES=300 for a longer battery)
     import random
 
-    from dct_cosim.build import BUILD_DIR
+    from dct_cosim.resources import BUILD_DIR
 
     rng = random.Random(seed)
     _, _, result = world
@@ -262,9 +270,15 @@ def test_random_out_paths_never_change_an_input_or_someone_elses_file(world, tmp
             f"{label}: wrote outside its output: {path}"
         if path in before:
             assert Path(path).name in OUTPUTS[command], f"{label}: replaced or removed {path}"
-    if code == 0:
+    if command in WRITES_A_FILE:  # a new file of its kind's name
+        writable = kind in WRITABLE and Path(out).suffix == WRITES_A_FILE[command]
+    else:  # a new folder, or an empty one
+        writable = kind in (*WRITABLE, "empty")
+    if writable:
+        assert code in (0, 1), f"{label}: refused a --out it can write"  # (1: a drive or a calibration failed)
+    if code in (0, 1):
         assert any(Path(p).resolve() == resolved or Path(p).resolve().is_relative_to(resolved)
-                   for p in changed), f"{label}: said ok but wrote nothing where --out resolves"
+                   for p in changed), f"{label}: said it ran but wrote nothing where --out resolves"
 
 
 def test_a_work_folder_removed_while_written_is_an_error_and_nothing_is_put_in_place(tmp_path):

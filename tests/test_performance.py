@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from dct_cosim.performance import QUARTER_MILE_M, ROLLOUT_M, acceleration_metrics, floored_span
-from dct_cosim.scenario import SCENARIO_DIR
+from dct_cosim.resources import SCENARIO_DIR
 
 PEDAL = [(0.0, 0.0), (1.0, 0.0), (1.1, 1.0)]   # floored (0.99) at 1.099 s
 
@@ -62,11 +62,15 @@ def test_the_road_test_scenarios_through_the_cli(tmp_path, fmu):
                                "--out", str(out)], capture_output=True, text=True, timeout=300)
         assert done.returncode == 0, done.stderr
         figures = json.loads((out / "metrics.json").read_text())["acceleration"]
+        # measured: 0-100 km/h 10.03 s, the quarter mile 17.46 s, 80-120 km/h 7.49 s; held within 5 %
+        # (a road test's run-to-run spread), and above what the engine's power allows at all
         if name.startswith("acceleration"):
-            # a bound from the engine's power: 1/2 m v^2 at 100 km/h over its 109 kW takes at least 5.5 s
-            assert 5.5 < figures["100kmh_s"] < 15.0 and figures["60mph_s"] < figures["100kmh_s"]
-            assert figures["quarter_mile_rollout_s"] < figures["quarter_mile_s"] < 25.0
+            # 1/2 m v^2 at 100 km/h over its 109 kW takes at least 5.5 s
+            assert 5.5 < figures["100kmh_s"] and abs(figures["100kmh_s"] / 10.03 - 1.0) <= 0.05
+            assert figures["60mph_s"] < figures["100kmh_s"]
+            assert figures["quarter_mile_rollout_s"] < figures["quarter_mile_s"]
+            assert abs(figures["quarter_mile_s"] / 17.46 - 1.0) <= 0.05
             assert "standing start: 0-60 mph" in done.stdout and "quarter mile" in done.stdout
         else:
-            assert 75.0 < figures["from_kmh"] < 81.0 and 3.0 < figures["120kmh_s"] < 15.0
+            assert 75.0 < figures["from_kmh"] < 81.0 and abs(figures["120kmh_s"] / 7.49 - 1.0) <= 0.05
             assert "rolling start, pedal floored at" in done.stdout

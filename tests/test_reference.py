@@ -15,7 +15,8 @@ from dct_cosim.golden import CASES, GOLDEN_DIR, SIGNALS
 from dct_cosim.master import make_plant, run
 from dct_cosim.metrics import compute_metrics
 from dct_cosim.reference import ReferencePlant
-from dct_cosim.scenario import SCENARIO_DIR, load_scenario
+from dct_cosim.resources import SCENARIO_DIR
+from dct_cosim.scenario import load_scenario
 
 PAPER_SCENARIOS = ["launch", "creep", "uphill_tow_launch", "upshift_1_2", "downshift_5_4"]
 SPEEDS = ["engine_speed", "clutch_input_speed", "output_shaft_speed", "wheel_speed", "vehicle_speed"]
@@ -38,6 +39,17 @@ def _constant_friction(scenario) -> None:
             scenario.plant_overrides[name] = scenario.vehicle.parameters[name.split(".")[0] + ".mu_ref"]
 
 
+# How close the two plants are: the same equations integrated two ways (the FMU's implicit solver
+# with error control, the reference's fixed-step numpy), so they differ by integration error only.
+# Measured over the five cases: speeds within 1.3e-3 of range RMS and 7.3e-3 at most (the 5-4
+# downshift, through its rev match), shift phases within 2 ms (two steps), each clutch's energy
+# within 0.6 %. The bands are about three times those: a plant with 3 % more mass or 10 % more
+# engine inertia is outside them.
+SPEED_BAND = {"rms": 0.004, "max": 0.02}  # of the signal's range
+SHIFT_TIMING_S = 0.005
+CLUTCH_ENERGY = 0.02  # of the clutch's energy in the run
+
+
 @pytest.mark.parametrize("name", PAPER_SCENARIOS)
 def test_fmu_agrees_with_the_reference_model(name, fmu_plant):
     scenario = load_scenario(SCENARIO_DIR / f"{name}.toml")
@@ -45,17 +57,17 @@ def test_fmu_agrees_with_the_reference_model(name, fmu_plant):
     fmu_run = run(scenario, plant=fmu_plant, progress=False)
     reference_run = run(scenario, plant=ReferencePlant(scenario.vehicle.parameters), progress=False)
     assert fmu_run.status == reference_run.status == "ok"
-    report = compare(_trace(fmu_run), _trace(reference_run), SPEEDS)  # rms <= 2 %, max <= 5 % of range
+    report = compare(_trace(fmu_run), _trace(reference_run), SPEEDS, {name: SPEED_BAND for name in SPEEDS})
     assert report["passed"], {k: (v["rms_normalised"], v["max_normalised"]) for k, v in report["signals"].items()}
     fmu_metrics, reference_metrics = compute_metrics(fmu_run), compute_metrics(reference_run)
     assert len(fmu_metrics["shifts"]) == len(reference_metrics["shifts"])
     for a, b in zip(fmu_metrics["shifts"], reference_metrics["shifts"], strict=True):
         for key in ("start_s", "torque_phase_s", "inertia_phase_s", "duration_s"):
-            assert abs(a[key] - b[key]) <= 0.020, (key, a[key], b[key])
+            assert abs(a[key] - b[key]) <= SHIFT_TIMING_S, (key, a[key], b[key])
     total = fmu_metrics["clutch1_energy_J"] + fmu_metrics["clutch2_energy_J"]
     for key in ("clutch1_energy_J", "clutch2_energy_J"):
-        # within 5 %; a clutch that takes almost no energy in the run is held to 2 % of the run's total
-        allowed = max(0.05 * fmu_metrics[key], 0.02 * total)
+        # a clutch that takes almost no energy in the run is held to a share of the run's total
+        allowed = max(CLUTCH_ENERGY * fmu_metrics[key], 0.002 * total)
         difference = abs(fmu_metrics[key] - reference_metrics[key])
         assert difference <= allowed, (key, fmu_metrics[key], reference_metrics[key])
 
@@ -68,6 +80,8 @@ def test_reference_plant_conserves_energy_in_a_launch_and_shift():
 
 @pytest.mark.parametrize("case", CASES)
 def test_golden_traces_replayed_in_simulate_fmu(case, fmu):
+    # a regression check: the traces were recorded by this code (dct_cosim.golden), so this holds the
+    # FMU to its own earlier numbers; the agreement with the paper's equations above validates it
     inputs = read_csv(str(GOLDEN_DIR / f"{case}_in.csv"))
     reference = read_csv(str(GOLDEN_DIR / f"{case}_ref.csv"))
     tolerances = tomllib.loads((GOLDEN_DIR / "tolerances.toml").read_text())

@@ -6,7 +6,11 @@ applied, one row per communication step), `<case>_ref.csv` (FMU outputs of that 
 `tolerances.toml` (bands per signal, fractions of the signal's range). The regression test
 replays the inputs open loop into the FMU with fmpy's `simulate_fmu` and compares.
 
-Regenerate on purpose, after a deliberate change of the model or its integrator:
+The traces are made by this project's own code, so they are a regression check (did a change move
+the FMU's numbers?), not a validation: what validates the plant is its agreement with the
+independent reference plant (the paper's equations, tests/test_reference.py), the analytic cases
+and the energy account. Regenerate on purpose, after a deliberate change of the model or its
+integrator:
 
     python -m dct_cosim.golden --update
 """
