@@ -17,6 +17,7 @@ import hashlib
 import json
 import os
 import shutil
+import sys
 import tempfile
 from pathlib import Path
 
@@ -46,7 +47,14 @@ follow_imports_for_stubs = True
 """
 
 
+# the commands that build the package; setup.py read for anything else (an sdist, its metadata) leaves
+# the tree's compiled modules and their record alone
+BUILDS = {"build", "build_ext", "bdist_wheel", "editable_wheel", "develop", "install"}
+
+
 def _extensions() -> list:
+    if not BUILDS & set(sys.argv[1:]):
+        return []
     stamp = PACKAGE / "compiled.json"
     stamp.unlink(missing_ok=True)
     if os.environ.get("DCT_COSIM_PURE_PYTHON") == "1":

@@ -80,3 +80,28 @@ def test_a_scenario_copies_and_pickles_whole_compiled_or_not(fmu):
     for again in (copy.deepcopy(scenario), pickle.loads(pickle.dumps(scenario))):
         assert again.calibration is not scenario.calibration
         assert np.array_equal(run(again, progress=False).outputs, original.outputs)
+
+
+def test_an_extension_without_its_record_is_not_run(tmp_path):
+    # a compiled module's extension beside its source with no compiled.json (a stamp lost): nothing
+    # says it is that source's, so the source runs, and says so; here the extension is not even one
+    import importlib.machinery
+    import shutil
+    import subprocess
+    import sys
+
+    package = tmp_path / "src" / "dct_cosim"  # a source tree of its own, its data folders the real ones
+    for name in ("modelica", "fmu", "scenarios"):
+        (tmp_path / name).symlink_to(compilation.PACKAGE.parents[1] / name)
+    shutil.copytree(compilation.PACKAGE, package, ignore=shutil.ignore_patterns("*.so", "*.pyd", "compiled.json",
+                                                                                "__pycache__"))
+    (package / "control" / f"tables{importlib.machinery.EXTENSION_SUFFIXES[0]}").write_bytes(b"not a library")
+    probe = ("import warnings; warnings.simplefilter('always')\n"
+             "from dct_cosim import compilation\nimport dct_cosim.control.tables as tables\n"
+             "print(compilation.MODE); print(tables.__file__)")
+    done = subprocess.run([sys.executable, "-c", probe], cwd=tmp_path, capture_output=True, text=True,
+                          env={**os.environ, "PYTHONPATH": str(tmp_path / "src")}, timeout=120)
+    assert done.returncode == 0, done.stderr
+    mode, where = done.stdout.split("\n")[:2]
+    assert mode == "pure Python (compiled extensions without their record)" and where.endswith("tables.py")
+    assert "dct_cosim.control.tables" in done.stderr and "has a compiled extension but no record" in done.stderr

@@ -37,9 +37,13 @@ def wheel(tmp_path_factory) -> Path:
         pytest.skip("the tests run from a source tree: there is no tree to build a wheel of")
     module_or_skip("build", "pip install build")
     dist = tmp_path_factory.mktemp("dist")
+    stamp = REPOSITORY / "src" / "dct_cosim" / "compiled.json"  # the editable install's record
+    recorded = stamp.read_bytes() if stamp.is_file() else None
     done = subprocess.run([sys.executable, "-m", "build", "-o", str(dist), str(REPOSITORY)], capture_output=True,
                           text=True, timeout=900, env={**os.environ, "DCT_COSIM_PURE_PYTHON": "1"})
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    # the sdist is made in the tree: it leaves the tree's compiled modules and their record alone
+    assert (stamp.read_bytes() if stamp.is_file() else None) == recorded
     return next(dist.glob("*.whl"))
 
 

@@ -55,6 +55,19 @@ class _SourceFirst(importlib.abc.MetaPathFinder):
         return importlib.util.spec_from_file_location(fullname, _source(fullname))
 
 
+def unrecorded_extensions() -> list[str]:
+    """The package's modules that have a compiled extension beside their source but no record of
+    what it was built from (a stamp lost, or removed by a later pure build): nothing says whether
+    the extension is that source's."""
+    found = []
+    for extension in sorted([*PACKAGE.rglob("*.so"), *PACKAGE.rglob("*.pyd")]):
+        source = extension.with_name(extension.name.split(".")[0] + ".py")
+        if source.is_file():
+            parts = source.relative_to(PACKAGE).with_suffix("").parts
+            found.append(".".join((PACKAGE.name, *parts)))
+    return found
+
+
 def is_compiled(module: object) -> bool:
     """Does `module` run compiled?"""
     return not str(getattr(module, "__file__", "")).endswith(".py")
@@ -64,7 +77,18 @@ def choose() -> str:
     """Install the source-first importer where the modules are to run as Python; how they run."""
     modules = compiled_modules()
     if not modules:
-        return "pure Python (not compiled)"
+        unrecorded = unrecorded_extensions()
+        if not unrecorded:
+            return "pure Python (not compiled)"
+        # extensions nobody vouches for may be of an older source: the source is what runs
+        modules = dict.fromkeys(unrecorded, "")
+        warnings.warn(f"dct-cosim: {unrecorded[0]} (and {len(unrecorded) - 1} more) has a compiled extension but no "
+                      f"record of its source ({STAMP.name}): running the Python source; `pip install -e .` "
+                      "compiles it again", stacklevel=2)
+        why = "pure Python (compiled extensions without their record)"
+        if not any(isinstance(finder, _SourceFirst) for finder in sys.meta_path):
+            sys.meta_path.insert(0, _SourceFirst(set(modules)))
+        return why
     if os.environ.get("DCT_COSIM_PURE_PYTHON") == "1":
         why = "pure Python (DCT_COSIM_PURE_PYTHON=1)"
     else:
