@@ -3,14 +3,27 @@ FMU that does not is refused before any run, with every variable at fault named.
 
 from __future__ import annotations
 
+import copy
+import pickle
 import re
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from dct_cosim.cli import main
-from dct_cosim.contract import INPUTS, INTEGER_INPUTS, OUTPUTS, ContractError, read_contract
+from dct_cosim.contract import (
+    INPUTS,
+    INTEGER_INPUTS,
+    OUTPUTS,
+    ContractError,
+    Measurements,
+    PlantInputs,
+    Port,
+    nearest_name,
+    read_contract,
+)
 from dct_cosim.resources import SCENARIO_DIR
 
 
@@ -75,3 +88,86 @@ def test_run_takes_a_plant_fmu_by_its_path_and_refuses_one_without_the_contract(
     assert not (tmp_path / "refused").exists()  # refused before the run: nothing written
     assert main(["run", scenario, "--plant", str(tmp_path / "none.fmu"), "--quiet"]) == 2
     assert "no such FMU file" in capsys.readouterr().err
+
+
+def variable(name: str, causality: str, kind: str = "Real", start: str | None = None, unit: str | None = None,
+             description: str | None = None, initial: str | None = None) -> str:
+    """One ScalarVariable of an FMI 2.0 modelDescription."""
+    variability = "fixed" if causality == "parameter" else "continuous" if kind == "Real" else "discrete"
+    outer = (f' description="{description}"' if description else "") + (f' initial="{initial}"' if initial else "")
+    inner = (f' start="{start}"' if start is not None else "") + (f' unit="{unit}"' if unit else "")
+    return (f'<ScalarVariable name="{name}" valueReference="0" causality="{causality}" variability="{variability}"'
+            f'{outer}><{kind}{inner}/></ScalarVariable>')
+
+
+def plant(path: Path, changed: dict[str, str | None], extra: tuple[str, ...] = ()) -> Path:
+    """A plant's modelDescription.xml: the contract's variables, each as `changed` has it (None: left out)."""
+    declared = {name: variable(name, "input", "Integer" if name in INTEGER_INPUTS else "Real", start="0")
+                for name in INPUTS} | {name: variable(name, "output") for name in OUTPUTS}
+    rows = [text for name, text in (declared | changed).items() if text is not None]
+    path.write_text('<?xml version="1.0" encoding="UTF-8"?>\n<fmiModelDescription fmiVersion="2.0" modelName="plant" '
+                    'guid="{00000000-0000-0000-0000-000000000000}"><CoSimulation modelIdentifier="plant"/>'
+                    '<UnitDefinitions><Unit name="rad/s"/></UnitDefinitions>'
+                    f'<ModelVariables>{"".join([*rows, *extra])}</ModelVariables><ModelStructure/>'
+                    "</fmiModelDescription>\n")
+    return path
+
+
+def test_a_plant_description_gives_the_ports_parameters_and_states_as_declared(tmp_path):
+    path = plant(tmp_path / "modelDescription.xml", {
+        "throttle": variable("throttle", "input", start="0.25", description="the air path"),
+        "gear_odd": variable("gear_odd", "input", "Integer", start="1"),
+        "engine_speed": variable("engine_speed", "output", unit="rad/s"),
+        "engine_stalled": variable("engine_stalled", "output", "Integer")}, extra=(
+        variable("vehicle.m", "parameter", start="1400"), variable("n_gears", "parameter", "Integer", start="6"),
+        variable("label", "parameter", "String", start="focus"), variable("p", "parameter", start="2", initial="exact"),
+        variable("x", "local", start="0.5", initial="exact"), variable("y", "local", initial="calculated"),
+        variable("k", "local", "Integer", start="1", initial="exact")))
+    contract = read_contract(path)
+    assert contract.source == str(path) and list(contract.ports) == [*INPUTS, *OUTPUTS]
+    assert contract.ports["throttle"] == Port("throttle", "input", "Real", "1", 0.25, "the air path")
+    assert contract.ports["gear_odd"] == Port("gear_odd", "input", "Integer", "1", 1.0, "")
+    assert contract.ports["engine_speed"] == Port("engine_speed", "output", "Real", "rad/s", None, "")
+    assert contract.ports["engine_stalled"].type == "Integer"  # an Integer output is a number too
+    assert contract.units["engine_speed"] == "rad/s" and contract.unit("grade") == "1"
+    assert contract.parameters == {"vehicle.m": 1400.0, "n_gears": 6.0, "p": 2.0}
+    assert contract.states == ("x",)
+
+
+def test_a_plant_without_the_contract_is_refused_with_every_fault_in_one_message(tmp_path):
+    path = plant(tmp_path / "modelDescription.xml", {
+        "throttle": variable("throttle", "output"),
+        "clutch1_capacity": variable("clutch1_capacity", "input", "Integer", start="0"),
+        "gear_even": variable("gear_even", "input", start="0"),
+        "grade": None,
+        "engine_speed": variable("engineSpeed", "output"),
+        "vehicle_speed": variable("vehicle_sped", "output"),
+        "fuel_flow": variable("fuel_flow", "parameter", start="0"),
+        "fuel_mass": variable("fuel_mass", "local", initial="calculated"),
+        "engine_stalled": variable("engine_stalled", "output", "Boolean")})
+    with pytest.raises(ContractError) as caught:
+        read_contract(path)
+    assert str(caught.value) == f"{path}: not a plant for this controller: " + "; ".join([  # in the contract's order
+        "'throttle' is an output, not an input",
+        "input 'clutch1_capacity' is Integer, expected Real",
+        "input 'gear_even' is Real, expected Integer",
+        "no input 'grade'",
+        "no output 'engine_speed' (it has 'engineSpeed')",
+        "no output 'vehicle_speed' (it has 'vehicle_sped')",
+        "output 'engine_stalled' is Boolean, expected Real",
+        "'fuel_flow' is a parameter, not an output",
+        "'fuel_mass' is a local, not an output"])
+
+
+def test_the_nearest_name_is_the_same_but_for_case_and_underscores_else_the_closest_spelling():
+    names = ["engineSpeed", "vehicle_sped", "fuel"]
+    assert nearest_name("engine_speed", names) == "engineSpeed"
+    assert nearest_name("vehicle_speed", names) == "vehicle_sped"
+    assert nearest_name("clutch2_torque", names) is None
+
+
+def test_the_records_the_controller_and_plant_exchange_survive_a_pickle_and_a_copy():
+    inputs = PlantInputs(throttle=0.3, clutch1_capacity=120.0, gear_odd=1, gear_even=2, grade=0.05)
+    assert pickle.loads(pickle.dumps(inputs)) == inputs and copy.deepcopy(inputs).row() == inputs.row()
+    measured = Measurements(*(float(k) for k in range(len(OUTPUTS))))
+    assert pickle.loads(pickle.dumps(measured)) == measured and copy.copy(measured) == measured

@@ -91,7 +91,7 @@ class Table2D:
         return Table1D(self.knots_1, [row(u2) for row in self.rows], name=self.name)(u1)
 
     def __reduce__(self) -> tuple[Any, ...]:  # (copies and pickles of the compiled class: copying.py)
-        return (Table2D, (self.knots_1, [row._ys for row in self.rows], self.name))
+        return (Table2D, (self.knots_1, self.rows[0]._xs, [row._ys for row in self.rows], self.name))
 
 
 class StepSampler:
