@@ -129,9 +129,11 @@ def test_a_signal_at_any_moment_stops_the_run_between_two_steps(tmp_path, monkey
     """SIGINT and SIGTERM at random moments of a run (kept samples in blocks of 8, spilled past 40,
     so that many an interrupt falls on a hand-over): each run stops between two steps, says so, and
     keeps rows that are, to the bit, the first rows of the run left alone. The moment is set by the
-    run's own progress, not by the clock: a timer started at a random step sends the signal after a
-    random fraction of a millisecond (landing wherever the loop then is), and the run waits for it
-    fifty steps later if it has not come yet (a loaded machine), so every trial is interrupted."""
+    run's own progress, not by the clock: in half the trials a timer started at a random step sends
+    the signal after a random fraction of a millisecond (landing wherever the loop then is), and the
+    run waits for it fifty steps later if it has not come yet (a loaded machine); in the other half
+    the signal comes inside a random hand-over of a block of kept samples, the moment an interrupt
+    once lost a block. Every trial is interrupted."""
     import numpy as np
 
     from dct_cosim import recording
@@ -160,6 +162,22 @@ def test_a_signal_at_any_moment_stops_the_run_between_two_steps(tmp_path, monkey
                     os.kill(os.getpid(), signum)
                     sent.set()
 
+                if trial % 4 >= 2:  # inside the hand-over of a block of kept samples
+                    handed, keep_block = [0, int(rng.integers(3, 30))], recording.Samples._keep_block
+
+                    def in_hand_over(samples, handed=handed, keep_block=keep_block, send=send):
+                        handed[0] += 1
+                        if handed[0] == handed[1]:
+                            send()
+                        keep_block(samples)
+
+                    monkeypatch.setattr(recording.Samples, "_keep_block", in_hand_over)
+                    result = run(scenario, plant=plant, progress=False)
+                    monkeypatch.setattr(recording.Samples, "_keep_block", keep_block)
+                    assert sent.is_set()
+                    _same_start_of(result, whole, signum)
+                    stopped += result.status == "interrupted"
+                    continue
                 calls = [0]
                 step = type(plant).step
 
