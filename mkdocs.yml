@@ -26,6 +26,7 @@ nav:
   - Comparing with measured logs: compare.md
   - The FMU in other tools: fmi-tools.md
   - Speed: benchmark.md
+  - Testing: testing.md
   - Troubleshooting: troubleshooting.md
   - The house: layout.md
   - Reference:
