@@ -510,19 +510,22 @@ def test_resume_keeps_good_rows_redoes_the_rest_and_refuses_another_design(tmp_p
         run_sweep(sweep, tmp_path / "out", progress=False)
 
 
-def _extracted_fmus() -> set[str]:
-    import tempfile
-
-    root = Path(tempfile.gettempdir())
+def _extracted_fmus(root: Path) -> set[str]:
     return {str(p) for p in root.glob("tmp*") if (p / "modelDescription.xml").is_file()}
 
 
-def test_a_sweep_cleans_up_its_workers_extracted_fmus(tmp_path, fmu):
+def test_a_sweep_cleans_up_its_workers_extracted_fmus(tmp_path, fmu, monkeypatch):
+    # in a temporary folder of the sweep's own (the machine's is shared with whatever else runs)
+    import tempfile
+
     fmu()
-    before = _extracted_fmus()
+    private = tmp_path / "tmp"
+    private.mkdir()
+    monkeypatch.setenv("TMPDIR", str(private))
+    monkeypatch.setattr(tempfile, "tempdir", str(private))
     run_sweep(load_sweep(_small_sweep(tmp_path, runs=4)), tmp_path / "out", workers=2, progress=False)
     run_sweep(load_sweep(_small_sweep(tmp_path, seed=3, runs=2)), tmp_path / "serial", progress=False)
-    assert _extracted_fmus() - before == set()
+    assert _extracted_fmus(private) == set()
 
 
 def test_workers_die_with_a_killed_sweep(tmp_path, fmu):
