@@ -82,14 +82,11 @@ def choose() -> str:
             return "pure Python (not compiled)"
         # extensions nobody vouches for may be of an older source: the source is what runs
         modules = dict.fromkeys(unrecorded, "")
+        why = "pure Python (compiled extensions without their record)"
         warnings.warn(f"dct-cosim: {unrecorded[0]} (and {len(unrecorded) - 1} more) has a compiled extension but no "
                       f"record of its source ({STAMP.name}): running the Python source; `pip install -e .` "
                       "compiles it again", stacklevel=2)
-        why = "pure Python (compiled extensions without their record)"
-        if not any(isinstance(finder, _SourceFirst) for finder in sys.meta_path):
-            sys.meta_path.insert(0, _SourceFirst(set(modules)))
-        return why
-    if os.environ.get("DCT_COSIM_PURE_PYTHON") == "1":
+    elif os.environ.get("DCT_COSIM_PURE_PYTHON") == "1":
         why = "pure Python (DCT_COSIM_PURE_PYTHON=1)"
     else:
         stale = stale_sources(modules)
