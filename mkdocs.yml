@@ -25,6 +25,7 @@ nav:
   - Scenarios and drive cycles: scenarios.md
   - Sweeps and calibration: sweeps.md
   - Comparing with measured logs: compare.md
+  - CI comparison runs: ci.md
   - The FMU in other tools: fmi-tools.md
   - Speed: benchmark.md
   - Testing: testing.md

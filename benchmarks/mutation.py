@@ -50,6 +50,10 @@ MODULES: dict[str, tuple[str, tuple[str, ...]]] = {
                                                    "tests/test_pid.py::test_table_interpolates_and_holds_its_ends")),
     "files": ("src/dct_cosim/files.py", ("tests/test_files.py", "tests/test_scenario_files.py")),
     "contract": ("src/dct_cosim/contract.py", ("tests/test_contract.py",)),  # 2 s once the FMU is built
+    "driveability": ("src/dct_cosim/driveability.py", ("tests/test_driveability_events.py",)),
+    "filters": ("src/dct_cosim/filters.py", ("tests/test_metrics.py", "tests/test_driveability_events.py")),
+    "shifts": ("src/dct_cosim/control/shifts.py", ("tests/test_phases.py",)),
+    "drive_off": ("src/dct_cosim/control/drive_off.py", ("tests/test_phases.py",)),
 }
 COLUMNS = ("killed", "survived", "no tests", "timeout", "suspicious")
 

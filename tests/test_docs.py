@@ -10,7 +10,7 @@ import sys
 import tomllib
 from pathlib import Path
 
-from dct_cosim.docgen import formats_page, key_readings, modelica_classes
+from dct_cosim.docgen import formats_page, key_readings, modelica_classes, reference_key
 from dct_cosim.resources import MODELICA_DIR, SCENARIO_DIR, bundled_scenarios
 
 REPOSITORY = Path(__file__).resolve().parents[1]  # where mkdocs.yml is
@@ -41,11 +41,12 @@ def test_the_site_builds_strictly(tmp_path):
 def test_every_key_of_every_bundled_file_is_in_the_file_format_reference():
     documented = {role: {reading.key for reading in readings} for role, readings in key_readings().items()}
     files = {"scenario": bundled_scenarios(), "vehicle": sorted((SCENARIO_DIR / "vehicles").glob("*.toml")),
-             "calibration": sorted((SCENARIO_DIR / "calibration").glob("*.toml"))}
+             "calibration": sorted((SCENARIO_DIR / "calibration").glob("*.toml")),
+             "suite": sorted((SCENARIO_DIR / "suites").glob("*.toml"))}
     for role, paths in files.items():
         for path in paths:
             for key in _keys(tomllib.loads(path.read_text())):
-                key = "plant.<parameter>" if key.startswith("plant.") else key
+                key = reference_key(key)
                 assert key in documented[role], f"{path.name}: key {key!r} is not in the {role} file reference"
     # and each says what it expects, not only its type
     for readings in key_readings().values():

@@ -145,11 +145,11 @@ def test_a_run_whose_worker_died_is_a_failed_row_saying_so():
     from concurrent.futures import Future
     from concurrent.futures.process import BrokenProcessPool
 
-    from dct_cosim.executors import METRICS, _outcome
+    from dct_cosim.executors import METRICS, _outcome, failed_row
 
     lost: Future = Future()
     lost.set_exception(BrokenProcessPool("A process in the process pool was terminated abruptly"))
-    row = _outcome(lost)
+    row = _outcome(lost, failed_row)
     assert row["status"] == "failed" and row["error"].startswith("lost: its worker died (BrokenProcessPool")
     assert set(METRICS) <= set(row)
 

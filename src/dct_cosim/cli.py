@@ -293,6 +293,47 @@ def _drives(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
+def _baseline(args: argparse.Namespace) -> int:
+    from dct_cosim.suites import BASELINE_FOLDER, load_suite, run_cases, write_baselines
+
+    suite = load_suite(args.suite)
+    BASELINE_FOLDER.check(args.out)  # said before any run, not after them
+    runs = run_cases(suite, args.workers, args.scheduler, progress=not args.quiet)
+    broken = {name: run.problem for name, run in runs.items() if run.problem is not None}
+    if broken:  # a baseline of a case that did not run would hold nothing to compare with
+        for name, problem in broken.items():
+            print(f"dct-cosim: {name}: could not run: {problem}", file=sys.stderr)
+        print(f"dct-cosim: no baselines written: {len(broken)} of {len(runs)} cases could not run", file=sys.stderr)
+        return 2
+    write_baselines(suite, runs, args.out)
+    failed = [name for name, run in runs.items() if run.status != "ok"]
+    print(f"baselines of {len(runs)} cases of {suite.path.name} in {args.out}"
+          + (f" ({len(failed)} ran but did not end ok, kept as they are: {', '.join(failed[:5])})" if failed else ""))
+    return 0
+
+
+def _check(args: argparse.Namespace) -> int:
+    from dct_cosim.suite_report import REPORT_FOLDER, write_junit, write_report
+    from dct_cosim.suites import check_suite, load_suite
+
+    suite = load_suite(args.suite)
+    if args.junit is not None and Path(args.junit).is_dir():
+        raise OSError(f"--junit {args.junit}: is a folder, expected the XML file to write")
+    if args.report is not None:
+        REPORT_FOLDER.check(args.report)
+    report = check_suite(suite, args.baselines, args.workers, args.scheduler, progress=not args.quiet)
+    if args.junit is not None:
+        write_junit(report, args.junit)
+    if args.report is not None:
+        write_report(report, args.report)
+    for verdict in report.verdicts:
+        if verdict.outcome != "passed":
+            print(f"{verdict.outcome.upper()} {verdict.name}: {verdict.message}")
+    print(f"check {suite.path.name}: {report.count('passed')} of {len(report.verdicts)} cases within their bands, "
+          f"{report.count('failed')} outside, {report.count('error')} errors ({report.wall_s:.1f} s)")
+    return report.exit_code
+
+
 CSV_ROWS = 1_000_000  # samples a run's default CSV holds at most (16.7 min at 1 ms, about 780 MB)
 
 
@@ -396,6 +437,26 @@ def main(argv: list[str] | None = None) -> int:
     drives.add_argument("--rating", metavar="FILE", help="a rating model: each drive's worst event by grade "
                                                          "(default: by peak jerk, unrated)")
     drives.set_defaults(handler=_drives)
+    baseline = commands.add_parser("baseline", help="run a suite of scenarios and store each case's metrics and "
+                                   "signals as the baselines a check compares with (docs/ci.md)")
+    baseline.add_argument("suite", help="suite TOML file")
+    baseline.add_argument("--out", required=True, help="the baselines folder (new, empty, or earlier baselines: "
+                          "replaced whole once all cases ran)")
+    baseline.add_argument("--workers", type=_workers, default=None, help="local worker processes (default 1)")
+    baseline.add_argument("--scheduler", help="address of a Dask scheduler instead of local workers")
+    baseline.add_argument("--quiet", action="store_true", help="no line per case as it finishes")
+    baseline.set_defaults(handler=_baseline)
+    check = commands.add_parser("check", help="run a suite and compare each case with its baseline: exit 0 all "
+                                "within their bands, 1 some outside, 2 some could not run or be compared")
+    check.add_argument("suite", help="suite TOML file")
+    check.add_argument("--baselines", required=True, help="the folder dct-cosim baseline wrote")
+    check.add_argument("--junit", metavar="FILE", help="write a JUnit XML report (a test case per scenario)")
+    check.add_argument("--report", metavar="DIR", help="write report.md, report.html and plots of the cases "
+                       "outside their bands")
+    check.add_argument("--workers", type=_workers, default=None, help="local worker processes (default 1)")
+    check.add_argument("--scheduler", help="address of a Dask scheduler instead of local workers")
+    check.add_argument("--quiet", action="store_true", help="no line per case as it finishes")
+    check.set_defaults(handler=_check)
     scenarios = commands.add_parser("scenarios", help="list the bundled scenarios (run one by its name)")
     scenarios.set_defaults(handler=_scenarios)
     init = commands.add_parser("init", help="copy the bundled scenarios, with their vehicles, calibrations, cycles, "

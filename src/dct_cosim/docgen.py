@@ -15,18 +15,29 @@ import sys
 from pathlib import Path
 
 from dct_cosim.files import KeyRead, Table
-from dct_cosim.resources import MODELICA_DIR, bundled_scenarios
+from dct_cosim.resources import MODELICA_DIR, SCENARIO_DIR, bundled_scenarios
 from dct_cosim.scenario import load_scenario
+from dct_cosim.suites import load_suite
 
-ROLES = ("scenario", "vehicle", "calibration")
+ROLES = ("scenario", "vehicle", "calibration", "suite")
 KINDS = {"number": "number", "integer": "integer", "string": "string", "boolean": "boolean", "table": "table",
          "numbers": "list of numbers", "pairs": "list of [x, y] pairs",
-         "tables": "array of tables"}
+         "tables": "array of tables", "strings": "list of strings"}
 
 
 def _role(path: Path) -> str:
     folder = path.parent.name
-    return "vehicle" if folder == "vehicles" else "calibration" if folder == "calibration" else "scenario"
+    return {"vehicles": "vehicle", "calibration": "calibration", "suites": "suite"}.get(folder, "scenario")
+
+
+def reference_key(key: str) -> str:
+    """A key of a file as the reference lists it: list items as [], the FMU's parameters of a
+    vehicle's [plant] and a suite's bands by what they stand for."""
+    key = re.sub(r"\[\d+\]", "[]", key)
+    if key.startswith("plant."):  # the FMU's parameters, by their names
+        return "plant.<parameter>"
+    # a suite's bands by their name patterns (which may hold dots themselves)
+    return re.sub(r"^bands\.(metrics|signals)\..+?(\.(abs|rel|range))?$", r"bands.\1.<pattern>\2", key)
 
 
 def key_readings() -> dict[str, list[KeyRead]]:
@@ -35,14 +46,14 @@ def key_readings() -> dict[str, list[KeyRead]]:
     try:
         for path in bundled_scenarios():
             load_scenario(path)
+        for path in sorted((SCENARIO_DIR / "suites").glob("*.toml")):
+            load_suite(path)
         readings = Table.readings
     finally:
         Table.readings = None
     by_role: dict[str, dict[str, KeyRead]] = {role: {} for role in ROLES}
     for reading in readings:
-        key = re.sub(r"\[\d+\]", "[]", reading.key)
-        if key.startswith("plant.") and key.count(".") >= 1:  # the FMU's parameters, by their names
-            key = "plant.<parameter>"
+        key = reference_key(reading.key)
         by_role[_role(reading.path)].setdefault(key, dataclasses.replace(reading, key=key))
     return {role: list(keys.values()) for role, keys in by_role.items()}
 
@@ -64,7 +75,9 @@ def formats_page() -> str:
              "list items are written `name[]`.", ""]
     titles = {"scenario": "Scenario files (`scenarios/*.toml`)",
               "vehicle": "Vehicle files (`scenarios/vehicles/*.toml`)",
-              "calibration": "Calibration files (`scenarios/calibration/*.toml`)"}
+              "calibration": "Calibration files (`scenarios/calibration/*.toml`)",
+              "suite": "Suite files of `dct-cosim baseline` and `check` (`scenarios/suites/*.toml`, "
+                       "[CI runs](../ci.md))"}
     for role, readings in key_readings().items():
         lines += [f"## {titles[role]}", "", "| key | type | default | expected |", "|---|---|---|---|"]
         for reading in readings:

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import contextlib
 import os
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -29,16 +29,18 @@ class SweepError(ValueError):
     """A sweep file is malformed."""
 
 
-_PLANTS: dict[str, Any] = {}  # one FMU instance per Modelica class per worker process, reused (fmi2Reset)
+_PLANTS: dict[str, Any] = {}  # one FMU instance per Modelica class (or FMU file) per worker process, reused
 
 
-def worker_plant(model: str = DEFAULT_MODEL):
-    """This process's plant of the Modelica class `model` (one instance a class, made once)."""
-    if model not in _PLANTS:
+def worker_plant(model: str = DEFAULT_MODEL, fmu_path: str | None = None):
+    """This process's plant of the Modelica class `model`, or of the FMU file at `fmu_path` (one
+    instance each, made once)."""
+    key = fmu_path or model
+    if key not in _PLANTS:
         from dct_cosim.master import make_plant
 
-        _PLANTS[model] = make_plant(model=model)
-    return _PLANTS[model]
+        _PLANTS[key] = make_plant(fmu_path, model=model)
+    return _PLANTS[key]
 
 
 def close_worker_plant() -> None:
@@ -135,13 +137,13 @@ def failed_row(error: str) -> dict[str, Any]:
     return {"status": "failed", "error": error, **{m: float("nan") for m in METRICS}}
 
 
-def _outcome(future: Any) -> dict[str, Any]:
-    """A finished future's row; a run its worker never returned (the worker process died, the
-    cluster lost it more often than the scheduler retries) is a failed row saying so."""
+def _outcome(future: Any, lost: Callable[[str], Any]) -> Any:
+    """A finished future's value; a call its worker never returned (the worker process died, the
+    cluster lost it more often than the scheduler retries) is lost(why)."""
     try:
         return future.result()
     except Exception as error:
-        return failed_row(f"lost: its worker died ({type(error).__name__}: {str(error)[:200]})")
+        return lost(f"lost: its worker died ({type(error).__name__}: {str(error)[:200]})")
 
 
 # -- executors ---------------------------------------------------------------------------------------
@@ -214,24 +216,30 @@ class Executor:
 
     def imap_unordered(self, base: str, jobs: Iterable[tuple[Any, dict]], target: Target | None = None,
                        rating: RatingModel | None = None) -> Iterable[tuple[Any, dict]]:
+        """(key, row) of each `evaluate` of the base scenario with a job's values, as they finish."""
+        return self.each(evaluate, ((key, (base, values, target, rating)) for key, values in jobs), failed_row)
+
+    def each(self, function: Callable[..., Any], jobs: Iterable[tuple[Any, tuple]],
+             lost: Callable[[str], Any]) -> Iterable[tuple[Any, Any]]:
+        """(key, function(*arguments)) of each job, as they finish; a call its worker never returned
+        gives lost(why) instead."""
         jobs = list(jobs)
         if self._client is not None:
             from dask.distributed import as_completed as dask_completed
 
-            futures = {self._client.submit(evaluate, base, values, target, rating, pure=False): key
-                       for key, values in jobs}
+            futures = {self._client.submit(function, *arguments, pure=False): key for key, arguments in jobs}
             # the client is not the default one (connect): the collector is told its loop
             for future in dask_completed(futures, loop=self._client.loop):
-                yield futures[future], _outcome(future)
+                yield futures[future], _outcome(future, lost)
         elif self._pool is not None:
             from concurrent.futures import as_completed
 
-            futures = {self._pool.submit(evaluate, base, values, target, rating): key for key, values in jobs}
+            futures = {self._pool.submit(function, *arguments): key for key, arguments in jobs}
             for future in as_completed(futures):
-                yield futures[future], _outcome(future)
+                yield futures[future], _outcome(future, lost)
         else:
-            for key, values in jobs:
-                yield key, evaluate(base, values, target, rating)
+            for key, arguments in jobs:
+                yield key, function(*arguments)
 
     def map(self, base: str, values: list[dict], target: Target | None = None,
             rating: RatingModel | None = None) -> list[dict]:

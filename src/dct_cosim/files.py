@@ -46,7 +46,7 @@ class KeyRead:
 
     path: Path             # the file
     key: str               # dotted path in the file, list items as [k]
-    kind: str              # number, integer, string, boolean, table, numbers, pairs, file
+    kind: str              # number, integer, string, boolean, table, tables, strings, numbers, pairs, file
     default: Any           # ... (Ellipsis): required
     expected: str          # what the loader says it expects (range, unit)
 
@@ -102,6 +102,10 @@ class Table:
             if not isinstance(value, list) or not all(isinstance(item, dict) for item in value):
                 raise self.error(name, expectation, value)
             return [Table(item, self.path, f"{self.key(name)}[{index}].") for index, item in enumerate(value)]
+        elif kind == "strings":
+            if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+                raise self.error(name, expectation, value)
+            value = list(value)
         elif kind == "numbers":
             if not isinstance(value, list) or not value or not all(finite_number(v) for v in value):
                 raise self.error(name, expectation, value)

@@ -16,8 +16,9 @@ import os
 import shutil
 import signal
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -125,23 +126,7 @@ def check_output_folder(out_dir: Path | str) -> Path:
     is not empty and not a run's results (a result folder replaces what was there), or no
     permission. A symlink is followed: the result goes where it points. A mount point is written
     in place (see `atomic_folder`)."""
-    given = Path(out_dir)
-    out = given.resolve()
-    if out.exists() and not out.is_dir():
-        raise OSError(f"--out {given}: exists and is not a folder")
-    if out.is_dir():
-        contents = sorted(p.name for p in out.iterdir() if not p.name.startswith(IN_PLACE_WORK))
-        foreign = [name for name in contents if name not in RESULT_FILES]
-        if contents and (foreign or not is_result_folder(out)):
-            raise OSError(f"--out {given}: holds files that are not a run's results "
-                          f"({', '.join((foreign or contents)[:3])}); a result folder is replaced as a whole, "
-                          "so choose an empty or a result folder")
-    parent = out.parent
-    while not parent.exists():
-        parent = parent.parent
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise OSError(f"--out {given}: cannot create it ({parent} is not writable)")
-    return out
+    return check_owned_folder(out_dir, "a run's results", RESULT_FILES, is_result_folder, "--out ")
 
 
 def check_files_folder(out_dir: Path | str, inputs: tuple[Path | str, ...] = ()) -> Path:
@@ -205,14 +190,57 @@ def output_lock(out_dir: Path | str):
         handle.close()
 
 
+def check_owned_folder(out_dir: Path | str, what: str, owned: set[str] | frozenset[str],
+                       is_one: Callable[[Path], bool], option: str = "") -> Path:
+    """Fail before any work when a folder of `what` (written whole, see `atomic_folder`) cannot be
+    written at `out_dir` (given as `option`): a file, a folder that is not empty and not one of
+    these (is_one), or no permission. A symlink is followed."""
+    given = Path(out_dir)
+    out = given.resolve()
+    if out.exists() and not out.is_dir():
+        raise OSError(f"{option}{given}: exists and is not a folder")
+    if out.is_dir():
+        contents = sorted(p.name for p in out.iterdir() if not p.name.startswith(IN_PLACE_WORK))
+        foreign = [name for name in contents if name not in owned]
+        if contents and (foreign or not is_one(out)):
+            raise OSError(f"{option}{given}: holds files that are not {what} ({', '.join((foreign or contents)[:3])}); "
+                          f"such a folder is replaced as a whole, so choose an empty one or one of {what}")
+    parent = out.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OSError(f"{option}{given}: cannot create it ({parent} is not writable)")
+    return out
+
+
+@dataclass(frozen=True)
+class FolderKind:
+    """A kind of folder written whole: the check made before any work, the names it owns (what
+    an in-place write replaces) and its marker (the file written last)."""
+
+    check: Callable[[Path | str], Path]
+    owned: frozenset[str]
+    marker: str
+
+
+RESULT_FOLDER = FolderKind(check_output_folder, frozenset(RESULT_FILES), "metrics.json")
+
+
+def _remove(path: Path) -> None:
+    if path.is_dir() and not path.is_symlink():
+        shutil.rmtree(path)
+    else:
+        path.unlink()
+
+
 @contextmanager
-def atomic_folder(out_dir: Path | str):
+def atomic_folder(out_dir: Path | str, kind: FolderKind = RESULT_FOLDER):
     """Write a folder as a whole: files go into a hidden sibling that replaces `out_dir` at the
     end, so a reader sees the old folder or the new one, never a mix. A mount point (a Docker
     volume) cannot be replaced by a rename: the files go into a hidden folder inside it and
-    replace the old result's files one by one, each whole, the marker (metrics.json) last.
-    Leftovers of a killed writer are removed on the next write."""
-    out = check_output_folder(out_dir)
+    replace the old folder's entries one by one, each whole, the marker (a result's
+    metrics.json) last. Leftovers of a killed writer are removed on the next write."""
+    out = kind.check(out_dir)
     if out.is_dir() and os.path.ismount(out):
         remove_dead_work_folders(out, IN_PLACE_WORK)
         work = Path(tempfile.mkdtemp(prefix=f"{IN_PLACE_WORK}{os.getpid()}-", dir=out))
@@ -221,9 +249,11 @@ def atomic_folder(out_dir: Path | str):
             yield work
             _still_there(work, mark)
             for old in out.iterdir():
-                if old.name in RESULT_FILES and not (work / old.name).exists():
-                    old.unlink()  # (a file the new result has not: the folder holds one run)
-            for new in sorted(work.iterdir(), key=lambda p: p.name == "metrics.json"):
+                if old.name in kind.owned and not (work / old.name).exists():
+                    _remove(old)  # (an entry the new folder has not: the folder holds one whole)
+            for new in sorted(work.iterdir(), key=lambda p: p.name == kind.marker):
+                if new.is_dir() and (out / new.name).is_dir():
+                    shutil.rmtree(out / new.name)  # a folder cannot be renamed over a full one
                 os.replace(new, out / new.name)
             work.rmdir()
         except BaseException:

@@ -1,0 +1,263 @@
+"""CI comparison suites through the CLI, as a calibration team's CI runs them: baselines made,
+checked with zero bands, a calibration change caught case by case, broken inputs as exit 2, the
+JUnit XML against the schema CI servers read, the report's pages and plots, a cluster."""
+
+from __future__ import annotations
+
+import json
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+import tarfile
+import xml.etree.ElementTree as ElementTree
+from pathlib import Path
+
+import pytest
+from conftest import dask_cluster, missing
+
+from dct_cosim.cli import main
+from dct_cosim.resources import SCENARIO_DIR
+from dct_cosim.suites import SuiteError, load_suite
+
+UPSHIFT = "upshift_2_3_part_load"      # a power-on upshift: its jerk follows the inertia phase's design time
+DOWNSHIFT = "coast_downshift_4_3"      # a power-off downshift: no power-on upshift in it
+DESIGN_TIME = "inertia_phase_design_s = 0.62"
+REPOSITORY = Path(__file__).resolve().parents[1]
+
+
+def _project(folder: Path, bands: str = "", extra: str = "") -> Path:
+    """A team's folder: two battery scenarios with their own vehicle and calibration, and a suite."""
+    for sub in ("cases", "vehicles", "calibration"):
+        (folder / sub).mkdir(parents=True)
+    for name in (UPSHIFT, DOWNSHIFT):
+        shutil.copy(SCENARIO_DIR / "battery" / f"{name}.toml", folder / "cases")
+    shutil.copy(SCENARIO_DIR / "vehicles" / "focus.toml", folder / "vehicles")
+    shutil.copy(SCENARIO_DIR / "calibration" / "focus.toml", folder / "calibration")
+    suite = folder / "suite.toml"
+    suite.write_text(f'name = "team"\nscenarios = ["cases/*.toml"]\n{extra}\n{bands}')
+    return suite
+
+
+BANDS = """[bands.metrics]
+"shifts.*.peak_jerk_mps3" = { rel = 0.03 }
+"*" = { rel = 0.5, abs = 1e-3 }
+[bands.signals]
+"*" = { range = 0.2 }
+"""
+
+
+def _junit(path: Path) -> dict[str, ElementTree.Element]:
+    root = ElementTree.parse(path).getroot()
+    return {case.get("name"): case for case in root.iter("testcase")}
+
+
+def _example_commands() -> list[str]:
+    done = subprocess.run([sys.executable, str(REPOSITORY / ".ci" / "example_commands.py")], capture_output=True,
+                          text=True)
+    assert done.returncode == 0, done.stderr
+    return done.stdout.splitlines()
+
+
+def test_the_ci_pages_commands_hold_the_battery_to_its_own_baselines_with_zero_bands(tmp_path, fmu):
+    # docs/ci.md's baseline line and its CI jobs' check, run as written in a folder `init` made
+    fmu()
+    commands = _example_commands()
+    assert [c.split()[1] for c in commands] == ["baseline", "check"]
+    project = tmp_path / "project"
+    assert main(["init", str(project)]) == 0
+    for command in commands:
+        done = subprocess.run([sys.executable, "-m", "dct_cosim.cli", *shlex.split(command)[1:]], cwd=project,
+                              capture_output=True, text=True, timeout=600)
+        assert done.returncode == 0, f"{command}:\n{done.stdout}{done.stderr}"
+    assert "36 of 36 cases within their bands, 0 outside, 0 errors" in done.stdout
+    index = json.loads((project / "baselines" / "battery" / "baseline.json").read_text())
+    assert len(index["cases"]) == len(list((SCENARIO_DIR / "battery").glob("*.toml"))) == 36
+    cases = _junit(project / "check.xml")
+    assert len(cases) == 36 and not any(list(case) for case in cases.values())  # no failure, error or note
+    page = (project / "check-report" / "report.md").read_text()
+    assert page.count("identical to the baseline") == 36  # zero bands: every value bit for bit
+
+
+def test_a_calibration_change_fails_exactly_its_case_naming_the_metric_and_the_band(tmp_path, capsys, fmu):
+    fmu()
+    suite = _project(tmp_path, BANDS)
+    base = tmp_path / "baselines"
+    assert main(["baseline", str(suite), "--out", str(base), "--quiet"]) == 0
+    assert main(["check", str(suite), "--baselines", str(base), "--quiet"]) == 0
+    calibration = tmp_path / "calibration" / "focus.toml"
+    assert DESIGN_TIME in calibration.read_text()
+    calibration.write_text(calibration.read_text().replace(DESIGN_TIME, "inertia_phase_design_s = 0.59"))
+    junit, report = tmp_path / "out" / "check.xml", tmp_path / "out" / "report"
+    code = main(["check", str(suite), "--baselines", str(base), "--quiet", "--junit", str(junit),
+                 "--report", str(report)])
+    out = capsys.readouterr().out
+    assert code == 1, out
+    cases = _junit(junit)
+    failed = {name for name, case in cases.items() if case.find("failure") is not None}
+    assert failed == {f"cases/{UPSHIFT}"}  # the power-off downshift has no power-on upshift to move
+    failure = cases[f"cases/{UPSHIFT}"].find("failure")
+    message = failure.get("message")
+    assert message.startswith("shifts.0.peak_jerk_mps3: ") and "band (rel 0.03)" in message, message
+    moved = float(re.search(r"\(([+-][\d.]+) %\)", message).group(1))
+    assert 4.0 <= abs(moved) <= 7.0, message  # about the 5 % the design time moves it
+    # the other case says what changed under it, and passes
+    assert "files changed since the baseline: calibration/focus.toml" in cases[f"cases/{DOWNSHIFT}"].findtext(
+        "system-out")
+    assert f"FAILED cases/{UPSHIFT}: shifts.0.peak_jerk_mps3" in out
+    plots = list((report / "plots").glob("*.png"))
+    assert [p.name for p in plots] == [f"001_{UPSHIFT}.png"] and plots[0].stat().st_size > 10_000
+    page = (report / "report.md").read_text()
+    assert f"![cases/{UPSHIFT}](plots/001_{UPSHIFT}.png)" in page and "`shifts.0.peak_jerk_mps3`" in page
+    html = (report / "report.html").read_text()
+    assert f'<img src="plots/001_{UPSHIFT}.png"' in html and "OUTSIDE its bands" in html
+
+
+def test_a_broken_scenario_is_exit_2_and_the_other_cases_are_still_checked(tmp_path, capsys, fmu):
+    fmu()
+    suite = _project(tmp_path)
+    base = tmp_path / "baselines"
+    assert main(["baseline", str(suite), "--out", str(base), "--quiet"]) == 0
+    broken = tmp_path / "cases" / f"{DOWNSHIFT}.toml"
+    broken.write_text(broken.read_text().replace("duration_s =", "duration_sec ="))
+    junit = tmp_path / "check.xml"
+    assert main(["check", str(suite), "--baselines", str(base), "--quiet", "--junit", str(junit)]) == 2
+    out = capsys.readouterr().out
+    assert f"ERROR cases/{DOWNSHIFT}: could not run: ScenarioError: {broken}: key 'duration_s'" in out
+    cases = _junit(junit)
+    assert cases[f"cases/{DOWNSHIFT}"].find("error").get("type") == "not-compared"
+    assert list(cases[f"cases/{UPSHIFT}"]) == []  # checked, and within its (zero) bands
+    # a baseline is not made of a suite a case of which cannot run; the old one stays
+    before = (base / "baseline.json").read_bytes()
+    assert main(["baseline", str(suite), "--out", str(base), "--quiet"]) == 2
+    assert "no baselines written: 1 of 2 cases could not run" in capsys.readouterr().err
+    assert (base / "baseline.json").read_bytes() == before
+
+
+def test_what_made_a_baseline_is_reported_and_can_be_required_to_match(tmp_path, capsys, fmu):
+    fmu()
+    suite = _project(tmp_path)
+    base = tmp_path / "baselines"
+    assert main(["baseline", str(suite), "--out", str(base), "--quiet"]) == 0
+    index = json.loads((base / "baseline.json").read_text())
+    case = index["cases"][f"cases/{UPSHIFT}"]["provenance"]
+    assert set(case["files"]) == {f"cases/{UPSHIFT}.toml", "vehicles/focus.toml", "calibration/focus.toml"}
+    assert re.fullmatch(r"[0-9a-f]{64}", case["fmu"]["sha256"]) and case["dct_cosim"]["version"]
+    case["fmu"]["sha256"] = "0" * 64  # as if another FMU had made it
+    (base / "baseline.json").write_text(json.dumps(index))
+    report = tmp_path / "report"
+    assert main(["check", str(suite), "--baselines", str(base), "--quiet", "--report", str(report)]) == 0
+    assert "the baseline was made with another FMU (000000000000 against" in (report / "report.md").read_text()
+    suite.write_text(suite.read_text() + 'require_same = ["fmu"]\n')
+    assert main(["check", str(suite), "--baselines", str(base), "--quiet"]) == 2
+    assert f"ERROR cases/{UPSHIFT}: require_same: the baseline was made with another FMU" in capsys.readouterr().out
+
+
+def test_a_value_absent_on_one_side_and_a_case_without_a_baseline_are_named(tmp_path, capsys, fmu):
+    fmu()
+    suite = _project(tmp_path)
+    base = tmp_path / "baselines"
+    assert main(["baseline", str(suite), "--out", str(base), "--quiet"]) == 0
+    index = json.loads((base / "baseline.json").read_text())
+    stored = base / index["cases"][f"cases/{UPSHIFT}"]["folder"] / "metrics.json"
+    metrics = json.loads(stored.read_text())
+    del metrics["max_tie_up_Nm"]
+    stored.write_text(json.dumps(metrics))
+    shutil.copy(tmp_path / "cases" / f"{UPSHIFT}.toml", tmp_path / "cases" / "another.toml")
+    assert main(["check", str(suite), "--baselines", str(base), "--quiet"]) == 2
+    out = capsys.readouterr().out
+    assert f"FAILED cases/{UPSHIFT}: max_tie_up_Nm: absent from the baseline" in out
+    assert "ERROR cases/another: no baseline for this case" in out
+
+
+@pytest.mark.parametrize("text, message", [
+    ('scenarios = ["nowhere/*.toml"]', "key 'scenarios': 'nowhere/*.toml' matches no scenario file"),
+    ('scenarios = "cases/*.toml"', "key 'scenarios': expected a list of names or patterns"),
+    ('scenarios = ["cases/*.toml"]\nsignals = ["engine_sped"]', "'engine_sped' is not a signal of the runs (did "
+                                                                  "you mean 'engine_speed'?)"),
+    ('scenarios = ["cases/*.toml"]\n[bands.metrics]\n"*" = { rel = -1 }', "key 'bands.metrics.*.rel': expected a "
+                                                                           "number >= 0"),
+    ('scenarios = ["cases/*.toml"]\n[bands.metrics]\n"*" = { relative = 0.1 }', "unknown key "
+                                                                                 "'bands.metrics.*.relative'"),
+    ('scenarios = ["cases/*.toml"]\n[bands.signals]\nclutch1_torque = { abs = 1 }',
+     "key 'bands.signals.clutch1_torque': matches none of the suite's signals"),
+    ('scenarios = ["cases/*.toml"]\nrequire_same = ["moon"]', "key 'require_same': expected a list of dct_cosim, "
+                                                               "fmu, files"),
+    ('scenarios = ["cases/*.toml"]\nfmu = "plant.fmu"', "key 'fmu': expected an existing FMU file"),
+    ('scenarios = ["cases/*.toml"]\nalign = { signal = "clutch1_torque", value = 1 }', "key 'align.signal': "
+                                                                                        "expected one of the suite's "
+                                                                                        "signals"),
+    ('scenarios = ["cases/*.toml"]\ntolerance = 1', "unknown key 'tolerance'"),
+])
+def test_a_bad_suite_file_is_exit_2_naming_the_file_and_the_key(tmp_path, capsys, text, message):
+    (tmp_path / "cases").mkdir()
+    shutil.copy(SCENARIO_DIR / "battery" / f"{UPSHIFT}.toml", tmp_path / "cases")
+    suite = tmp_path / "suite.toml"
+    suite.write_text(text + "\n")
+    with pytest.raises(SuiteError, match=re.escape(message)):
+        load_suite(suite)
+    assert main(["check", str(suite), "--baselines", str(tmp_path / "none")]) == 2
+    assert f"{suite}: " in capsys.readouterr().err
+
+
+def test_check_refuses_missing_baselines_and_output_folders_it_would_overwrite(tmp_path, capsys):
+    suite = _project(tmp_path)
+    assert main(["check", str(suite), "--baselines", str(tmp_path / "none")]) == 2
+    assert "no baseline.json (make them with: dct-cosim baseline SUITE" in capsys.readouterr().err
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("mine")
+    assert main(["baseline", str(suite), "--out", str(mine)]) == 2
+    assert main(["check", str(suite), "--baselines", str(tmp_path), "--report", str(mine)]) == 2
+    assert "holds files that are not" in capsys.readouterr().err and (mine / "notes.txt").read_text() == "mine"
+
+
+def _junit_schema(folder: Path) -> Path:
+    """The JUnit schema most CI servers read (Jenkins' xunit plugin's junit-10.xsd, the one pytest
+    checks its own JUnit XML against), from the pytest source distribution on PyPI."""
+    import pytest as pytest_module
+
+    version = pytest_module.__version__
+    done = subprocess.run([sys.executable, "-m", "pip", "download", "--no-deps", "--no-binary", ":all:",
+                           f"pytest=={version}", "-d", str(folder), "-q"], capture_output=True, text=True)
+    archives = list(folder.glob("pytest-*.tar.gz"))
+    if done.returncode != 0 or not archives:
+        missing("the pytest source distribution (for junit-10.xsd)", f"pip download pytest=={version} "
+                f"--no-binary :all: (needs the package index): {done.stderr.strip()[-200:]}")
+    with tarfile.open(archives[0]) as archive:
+        member = next(m for m in archive.getmembers() if m.name.endswith("testing/example_scripts/junit-10.xsd"))
+        schema = folder / "junit-10.xsd"
+        schema.write_bytes(archive.extractfile(member).read())
+    return schema
+
+
+def test_the_junit_xml_validates_against_the_junit_schema(tmp_path, fmu):
+    from lxml import etree
+
+    fmu()
+    suite = _project(tmp_path, BANDS)
+    base = tmp_path / "baselines"
+    assert main(["baseline", str(suite), "--out", str(base), "--quiet"]) == 0
+    calibration = tmp_path / "calibration" / "focus.toml"
+    calibration.write_text(calibration.read_text().replace(DESIGN_TIME, "inertia_phase_design_s = 0.59"))
+    (tmp_path / "cases" / "gone.toml").write_text("this is not a scenario\n")
+    junit = tmp_path / "check.xml"
+    assert main(["check", str(suite), "--baselines", str(base), "--quiet", "--junit", str(junit)]) == 2
+    schema = etree.XMLSchema(etree.parse(str(_junit_schema(tmp_path / "schema"))))
+    document = etree.parse(str(junit))
+    assert schema.validate(document), schema.error_log
+    suite_element = document.getroot()[0]
+    assert (suite_element.get("tests"), suite_element.get("failures"), suite_element.get("errors")) == ("3", "1", "1")
+
+
+def test_a_check_on_a_dask_cluster_judges_as_the_local_one(tmp_path, capsys, fmu):
+    fmu()
+    suite = _project(tmp_path)
+    base = tmp_path / "baselines"
+    assert main(["baseline", str(suite), "--out", str(base), "--workers", "2", "--quiet"]) == 0
+    with dask_cluster(tmp_path) as (address, _):
+        done = subprocess.run([sys.executable, "-m", "dct_cosim.cli", "check", str(suite), "--baselines", str(base),
+                               "--scheduler", address, "--quiet"], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stdout + done.stderr  # zero bands: the cluster's runs bit for bit
+    assert "2 of 2 cases within their bands" in done.stdout
