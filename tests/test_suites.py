@@ -14,6 +14,7 @@ import tarfile
 import xml.etree.ElementTree as ElementTree
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import dask_cluster, missing
 
@@ -145,10 +146,13 @@ def test_what_made_a_baseline_is_reported_and_can_be_required_to_match(tmp_path,
     assert set(case["files"]) == {f"cases/{UPSHIFT}.toml", "vehicles/focus.toml", "calibration/focus.toml"}
     assert re.fullmatch(r"[0-9a-f]{64}", case["fmu"]["sha256"]) and case["dct_cosim"]["version"]
     case["fmu"]["sha256"] = "0" * 64  # as if another FMU had made it
+    index["cases"][f"cases/{DOWNSHIFT}"]["provenance"]["dct_cosim"]["code_sha256"] = "1" * 64  # another dct-cosim
     (base / "baseline.json").write_text(json.dumps(index))
     report = tmp_path / "report"
     assert main(["check", str(suite), "--baselines", str(base), "--quiet", "--report", str(report)]) == 0
-    assert "the baseline was made with another FMU (000000000000 against" in (report / "report.md").read_text()
+    page = (report / "report.md").read_text()
+    assert "the baseline was made with another FMU (000000000000 against" in page
+    assert "the baseline was made by another dct-cosim (0.1.0, code 111111111111; now 0.1.0, code" in page
     suite.write_text(suite.read_text() + 'require_same = ["fmu"]\n')
     assert main(["check", str(suite), "--baselines", str(base), "--quiet"]) == 2
     assert f"ERROR cases/{UPSHIFT}: require_same: the baseline was made with another FMU" in capsys.readouterr().out
@@ -261,3 +265,76 @@ def test_a_check_on_a_dask_cluster_judges_as_the_local_one(tmp_path, capsys, fmu
                                "--scheduler", address, "--quiet"], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stdout + done.stderr  # zero bands: the cluster's runs bit for bit
     assert "2 of 2 cases within their bands" in done.stdout
+
+
+def _suite(tmp_path: Path, text: str) -> object:
+    (tmp_path / "cases").mkdir(exist_ok=True)
+    shutil.copy(SCENARIO_DIR / "battery" / f"{UPSHIFT}.toml", tmp_path / "cases")
+    path = tmp_path / "suite.toml"
+    path.write_text('scenarios = ["cases/*.toml"]\n' + text)
+    return load_suite(path)
+
+
+def test_a_band_is_abs_plus_rel_times_the_baseline_and_the_first_matching_pattern_gives_it(tmp_path):
+    from dct_cosim.suites import compare_metrics
+
+    suite = _suite(tmp_path, '[bands.metrics]\n"shifts.*.jerk" = { rel = 0.1 }\n"*" = { abs = 0.5, rel = 0.01 }\n')
+    base = {"shifts": [{"jerk": 10.0, "kind": "up"}], "energy": 100.0, "fuel": None, "wall_s": 3.0, "n": 2}
+    same = compare_metrics(suite, base, base)
+    assert same == []
+    edge = {"shifts": [{"jerk": 11.0, "kind": "up"}], "energy": 101.5, "fuel": None, "wall_s": 9.0, "n": 2}
+    findings = {f.name: f for f in compare_metrics(suite, base, edge)}
+    assert set(findings) == {"shifts.0.jerk", "energy"}  # wall_s is never held
+    assert not findings["shifts.0.jerk"].outside and findings["shifts.0.jerk"].allowed == pytest.approx(1.0)
+    assert not findings["energy"].outside and findings["energy"].allowed == pytest.approx(1.5)  # 0.5 + 1 % of 100
+    over = {"shifts": [{"jerk": 11.01, "kind": "down"}], "energy": 101.6, "fuel": 1.0, "n": 3}
+    findings = {f.name: f for f in compare_metrics(suite, base, over)}
+    assert all(f.outside for f in findings.values())
+    assert set(findings) == {"shifts.0.jerk", "shifts.0.kind", "energy", "fuel", "n"}  # wall_s: never held
+    assert findings["shifts.0.jerk"].message().startswith("shifts.0.jerk: 11.01 against 10 in the baseline (+10.10 %)")
+    assert findings["shifts.0.kind"].message() == "shifts.0.kind: 'down' against 'up' in the baseline"
+    assert findings["fuel"].message() == "fuel: 1.0 against None in the baseline"
+    assert findings["n"].allowed == pytest.approx(0.52) and findings["n"].band == "abs 0.5, rel 0.01"
+    missing = compare_metrics(suite, base, {k: v for k, v in base.items() if k != "energy"})
+    assert [(f.kind, f.name, f.value) for f in missing] == [("missing", "energy", "absent from this run")]
+    assert _suite(tmp_path, "").metric_band("anything").text() == "zero (exact)"
+
+
+def test_signals_are_held_at_every_sample_and_the_align_rule_takes_a_time_shift_out(tmp_path):
+    from dct_cosim.compare import Trace
+    from dct_cosim.suites import compare_signals
+
+    time = np.arange(0.0, 4.0, 1e-3)
+    speed = np.clip(time - 1.0, 0.0, None) * 5.0  # the car moves off at 1 s
+    baseline = Trace("baseline", time, {"vehicle_speed": speed, "engine_speed": 100.0 + speed})
+    later = Trace("run", time, {"vehicle_speed": np.clip(time - 1.1, 0.0, None) * 5.0,
+                                "engine_speed": 100.0 + np.clip(time - 1.1, 0.0, None) * 5.0})
+    signals, bands = 'signals = ["vehicle_speed", "engine_speed"]\n', '[bands.signals]\n"*" = { abs = 0.01 }\n'
+    text = signals + bands
+    findings = {f.name: f for f in compare_signals(_suite(tmp_path, text), baseline, later)}
+    assert findings["vehicle_speed"].outside and findings["vehicle_speed"].difference == pytest.approx(0.5)
+    assert findings["vehicle_speed"].at_s >= 1.1  # the worst sample: once both move, 0.1 s apart
+    aligned_suite = _suite(tmp_path, signals + 'align = { signal = "vehicle_speed", value = 1.0 }\n' + bands)
+    findings = compare_signals(aligned_suite, baseline, later)
+    # moved by 0.1 s, the run ends 0.1 s later: its signals within the band, its end said
+    assert [f.name for f in findings if f.outside] == ["time"]
+    assert all(f.difference < 1e-9 for f in findings if f.kind == "signal" and f.name != "time")
+    bumped = Trace("run", time, {"vehicle_speed": speed + np.where(np.abs(time - 2.5) < 1e-4, 0.02, 0.0),
+                                 "engine_speed": 100.0 + speed})
+    findings = compare_signals(_suite(tmp_path, text), baseline, bumped)
+    assert [(f.name, round(f.at_s, 3), f.outside) for f in findings] == [("vehicle_speed", 2.5, True)]
+
+
+def test_a_suite_runs_the_plant_fmu_it_names(tmp_path, capsys, fmu):
+    plant = tmp_path / "plants" / "Mine.fmu"
+    plant.parent.mkdir()
+    shutil.copy(fmu(), plant)
+    suite = _project(tmp_path, extra='fmu = "plants/Mine.fmu"\nrequire_same = ["fmu"]')
+    base = tmp_path / "baselines"
+    assert main(["baseline", str(suite), "--out", str(base), "--quiet"]) == 0
+    index = json.loads((base / "baseline.json").read_text())
+    assert {c["provenance"]["fmu"]["name"] for c in index["cases"].values()} == {"Mine.fmu"}
+    assert main(["check", str(suite), "--baselines", str(base), "--quiet"]) == 0
+    plant.write_bytes(b"not an FMU")
+    assert main(["check", str(suite), "--baselines", str(base), "--quiet"]) == 2
+    assert f"ERROR cases/{UPSHIFT}: could not run: " in capsys.readouterr().out
