@@ -54,7 +54,11 @@ MODULES: dict[str, tuple[str, tuple[str, ...]]] = {
     "filters": ("src/dct_cosim/filters.py", ("tests/test_metrics.py", "tests/test_driveability_events.py")),
     "shifts": ("src/dct_cosim/control/shifts.py", ("tests/test_phases.py",)),
     "drive_off": ("src/dct_cosim/control/drive_off.py", ("tests/test_phases.py",)),
+    "suites": ("src/dct_cosim/suites.py", ("tests/test_suites.py",)),
 }
+# the unit tests alone (pytest -m "not fmu"): a module's tests that run the FMU cover most of its
+# functions and would make each mutant cost a run; the contract's tests read the FMU's description
+NEEDS_FMU = {"contract"}
 COLUMNS = ("killed", "survived", "no tests", "timeout", "suspicious")
 
 
@@ -109,11 +113,15 @@ def environment(src: Path, cache: Path) -> dict[str, str]:
             "PYTHONDONTWRITEBYTECODE": "1"}
 
 
-def check_the_copy_is_tested(tree: Path, source: str, tests: list[str], cache: Path) -> None:
+def pytest_arguments(module: str) -> list[str]:
+    return [] if module in NEEDS_FMU else ["-m", "not fmu"]
+
+
+def check_the_copy_is_tested(tree: Path, source: str, tests: list[str], cache: Path, arguments: list[str]) -> None:
     """The tests must pass on the copy and fail on a broken copy: else they test some other tree."""
     path = tree / source
     original = path.read_text()
-    command = [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *tests]
+    command = [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *arguments, *tests]
     try:
         for broken in (False, True):
             path.write_text('raise RuntimeError("deliberately broken copy")\n' if broken else original)
@@ -127,13 +135,14 @@ def check_the_copy_is_tested(tree: Path, source: str, tests: list[str], cache: P
         path.write_text(original)
 
 
-def configure(tree: Path, source: str, tests: list[str], mutants: str) -> None:
+def configure(tree: Path, source: str, tests: list[str], mutants: str, arguments: list[str]) -> None:
     """mutmut reads setup.cfg where pyproject.toml has no [tool.mutmut] (the copy's has none)."""
     def listed(values: list[str] | tuple[str, ...]) -> str:
         return "".join(f"\n    {value}" for value in values)
     (tree / "setup.cfg").write_text(
         f"[mutmut]\nsource_paths = src\nonly_mutate = {source}\nmutants_dir = {mutants}\n"
-        f"pytest_add_cli_args_test_selection ={listed(tests)}\nalso_copy ={listed(DATA)}\n")
+        f"pytest_add_cli_args_test_selection ={listed(tests)}\nalso_copy ={listed(DATA)}\n"
+        + (f"pytest_add_cli_args ={listed(arguments)}\n" if arguments else ""))
 
 
 def mutmut(tree: Path, env: dict[str, str], *arguments: str) -> subprocess.CompletedProcess[str]:
@@ -177,8 +186,9 @@ def run_module(module: str, tree: Path, cache: Path) -> Result:
     selected = [*tests]
     mutants = f"mutants-{module}"
     start = time.perf_counter()
-    check_the_copy_is_tested(tree, source, selected, cache)
-    configure(tree, source, selected, mutants)
+    arguments = pytest_arguments(module)
+    check_the_copy_is_tested(tree, source, selected, cache, arguments)
+    configure(tree, source, selected, mutants, arguments)
     # the folder must be there before Python starts: a PYTHONPATH entry missing at start-up is
     # remembered as missing, and the editable install's src would be imported in its place
     (tree / mutants / "src").mkdir(parents=True)

@@ -285,12 +285,13 @@ def test_a_work_folder_removed_while_written_is_an_error_and_nothing_is_put_in_p
     # (a temporary-files cleaner, another process): the writes after it would make the folder
     # again with part of the result; that part must never replace the old result
     from dct_cosim.files import write_atomic
-    from dct_cosim.results import atomic_folder
+    from dct_cosim.folders import atomic_folder
+    from dct_cosim.results import RESULT_FOLDER
 
     out = tmp_path / "out"
     out.mkdir()
     (out / "metrics.json").write_text('{"scenario": "old", "status": "ok"}\n')
-    with pytest.raises(OSError, match="work folder was removed"), atomic_folder(out) as work:
+    with pytest.raises(OSError, match="work folder was removed"), atomic_folder(out, RESULT_FOLDER) as work:
         write_atomic(work / "timeseries.csv", b"t\n0\n")
         shutil.rmtree(work)
         write_atomic(work / "metrics.json", b'{"scenario": "new", "status": "ok"}\n')

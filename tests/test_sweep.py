@@ -16,8 +16,8 @@ from conftest import dask_cluster
 
 from dct_cosim.calibrate import calibrate, load_problem
 from dct_cosim.executors import SweepError, evaluate
+from dct_cosim.folders import OutputBusy
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.results import OutputBusy
 from dct_cosim.scenario import load_scenario
 from dct_cosim.sweep import load_sweep, read_table, run_sweep
 

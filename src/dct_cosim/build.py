@@ -30,6 +30,7 @@ from pathlib import Path
 
 from dct_cosim.dependencies import add_output_dependencies, jacobian_pattern_source, kernel_constant
 from dct_cosim.fmi3 import build_description, description_from_fmi2
+from dct_cosim.folders import remove_dead_work_folders
 from dct_cosim.resources import BUILD_DIR, CACHE_VARIABLE, MODELICA_DIR, RUNTIME_DIR, TARGET_DIR
 
 DEFAULT_MODEL = "DCT.Driveline"
@@ -267,28 +268,6 @@ def _intact(fmu_path: Path, native: str, identifier: str) -> bool:
     except (zipfile.BadZipFile, KeyError, OSError):
         return False
     return any(name.startswith(f"binaries/{native}/{identifier}.") for name in names)
-
-
-def process_alive(pid: int) -> bool:
-    """Is there a process with this id (one of another user counts)?"""
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
-def remove_dead_work_folders(folder: Path, prefix: str) -> None:
-    """Remove the work folders `prefix<pid>-...` in `folder` whose writing process is gone (killed
-    mid-write), and unnamed old ones `prefix...`; a live process's are kept."""
-    if not folder.is_dir():
-        return
-    for work in folder.glob(f"{prefix}*"):
-        pid = work.name[len(prefix):].split("-")[0]
-        if work.is_dir() and (not pid.isdigit() or not process_alive(int(pid))):
-            shutil.rmtree(work, ignore_errors=True)
 
 
 def build_fmu(model: str = DEFAULT_MODEL, out_dir: Path | str | None = None, force: bool = False,

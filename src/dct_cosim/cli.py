@@ -69,7 +69,8 @@ def _export_reference(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from dct_cosim.results import Plotter, check_output_folder, output_lock
+    from dct_cosim.folders import output_lock
+    from dct_cosim.results import Plotter, check_output_folder
     from dct_cosim.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
@@ -147,7 +148,8 @@ def _compare(args: argparse.Namespace) -> int:
     import json
 
     from dct_cosim.compare import align, compare, load_bands, load_trace, write_comparison
-    from dct_cosim.results import check_files_folder, output_lock
+    from dct_cosim.folders import output_lock
+    from dct_cosim.results import check_files_folder
 
     inputs = tuple(p for p in (args.first, args.second, args.map, args.tolerance) if p)
     out = check_files_folder(args.out, inputs) if args.out else None
@@ -173,7 +175,8 @@ def _compare(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from dct_cosim.results import check_files_folder, output_lock
+    from dct_cosim.folders import output_lock
+    from dct_cosim.results import check_files_folder
     from dct_cosim.sweep import load_sweep, read_table, run_sweep
 
     sweep = load_sweep(args.sweep)
@@ -190,7 +193,8 @@ def _sweep(args: argparse.Namespace) -> int:
 
 def _calibrate(args: argparse.Namespace) -> int:
     from dct_cosim.calibrate import CalibrationFailed, calibrate, load_problem
-    from dct_cosim.results import check_files_folder, output_lock
+    from dct_cosim.folders import output_lock
+    from dct_cosim.results import check_files_folder
 
     problem = load_problem(args.problem)
     out = check_files_folder(Path(args.out) if args.out else Path("results") / f"calibrate_{problem.path.stem}",
@@ -253,7 +257,8 @@ def _drives(args: argparse.Namespace) -> int:
 
     from dct_cosim.drives import DriveRanges, failure_table, run_drives, write_drive
     from dct_cosim.files import write_atomic
-    from dct_cosim.results import check_files_folder, output_lock
+    from dct_cosim.folders import output_lock
+    from dct_cosim.results import check_files_folder
 
     given = args.out or "results/drives"
     out = check_files_folder(given)  # a symlink followed, a file or a run's result folder refused

@@ -84,7 +84,7 @@ class Samples:
     def _spill(self) -> None:
         """From now on to disk: a folder of one file per column, the blocks kept so far first."""
         root = spill_root()
-        from dct_cosim.build import remove_dead_work_folders
+        from dct_cosim.folders import remove_dead_work_folders
 
         remove_dead_work_folders(root, SPILL_PREFIX)  # a killed run's
         self.folder = Path(tempfile.mkdtemp(prefix=f"{SPILL_PREFIX}{os.getpid()}-", dir=root))

@@ -7,27 +7,21 @@ a reader never sees half a file.
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import io
 import json
 import math
 import multiprocessing
-import os
-import shutil
 import signal
-import tempfile
-from collections.abc import Callable, Sequence
-from contextlib import contextmanager
-from dataclasses import dataclass
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from dct_cosim.build import remove_dead_work_folders
 from dct_cosim.contract import INPUTS, INTEGER_INPUTS, OUTPUTS
 from dct_cosim.figures import MARGINS, figure_png, plot_driveability, pyplot
 from dct_cosim.files import finite_json, write_atomic
+from dct_cosim.folders import FolderKind, atomic_folder, check_owned_folder
 from dct_cosim.master import RunResult
 
 RAD_S_TO_RPM = 30 / math.pi
@@ -82,7 +76,6 @@ def _write_npz(path: Path, result: RunResult, names: Sequence[str]) -> Path:
     return path
 
 
-IN_PLACE_WORK = ".dct-cosim.tmp-"  # the work folder of a result written in place (into a mount point)
 RESULT_FILES = {"timeseries.csv", "timeseries.npz", "timeseries.mf4", "inputs.csv", "start_values.json",
                 "metrics.json", "overview.png", "cycle.png", "driveability.png"}
 
@@ -146,162 +139,7 @@ def check_files_folder(out_dir: Path | str, inputs: tuple[Path | str, ...] = ())
     return out
 
 
-class OutputBusy(ValueError):
-    """Another process is writing into the same output folder."""
-
-
-@contextmanager
-def output_lock(out_dir: Path | str):
-    """Hold the output folder `out_dir` for this process (an advisory lock on a hidden sibling
-    file, released when the process ends, however it ends): a second writer is refused at once,
-    naming the first, instead of writing into or over what the first is making."""
-    out = Path(out_dir).resolve()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    path = out.parent / f".{out.name}.lock"
-    while True:
-        handle = open(path, "a+")  # noqa: SIM115 - held open for the lock's life
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            handle.seek(0)
-            holder = handle.read().strip() or "unknown"
-            handle.close()
-            raise OutputBusy(f"{out_dir}: another dct-cosim (process {holder}) is writing there; wait for it "
-                             f"or give another --out") from None
-        try:  # the lock counts only on the file still at the path: the writer before may have just
-            # ended and removed it (another writer then locks the new one)
-            if os.fstat(handle.fileno()).st_ino == os.stat(path).st_ino:
-                break
-        except FileNotFoundError:
-            pass
-        handle.close()
-    try:
-        handle.seek(0)
-        handle.truncate()
-        handle.write(f"{os.getpid()}\n")
-        handle.flush()
-        try:
-            yield out
-        finally:
-            with contextlib.suppress(OSError):
-                path.unlink()
-            fcntl.flock(handle, fcntl.LOCK_UN)
-    finally:
-        handle.close()
-
-
-def check_owned_folder(out_dir: Path | str, what: str, owned: set[str] | frozenset[str],
-                       is_one: Callable[[Path], bool], option: str = "") -> Path:
-    """Fail before any work when a folder of `what` (written whole, see `atomic_folder`) cannot be
-    written at `out_dir` (given as `option`): a file, a folder that is not empty and not one of
-    these (is_one), or no permission. A symlink is followed."""
-    given = Path(out_dir)
-    out = given.resolve()
-    if out.exists() and not out.is_dir():
-        raise OSError(f"{option}{given}: exists and is not a folder")
-    if out.is_dir():
-        contents = sorted(p.name for p in out.iterdir() if not p.name.startswith(IN_PLACE_WORK))
-        foreign = [name for name in contents if name not in owned]
-        if contents and (foreign or not is_one(out)):
-            raise OSError(f"{option}{given}: holds files that are not {what} ({', '.join((foreign or contents)[:3])}); "
-                          f"such a folder is replaced as a whole, so choose an empty one or one of {what}")
-    parent = out.parent
-    while not parent.exists():
-        parent = parent.parent
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise OSError(f"{option}{given}: cannot create it ({parent} is not writable)")
-    return out
-
-
-@dataclass(frozen=True)
-class FolderKind:
-    """A kind of folder written whole: the check made before any work, the names it owns (what
-    an in-place write replaces) and its marker (the file written last)."""
-
-    check: Callable[[Path | str], Path]
-    owned: frozenset[str]
-    marker: str
-
-
 RESULT_FOLDER = FolderKind(check_output_folder, frozenset(RESULT_FILES), "metrics.json")
-
-
-def _remove(path: Path) -> None:
-    if path.is_dir() and not path.is_symlink():
-        shutil.rmtree(path)
-    else:
-        path.unlink()
-
-
-@contextmanager
-def atomic_folder(out_dir: Path | str, kind: FolderKind = RESULT_FOLDER):
-    """Write a folder as a whole: files go into a hidden sibling that replaces `out_dir` at the
-    end, so a reader sees the old folder or the new one, never a mix. A mount point (a Docker
-    volume) cannot be replaced by a rename: the files go into a hidden folder inside it and
-    replace the old folder's entries one by one, each whole, the marker (a result's
-    metrics.json) last. Leftovers of a killed writer are removed on the next write."""
-    out = kind.check(out_dir)
-    if out.is_dir() and os.path.ismount(out):
-        remove_dead_work_folders(out, IN_PLACE_WORK)
-        work = Path(tempfile.mkdtemp(prefix=f"{IN_PLACE_WORK}{os.getpid()}-", dir=out))
-        mark = _mark(work)
-        try:
-            yield work
-            _still_there(work, mark)
-            for old in out.iterdir():
-                if old.name in kind.owned and not (work / old.name).exists():
-                    _remove(old)  # (an entry the new folder has not: the folder holds one whole)
-            for new in sorted(work.iterdir(), key=lambda p: p.name == kind.marker):
-                if new.is_dir() and (out / new.name).is_dir():
-                    shutil.rmtree(out / new.name)  # a folder cannot be renamed over a full one
-                os.replace(new, out / new.name)
-            work.rmdir()
-        except BaseException:
-            shutil.rmtree(work, ignore_errors=True)
-            raise
-        return
-    out.parent.mkdir(parents=True, exist_ok=True)
-    remove_dead_work_folders(out.parent, f".{out.name}.tmp-")  # a killed writer's (a live one's is kept)
-    work = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-{os.getpid()}-", dir=out.parent))
-    mark = _mark(work)
-    try:
-        yield work
-        _still_there(work, mark)
-        os.chmod(work, 0o755)
-        if out.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-{os.getpid()}-", dir=out.parent))
-            os.replace(out, old / out.name)
-            os.replace(work, out)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(work, out)
-    except BaseException:
-        shutil.rmtree(work, ignore_errors=True)
-        raise
-
-
-WORK_MARK = ".writer"  # in a work folder while it is written: which writer made it
-
-
-def _mark(work: Path) -> str:
-    """Mark a new work folder as this writer's (a folder made again by a later write has no mark)."""
-    token = f"{os.getpid()}-{os.urandom(8).hex()}"
-    (work / WORK_MARK).write_text(token)
-    return token
-
-
-def _still_there(work: Path, mark: str) -> None:
-    """A work folder removed while it was written (and made again by a later write) holds part
-    of the result at most: an error, never put in place. The mark goes before it is."""
-    try:
-        same = (work / WORK_MARK).read_text() == mark
-    except OSError:
-        same = False
-    if same:
-        (work / WORK_MARK).unlink()
-    else:
-        raise OSError(f"{work}: the work folder was removed while the results were written (by another "
-                      "process?); nothing was put in place")
 
 
 FORMATS = ("csv", "npz", "mf4")
@@ -313,7 +151,7 @@ def write_results(result: RunResult, out_dir: Path | str, metrics: dict, plots: 
     `formats` picks the time series files: CSV, NPZ and ASAM MDF4 (timeseries.mf4); the plots
     are drawn by `plotter` when one is given, while the other files are written."""
     out = Path(out_dir)
-    with atomic_folder(out) as work:
+    with atomic_folder(out, RESULT_FOLDER) as work:
         names = _write_files(result, work, metrics, plots, formats, plotter)
     return [out / name for name in names]
 

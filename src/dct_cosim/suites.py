@@ -53,7 +53,7 @@ import numpy as np
 from dct_cosim.compare import DEFAULT_SIGNALS, MODEL_SIGNALS, CompareError, Trace, align
 from dct_cosim.contract import nearest_name
 from dct_cosim.files import ScenarioError, Table, finite_json, read_toml_file, write_atomic
-from dct_cosim.results import FolderKind, atomic_folder, check_owned_folder
+from dct_cosim.folders import FolderKind, atomic_folder, check_owned_folder
 
 FORMAT = 1                        # of a baseline folder
 BASELINE_FILE = "baseline.json"   # a baseline folder's index and marker

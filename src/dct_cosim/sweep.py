@@ -35,7 +35,7 @@ import numpy as np
 from dct_cosim.executors import METRICS, Executor, SweepError, load_rating
 from dct_cosim.figures import figure_png
 from dct_cosim.files import read_toml_file, write_atomic
-from dct_cosim.results import output_lock
+from dct_cosim.folders import output_lock
 from dct_cosim.scenario import ScenarioError, load_scenario
 from dct_cosim.targets import Target, load_target
 
