@@ -51,7 +51,8 @@ MODULES: dict[str, tuple[str, tuple[str, ...]]] = {
     "files": ("src/dct_cosim/files.py", ("tests/test_files.py", "tests/test_scenario_files.py")),
     "contract": ("src/dct_cosim/contract.py", ("tests/test_contract.py",)),  # 2 s once the FMU is built
     "driveability": ("src/dct_cosim/driveability.py", ("tests/test_driveability_events.py",)),
-    "filters": ("src/dct_cosim/filters.py", ("tests/test_metrics.py", "tests/test_driveability_events.py")),
+    "filters": ("src/dct_cosim/filters.py", ("tests/test_filters.py", "tests/test_metrics.py",
+                                            "tests/test_driveability_events.py")),
     "shifts": ("src/dct_cosim/control/shifts.py", ("tests/test_phases.py",)),
     "drive_off": ("src/dct_cosim/control/drive_off.py", ("tests/test_phases.py",)),
     "suites": ("src/dct_cosim/suites.py", ("tests/test_suites.py",)),
