@@ -18,9 +18,10 @@ from fmpy import read_model_description
 from dct_cosim.cli import main
 from dct_cosim.contract import OUTPUTS
 from dct_cosim.export.slaves import CONTROLLER_OUTPUTS, DRIVER_SIGNALS
-from dct_cosim.master import RunResult, run
+from dct_cosim.master import run
 from dct_cosim.metrics import compute_metrics
 from dct_cosim.resources import SCENARIO_DIR
+from dct_cosim.result import RunResult
 from dct_cosim.scenario import load_scenario
 
 SHORT = SCENARIO_DIR / "upshift_1_2_short.toml"   # a settled start in 1st, a 1-2 upshift

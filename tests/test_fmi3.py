@@ -11,9 +11,10 @@ from fmpy.validation import validate_fmu
 
 from dct_cosim.build import build_fmu
 from dct_cosim.contract import INPUTS, OUTPUTS
-from dct_cosim.master import RunResult, run
+from dct_cosim.master import run
 from dct_cosim.plant import FmuPlant
 from dct_cosim.resources import SCENARIO_DIR
+from dct_cosim.result import RunResult
 from dct_cosim.results import replay_start_values
 from dct_cosim.scenario import load_scenario
 

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from dct_cosim.contract import INPUTS, OUTPUTS
-from dct_cosim.master import RunResult
+from dct_cosim.result import RunResult
 
 CHUNK = 10_000  # samples appended per block
 

@@ -12,8 +12,8 @@ from dct_cosim.cycles import CO2_PER_FUEL, FUEL_DENSITY, MILE, US_GALLON, Cycle,
 from dct_cosim.driveability import NO_RATING, RatingModel, run_driveability
 from dct_cosim.filters import JERK_FILTER_HZ, engaged_gear, lowpass_parts, parts, vibration_dose_value
 from dct_cosim.gearbox import shaft_of
-from dct_cosim.master import RunResult
 from dct_cosim.performance import acceleration_lines, acceleration_metrics, floored_span
+from dct_cosim.result import RunResult
 
 RAD_S_TO_RPM = 30 / math.pi
 def jerk_parts(result: RunResult) -> Iterator[tuple[int, np.ndarray]]:

@@ -22,7 +22,7 @@ from dct_cosim.contract import INPUTS, INTEGER_INPUTS, OUTPUTS
 from dct_cosim.figures import MARGINS, figure_png, plot_driveability, pyplot
 from dct_cosim.files import finite_json, write_atomic
 from dct_cosim.folders import FolderKind, atomic_folder, check_owned_folder
-from dct_cosim.master import RunResult
+from dct_cosim.result import RunResult
 
 RAD_S_TO_RPM = 30 / math.pi
 
