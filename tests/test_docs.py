@@ -36,6 +36,9 @@ def test_the_site_builds_strictly(tmp_path):
     assert not re.search(r"^WARNING\s+-", done.stderr, re.M), done.stderr[-3000:]
     assert (tmp_path / "site" / "reference" / "formats" / "index.html").is_file()
     assert "dct_cosim.master.run" in (tmp_path / "site" / "api" / "index.html").read_text()
+    # the first page is the README's text, its links into the site
+    first = (tmp_path / "site" / "index.html").read_text()
+    assert "Two commands on a fresh machine" in first and 'href="ci/"' in first and 'href="docs/' not in first
 
 
 def test_every_key_of_every_bundled_file_is_in_the_file_format_reference():

@@ -1,6 +1,7 @@
-"""The reference pages of the documentation site, made from the code so that they cannot drift
-from it: the file formats from what the loaders ask of every bundled file (`Table.readings`),
-the Modelica library from its classes' description strings and Documentation annotations.
+"""The pages of the documentation site made from the code and the README so that they cannot
+drift from them: the file formats from what the loaders ask of every bundled file
+(`Table.readings`), the Modelica library from its classes' description strings and Documentation
+annotations, the first page from the README.
 
 `python -m dct_cosim.docgen DIR` writes `formats.md` and `modelica.md` into DIR; as the site's
 mkdocs hook (mkdocs.yml) it writes them into `docs/reference` before every build.
@@ -159,22 +160,30 @@ def modelica_page() -> str:
     return "\n".join(lines)
 
 
+def index_page(readme: Path) -> str:
+    """The site's first page: the README, its links into docs/ made relative to the site (one
+    text for both, so they cannot drift)."""
+    return re.sub(r"\]\(docs/", "](", readme.read_text())
+
+
+def _write(path: Path, text: str) -> Path:
+    if not path.exists() or path.read_text() != text:  # unchanged pages keep their time (mkdocs serve)
+        path.write_text(text)
+    return path
+
+
 def write_pages(folder: Path) -> list[Path]:
-    """Write the generated pages into `folder`."""
+    """Write the generated reference pages into `folder`."""
     folder.mkdir(parents=True, exist_ok=True)
     pages = {"formats.md": formats_page(), "modelica.md": modelica_page()}
-    written = []
-    for name, text in pages.items():
-        path = folder / name
-        if not path.exists() or path.read_text() != text:
-            path.write_text(text)
-        written.append(path)
-    return written
+    return [_write(folder / name, text) for name, text in pages.items()]
 
 
 def on_pre_build(config: dict, **kwargs: object) -> None:
-    """mkdocs hook: the generated pages, before every build."""
-    write_pages(Path(config["docs_dir"]) / "reference")
+    """mkdocs hook: the generated pages, before every build (the first page from the README)."""
+    docs = Path(config["docs_dir"])
+    write_pages(docs / "reference")
+    _write(docs / "index.md", index_page(Path(config["config_file_path"]).parent / "README.md"))
 
 
 if __name__ == "__main__":
