@@ -7,7 +7,7 @@
    pivot k are l_rows[l_start[k] .. l_start[k + 1]) with the multipliers l_values[..], the
    columns of U right of the diagonal in row i are u_cols[u_start[i] .. u_start[i + 1]) with
    u_values[..]; inverse_diagonal[i] is 1 / U's diagonal in row i (the back substitution
-   multiplies: a division's latency on every row of its chain cost 4 % of a step). Arrays of
+   multiplies: no division's latency on every row of its chain). Arrays of
    n + 1 (starts and inverse_diagonal) and n * n entries. */
 typedef struct {
     int *l_start, *l_rows;

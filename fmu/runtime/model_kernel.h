@@ -37,7 +37,7 @@ extern const int MODEL_NINPUT_CHECKS;
 extern const int MODEL_BLOCK_START[], MODEL_BLOCK_SIZE[], MODEL_BLOCK_ROWS[], MODEL_BLOCK_UNKNOWNS[];
 
 /* y (the work vector), p and the outputs never overlap (restrict): the compiler keeps the rows'
-   values in registers instead of reloading them after every store into y (5 % of a step). */
+   values in registers instead of reloading them after every store into y. */
 void model_derivatives(double time, const double *restrict y, const double *restrict p, double *restrict out);
 double model_residual(int row, double time, const double *restrict y, const double *restrict p);
 /* Residual of a singleton-block row and its derivative with respect to the block's unknown. */

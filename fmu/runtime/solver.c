@@ -15,16 +15,13 @@
 #define JACOBIAN_MAX_AGE 50
 #define STRETCH 1.25
 #define NEWTON_STAGE_ITER 8
-/* a stage is converged when its estimated remaining error is 1 % of the tolerance: at 3 % a
-   poorly converged stage in a stiff stick-slip transition passed the error test (0.5 % of
-   a shaft torque's range off at a 1 ms step, against 0.02 % now, at no measurable cost) */
+/* a stage is converged when its estimated remaining error is 1 % of the tolerance: a looser
+   test let poorly converged stages of stiff stick-slip transitions pass (docs/model.md) */
 #define NEWTON_STAGE_TOL 0.01
 /* A stage whose first increment, times the error factor of the rate measured last (grown by
    the power 0.8 at each use, Hairer & Wanner's safeguard, so that a stale rate does not stay),
-   is within 0.3 x the stage tolerance is converged after one model evaluation instead of two.
-   At 1 x (Hairer & Wanner's own test) the energy integrals, which add up every stage's residual,
-   drifted by 1.2e-3 of their range between 1 ms and 0.1 ms communication steps; at 0.3 x they
-   stay where two iterations put them (5.3e-4 over ten manoeuvres), for 16 % fewer evaluations. */
+   is within 0.3 x the stage tolerance is converged after one model evaluation instead of two;
+   Hairer & Wanner's own 1 x let the energy integrals drift (docs/model.md). */
 #define FIRST_ITERATION_SAFETY 0.3
 #define RATE_AGING 0.8
 

@@ -7,10 +7,9 @@
 
 #include "linear_algebra.h"
 
-/* Relative and absolute tolerance when the importer gives none (fmi2SetupExperiment). 5e-5, not
-   1e-4: the instant a synchronizer or clutch sticks is then found closely enough that 1 ms and
-   0.1 ms communication steps agree within 3.4e-4 of every output's range in every manoeuvre
-   measured (at 1e-4: up to 2.9e-3), for about 10 % more model evaluations. */
+/* Relative and absolute tolerance when the importer gives none (fmi2SetupExperiment): 5e-5 finds
+   the instant a synchronizer or clutch sticks closely enough for 1 ms and 0.1 ms communication
+   steps to agree (measured: docs/model.md, the integrator's settings). */
 #define SOLVER_DEFAULT_TOLERANCE 5e-5
 
 typedef struct {

@@ -35,10 +35,8 @@ from dct_cosim.resources import BUILD_DIR, CACHE_VARIABLE, MODELICA_DIR, RUNTIME
 
 DEFAULT_MODEL = "DCT.Driveline"
 RUMOCA_VERSION = "0.10.2"
-# -O3 (no fast-math: IEEE arithmetic, the same results as -O2 bit for bit in every replay
-# measured) runs the FMU 14 % faster than -O2; -fno-math-errno lets sqrt be one instruction
-# instead of a call that may set errno, which nothing reads (5 % faster, results bit for bit);
-# gcc and zig cc get the same flags
+# -O3 without fast-math (IEEE arithmetic), -fno-math-errno (sqrt one instruction: nothing reads
+# errno); gcc and zig cc get the same flags (measured: docs/model.md, the integrator's settings)
 OPTIMIZATION = ("-O3", "-fno-math-errno")
 CFLAGS = (*OPTIMIZATION, "-std=c99", "-Wall", "-fPIC", "-shared")
 
