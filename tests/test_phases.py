@@ -57,6 +57,13 @@ def _shift(cal, tcu: TransmissionController, to_gear: int, torque: float, t: flo
 
 # -- the shift types ----------------------------------------------------------------------------
 
+def test_every_shift_kind_has_a_sequence_and_a_calibration_table(cal):
+    from dct_cosim.control.calibration import SHIFT_KINDS
+
+    assert set(SEQUENCES) == set(cal.shifts) == set(SHIFT_KINDS) and len(SHIFT_KINDS) == 4
+    assert all(SEQUENCES[kind][-1] in ("inertia_phase", "handover") for kind in SHIFT_KINDS)
+
+
 @pytest.mark.parametrize("from_gear, to_gear, torque, kind, phases", [
     (1, 2, 150.0, "power_on_upshift", ("torque_phase", "inertia_phase")),
     (3, 2, -20.0, "power_off_downshift", ("torque_phase", "inertia_phase")),

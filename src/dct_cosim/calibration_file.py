@@ -14,6 +14,7 @@ from dct_cosim.control.calibration import (
     DriveOff,
     Limits,
     Schedule,
+    ShiftKind,
     ShiftType,
     Synchronizer,
 )
@@ -72,7 +73,7 @@ def _rpm(table: Table, name: str, low: float = 0.0, high: float = 20000.0) -> fl
                      expected=f"an engine speed in rpm, {low:g}..{high:g}") * RPM
 
 
-def _shift_type(root: Table, kind: str) -> tuple[ShiftType, Table]:
+def _shift_type(root: Table, kind: ShiftKind) -> tuple[ShiftType, Table]:
     """One [<shift type>] table: the torque-phase tables where the torque phase comes first,
     a handover time where it follows the inertia phase."""
     table = root.get(kind, "table", expected=f"a table: the {kind.replace('_', ' ')}'s phase times, tables and PID "

@@ -20,6 +20,7 @@ from typing import Literal, Protocol
 
 import numpy as np
 
+from dct_cosim.control.calibration import SHIFT_KINDS
 from dct_cosim.filters import JERK_FILTER_HZ, engaged_gear, lowpass, vibration_dose_value
 
 EventKind = Literal["launch", "tip_in", "tip_out", "shift", "stop", "creep"]
@@ -44,8 +45,7 @@ MAX_SAMPLES = 1 << 20          # a run with more kept samples is not rated (its 
 
 # what a rating file may name: the event classes (and kinds) find_events gives, and the features
 # event_features measures (docs/driveability.md)
-EVENT_CLASSES = ("launch", "tip_in", "tip_out", "stop", "creep", "shift", "kick_down", "change_of_mind",
-                 "power_on_upshift", "power_off_upshift", "power_on_downshift", "power_off_downshift")
+EVENT_CLASSES = ("launch", "tip_in", "tip_out", "stop", "creep", "shift", "kick_down", "change_of_mind", *SHIFT_KINDS)
 FEATURES = ("peak_jerk_mps3", "rms_jerk_mps3", "vdv", "duration_s", "response_delay_s", "kick_mps2",
             "torque_hole_mps2", "torque_hole_s", "shuffle_mps2", "shuffle_decay", "engine_flare_rpm", "tie_up_Nm")
 

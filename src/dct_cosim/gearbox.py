@@ -7,6 +7,10 @@ metrics) reads it from here."""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal, get_args
+
+Shaft = Literal["odd", "even"]  # the solid shaft (CL1, odd gears and reverse), the hollow shaft (CL2, even)
+SHAFTS: tuple[Shaft, ...] = get_args(Shaft)
 
 
 @dataclass(frozen=True)
@@ -41,10 +45,15 @@ class Gearbox:
         return "ia2" if gear in self.second_final_drive else "ia1"
 
 
-def shaft_of(gear: int) -> str:
+def shaft_of(gear: int) -> Shaft:
     """The input shaft a gear sits on: even gears on the hollow shaft (CL2), odd gears and reverse
     on the solid shaft (CL1), in every gearbox of the library."""
     return "even" if gear > 0 and gear % 2 == 0 else "odd"
+
+
+def other_shaft(shaft: Shaft) -> Shaft:
+    """The input shaft that is not `shaft`."""
+    return "even" if shaft == "odd" else "odd"
 
 
 def sync_name(gear: int) -> str:

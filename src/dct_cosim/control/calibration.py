@@ -8,10 +8,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal, get_args
 
 from dct_cosim.control.tables import Table1D
 from dct_cosim.copying import by_fields
+
+# the four power types of a shift, each with its own [<kind>] table of the calibration
+ShiftKind = Literal["power_on_upshift", "power_off_upshift", "power_on_downshift", "power_off_downshift"]
+SHIFT_KINDS: tuple[ShiftKind, ...] = get_args(ShiftKind)
 
 RPM = math.pi / 30  # rad/s per rpm
 
@@ -184,7 +188,7 @@ class Calibration:
     clutch: ClutchLimits
     drive_off: DriveOff
     sync: Synchronizer
-    shifts: dict[str, ShiftType]
+    shifts: dict[ShiftKind, ShiftType]
     schedule: Schedule
     power_on_torque: float              # N.m: a shift is power-on above this engine torque
     shift_time_limit_s: float           # a shift not done this long after it began has failed

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 from dct_cosim.control.calibration import Calibration
 from dct_cosim.control.drive_off import LAUNCH_GEARS
+from dct_cosim.gearbox import Shaft
 
 RPM = math.pi / 30
 CARRYING_NM = 5.0          # a clutch commanded at least this much carries torque
@@ -106,7 +107,7 @@ class Monitor:
             self.count = 0
             self.check_energy(t, m)
 
-    def _carrying(self, t: float, tcu, m, shaft: str, capacity: float, selected: int) -> None:
+    def _carrying(self, t: float, tcu, m, shaft: Shaft, capacity: float, selected: int) -> None:
         """The invariants of a shaft whose clutch carries torque: its gear, the drive-off gear, the
         engagement's slip energy."""
         believed = tcu.believed_gear(shaft)
@@ -132,7 +133,7 @@ class Monitor:
                 f"off in gear {believed} (shaft at {shaft_speed / RPM:.0f} rpm)")
         self._engagement(t, shaft, m, slipping=abs(slip) > self.slip_detect or abs(slip) >= self.lock_slip)
 
-    def _engagement(self, t: float, shaft: str, m, slipping: bool) -> None:
+    def _engagement(self, t: float, shaft: Shaft, m, slipping: bool) -> None:
         """Follow a clutch's slipping engagement; one that takes more slip energy than allowed fails."""
         loss = m.clutch1_loss if shaft == "odd" else m.clutch2_loss
         engagement = self.engagements[shaft]

@@ -21,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from dct_cosim.control.calibration import ThermalEstimate
+from dct_cosim.gearbox import SHAFTS, Shaft
 
 
 @dataclass
@@ -30,18 +31,18 @@ class ClutchProtection:
     cal: ThermalEstimate
     step: float
     engine_inertia: float          # kg.m2 on the engine side of the clutches (calibration)
-    facing: dict[str, float] = field(default_factory=dict)
-    plate: dict[str, float] = field(default_factory=dict)
+    facing: dict[Shaft, float] = field(default_factory=dict)
+    plate: dict[Shaft, float] = field(default_factory=dict)
     centre: float = 0.0
     housing: float = 0.0
     protecting: dict[str, bool] = field(default_factory=lambda: {"odd": False, "even": False})
     events: list[dict] = field(default_factory=list)   # warnings and protections, with their times
-    friction: dict[str, float] = field(default_factory=lambda: {"odd": 1.0, "even": 1.0})  # adapted factors
+    friction: dict[Shaft, float] = field(default_factory=lambda: {"odd": 1.0, "even": 1.0})  # adapted factors
     engine_speed: float | None = None
     engine_acceleration: float = 0.0
-    engagement: dict[str, float] = field(default_factory=lambda: {"odd": 0.0, "even": 0.0})  # J of slip so far
+    engagement: dict[Shaft, float] = field(default_factory=lambda: {"odd": 0.0, "even": 0.0})  # J of slip so far
     warned: dict[str, bool] = field(default_factory=lambda: {"odd": False, "even": False})
-    protected_since: dict[str, float] = field(default_factory=lambda: {"odd": 0.0, "even": 0.0})
+    protected_since: dict[Shaft, float] = field(default_factory=lambda: {"odd": 0.0, "even": 0.0})
 
     TASK_S = 0.01  # s: the estimate runs as a 10 ms task, as a TCU's thermal model does
 
@@ -53,7 +54,7 @@ class ClutchProtection:
         self.every = max(int(round(self.TASK_S / self.step)), 1)
         self.countdown = 1
 
-    def update(self, t: float, m, capacity: dict[str, float]) -> None:
+    def update(self, t: float, m, capacity: dict[Shaft, float]) -> None:
         """Called at every TCU sample; every TASK_S one explicit step of the network under the slip
         power of the clutches' commands then (their time constants are a second and more)."""
         self.countdown -= 1
@@ -61,12 +62,12 @@ class ClutchProtection:
             return
         self.countdown = self.every
         cal, dt = self.cal, self.every * self.step
-        slips = {"odd": m.clutch1_slip_speed, "even": m.clutch2_slip_speed}
+        slips: dict[Shaft, float] = {"odd": m.clutch1_slip_speed, "even": m.clutch2_slip_speed}
         self._adapt(m, capacity, slips)
         g_plate = cal.plate_to_housing + cal.plate_to_housing_speed * abs(m.clutch_input_speed)
         into_centre = 0.0
         into_housing = g_plate * (self.centre - self.housing)
-        for shaft in ("odd", "even"):
+        for shaft in SHAFTS:
             power = self.friction[shaft] * capacity[shaft] * abs(slips[shaft])
             # an engagement lasts while the clutch slips under a command; locked or open it is over
             slipping = capacity[shaft] > 0.0 and abs(slips[shaft]) > self.ADAPT_MIN_SLIP
@@ -82,22 +83,22 @@ class ClutchProtection:
         to_ambient = (cal.housing_to_ambient + cal.housing_to_ambient_speed * abs(m.vehicle_speed)) \
             * (self.housing - cal.ambient)
         self.housing += dt * (into_housing - to_ambient) / cal.housing_capacity
-        for shaft in ("odd", "even"):
+        for shaft in SHAFTS:
             self._states(t, shaft)
 
     ADAPT_FILTER_S = 0.05  # s: the engine's acceleration and the friction factor are low-passed
     ADAPT_MIN_NM = 10.0  # N.m: a command this small says too little about the friction
     ADAPT_MIN_SLIP = 5.0  # rad/s: nor does a clutch that hardly slips
 
-    def _adapt(self, m, capacity: dict[str, float], slips: dict[str, float]) -> None:
+    def _adapt(self, m, capacity: dict[Shaft, float], slips: dict[Shaft, float]) -> None:
         dt = self.every * self.step
         alpha = dt / (self.ADAPT_FILTER_S + dt)
         if self.engine_speed is not None:
             self.engine_acceleration += alpha * ((m.engine_speed - self.engine_speed) / dt - self.engine_acceleration)
         self.engine_speed = m.engine_speed
-        slipping = [shaft for shaft in ("odd", "even")
+        slipping = [shaft for shaft in SHAFTS
                     if capacity[shaft] > self.ADAPT_MIN_NM and abs(slips[shaft]) > self.ADAPT_MIN_SLIP]
-        others_open = all(capacity[s] <= 0.0 for s in ("odd", "even") if s not in slipping)
+        others_open = all(capacity[s] <= 0.0 for s in SHAFTS if s not in slipping)
         if len(slipping) == 1 and others_open:
             shaft = slipping[0]
             passed = (m.engine_torque - self.engine_inertia * self.engine_acceleration) * (1.0 if slips[shaft] > 0
@@ -105,7 +106,7 @@ class ClutchProtection:
             measured = min(max(passed / capacity[shaft], 0.5), 1.5)
             self.friction[shaft] += alpha * (measured - self.friction[shaft])
 
-    def _states(self, t: float, shaft: str) -> None:
+    def _states(self, t: float, shaft: Shaft) -> None:
         level = self.level(shaft)
         if not self.warned[shaft] and level > 0.0:
             self.warned[shaft] = True
@@ -120,12 +121,12 @@ class ClutchProtection:
         if self.warned[shaft] and level <= 0.0 and not self.protecting[shaft]:
             self.warned[shaft] = False
 
-    def _event(self, t: float, shaft: str, kind: str) -> None:
+    def _event(self, t: float, shaft: Shaft, kind: str) -> None:
         self.events.append({"time_s": t, "clutch": "clutch1" if shaft == "odd" else "clutch2", "event": kind,
                             "estimate_C": round(self.facing[shaft] - 273.15, 1),
                             "engagement_kJ": round(self.engagement[shaft] / 1e3, 1)})
 
-    def level(self, shaft: str) -> float:
+    def level(self, shaft: Shaft) -> float:
         """0 below the warning temperature and energy, rising to 1 at the protection ones."""
         cal = self.cal
         heat = (self.facing[shaft] - cal.warning) / (cal.protect - cal.warning)

@@ -6,15 +6,18 @@ from __future__ import annotations
 
 import math
 
-from dct_cosim.control.calibration import Calibration
+from dct_cosim.control.calibration import Calibration, ShiftKind
 
 
-def shift_type(from_gear: int, to_gear: int, engine_torque: float, power_on_torque: float) -> str:
-    power = "power_on" if engine_torque > power_on_torque else "power_off"
-    return f"{power}_{'upshift' if to_gear > from_gear else 'downshift'}"
+def shift_type(from_gear: int, to_gear: int, engine_torque: float, power_on_torque: float) -> ShiftKind:
+    """The power type of a shift: power-on when the engine drives (above `power_on_torque`)."""
+    power_on = engine_torque > power_on_torque
+    if to_gear > from_gear:
+        return "power_on_upshift" if power_on else "power_off_upshift"
+    return "power_on_downshift" if power_on else "power_off_downshift"
 
 
-def inertia_time(cal: Calibration, kind: str, gap: float, carrier_gear: int, engine_torque: float,
+def inertia_time(cal: Calibration, kind: ShiftKind, gap: float, carrier_gear: int, engine_torque: float,
                  target_speed: float) -> float:
     """The designed time of an inertia phase that changes the engine speed by `gap` (rad/s) with
     the clutch of `carrier_gear` carrying: the calibration's, stretched where the inertia torque
@@ -46,7 +49,7 @@ def inertia_time(cal: Calibration, kind: str, gap: float, carrier_gear: int, eng
     return duration
 
 
-def handover_time(cal: Calibration, kind: str, wheel_torque_before: float, wheel_torque_after: float) -> float:
+def handover_time(cal: Calibration, kind: ShiftKind, wheel_torque_before: float, wheel_torque_after: float) -> float:
     """The time of a handover that moves the wheels' torque (N.m) from `before` to `after` along a
     half cosine whose peak jerk stays at the jerk target (at least the calibration's time)."""
     step = abs(wheel_torque_after - wheel_torque_before) / (cal.tire_radius * cal.drive_off.vehicle_mass)

@@ -22,14 +22,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import ClassVar, Literal
 
 from dct_cosim.contract import Measurements
-from dct_cosim.control.calibration import ShiftType
+from dct_cosim.control.calibration import ShiftKind, ShiftType
 from dct_cosim.control.phase import NO_TORQUE_REQUEST, ControllerView, LockTimer
 from dct_cosim.control.pid import PID
 from dct_cosim.control.shift_design import handover_time, inertia_time
 from dct_cosim.control.tables import half_cosine
+from dct_cosim.gearbox import Shaft
 
 NEXT, DONE = "next", "done"
 SLIP_CLOSING_S = 0.05  # s: a handover pulls the engine onto the on-coming shaft this fast
@@ -39,8 +40,10 @@ HANDOVER_MARGIN = 1.1  # a power-on handover ends with the on-coming clutch this
 # (`kickdown_max_s`) may move the wheels' torque faster, up to this many times the jerk target
 HANDOVER_JERK_HEADROOM = 1.3
 
+PhaseName = Literal["torque_phase", "inertia_phase", "handover"]
+
 # the phases of each shift type, in order
-SEQUENCES = {
+SEQUENCES: dict[ShiftKind, tuple[PhaseName, ...]] = {
     "power_on_upshift": ("torque_phase", "inertia_phase"),
     "power_off_downshift": ("torque_phase", "inertia_phase"),
     "power_on_downshift": ("inertia_phase", "handover"),
@@ -55,8 +58,8 @@ class ShiftRecord:
     from_gear: int
     to_gear: int
     start_s: float
-    kind: str
-    phases: list[tuple[str, float]] = field(default_factory=list)   # (phase, start time)
+    kind: ShiftKind
+    phases: list[tuple[PhaseName, float]] = field(default_factory=list)   # (phase, start time)
     end_s: float | None = None
     outcome: str | None = None          # completed, redirected (a new request took over), aborted
     reason: str = ""                    # what asked for it: schedule, kick-down, forced, rev limit, ...
@@ -105,8 +108,8 @@ class ShiftState:
 
     record: ShiftRecord      # gears, type, start, whether it was turned round
     calibration: ShiftType   # the tables and times of its type
-    off_going: str           # the shaft of the gear it leaves ("odd" or "even")
-    on_coming: str           # the shaft of the gear it goes to
+    off_going: Shaft          # the shaft of the gear it leaves ("odd" or "even")
+    on_coming: Shaft          # the shaft of the gear it goes to
     inertia_last: bool       # the sequence ends with the inertia phase (the on-coming clutch carries it)
 
 

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from dct_cosim.contract import Measurements
-from dct_cosim.control.calibration import Calibration
+from dct_cosim.control.calibration import Calibration, ShiftKind
 from dct_cosim.control.drive_off import DRIVE_OFF_PHASES, Drive, DriveOffCommands, DriveOffPhase, HillHold
 from dct_cosim.control.phase import NO_TORQUE_LIMIT, NO_TORQUE_REQUEST, DriverInputs
 from dct_cosim.control.protection import ClutchProtection
@@ -44,7 +44,7 @@ from dct_cosim.control.shifts import (
     ShiftState,
     TorquePhase,
 )
-from dct_cosim.gearbox import shaft_of
+from dct_cosim.gearbox import Shaft, other_shaft, shaft_of
 
 KMH = 1 / 3.6
 SYNC_BRIDGE = 300 * math.pi / 30  # rad/s a rolling car's synchronizer is given to bridge unasked
@@ -91,15 +91,16 @@ class TransmissionController:
         self.protection_hold = False  # a drive-off phase's hot clutch lets the brakes hold the car
         self.gear = start_gear
         self.gear_since = 0.0
-        self.capacity = {"odd": 0.0, "even": 0.0}
-        self.preselected = {"odd": 0, "even": 0}
+        self.capacity: dict[Shaft, float] = {"odd": 0.0, "even": 0.0}
+        self.preselected: dict[Shaft, int] = {"odd": 0, "even": 0}
         self.preselected[shaft_of(start_gear)] = start_gear
         if idle_gear is None:
             idle_gear = 2 if start_gear == 1 else 0
         if idle_gear:
             self.preselected[shaft_of(idle_gear)] = idle_gear
-        self.preselect_time = {"odd": -math.inf, "even": -math.inf}
-        self.unsynchronized_at = {"odd": -math.inf, "even": -math.inf}  # last time each shaft's selection slipped
+        self.preselect_time: dict[Shaft, float] = {"odd": -math.inf, "even": -math.inf}
+        # the last time each shaft's selection slipped
+        self.unsynchronized_at: dict[Shaft, float] = {"odd": -math.inf, "even": -math.inf}
         self.torque_max, self.torque_min = NO_TORQUE_LIMIT, NO_TORQUE_REQUEST
         self.last_throttle, self.pedal_rate = 0.0, 0.0
         self.last_demand, self.demand_falling = 0.0, False  # the engine controller's torque still coming down
@@ -128,15 +129,15 @@ class TransmissionController:
     @gear.setter
     def gear(self, gear: int) -> None:
         self._gear = gear
-        self.on_shaft = shaft_of(gear)  # the shaft of the gear the car is in
-        self.idle_shaft = "even" if self.on_shaft == "odd" else "odd"  # the other shaft
+        self.on_shaft: Shaft = shaft_of(gear)  # the shaft of the gear the car is in
+        self.idle_shaft: Shaft = other_shaft(self.on_shaft)
 
     @property
-    def off_going(self) -> str:
+    def off_going(self) -> Shaft:
         return shaft_of(self._shift().from_gear)
 
     @property
-    def on_coming(self) -> str:
+    def on_coming(self) -> Shaft:
         return shaft_of(self._shift().to_gear)
 
     def _shift(self) -> ShiftRecord:
@@ -150,10 +151,10 @@ class TransmissionController:
         """+1 in a forward gear, -1 in reverse: the sign of the car's speed when driven."""
         return -1.0 if self.gear < 0 else 1.0
 
-    def shaft_speed(self, m: Measurements, shaft: str) -> float:
+    def shaft_speed(self, m: Measurements, shaft: Shaft) -> float:
         return m.solid_shaft_speed if shaft == "odd" else m.hollow_shaft_speed
 
-    def slip(self, m: Measurements, shaft: str) -> float:
+    def slip(self, m: Measurements, shaft: Shaft) -> float:
         return m.clutch1_slip_speed if shaft == "odd" else m.clutch2_slip_speed
 
     def shaft_acceleration(self, m: Measurements, gear: int) -> float:
@@ -179,13 +180,13 @@ class TransmissionController:
         torque = max(abs(m.engine_torque), m.engine_torque_demand)
         return min(clutch.max_capacity, clutch.clamp_margin * torque + clutch.clamp_offset)
 
-    def ramped(self, shaft: str, target: float) -> float:
+    def ramped(self, shaft: Shaft, target: float) -> float:
         """A clutch's capacity moved from where it is towards `target` at the clamp rate."""
         step = self.cal.clutch.clamp_rate * self.step
         current = self.capacity[shaft]
         return min(target, current + step) if target > current else max(target, current - step)
 
-    def preselection(self, shaft: str, gear: int, t: float, for_shift: bool = False) -> int | None:
+    def preselection(self, shaft: Shaft, gear: int, t: float, for_shift: bool = False) -> int | None:
         """`gear` if it is to be selected now on the idle `shaft`, else None: a preselection made
         for where the car is heading stands at least its hold time (no flip-flop), waits while the
         engine's torque is changing (the synchronizer's jolt would add to the wheels' taking up
@@ -198,7 +199,7 @@ class TransmissionController:
             return None
         return gear
 
-    def synchronized(self, m: Measurements, shaft: str, t: float) -> bool:
+    def synchronized(self, m: Measurements, shaft: Shaft, t: float) -> bool:
         """Has the gear selected on `shaft` been synchronous for the settle time (the sleeve
         through the dog teeth, the synchronizer's own jolt over)?"""
         slip = m.sync_odd_slip_speed if shaft == "odd" else m.sync_even_slip_speed
@@ -221,7 +222,7 @@ class TransmissionController:
         ratio = abs(cal.overall_ratio(gear)) if gear else 1.0
         return cal.jerk_target * cal.tire_radius * cal.drive_off.vehicle_mass / ratio
 
-    def released(self, shaft: str) -> float:
+    def released(self, shaft: Shaft) -> float:
         """A clutch's capacity let go from where it is, no faster than the smooth rate of its gear."""
         if self.capacity[shaft] > 0.0:
             rate = self.smooth_rate(self.preselected[shaft])
@@ -255,7 +256,7 @@ class TransmissionController:
         self.capacity[left] = self.capacity[self.on_shaft] = 0.0
         self._select(self.on_shaft, gear, t)
 
-    def _select(self, shaft: str, gear: int, t: float) -> None:
+    def _select(self, shaft: Shaft, gear: int, t: float) -> None:
         if self.preselected[shaft] != gear:
             self.preselected[shaft] = gear
             self.preselect_time[shaft] = t
@@ -534,7 +535,7 @@ class TransmissionController:
             return min(self.shift.from_gear, self.shift.to_gear)
         return self.gear if self.phase_name == "drive" else 0
 
-    def believed_gear(self, shaft: str) -> int:
+    def believed_gear(self, shaft: Shaft) -> int:
         """The gear the TCU takes to be engaged on `shaft`: in a shift the gear it comes from on the
         off-going shaft and the one it goes to on the on-coming shaft, else the gear the car is in
         on its shaft and the preselection on the idle one."""
@@ -564,6 +565,7 @@ class TransmissionController:
         a power-on downshift's engine is asked for its flare (rev matching)."""
         shift = self._shift()
         demand = self.driving_torque(m)
+        kind: ShiftKind
         if shift.kind == "power_off_downshift" and demand > self.POWER_OFF_TO_ON * self.cal.power_on_torque:
             kind = "power_on_downshift"
         elif shift.kind == "power_on_upshift" and self.phase_name == "torque_phase" and demand < 0.0:
