@@ -5,6 +5,7 @@ logged, and the same grades from a run and from its own time series read back as
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -174,6 +175,206 @@ def test_a_rating_file_is_read_and_a_bad_one_names_the_key(tmp_path):
     misspelt.write_text('source = "x"\n[events.lanch.kick_mps2]\npoints = [[0.0, 9.0], [1.0, 4.0]]\n')
     with pytest.raises(ScenarioError, match=r"misspelt.toml: key 'events.lanch': expected an event class"):
         load_rating_model(misspelt)
+
+
+def _made_up_drive() -> tuple[np.ndarray, ArraySignals, list[dict]]:
+    """Standing, a launch at 1 s, a logged 1-2 at 3 s (20 km/h at 4.6 s), a tip-in at 6 s, a
+    tip-out at 9 s, braking to a stop at 12-15 s, creeping off both pedals from 16 s."""
+    def pedal(t):
+        return np.select([t < 1.0, t < 6.0, t < 6.3, t < 9.0, t < 9.3, t < 12.0],
+                         [0.0, 0.3, 0.3 + (t - 6.0) * 1.0, 0.6, 0.6 - (t - 9.0) * 2.0, 0.0], 0.0)
+
+    def speed(t):
+        rise = np.clip(t - 1.0, 0.0, 11.0) * 1.2
+        fall = np.clip(t - 12.0, 0.0, 3.0) / 3.0 * 13.2
+        creep = np.clip(t - 16.0, 0.0, 0.5) * 2.0  # 1 m/s from 16.5 s on
+        return np.maximum(rise - fall, 0.0) * (t < 15.0) + creep
+
+    def brake(t):
+        return np.where((t > 12.0) & (t < 16.0), 800.0, 0.0)
+
+    t, signals = _log(19.0, pedal, speed, brake)
+    shifts = [{"from_gear": 1, "to_gear": 2, "start_s": 3.0, "end_s": 3.8, "kind": "power_on_upshift",
+               "reason": "schedule", "engine_flare_rpm": 12.0, "tie_up_Nm": 3.5}]
+    return t, signals, shifts
+
+
+def test_every_event_of_a_made_up_drive_has_its_window_its_details_and_its_features():
+    t, signals, shifts = _made_up_drive()
+    report = driveability(t, signals, shifts)
+    events = {(e["kind"], round(e["start_s"], 1)): e for e in report["events"]}
+    assert list(events) == [("launch", 1.0), ("shift", 3.0), ("tip_in", 6.0), ("tip_out", 9.0), ("stop", 14.0),
+                            ("creep", 16.0)]
+    launch, shift = events[("launch", 1.0)], events[("shift", 3.0)]
+    assert launch["end_s"] == pytest.approx(3.0)  # up to its first shift (20 km/h comes later)
+    assert set(launch["features"]) == {"peak_jerk_mps3", "rms_jerk_mps3", "vdv", "duration_s", "response_delay_s",
+                                       "kick_mps2", "shuffle_mps2", "shuffle_decay"}
+    assert launch["features"]["duration_s"] == pytest.approx(2.0)
+    assert shift["class"] == "power_on_upshift" and shift["end_s"] == pytest.approx(3.8 + 0.3)
+    assert (shift["from_gear"], shift["to_gear"], shift["reason"], shift["shift_type"], shift["skip"]) == (
+        1, 2, "schedule", "power_on_upshift", False)
+    assert shift["features"]["duration_s"] == pytest.approx(0.8)  # the shift's own end, not the tail's
+    assert shift["features"]["engine_flare_rpm"] == 12.0 and shift["features"]["tie_up_Nm"] == 3.5
+    assert {"torque_hole_mps2", "torque_hole_s", "shuffle_mps2"} <= set(shift["features"])
+    assert "response_delay_s" not in shift["features"]
+    tip_in, tip_out = events[("tip_in", 6.0)], events[("tip_out", 9.0)]
+    assert tip_in["end_s"] == pytest.approx(7.5) and tip_out["end_s"] == pytest.approx(10.5)
+    stop, creep = events[("stop", 14.0)], events[("creep", 16.0)]
+    # the stop: a second before the car stands (at 14.98 s, 0.3 km/h) to half a second after
+    assert stop["end_s"] - stop["start_s"] == pytest.approx(1.5) and stop["end_s"] == pytest.approx(15.48, abs=0.01)
+    assert set(stop["features"]) == {
+        "peak_jerk_mps3", "rms_jerk_mps3", "vdv", "duration_s"}
+    assert creep["end_s"] == pytest.approx(19.0) and creep["class"] == "creep"
+    assert [e["braking"] for e in events.values()] == [False, False, False, False, True, False]
+    assert all(e["grade"] is None and e["limited_by"] is None for e in events.values())
+    assert report["model"] == NO_RATING.source
+    assert {name: c["count"] for name, c in report["classes"].items()} == {
+        "launch": 1, "power_on_upshift": 1, "tip_in": 1, "tip_out": 1, "stop": 1, "creep": 1}
+
+
+def test_a_trace_read_as_a_log_gives_the_events_of_its_signals_and_its_gear_gives_the_shifts():
+    from dct_cosim.driveability import trace_driveability
+
+    t, signals, shifts = _made_up_drive()
+    values = {name: signals.signal(name) for name in ("throttle", "vehicle_speed", "brake_torque")}
+    direct = driveability(t, signals, shifts)
+    traced = trace_driveability(t, values, shifts=shifts)  # the acceleration from the speed's gradient
+    assert [(e["kind"], pytest.approx(e["start_s"], abs=1e-9), pytest.approx(e["end_s"], abs=1e-9))
+            for e in direct["events"]] == [(e["kind"], e["start_s"], e["end_s"]) for e in traced["events"]]
+    # a log without the brake has none; one on its own time base is put on one step
+    coarse = {name: v[::10] for name, v in values.items() if name != "brake_torque"}
+    resampled = trace_driveability(t[::10], coarse)
+    assert [e["kind"] for e in resampled["events"]] == ["launch", "tip_in", "tip_out", "stop", "creep"]
+    assert not any(e["braking"] for e in resampled["events"])
+    # the engaged gear (selections and capacities) gives the shifts where none are logged
+    geared = dict(values, gear_odd=np.where(t < 3.6, 1.0, 3.0), gear_even=np.full_like(t, 2.0),
+                  clutch1_capacity=np.where(t < 3.6, 200.0, 0.0), clutch2_capacity=np.where(t < 3.6, 0.0, 200.0))
+    found = [e for e in trace_driveability(t, geared)["events"] if e["kind"] == "shift"]
+    assert [(e["from_gear"], e["to_gear"], e["class"], round(e["start_s"], 3)) for e in found] == [
+        (1, 2, "power_on_upshift", 3.0)]
+    with pytest.raises(KeyError, match="the log has no throttle: driveability events need the pedal"):
+        trace_driveability(t, {"vehicle_speed": values["vehicle_speed"]})
+
+
+def test_a_shift_is_rated_as_a_kick_down_a_change_of_mind_or_by_its_power_type():
+    from dct_cosim.driveability import shift_class
+
+    assert shift_class({"kind": "power_on_downshift", "reason": "kick-down"}) == "kick_down"
+    assert shift_class({"kind": "power_on_upshift", "reason": "change of mind"}) == "change_of_mind"
+    assert shift_class({"kind": "power_off_upshift", "reason": "schedule", "turned": True}) == "change_of_mind"
+    assert shift_class({"kind": "power_off_upshift", "reason": "schedule", "turned": False}) == "power_off_upshift"
+    assert shift_class({"kind": "power_on_downshift"}) == "power_on_downshift"
+
+
+def test_shifts_read_from_the_gear_skip_neutral_and_reverse_and_are_typed_by_the_pedal():
+    t = _time(5.0)
+    gear = np.select([t < 1.0, t < 2.0, t < 3.0, t < 4.0], [-1, 0, 1, 3], 2)
+    pedal = np.where(t < 3.5, 0.05, 0.06)  # at PEDAL_PRESSED: not pressed
+    shifts = shifts_from_gear(t, gear, pedal, shift_s=0.4)
+    assert shifts == [{"from_gear": 1, "to_gear": 3, "start_s": pytest.approx(3.0 - 0.4), "end_s": pytest.approx(3.0),
+                       "kind": "power_off_upshift", "reason": "", "completed": True},
+                      {"from_gear": 3, "to_gear": 2, "start_s": pytest.approx(3.6), "end_s": pytest.approx(4.0),
+                       "kind": "power_on_downshift", "reason": "", "completed": True}]
+
+
+def test_what_is_no_event():
+    # a launch is from standstill, a tip-in is in gear and moving, a stop from at least 3 km/h, a
+    # creep lasts a second; a shift not finished is not an event; a tip-in inside a shift is the shift
+    t = _time(12.0)
+    rolling = np.full_like(t, 1.0)  # 3.6 km/h: not standing, too slow for a tip-in
+    pedal = np.where(t < 0.5, 0.0, 0.4)  # off the pedal for less than a creep's second
+    _, signals = _log(12.0, lambda t: pedal, lambda t: rolling)
+    assert [e.kind for e in find_events(t, signals, [{"start_s": 2.0, "end_s": None, "kind": "x"}])] == []
+    creeping = np.where(t < 5.0, 0.5, 0.0)  # 1.8 km/h, then standing: no stop; creep of 5 s off the pedals
+    _, signals = _log(12.0, lambda t: np.zeros_like(t), lambda t: creeping)
+    assert [(e.kind, e.start_s) for e in find_events(t, signals, [])] == [("creep", 0.0)]
+    short = np.where((t > 2.0) & (t < 2.9), 0.7, 0.0)  # rolling 0.9 s at 2.5 km/h: no creep, no stop
+    _, signals = _log(12.0, lambda t: np.zeros_like(t), lambda t: short)
+    assert find_events(t, signals, []) == []
+    fast = np.full_like(t, 10.0)
+    dither = np.where(((t > 2.0) & (t < 2.3)) | ((t > 3.0) & (t < 3.3)), 0.5, 0.2)  # two tip-ins 1 s apart
+    _, signals = _log(12.0, lambda t: dither, lambda t: fast)
+    tip_ins = [e.start_s for e in find_events(t, signals, []) if e.kind == "tip_in"]
+    assert tip_ins == [pytest.approx(2.0, abs=DT)]  # the second comes within the first's 1.5 s
+    inside = [{"from_gear": 3, "to_gear": 4, "start_s": 1.5, "end_s": 3.5, "kind": "power_on_upshift"}]
+    assert [e.kind for e in find_events(t, signals, inside) if e.kind != "tip_out"] == ["shift"]
+
+
+def test_an_event_class_a_model_lacks_is_graded_by_its_kind_and_grades_stay_in_one_to_ten():
+    model = RatingModel({"shift": {"peak_jerk_mps3": TransferFunction((0.0, 10.0), (12.0, -3.0))}})
+    upshift = Event("shift", "power_on_upshift", 0.0, 1.0, features={"peak_jerk_mps3": 0.0, "vdv": 1.0})
+    model.rate(upshift)
+    assert upshift.grade == 10.0 and upshift.limited_by == "peak_jerk_mps3"  # clipped to 10
+    harsh = Event("shift", "kick_down", 0.0, 1.0, features={"peak_jerk_mps3": 30.0})
+    model.rate(harsh)
+    assert harsh.grade == 1.0
+    unmeasured = Event("shift", "kick_down", 0.0, 1.0, features={"vdv": 1.0})
+    model.rate(unmeasured)
+    assert unmeasured.grade is None and unmeasured.limited_by is None
+    events = [Event("launch", "launch", float(k), k + 1.0, features={"kick_mps2": kick_value})
+              for k, kick_value in enumerate((0.1, 0.5, 0.3))]
+    summary = rate_events(events, RatingModel({"launch": {"kick_mps2": TransferFunction((0.0, 1.0), (10.0, 0.0))}},
+                                              "a jury"))
+    launch = summary["classes"]["launch"]
+    assert [e.grade for e in events] == [9.0, 5.0, 7.0]
+    assert (launch["count"], launch["rated"], launch["worst"], launch["worst_start_s"], launch["limited_by"]) == (
+        3, 3, 5.0, 1.0, "kick_mps2")
+    assert launch["mean"] == pytest.approx(7.0) and summary["model"] == "a jury"
+
+
+def test_a_rating_file_gives_each_feature_its_source_and_refuses_what_it_does_not_know(tmp_path):
+    path = tmp_path / "jury.toml"
+    path.write_text('source = "our jury"\n[events.kick_down.peak_jerk_mps3]\npoints = [[2.0, 9.0], [12.0, 4.0]]\n'
+                    'source = "a study"\n[events.kick_down.duration_s]\npoints = [[0.5, 9.0], [2.0, 3.0]]\n')
+    model = load_rating_model(path)
+    functions = model.classes["kick_down"]
+    assert functions["peak_jerk_mps3"].source == "a study" and functions["duration_s"].source == "our jury"
+    assert functions["duration_s"].values == (0.5, 2.0) and functions["duration_s"].grades == (9.0, 3.0)
+    for text, message in (
+            ('[events.launch.kick_mps2]\npoints = [[0.0, 9.0], [1.0, 4.0]]\n', "key 'source'"),
+            ('source = "x"\n', "key 'events'"),
+            ('source = "x"\nother = 1\n[events.launch.kick_mps2]\npoints = [[0.0, 9.0], [1.0, 4.0]]\n',
+             "unknown key 'other'"),
+            ('source = "x"\n[events.launch.kick_mps2]\npoints = [[0.0, 9.0], [1.0, 4.0]]\nweight = 2\n',
+             "unknown key 'events.launch.kick_mps2.weight'"),
+            ('source = "x"\n[events.launch.kick_mps2]\npoints = [[0.0, 9.0]]\n', "at least two"),
+            ('source = "x"\n[events.launch.kick_mps2]\npoints = [[0.0, 0.5], [1.0, 4.0]]\n', "grades in 1..10"),
+            ('source = "x"\n[events]\nlaunch = 3\n', "key 'events.launch': expected a table"),
+    ):
+        path.write_text(text)
+        with pytest.raises(ScenarioError, match=re.escape(message)):
+            load_rating_model(path)
+
+
+def test_array_signals_give_floats_and_name_what_they_lack():
+    signals = ArraySignals(0.01, {"throttle": np.array([0, 1]), "vehicle_speed": [1.0, 2.0]})
+    assert signals.signal("throttle").dtype == float and signals.signal("vehicle_speed").tolist() == [1.0, 2.0]
+    with pytest.raises(KeyError, match="the signals have no 'brake_torque' \\(they have throttle, vehicle_speed\\)"):
+        signals.signal("brake_torque")
+
+
+def test_a_run_too_long_to_rate_says_so_and_a_short_one_is_rated_from_its_own_log():
+    from dct_cosim.driveability import MAX_SAMPLES, run_driveability
+
+    class Long:
+        times = range(MAX_SAMPLES + 1)
+
+    skipped = run_driveability(Long())
+    assert skipped["events"] == [] and skipped["skipped"].startswith(f"{MAX_SAMPLES + 1} samples kept: more than")
+    t, signals, shifts = _made_up_drive()
+
+    class Short:
+        times, time, sample_s = t, t, signals.sample_s
+        signal = staticmethod(signals.signal)
+
+    Short.shifts = shifts
+    assert run_driveability(Short()) == driveability(t, signals, shifts)
+
+
+def test_an_event_as_metrics_json_holds_it():
+    event = Event("shift", "kick_down", 1.0, 2.0, {"from_gear": 4, "to_gear": 2}, {"vdv": 0.5}, 6.5, "vdv")
+    assert event.record() == {"kind": "shift", "class": "kick_down", "start_s": 1.0, "end_s": 2.0, "from_gear": 4,
+                              "to_gear": 2, "features": {"vdv": 0.5}, "grade": 6.5, "limited_by": "vdv"}
 
 
 @pytest.fixture(scope="module")
