@@ -338,3 +338,93 @@ def test_a_suite_runs_the_plant_fmu_it_names(tmp_path, capsys, fmu):
     plant.write_bytes(b"not an FMU")
     assert main(["check", str(suite), "--baselines", str(base), "--quiet"]) == 2
     assert f"ERROR cases/{UPSHIFT}: could not run: " in capsys.readouterr().out
+
+
+def _case(time: np.ndarray, speed: np.ndarray, metrics: dict, status: str = "ok", files: str = "a") -> object:
+    from dct_cosim.suites import CaseRun
+
+    provenance = {"dct_cosim": {"version": "0.1.0", "code_sha256": "c" * 64}, "fmu": {"name": "D.fmu",
+                                                                                   "sha256": "f" * 64},
+                  "files": {"cases/x.toml": files * 64}}
+    return CaseRun(status, "" if status == "ok" else "shift jerk 17 m/s3", metrics, time, {"vehicle_speed": speed},
+                   provenance, 1.5)
+
+
+def test_baselines_written_and_read_back_judge_a_run_without_the_fmu(tmp_path):
+    from dct_cosim.suites import judge_case, read_baselines, write_baselines
+
+    suite = _suite(tmp_path, 'signals = ["vehicle_speed"]\nrequire_same = ["dct_cosim"]\n'
+                             '[bands.metrics]\n"peak*" = { rel = 0.05 }\n')
+    name = f"cases/{UPSHIFT}"
+    time = np.arange(0.0, 2.0, 1e-3)
+    speed = np.sin(time)
+    metrics = {"status": "ok", "peak_jerk_mps3": 8.0, "shifts": [{"kind": "power_on_upshift", "duration_s": 0.9}]}
+    base = tmp_path / "baselines"
+    write_baselines(suite, {name: _case(time, speed, metrics)}, base)
+    index, stored = read_baselines(base)
+    assert index["suite"] == "suite" and index["signals"] == ["vehicle_speed"] and index["format"] == 1
+    assert index["cases"][name]["scenario"] == f"cases/{UPSHIFT}.toml" and index["cases"][name]["wall_s"] == 1.5
+    baseline = stored[name]
+    assert baseline.metrics == metrics and np.array_equal(baseline.trace.time, time)
+    assert np.array_equal(baseline.trace.signals["vehicle_speed"], speed)
+    same = judge_case(suite, name, _case(time, speed, metrics), baseline)
+    assert (same.outcome, same.message, same.findings, same.wall_s) == ("passed", "identical to the baseline", [], 1.5)
+    moved = judge_case(suite, name, _case(time, speed, {**metrics, "peak_jerk_mps3": 8.2}), baseline)
+    assert moved.outcome == "passed" and moved.message == "1 values moved within their bands"
+    assert [(f.name, f.outside) for f in moved.findings] == [("peak_jerk_mps3", False)]
+    failed = judge_case(suite, name, _case(time, speed * 1.01, {**metrics, "status": "failed"}, status="failed"),
+                        baseline)
+    assert failed.outcome == "failed" and failed.message.startswith("status: 'failed' against 'ok' in the baseline")
+    assert failed.message.endswith("(and 2 more); the run: shift jerk 17 m/s3")  # the status metric, the speed
+    files = judge_case(suite, name, _case(time, speed, metrics, files="b"), baseline)
+    assert files.outcome == "passed" and files.provenance_notes == [
+        "files changed since the baseline: cases/x.toml"]
+    other = _case(time, speed, metrics)
+    other.provenance["dct_cosim"]["code_sha256"] = "d" * 64
+    refused = judge_case(suite, name, other, baseline)
+    assert refused.outcome == "error" and refused.message.startswith(
+        "require_same: the baseline was made by another dct-cosim (0.1.0, code cccccccccccc; now 0.1.0, code "
+        "dddddddddddd)")
+    assert judge_case(suite, name, _case(time, speed, metrics), None).outcome == "error"
+    shorter = judge_case(suite, name, _case(time[:1500], speed[:1500], metrics), baseline)
+    assert shorter.outcome == "failed" and shorter.message.startswith("time: 1.499 against 1.999 in the baseline")
+    (base / "baseline.json").write_text('{"format": 0}')
+    with pytest.raises(SuiteError, match="baseline format 0, this dct-cosim reads 1"):
+        read_baselines(base)
+    (base / "baseline.json").write_text("{")
+    with pytest.raises(SuiteError, match="not a readable baseline folder"):
+        read_baselines(base)
+
+
+def test_the_check_report_speaks_junit_markdown_and_html_from_the_verdicts(tmp_path):
+    from dct_cosim.suite_report import html_page, junit_xml, markdown
+    from dct_cosim.suites import CheckReport, judge_case, read_baselines, write_baselines
+
+    suite = _suite(tmp_path, 'signals = ["vehicle_speed"]\n')
+    time = np.arange(0.0, 1.0, 1e-3)
+    base = tmp_path / "baselines"
+    name = f"cases/{UPSHIFT}"
+    write_baselines(suite, {name: _case(time, time, {"vdv": 1.0})}, base)
+    index, stored = read_baselines(base)
+    run = _case(time, time, {"vdv": 1.25})
+    verdicts = [judge_case(suite, name, run, stored[name]), judge_case(suite, "gone", run, None)]
+    report = CheckReport(suite, base, index, verdicts, {name: run}, stored, 3.25)
+    assert report.exit_code == 2 and (report.count("passed"), report.count("failed"), report.count("error")) == (
+        0, 1, 1)
+    root = ElementTree.fromstring(junit_xml(report))
+    cases = {case.get("name"): case for case in root.iter("testcase")}
+    assert root.get("tests") == "2" and root.get("time") == "3.250"
+    failure = cases[name].find("failure")
+    assert failure.get("message") == ("vdv: 1.25 against 1 in the baseline (+25.00 %), off by 0.25 where the band "
+                                      "(zero (exact)) allows 0")
+    assert failure.text == "outside: " + failure.get("message")
+    assert cases["gone"].find("error").get("message").startswith("no baseline for this case")
+    assert cases[name].get("classname") == "dct_cosim.suite"
+    page = markdown(report, {name: "plots/000_x.png"})
+    assert "| `cases/upshift_2_3_part_load` | OUTSIDE its bands | vdv: 1.25 against 1" in page
+    assert "(exit 2: some cases could not be compared)" in page
+    assert "![cases/upshift_2_3_part_load](plots/000_x.png)" in page
+    assert "| `vdv` | 1 | 1.25 | 0.25 | zero (exact) |  |  |" in page
+    html = html_page(report, {})
+    assert html.startswith("<!DOCTYPE html>") and '<tr class="failed"><td>cases/upshift_2_3_part_load</td>' in html
+    assert '<tr class="error"><td>gone</td>' in html and "<script" not in html
