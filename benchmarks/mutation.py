@@ -55,7 +55,8 @@ MODULES: dict[str, tuple[str, tuple[str, ...]]] = {
                                             "tests/test_driveability_events.py")),
     "shifts": ("src/dct_cosim/control/shifts.py", ("tests/test_phases.py",)),
     "drive_off": ("src/dct_cosim/control/drive_off.py", ("tests/test_phases.py",)),
-    "suites": ("src/dct_cosim/suites.py", ("tests/test_suites.py",)),
+    "suite_file": ("src/dct_cosim/suites/file.py", ("tests/test_suites.py",)),
+    "suite_check": ("src/dct_cosim/suites/check.py", ("tests/test_suites.py",)),
 }
 # the unit tests alone (pytest -m "not fmu"): a module's tests that run the FMU cover most of its
 # functions and would make each mutant cost a run; the contract's tests read the FMU's description

@@ -20,7 +20,7 @@ from conftest import dask_cluster, missing
 
 from dct_cosim.cli import main
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.suites import SuiteError, load_suite
+from dct_cosim.suites.file import SuiteError, load_suite
 
 UPSHIFT = "upshift_2_3_part_load"      # a power-on upshift: its jerk follows the inertia phase's design time
 DOWNSHIFT = "coast_downshift_4_3"      # a power-off downshift: no power-on upshift in it
@@ -276,7 +276,7 @@ def _suite(tmp_path: Path, text: str) -> object:
 
 
 def test_a_band_is_abs_plus_rel_times_the_baseline_and_the_first_matching_pattern_gives_it(tmp_path):
-    from dct_cosim.suites import compare_metrics
+    from dct_cosim.suites.check import compare_metrics
 
     suite = _suite(tmp_path, '[bands.metrics]\n"shifts.*.jerk" = { rel = 0.1 }\n"*" = { abs = 0.5, rel = 0.01 }\n')
     base = {"shifts": [{"jerk": 10.0, "kind": "up"}], "energy": 100.0, "fuel": None, "wall_s": 3.0, "n": 2}
@@ -302,7 +302,7 @@ def test_a_band_is_abs_plus_rel_times_the_baseline_and_the_first_matching_patter
 
 def test_signals_are_held_at_every_sample_and_the_align_rule_takes_a_time_shift_out(tmp_path):
     from dct_cosim.compare import Trace
-    from dct_cosim.suites import compare_signals
+    from dct_cosim.suites.check import compare_signals
 
     time = np.arange(0.0, 4.0, 1e-3)
     speed = np.clip(time - 1.0, 0.0, None) * 5.0  # the car moves off at 1 s
@@ -341,7 +341,7 @@ def test_a_suite_runs_the_plant_fmu_it_names(tmp_path, capsys, fmu):
 
 
 def _case(time: np.ndarray, speed: np.ndarray, metrics: dict, status: str = "ok", files: str = "a") -> object:
-    from dct_cosim.suites import CaseRun
+    from dct_cosim.suites.runs import CaseRun
 
     provenance = {"dct_cosim": {"version": "0.1.0", "code_sha256": "c" * 64}, "fmu": {"name": "D.fmu",
                                                                                    "sha256": "f" * 64},
@@ -351,7 +351,8 @@ def _case(time: np.ndarray, speed: np.ndarray, metrics: dict, status: str = "ok"
 
 
 def test_baselines_written_and_read_back_judge_a_run_without_the_fmu(tmp_path):
-    from dct_cosim.suites import judge_case, read_baselines, write_baselines
+    from dct_cosim.suites.check import judge_case
+    from dct_cosim.suites.runs import read_baselines, write_baselines
 
     suite = _suite(tmp_path, 'signals = ["vehicle_speed"]\nrequire_same = ["dct_cosim"]\n'
                              '[bands.metrics]\n"peak*" = { rel = 0.05 }\n')
@@ -397,8 +398,9 @@ def test_baselines_written_and_read_back_judge_a_run_without_the_fmu(tmp_path):
 
 
 def test_the_check_report_speaks_junit_markdown_and_html_from_the_verdicts(tmp_path):
-    from dct_cosim.suite_report import html_page, junit_xml, markdown
-    from dct_cosim.suites import CheckReport, judge_case, read_baselines, write_baselines
+    from dct_cosim.suites.check import CheckReport, judge_case
+    from dct_cosim.suites.report import html_page, junit_xml, markdown
+    from dct_cosim.suites.runs import read_baselines, write_baselines
 
     suite = _suite(tmp_path, 'signals = ["vehicle_speed"]\n')
     time = np.arange(0.0, 1.0, 1e-3)

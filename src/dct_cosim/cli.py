@@ -299,7 +299,8 @@ def _drives(args: argparse.Namespace) -> int:
 
 
 def _baseline(args: argparse.Namespace) -> int:
-    from dct_cosim.suites import BASELINE_FOLDER, load_suite, run_cases, write_baselines
+    from dct_cosim.suites.file import load_suite
+    from dct_cosim.suites.runs import BASELINE_FOLDER, run_cases, write_baselines
 
     suite = load_suite(args.suite)
     BASELINE_FOLDER.check(args.out)  # said before any run, not after them
@@ -318,8 +319,9 @@ def _baseline(args: argparse.Namespace) -> int:
 
 
 def _check(args: argparse.Namespace) -> int:
-    from dct_cosim.suite_report import REPORT_FOLDER, write_junit, write_report
-    from dct_cosim.suites import check_suite, load_suite
+    from dct_cosim.suites.check import check_suite
+    from dct_cosim.suites.file import load_suite
+    from dct_cosim.suites.report import REPORT_FOLDER, write_junit, write_report
 
     suite = load_suite(args.suite)
     if args.junit is not None and Path(args.junit).is_dir():

@@ -18,7 +18,7 @@ from pathlib import Path
 from dct_cosim.files import KeyRead, Table
 from dct_cosim.resources import MODELICA_DIR, SCENARIO_DIR, bundled_scenarios
 from dct_cosim.scenario import load_scenario
-from dct_cosim.suites import load_suite
+from dct_cosim.suites.file import load_suite
 
 ROLES = ("scenario", "vehicle", "calibration", "suite")
 KINDS = {"number": "number", "integer": "integer", "string": "string", "boolean": "boolean", "table": "table",

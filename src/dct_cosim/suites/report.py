@@ -16,7 +16,7 @@ from dct_cosim.compare import Trace
 from dct_cosim.figures import figure_png, pyplot
 from dct_cosim.files import write_atomic
 from dct_cosim.folders import FolderKind, atomic_folder, check_owned_folder
-from dct_cosim.suites import SHOWN, CaseVerdict, CheckReport, Finding, aligned
+from dct_cosim.suites.check import SHOWN, CaseVerdict, CheckReport, Finding, aligned
 
 REPORT_PAGE = "report.md"  # a report folder's marker
 REPORT_FILES = frozenset({REPORT_PAGE, "report.html", "plots"})
