@@ -171,3 +171,22 @@ def test_the_records_the_controller_and_plant_exchange_survive_a_pickle_and_a_co
     assert pickle.loads(pickle.dumps(inputs)) == inputs and copy.deepcopy(inputs).row() == inputs.row()
     measured = Measurements(*(float(k) for k in range(len(OUTPUTS))))
     assert pickle.loads(pickle.dumps(measured)) == measured and copy.copy(measured) == measured
+
+
+@pytest.mark.parametrize("model", ["DCT.Driveline", "DCT.Driveline7"])
+def test_every_internal_a_settled_start_sets_is_a_state_of_each_driveline(fmu, model):
+    # the master and the reference plant reach past the contract for these (internals.py): each
+    # one a variable of the FMU, so that a renamed Modelica instance fails here, not in a run
+    from fmpy import read_model_description
+
+    from dct_cosim.gearbox import GEARBOXES
+    from dct_cosim.internals import missing_states, start_state_names
+
+    description = read_model_description(str(fmu(model)))
+    variables = {v.name: v for v in description.modelVariables}
+    gearbox = GEARBOXES[model]
+    assert missing_states(gearbox, variables) == []
+    names = start_state_names(gearbox)
+    assert len(names) == len(set(names)) and f"sync{gearbox.top_gear}.dog" in names and "syncR.bristle" in names
+    assert all(variables[name].causality == "local" for name in names)  # states, set at start
+    assert missing_states(gearbox, set(variables) - {"hollowShaft.w"}) == ["hollowShaft.w"]

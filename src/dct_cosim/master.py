@@ -25,6 +25,23 @@ from dct_cosim.control.monitor import InvariantViolation, Monitor
 from dct_cosim.control.tables import Table1D, Table2D
 from dct_cosim.control.tcu import KMH, TransmissionController
 from dct_cosim.gearbox import GEARBOXES, shaft_of, sync_name
+from dct_cosim.internals import (
+    CHARGES,
+    CLUTCH,
+    CLUTCH_INPUT_SPEED,
+    ENGINE_SPEED,
+    HALF_SHAFT_TWIST,
+    INPUT_SHAFT_TWIST,
+    OUTPUT_SHAFT_SPEED,
+    PART_LOAD_MAP,
+    SHAFT_SPEED,
+    THERMAL_STARTS,
+    VEHICLE_SPEED,
+    bristle,
+    dog,
+    output_side_inertia,
+    wheel_side_inertia,
+)
 from dct_cosim.master_loop import Interrupted, StepLoop
 from dct_cosim.plant import FmuPlant, PlantError
 from dct_cosim.recording import Samples, SampleTimes
@@ -125,19 +142,10 @@ def delivered_capacity(scenario: Scenario, model_defaults: Mapping[str, float], 
                        outputs: Sequence[float] | np.ndarray) -> float:
     """Torque capacity (N.m) the clutch of the start gear delivers under the inputs `row`, at the
     friction coefficient the plant reports in `outputs` (the command is at the reference one)."""
-    clutch = "clutch1" if shaft_of(scenario.start_gear) == "odd" else "clutch2"
+    clutch = CLUTCH[shaft_of(scenario.start_gear)]
     p = {**model_defaults, **scenario.parameters}
     command = min(max(float(row[INPUTS.index(f"{clutch}_capacity")]), 0.0), scenario.calibration.clutch.max_capacity)
     return command * float(outputs[OUTPUTS.index(f"{clutch}_friction_coefficient")]) / p[f"{clutch}.mu_ref"]
-
-
-# Heat capacitors whose start temperature the model binds to a parameter: the FMU fixes such a
-# start at build, so a run gives it from the parameter's value (a cold start, a hot day)
-THERMAL_STARTS = {
-    "engineCooling.T_start": ("engineCooling.engineBlock.T", "engineCooling.oil.T"),
-    "clutchThermal.T_ambient": tuple(f"clutchThermal.{part}.T" for part in (
-        "facing1", "facing2", "pressurePlate1", "pressurePlate2", "centrePlate", "housing")),
-}
 
 
 def thermal_start_states(parameters: Mapping[str, float], settable: Container[str]) -> dict[str, float]:
@@ -170,20 +178,19 @@ def start_states(scenario: Scenario, model_defaults: Mapping[str, float] | None 
     engine = wheel * ratio
     on_shaft, idle = shaft_of(gear), idle_gear_at_start(scenario)
     shaft_inertia = {"odd": p["I3"], "even": p["I2"]}
-    states = {"vehicle.w": wheel, "outputShaft.w": wheel, "engine.w": engine, "clutchInput.w": engine}
-    if "engine.partLoad.knots_1[1]" in p:
-        charge = Table2D.from_parameters(p, "engine.partLoad")(engine, min(max(throttle, 0.0), 1.0))
-        states.update({"engine.charge_manifold": charge, "engine.charge_cylinder": charge})
-    states["solidShaft.w" if on_shaft == "odd" else "hollowShaft.w"] = engine
+    states = {VEHICLE_SPEED: wheel, OUTPUT_SHAFT_SPEED: wheel, ENGINE_SPEED: engine, CLUTCH_INPUT_SPEED: engine}
+    if f"{PART_LOAD_MAP}.knots_1[1]" in p:
+        charge = Table2D.from_parameters(p, PART_LOAD_MAP)(engine, min(max(throttle, 0.0), 1.0))
+        states.update(dict.fromkeys(CHARGES, charge))
+    states[SHAFT_SPEED[on_shaft]] = engine
     idle_inertia = 0.0
     if idle:
-        states["solidShaft.w" if shaft_of(idle) == "odd" else "hollowShaft.w"] = wheel * cal.overall_ratio(idle)
-        states[f"{sync_name(idle)}.dog"] = 1.0
+        states[SHAFT_SPEED[shaft_of(idle)]] = wheel * cal.overall_ratio(idle)
+        states[dog(idle)] = 1.0
         idle_inertia = shaft_inertia[shaft_of(idle)] * cal.overall_ratio(idle) ** 2
     load = road_load_of(p, speed, scenario.grade[0][1])          # N.m at the wheels
-    vehicle_inertia = p["vehicle.J_wheels"] + (p["vehicle.m"] + p["vehicle.m_extra"]) \
-        * cal.tire_radius ** 2
-    output_inertia = p["I6"] + p["I4"] * p["ia1"] ** 2 + p["I5"] * p["ia2"] ** 2
+    vehicle_inertia = wheel_side_inertia(p)
+    output_inertia = output_side_inertia(p)
     engine_inertia, input_inertia = p["Ie"], p["I1"]
     wheel_acceleration = 0.0
     if engine_torque is not None:  # the whole driveline as one rigid body, at the wheel
@@ -196,13 +203,12 @@ def start_states(scenario: Scenario, model_defaults: Mapping[str, float] | None 
     input_shaft = driving - engine_inertia * engine_acceleration
     clutch_torque = input_shaft - input_inertia * engine_acceleration
     sync_torque = (clutch_torque - shaft_inertia[on_shaft] * engine_acceleration) * cal.gear_ratios[gear]
-    clutch = "clutch1" if on_shaft == "odd" else "clutch2"
     states.update({
-        f"{sync_name(gear)}.dog": 1.0,
-        "halfShafts.phi_rel": half_shafts / p["ko"],
-        "inputShaft.phi_rel": input_shaft / p["ki"],
-        f"{clutch}.bristle": max(-1.0, min(1.0, clutch_torque / (clutch_capacity or cal.clutch.max_capacity))),
-        f"{sync_name(gear)}.bristle": sync_torque / p[f"{sync_name(gear)}.tau_dog"],
+        dog(gear): 1.0,
+        HALF_SHAFT_TWIST: half_shafts / p["ko"],
+        INPUT_SHAFT_TWIST: input_shaft / p["ki"],
+        bristle(CLUTCH[on_shaft]): max(-1.0, min(1.0, clutch_torque / (clutch_capacity or cal.clutch.max_capacity))),
+        bristle(sync_name(gear)): sync_torque / p[f"{sync_name(gear)}.tau_dog"],
     })
     return states
 

@@ -41,6 +41,20 @@ import numpy as np
 
 from dct_cosim.build import build_fmu
 from dct_cosim.contract import INPUTS, OUTPUTS, Contract, read_contract
+from dct_cosim.gearbox import SIX_SPEED, sync_name
+from dct_cosim.internals import (
+    CHARGES,
+    CLUTCH_INPUT_SPEED,
+    ENGINE_SPEED,
+    HALF_SHAFT_TWIST,
+    INPUT_SHAFT_TWIST,
+    OUTPUT_SHAFT_SPEED,
+    SHAFT_SPEED,
+    VEHICLE_SPEED,
+    output_side_inertia,
+    overall_ratios,
+    wheel_side_inertia,
+)
 from dct_cosim.plant import PlantError
 from dct_cosim.road import road_load
 
@@ -126,12 +140,11 @@ class ReferencePlant:
                              "Fig. 2 (run the FMU plant, DCT.Driveline7)")
         ia1, ia2 = p["ia1"], p["ia2"]
         # overall ratio (engine side over output shaft) of each gear, Table 1
-        self.ratio = {1: p["i1"] * ia1, 2: p["i2"] * ia1, 3: p["i3"] * ia2, 4: p["i4"] * ia2, 5: p["i5"] * ia1,
-                      6: p["i6"] * ia1, -1: -p["iR"] * ia1}
+        self.ratio = overall_ratios(p, SIX_SPEED)
         self.ia1, self.ia2 = ia1, ia2
         self.mass = p["vehicle.m"] + p["vehicle.m_extra"]
         self.r = p["vehicle.r_tire"]
-        self.I_vehicle = p["vehicle.J_wheels"] + self.mass * self.r**2
+        self.I_vehicle = wheel_side_inertia(p)
         self.f_roll, self.c_d, self.area = p["vehicle.f_roll"], p["vehicle.c_d"], p["vehicle.area"]
         self.rho, self.g = p["vehicle.rho_air"], p["vehicle.g_n"]
         self.v_roll, self.f_speed = p["vehicle.v_roll"], p["vehicle.f_speed"]
@@ -151,11 +164,9 @@ class ReferencePlant:
         self.phi_induction = p["engine.phi_induction"]
         self.w_filling_min = p["engine.w_filling_min"]
         self.w_idle, self.k_idle, self.t_idle_max = p["engine.w_idle"], p["engine.k_idle"], p["engine.T_idle_max"]
-        names = {1: "sync1", 2: "sync2", 3: "sync3", 4: "sync4", 5: "sync5", 6: "sync6", -1: "syncR"}
-        self.cone = {g: p[f"{n}.tau_cone"] for g, n in names.items()}
-        self.gear_ratio = {1: p["i1"], 2: p["i2"], 3: p["i3"], 4: p["i4"], 5: p["i5"], 6: p["i6"], -1: -p["iR"]}
-        # output-side inertia without the input shafts: I6 and the transfer shafts through ia1, ia2
-        self.J_out = self.I6 + self.I4 * ia1**2 + self.I5 * ia2**2
+        self.cone = {g: p[f"{sync_name(g)}.tau_cone"] for g in SIX_SPEED.gears}
+        self.gear_ratio = {g: -p["iR"] if g == -1 else p[f"i{g}"] for g in SIX_SPEED.gears}
+        self.J_out = output_side_inertia(p)
 
     def engine_torque(self, w: float, throttle: float) -> float:
         """Te(w, throttle): full-load curve, closed-throttle drag and idle governor (Fig. 3)."""
@@ -369,10 +380,9 @@ class ReferencePlant:
         self.x[W_E] = self.w_idle
         self.x[W_1] = self.w_idle  # the clutch input side turns with the engine through its damper
         states = dict(start_states or {})
-        names = {"engine.w": W_E, "clutchInput.w": W_1, "solidShaft.w": W_ODD, "hollowShaft.w": W_EVEN,
-                 "outputShaft.w": W_6, "vehicle.w": W_W, "inputShaft.phi_rel": TWIST_IN,
-                 "halfShafts.phi_rel": TWIST_OUT, "engine.charge_manifold": CHARGE_MANIFOLD,
-                 "engine.charge_cylinder": CHARGE_CYLINDER}
+        names = {ENGINE_SPEED: W_E, CLUTCH_INPUT_SPEED: W_1, SHAFT_SPEED["odd"]: W_ODD, SHAFT_SPEED["even"]: W_EVEN,
+                 OUTPUT_SHAFT_SPEED: W_6, VEHICLE_SPEED: W_W, INPUT_SHAFT_TWIST: TWIST_IN,
+                 HALF_SHAFT_TWIST: TWIST_OUT, CHARGES[0]: CHARGE_MANIFOLD, CHARGES[1]: CHARGE_CYLINDER}
         for name, value in states.items():
             if name in names:
                 self.x[names[name]] = value
