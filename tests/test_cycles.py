@@ -11,10 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from dct_cosim.cycle_metrics import against_measured, economy, ftp75_composite
 from dct_cosim.cycles import CYCLE_DIR, FUEL_DENSITY, MILE, US_GALLON, Cycle, CycleError, load_cycle, outside_band
 from dct_cosim.epa_records import EPA_DIR, find_test, load_test_records
 from dct_cosim.master import make_plant, run
-from dct_cosim.metrics import against_measured, compute_metrics, economy, ftp75_composite
+from dct_cosim.metrics import compute_metrics
 from dct_cosim.resources import SCENARIO_DIR
 from dct_cosim.scenario import ScenarioError, load_scenario
 

@@ -99,8 +99,9 @@ def _run(args: argparse.Namespace) -> int:
 
 def _run_and_write(args: argparse.Namespace, scenario, out: Path, plotter) -> int:
     from dct_cosim.master import run
-    from dct_cosim.metrics import compute_metrics, summary_text
+    from dct_cosim.metrics import compute_metrics
     from dct_cosim.results import write_results
+    from dct_cosim.summary import summary_text
 
     plant: Plant | None = None
     if args.plant == "reference":

@@ -4,16 +4,16 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
-from functools import partial
 
 import numpy as np
 
-from dct_cosim.cycles import CO2_PER_FUEL, FUEL_DENSITY, MILE, US_GALLON, Cycle, outside_band
+from dct_cosim.cycle_metrics import against_measured, cycle_metrics
 from dct_cosim.driveability import NO_RATING, RatingModel, run_driveability
-from dct_cosim.filters import JERK_FILTER_HZ, engaged_gear, lowpass_parts, parts, vibration_dose_value
+from dct_cosim.filters import JERK_FILTER_HZ, lowpass_parts, parts, vibration_dose_value
 from dct_cosim.gearbox import shaft_of
-from dct_cosim.performance import acceleration_lines, acceleration_metrics, floored_span
+from dct_cosim.performance import acceleration_metrics, floored_span
 from dct_cosim.result import RunResult
+from dct_cosim.series import change, extremes, running_sum, value_at
 
 RAD_S_TO_RPM = 30 / math.pi
 def jerk_parts(result: RunResult) -> Iterator[tuple[int, np.ndarray]]:
@@ -38,46 +38,15 @@ def jerk(result: RunResult) -> np.ndarray:
     return np.concatenate([part for _, part in jerk_parts(result)])
 
 
-def _part(result: RunResult, start: int, stop: int, name: str) -> np.ndarray:
-    return result.signal_part(name, start, stop)
-
-
-def _value(result: RunResult, name: str, index: int) -> float:
-    """One sample of a signal (negative counts from the end)."""
-    if index < 0:
-        index += len(result.times)
-    return float(result.signal_part(name, index, index + 1)[0])
-
-
-def _change(result: RunResult, name: str) -> float:
-    return _value(result, name, -1) - _value(result, name, 0)
-
-
-def _running_sum(values: np.ndarray, carried: float | None) -> np.ndarray:
-    """numpy's cumsum of a part, the parts before it summed into `carried`: the additions of the
-    whole signal's cumsum, in its order."""
-    return np.cumsum(values) if carried is None else np.cumsum(np.concatenate(([carried], values)))[1:]
-
-
-def _range(result: RunResult, name: str, start: int = 0) -> tuple[float, float]:
-    """Least and greatest value of a signal from sample `start` on."""
-    lows, highs = [], []
-    for first, stop in parts(start, len(result.times)):
-        part = result.signal_part(name, first, stop)
-        lows.append(float(np.min(part)))
-        highs.append(float(np.max(part)))
-    return min(lows), max(highs)
-
-
 def energy_account(result: RunResult) -> dict:
     """Engine work = losses + stored energy change, the clutch losses counted as heat (what the
     clutch parts hold now plus what went to ambient), and the heat account of the clutches."""
-    engine_work = _change(result, "engine_work")
-    mechanical = sum(_change(result, n) for n in ("sync_loss", "damper_loss", "road_loss", "brake_loss"))
-    clutch_heat = _change(result, "clutch1_loss") + _change(result, "clutch2_loss")
-    heat_stored, heat_to_ambient = _change(result, "heat_stored"), _change(result, "heat_to_ambient")
+    engine_work = change(result, "engine_work")
+    mechanical = sum(change(result, n) for n in ("sync_loss", "damper_loss", "road_loss", "brake_loss"))
+    clutch_heat = change(result, "clutch1_loss") + change(result, "clutch2_loss")
+    heat_stored, heat_to_ambient = change(result, "heat_stored"), change(result, "heat_to_ambient")
     dissipated = mechanical + heat_to_ambient
-    stored = _change(result, "stored_energy") + heat_stored
+    stored = change(result, "stored_energy") + heat_stored
     imbalance = engine_work - dissipated - stored
     throughput = max(abs(engine_work), dissipated, abs(stored), 1e-12)
     return {"engine_work": engine_work, "dissipated": dissipated, "stored_change": stored,
@@ -136,8 +105,8 @@ def shift_quality(result: RunResult, shift: dict, window: tuple[int, int], peak_
     quality = {
         "peak_jerk_mps3": peak_jerk,
         "vdv": vibration_dose_value(acceleration - acceleration[0], result.sample_s),
-        "clutch1_energy_J": _value(result, "clutch1_loss", last) - _value(result, "clutch1_loss", first),
-        "clutch2_energy_J": _value(result, "clutch2_loss", last) - _value(result, "clutch2_loss", first),
+        "clutch1_energy_J": value_at(result, "clutch1_loss", last) - value_at(result, "clutch1_loss", first),
+        "clutch2_energy_J": value_at(result, "clutch2_loss", last) - value_at(result, "clutch2_loss", first),
         "engine_flare_rpm": flare * RAD_S_TO_RPM,
         "engine_flare_ratio": flare / max(float(np.max(np.abs(reference))), 1e-6),
         "tie_up_Nm": tie_up,
@@ -148,7 +117,7 @@ def shift_quality(result: RunResult, shift: dict, window: tuple[int, int], peak_
     if torque_phase and shift["torque_phase_s"] is not None:
         start = torque_phase[0]["start_s"]
         phase = times.first_from(start), times.first_after(start + shift["torque_phase_s"])
-        at_start = _value(result, "output_shaft_torque", first)
+        at_start = value_at(result, "output_shaft_torque", first)
         if abs(at_start) > 1e-6 and phase[1] > phase[0]:
             quality["torque_phase_min_output_torque_ratio"] = float(
                 np.min(part("output_shaft_torque", *phase) * np.sign(at_start)) / abs(at_start))
@@ -194,8 +163,8 @@ def compute_metrics(result: RunResult, rating: RatingModel = NO_RATING) -> dict:
     samples = len(times)
     settle_s = SETTLE_S if scenario.start_speed_kmh > 0 else 0.0
     settled_from = times.first_from(min(settle_s, times.last))
-    engine_range = _range(result, "engine_speed")
-    output_torque_range = _range(result, "output_shaft_torque")
+    engine_range = extremes(result, "engine_speed")
+    output_torque_range = extremes(result, "output_shaft_torque")
     vdv = float(sum(np.sum(result.signal_part("vehicle_acceleration", first, stop) ** 4)
                     for first, stop in parts(settled_from, samples)) * dt) ** 0.25
     shifts = [dict(s) for s in result.shifts]
@@ -221,18 +190,18 @@ def compute_metrics(result: RunResult, rating: RatingModel = NO_RATING) -> dict:
         "peak_jerk_mps3": peak_jerk,
         "shift_peak_jerk_mps3": max((s.get("peak_jerk_mps3", 0.0) for s in shifts), default=0.0),
         "vdv": vdv,
-        "clutch1_energy_J": _value(result, "clutch1_loss", -1),
-        "clutch2_energy_J": _value(result, "clutch2_loss", -1),
-        "max_clutch1_temperature_C": _range(result, "clutch1_temperature")[1] - 273.15,
-        "max_clutch2_temperature_C": _range(result, "clutch2_temperature")[1] - 273.15,
+        "clutch1_energy_J": value_at(result, "clutch1_loss", -1),
+        "clutch2_energy_J": value_at(result, "clutch2_loss", -1),
+        "max_clutch1_temperature_C": extremes(result, "clutch1_temperature")[1] - 273.15,
+        "max_clutch2_temperature_C": extremes(result, "clutch2_temperature")[1] - 273.15,
         "max_engine_speed_rpm": engine_range[1] * RAD_S_TO_RPM,
-        "fuel_g": _value(result, "fuel_mass", -1) * 1e3,
+        "fuel_g": value_at(result, "fuel_mass", -1) * 1e3,
         "engine_flare_rpm": max((s.get("engine_flare_rpm", 0.0) for s in shifts), default=0.0),
         "max_tie_up_Nm": max((s.get("tie_up_Nm", 0.0) for s in shifts), default=0.0),
         "min_engine_speed_rpm": engine_range[0] * RAD_S_TO_RPM,
         "max_output_torque_Nm": output_torque_range[1],
         "min_output_torque_Nm": output_torque_range[0],
-        "final_vehicle_speed_kmh": _value(result, "vehicle_speed", -1) * 3.6,
+        "final_vehicle_speed_kmh": value_at(result, "vehicle_speed", -1) * 3.6,
         "roll_back_m": roll_back(result),
         "gears_reached": sorted({start_gear} | {s["to_gear"] for s in shifts if s["completed"]}),
     }
@@ -289,233 +258,13 @@ def _acceleration(result: RunResult) -> dict | None:
                                 throttle, times.last)
 
 
-def cycle_metrics(result: RunResult, shifts: list[dict]) -> dict:
-    """How the run followed its drive cycle, and what it cost: trace error, share of time outside
-    the WLTP tolerance band, distance, fuel (l/100 km and US mpg) and CO2, by the cycle's phases too
-    and, for the FTP-75, the bag-weighted composite; shifts by type, time in each gear, clutch
-    energy and temperatures, the worst shift jerk. Read part by part."""
-    cycle = result.scenario.cycle
-    if cycle is None:
-        raise ValueError(f"{result.scenario.name}: no drive cycle to take cycle metrics of")
-    times = result.times
-    samples = len(times)
-    # the samples either side of each phase's start and end, where its distance and fuel are read
-    kept = {0, samples - 1}
-    for phase in cycle.phases:
-        for t in (phase.start, phase.end):
-            k = max(times.first_after(t) - 1, 0)
-            kept |= {k, min(k + 1, samples - 1)}
-    at = sorted(kept)
-    travelled_at, squares, worst, outside, speed_sum, carried = {}, 0.0, 0.0, 0, 0.0, None
-    in_gear: dict[int, int] = {}
-    for first, stop in parts(0, samples):
-        time = times.part(first, stop)
-        speed = result.signal_part("vehicle_speed", first, stop)
-        error_kmh = (speed - np.interp(time, cycle.time, cycle.speed)) * 3.6
-        squares += np.sum(error_kmh**2)
-        worst = max(worst, float(np.max(np.abs(error_kmh))))
-        outside += int(np.sum(outside_band(time, speed, cycle)))
-        speed_sum += np.sum(np.abs(speed))
-        running = _running_sum(np.abs(speed), carried)
-        carried = float(running[-1])
-        travelled = running * (result.sample_s / 1000.0)
-        travelled_at.update({k: float(travelled[k - first]) for k in at if first <= k < stop})
-        gear, counts = np.unique(engaged_gear(partial(_part, result, first, stop)), return_counts=True)
-        for g, n in zip(gear.tolist(), counts.tolist(), strict=True):
-            in_gear[g] = in_gear.get(g, 0) + n
-    distance_km = float(speed_sum * result.sample_s / 1000.0)
-    fuel_kg = _value(result, "fuel_mass", -1)
-    phases = phase_economy(cycle, np.array([times.at(k) for k in at]), np.array([travelled_at[k] for k in at]),
-                           np.array([_value(result, "fuel_mass", k) for k in at]))
-    kinds: dict[str, int] = {}
-    for shift in shifts:
-        if shift["completed"]:
-            kinds[shift["kind"]] = kinds.get(shift["kind"], 0) + 1
-    temperatures = [_range(result, f"clutch{n}_temperature")[1] for n in (1, 2)]
-    return {
-        "name": cycle.name,
-        "trace_rms_error_kmh": float(np.sqrt(squares / samples)),
-        "trace_max_error_kmh": worst,
-        "outside_tolerance_share": outside / samples,
-        "outside_tolerance_s": outside * result.sample_s,
-        **economy(distance_km, fuel_kg),
-        "phases": phases,
-        **({"ftp75_composite": ftp75_composite(phases)} if set(FTP_BAGS) <= set(phases) else {}),
-        "shifts": sum(kinds.values()),
-        "shifts_by_kind": kinds,
-        "time_in_gear_s": {str(g): in_gear[g] * result.sample_s for g in sorted(in_gear)},
-        "clutch1_energy_kJ": _value(result, "clutch1_loss", -1) / 1e3,
-        "clutch2_energy_kJ": _value(result, "clutch2_loss", -1) / 1e3,
-        "peak_clutch_temperature_C": max(temperatures) - 273.15,
-        "final_clutch_temperature_C": max(_value(result, "clutch1_temperature", -1),
-                                          _value(result, "clutch2_temperature", -1)) - 273.15,
-        "worst_shift_jerk_mps3": max((s.get("peak_jerk_mps3", 0.0) for s in shifts), default=0.0),
-    }
-
-
-FTP_BAGS = ("cold_transient", "stabilised", "hot_transient")
-FTP_COLD_WEIGHT = 0.43  # 40 CFR 86.144, 1066.605: the cold-start UDDS (bags 1 and 2) weighs 0.43, the hot-start 0.57
-
-
-def against_measured(cycle: dict, measured: dict[str, float], source: str) -> dict | None:
-    """The model's figures against the car's measured ones for this cycle (the vehicle file's
-    [measured]): mpg each, and the model's error (model / measured - 1); None if none measured."""
-    name = cycle["name"]
-    pairs = {}
-    if f"{name}_mpg" in measured:
-        composite = cycle.get("ftp75_composite")
-        model = composite["mpg"] if composite else cycle["mpg"]
-        pairs[name] = (model, measured[f"{name}_mpg"])
-    for n, bag in enumerate(FTP_BAGS, 1):
-        if name == "ftp75" and f"ftp75_bag{n}_mpg" in measured and bag in cycle["phases"]:
-            pairs[f"bag{n}"] = (cycle["phases"][bag]["mpg"], measured[f"ftp75_bag{n}_mpg"])
-    if not pairs:
-        return None
-    return {"source": source, **{key: {"model_mpg": model, "measured_mpg": value, "error": model / value - 1.0}
-                                 for key, (model, value) in pairs.items()}}
-
-
-def economy(distance_km: float, fuel_kg: float) -> dict:
-    """Distance, fuel burnt and what it comes to: l/100 km, US mpg, CO2 per km and per mile."""
-    driven = distance_km > 0
-    return {"distance_km": distance_km,
-            "fuel_g": fuel_kg * 1e3,
-            "fuel_l_per_100km": fuel_kg / FUEL_DENSITY / distance_km * 100.0 if driven else float("nan"),
-            "mpg": (distance_km / MILE) / (fuel_kg / FUEL_DENSITY / US_GALLON) if driven and fuel_kg > 0
-            else float("nan"),
-            "co2_g_per_km": fuel_kg * CO2_PER_FUEL * 1e3 / distance_km if driven else float("nan"),
-            "co2_g_per_mile": fuel_kg * CO2_PER_FUEL * 1e3 / distance_km * MILE if driven else float("nan")}
-
-
-def phase_economy(cycle: Cycle, time: np.ndarray, travelled_km: np.ndarray, fuel_kg: np.ndarray) -> dict:
-    """The economy of each of the cycle's phases (a phase in parts summed), from the distance and
-    fuel at its start and end; `complete` says whether the run drove all of it."""
-    distance: dict[str, float] = {}
-    fuel: dict[str, float] = {}
-    complete: dict[str, bool] = {}
-    for phase in cycle.phases:
-        at_start, at_end = (np.interp(t, time, travelled_km) for t in (phase.start, phase.end))
-        fuel_start, fuel_end = (np.interp(t, time, fuel_kg) for t in (phase.start, phase.end))
-        distance[phase.name] = distance.get(phase.name, 0.0) + float(at_end - at_start)
-        fuel[phase.name] = fuel.get(phase.name, 0.0) + float(fuel_end - fuel_start)
-        complete[phase.name] = complete.get(phase.name, True) and bool(time[-1] >= phase.end - 1e-9)
-    return {name: {**economy(distance[name], fuel[name]), "complete": complete[name]} for name in distance}
-
-
-def ftp75_composite(phases: dict) -> dict:
-    """The FTP-75's bag-weighted figures (40 CFR 1066.605, 600.113): per mile, 0.43 of the cold-start
-    UDDS (bags 1 and 2) and 0.57 of the hot-start one (bags 3 and 2); mpg is one over the weighted
-    gallons per mile. Not a figure (nan) unless the run drove all three bags."""
-    cold, stable, hot = (phases[name] for name in FTP_BAGS)
-    if not (cold["complete"] and stable["complete"] and hot["complete"]):
-        nan = float("nan")
-        return {"complete": False, "mpg": nan, "fuel_l_per_100km": nan, "co2_g_per_mile": nan,
-                "cold_start_extra_fuel": nan}
-    # kg of fuel per mile of the cold-start and of the hot-start UDDS, weighted
-    cold_udds = (cold["fuel_g"] + stable["fuel_g"]) / 1e3 / ((cold["distance_km"] + stable["distance_km"]) / MILE)
-    hot_udds = (hot["fuel_g"] + stable["fuel_g"]) / 1e3 / ((hot["distance_km"] + stable["distance_km"]) / MILE)
-    fuel_per_mile = FTP_COLD_WEIGHT * cold_udds + (1.0 - FTP_COLD_WEIGHT) * hot_udds
-    gallons_per_mile = fuel_per_mile / FUEL_DENSITY / US_GALLON
-    # the cold start's cost: bag 1 against bag 3, the same 505 s driven warm
-    cold_start = (cold["fuel_g"] / cold["distance_km"]) / (hot["fuel_g"] / hot["distance_km"]) - 1.0
-    return {"complete": True, "mpg": 1.0 / gallons_per_mile,
-            "fuel_l_per_100km": gallons_per_mile * US_GALLON / MILE * 100.0,
-            "co2_g_per_mile": fuel_per_mile * CO2_PER_FUEL * 1e3, "cold_start_extra_fuel": cold_start}
-
-
 def roll_back(result: RunResult) -> float:
     """Largest distance (m) the car rolled against the direction of its gear before driving off."""
     direction = -1.0 if result.scenario.start_gear < 0 else 1.0
     lowest, carried = math.inf, None
     for first, stop in parts(0, len(result.times)):
         along = direction * result.signal_part("vehicle_speed", first, stop)
-        running = _running_sum(along, carried)
+        running = running_sum(along, carried)
         carried = float(running[-1])
         lowest = min(lowest, float(np.min(running * result.sample_s)))
     return max(0.0, -lowest)
-
-
-def phase_lines(cycle: dict) -> list[str]:
-    """The summary's lines on a cycle's phases and its regulation's composite."""
-    phases = [f"{name.replace('_', ' ')} {p['fuel_l_per_100km']:.2f} l/100 km, {p['mpg']:.1f} mpg"
-              + ("" if p["complete"] else " (not driven to its end)") for name, p in cycle["phases"].items()]
-    lines = [f"  phases: {'; '.join(phases)}"] if phases else []
-    composite = cycle.get("ftp75_composite")
-    if composite and composite["complete"]:
-        lines.append(f"  FTP-75 composite (bags weighted 0.43/0.57): {composite['mpg']:.1f} mpg, "
-                     f"{composite['fuel_l_per_100km']:.2f} l/100 km, CO2 {composite['co2_g_per_mile']:.0f} g/mi; "
-                     f"bag 1 burns {100 * composite['cold_start_extra_fuel']:+.1f} % against bag 3")
-    measured = cycle.get("against_measured")
-    if measured:
-        parts = [f"{key} {m['model_mpg']:.1f} mpg against {m['measured_mpg']:.1f} ({100 * m['error']:+.1f} %)"
-                 for key, m in measured.items() if key != "source"]
-        lines.append(f"  against the car ({measured['source']}): {'; '.join(parts)}")
-    return lines
-
-
-def summary_text(metrics: dict) -> str:
-    """The run's summary as the CLI prints it: status, wall time, launch, shifts, creep, cycle, energies."""
-    lines = [f"scenario {metrics['scenario']}: {metrics['status']}"
-             + (f" ({metrics['error']})" if metrics["error"] else ""),
-             f"  simulated {metrics['simulated_s']:.3f} s in {metrics['wall_s']:.2f} s wall"]
-    if metrics.get("lock_time_s") is not None:
-        lines.append(f"  launch: CL1 locked at {metrics['lock_time_s']:.3f} s")
-    cycle = metrics.get("cycle")
-    if cycle:
-        kinds = ", ".join(f"{n} {k.replace('_', ' ')}" for k, n in sorted(cycle["shifts_by_kind"].items()))
-        lines += [f"  {cycle['name']}: {cycle['distance_km']:.2f} km, trace error RMS "
-                  f"{cycle['trace_rms_error_kmh']:.2f} km/h, max {cycle['trace_max_error_kmh']:.2f} km/h, "
-                  f"outside the tolerance band {100 * cycle['outside_tolerance_share']:.2f} % of the time",
-                  f"  fuel {cycle['fuel_l_per_100km']:.2f} l/100 km ({cycle['mpg']:.1f} mpg), CO2 "
-                  f"{cycle['co2_g_per_km']:.0f} g/km; {cycle['shifts']} shifts ({kinds}); worst shift jerk "
-                  f"{cycle['worst_shift_jerk_mps3']:.1f} m/s3",
-                  *phase_lines(cycle),
-                  f"  clutch energy CL1 {cycle['clutch1_energy_kJ']:.0f} kJ, CL2 {cycle['clutch2_energy_kJ']:.0f} kJ; "
-                  f"clutch temperature peak {cycle['peak_clutch_temperature_C']:.0f} degC, final "
-                  f"{cycle['final_clutch_temperature_C']:.0f} degC"]
-    shifts = metrics["shifts"] if not cycle else []  # a cycle's hundreds of shifts are in metrics.json
-    for shift in shifts:
-        state = "" if shift["completed"] else f" ({shift['outcome']})"
-        lines.append(f"  shift {shift['from_gear']}-{shift['to_gear']} ({shift['kind'].replace('_', ' ')}"
-                     f"{', skip' if shift['skip'] else ''}) at {shift['start_s']:.3f} s: "
-                     f"torque phase {_s(shift['torque_phase_s'])}, inertia phase {_s(shift['inertia_phase_s'])}, "
-                     f"total {_s(shift['duration_s'])}, jerk {shift.get('peak_jerk_mps3', 0.0):.1f} m/s3, "
-                     f"flare {shift.get('engine_flare_rpm', 0.0):.0f} rpm{state}")
-    if "creep" in metrics:
-        creep = metrics["creep"]
-        lines.append(f"  creep: {creep['mean_speed_kmh']:.2f} km/h (target {creep['target_kmh']:.1f}), "
-                     f"max error {creep['max_abs_speed_error_kmh']:.2f} km/h")
-    if "acceleration" in metrics:
-        lines += acceleration_lines(metrics["acceleration"])
-    lines.append(f"  clutch energy CL1 {metrics['clutch1_energy_J'] / 1e3:.2f} kJ, "
-                 f"CL2 {metrics['clutch2_energy_J'] / 1e3:.2f} kJ; peak jerk {metrics['peak_jerk_mps3']:.1f} m/s3; "
-                 f"min engine speed {metrics['min_engine_speed_rpm']:.0f} rpm")
-    if "driveability" in metrics:
-        lines += driveability_lines(metrics["driveability"])
-    if metrics["parameters_at_model_defaults"]:
-        lines.append(f"  {len(metrics['parameters_at_model_defaults'])} FMU parameters not in the vehicle file "
-                     "ran at their Modelica defaults (listed in metrics.json)")
-    return "\n".join(lines)
-
-
-def driveability_lines(report: dict) -> list[str]:
-    """The run summary's lines: one per event class (count; worst and mean grade, and what limits
-    the worst, where rated)."""
-    if report.get("skipped"):
-        return [f"  driveability: not rated ({report['skipped']})"]
-    lines = []
-    for name, entry in report["classes"].items():
-        label = name.replace("_", " ")
-        if entry["rated"]:
-            lines.append(f"  {label}: {entry['count']}, worst grade {entry['worst']:.1f} at "
-                         f"{entry['worst_start_s']:.2f} s ({entry['limited_by']}), mean {entry['mean']:.1f}")
-        else:
-            lines.append(f"  {label}: {entry['count']}, unrated")
-    if lines and not any(entry["rated"] for entry in report["classes"].values()):
-        return ["  driveability events, unrated (no rating model given: docs/driveability.md): "
-                + ", ".join(f"{entry['count']} {name.replace('_', ' ')}" for name, entry in report["classes"].items())]
-    return ["  driveability:"] + lines if lines else []
-
-
-def _s(value: float | None) -> str:
-    return "-" if value is None else f"{value:.3f} s"
