@@ -7,6 +7,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numpy as np
 import pytest
 
 from dct_cosim.contract import Measurements
@@ -188,6 +189,70 @@ def test_the_power_off_upshift_handover_ramps_one_clutch_out_and_the_other_in(ca
     steps = round(cal.clutch.lock_hold_s / STEP) + 1
     results = [phase.update(tcu, state, phase.duration + k * STEP, m).result for k in range(steps)]
     assert results[-1] == DONE and results[0] is None  # over, and locked for the hold time
+
+
+def test_a_power_on_downshift_handover_raises_the_on_coming_clutch_over_the_engine_torque_in_its_time(cal):
+    from dct_cosim.control.shift_design import handover_time
+    from dct_cosim.control.shifts import HANDOVER_MARGIN, SLIP_CLOSING_S
+
+    tcu = _tcu(cal, gear=4, idle=3)
+    tcu.capacity.update(even=80.0, odd=0.0)  # 4th's clutch (even) carries, 3rd's (odd) comes on
+    state = _shift(cal, tcu, 3, 150.0)
+    assert state.record.kind == "power_on_downshift" and (state.off_going, state.on_coming) == ("even", "odd")
+    m = _in_gear(cal, 4, 60.0, engine_torque=150.0, engine_torque_demand=150.0)
+    third = m.output_shaft_speed * cal.overall_ratio(3)
+    m = dataclasses.replace(m, engine_speed=third + 2.0, solid_shaft_speed=third, clutch1_slip_speed=2.0)
+    phase = Handover()
+    phase.enter(tcu, state, 0.1, m)
+    heading = max(150.0, tcu.schedule.asked_torque(m, tcu.last_throttle))
+    designed = handover_time(cal, "power_on_downshift", 80.0 * abs(cal.overall_ratio(4)),
+                             heading * abs(cal.overall_ratio(3)))
+    assert phase.duration == pytest.approx(designed) and phase.off_sign == 1.0 and phase.power_on
+    assert phase.on_rate == pytest.approx(max(0.5 * math.pi * HANDOVER_MARGIN * heading / designed,
+                                              tcu.smooth_rate(3)))
+    start = phase.update(tcu, state, 0.1, m)
+    assert start.off_going == pytest.approx(80.0) and start.on_coming == pytest.approx(0.0)
+    # the engine is held to what the clutches pass on, less what closes the slip left in SLIP_CLOSING_S
+    acceleration = max(tcu.shaft_acceleration(m, 3), 0.0)
+    assert start.torque_max == pytest.approx(80.0 + cal.engine_inertia * acceleration
+                                             - cal.engine_inertia * 2.0 / SLIP_CLOSING_S)
+    steps = int(phase.duration / STEP)
+    ramp = [phase.update(tcu, state, 0.1 + (k + 1) * STEP, m) for k in range(steps)]
+    rises = np.diff([c.on_coming for c in ramp])
+    assert rises.max() <= phase.on_rate * STEP + 1e-9  # never faster than its slope
+    half = ramp[steps // 2 - 1]
+    assert half.off_going == pytest.approx(80.0 * (1.0 - half_cosine((steps // 2) * STEP / phase.duration)))
+    assert half.on_coming <= HANDOVER_MARGIN * 150.0 * half_cosine(0.5) + 1.0
+    assert all(c.result is None and c.torque_min == NO_TORQUE_REQUEST for c in ramp)
+    locked = dataclasses.replace(m, engine_speed=third, clutch1_slip_speed=0.0)
+    hold = round(cal.clutch.lock_hold_s / STEP) + 1
+    results = [phase.update(tcu, state, 0.1 + phase.duration + k * STEP, locked) for k in range(hold)]
+    assert results[-1].result == DONE and results[-1].torque_max is None  # over: the engine is its own again
+    assert results[-1].on_coming == pytest.approx(HANDOVER_MARGIN * 150.0) and results[-1].off_going == 0.0
+
+
+def test_a_kick_down_handover_is_shortened_to_its_budget_and_a_lift_closes_it_as_power_off(cal):
+    from dct_cosim.control.shifts import HANDOVER_JERK_HEADROOM
+
+    tcu = _tcu(cal, gear=4, idle=3)
+    tcu.capacity.update(even=80.0, odd=0.0)
+    state = _shift(cal, tcu, 3, 150.0, t=0.0)
+    m = _in_gear(cal, 4, 60.0, engine_torque=150.0, engine_torque_demand=150.0)
+    third = m.output_shaft_speed * cal.overall_ratio(3)
+    m = dataclasses.replace(m, engine_speed=third, solid_shaft_speed=third, clutch1_slip_speed=0.0)
+    relaxed = Handover()
+    relaxed.enter(tcu, state, 0.05, m)
+    late = Handover()
+    late.enter(tcu, state, cal.schedule.kickdown_max_s, m)  # no time left: as quick as the jerk headroom lets it
+    quickest = max(relaxed.duration / HANDOVER_JERK_HEADROOM, state.calibration.handover_s)
+    assert late.duration == pytest.approx(min(relaxed.duration, quickest))
+    assert late.duration <= relaxed.duration
+    lifted = dataclasses.replace(m, engine_torque=-10.0, engine_torque_demand=-10.0)
+    half = relaxed.update(tcu, state, 0.05 + 0.5 * relaxed.duration, lifted)
+    assert half.torque_max is None  # lifted: no torque held, the engine drags
+    # the on-coming clutch closes on the engine as in a power-off handover, no faster than its slope
+    assert half.on_coming <= relaxed.on_rate * (0.5 * relaxed.duration + STEP) + 1e-9
+    assert half.on_coming >= abs(lifted.engine_torque - half.off_going) - 1e-9
 
 
 # -- drive-off phases ---------------------------------------------------------------------------
@@ -410,3 +475,97 @@ def test_off_the_pedal_the_idle_governors_torque_makes_no_power_on_shift(cal):
     tcu.last_throttle = 0.3
     assert tcu.driving_torque(idling) == 34.0  # on the pedal: the driver's
     assert shift_type(3, 2, tcu.driving_torque(idling), cal.power_on_torque) == "power_on_downshift"
+
+
+def test_a_shift_record_times_its_phases_and_sums_itself_up():
+    record = ShiftRecord(4, 2, 3.0, "power_on_downshift", reason="kick-down")
+    assert record.phase_time("inertia_phase") is None and not record.upshift
+    record.phases += [("inertia_phase", 3.0), ("handover", 3.45)]
+    assert record.phase_time("inertia_phase") == pytest.approx(0.45)
+    assert record.phase_time("handover") is None  # under way
+    under_way = record.summary()
+    assert (under_way["outcome"], under_way["completed"], under_way["duration_s"], under_way["end_s"]) == (
+        "under way", False, None, None)
+    record.end_s, record.outcome = 3.7, "completed"
+    summary = record.summary()
+    assert summary == {
+        "from_gear": 4, "to_gear": 2, "kind": "power_on_downshift", "direction": "down", "power": "on",
+        "skip": True, "reason": "kick-down", "start_s": 3.0,
+        "phases": [{"phase": "inertia_phase", "start_s": 3.0}, {"phase": "handover", "start_s": 3.45}],
+        "torque_phase_s": pytest.approx(0.25),  # a handover stands where a torque phase would
+        "inertia_phase_s": pytest.approx(0.45), "end_s": 3.7, "duration_s": pytest.approx(0.7), "completed": True,
+        "outcome": "completed", "conversions": []}
+    upshift = ShiftRecord(1, 2, 0.5, "power_off_upshift", phases=[("torque_phase", 0.5), ("inertia_phase", 0.8)],
+                          end_s=1.0, outcome="aborted")
+    assert upshift.upshift and upshift.summary()["direction"] == "up" and upshift.summary()["power"] == "off"
+    assert upshift.summary()["torque_phase_s"] == pytest.approx(0.3) and not upshift.summary()["skip"]
+    assert upshift.summary()["completed"] is False and upshift.summary()["outcome"] == "aborted"
+
+
+def test_the_hill_hold_keeps_the_drivers_brake_until_the_clutch_holds_the_car_then_lets_it_off(cal):
+    from dct_cosim.control.drive_off import GRAVITY, HillHold
+
+    drive_off = cal.drive_off
+    grade = drive_off.hill_hold_grade + 0.1
+    hold = HillHold(cal)
+    # the load: the car's weight along the slope at the tyre, with the margin
+    sin_a = grade / math.sqrt(1.0 + grade * grade)
+    load = 1.3 * drive_off.vehicle_mass * GRAVITY * sin_a * cal.tire_radius
+    assert hold.holding_torque(grade) == pytest.approx(load) and hold.holding_torque(-grade) == pytest.approx(load)
+    assert hold.holding_torque(0.0) == drive_off.brake_hold  # never less than a driver's hold at standstill
+    assert hold.brake(0.0, 0.0, 1, 0.0) == 0.0  # nothing held yet
+    hold.follow(0.0, 900.0, grade)
+    hold.follow(0.1, 1200.0, grade)  # the driver presses harder: the most is remembered
+    assert hold.held == 1200.0 and hold.since is None
+    hold.follow(0.2, 300.0, grade)  # lets go: the hold begins with what the driver held
+    assert hold.since == 0.2 and hold.grade == grade
+    hold.follow(0.3, 0.0, grade)  # (a hold under way is not begun again)
+    assert hold.since == 0.2
+    needed = load / abs(cal.overall_ratio(1))  # the clutch capacity that holds the car in 1st
+    assert hold.brake(0.3, 0.5 * needed, 1, 0.0) == 1200.0
+    assert hold.brake(0.4, 1.01 * needed, 1, 0.0) == 1200.0  # the clutch holds now: the release begins
+    release = drive_off.hill_hold_release_s
+    assert hold.brake(0.4 + 0.25 * release, 0.0, 1, 0.0) == pytest.approx(1200.0 * 0.75)
+    assert hold.brake(0.4 + release + 1e-9, 0.0, 1, 0.0) == 0.0
+    assert (hold.since, hold.held) == (None, 0.0) and hold.brake(0.4 + 2 * release, 0.0, 1, 0.0) == 0.0
+
+
+def test_the_hill_hold_lets_go_after_its_time_on_the_pedal_and_holds_nothing_on_the_flat(cal):
+    from dct_cosim.control.drive_off import HillHold
+
+    drive_off = cal.drive_off
+    grade = drive_off.hill_hold_grade + 0.1
+    hold = HillHold(cal)
+    hold.arm(800.0)
+    hold.arm(0.0)
+    assert hold.held == 800.0
+    hold.engage(1.0, grade)
+    pedal = drive_off.launch_throttle + 0.1
+    assert hold.brake(1.0, 0.0, 1, drive_off.launch_throttle) == 800.0  # at the launch threshold: not pressed
+    assert hold.pedal_since is None
+    assert hold.brake(1.1, 0.0, 1, pedal) == 800.0 and hold.pedal_since == 1.1
+    assert hold.brake(1.1 + drive_off.hill_hold_s - 0.01, 0.0, 1, pedal) == 800.0  # the clutch holds nothing
+    assert hold.brake(1.1 + drive_off.hill_hold_s, 0.0, 1, pedal) == 800.0  # time is up: the release begins
+    assert hold.release_start == pytest.approx(1.1 + drive_off.hill_hold_s)
+    assert hold.brake(1.1 + drive_off.hill_hold_s + drive_off.hill_hold_release_s / 2, 0.0, 1, pedal) == \
+        pytest.approx(400.0)
+    flat = HillHold(cal)
+    flat.follow(0.0, 800.0, drive_off.hill_hold_grade)  # no steeper than the hold's grade
+    flat.follow(0.1, 0.0, drive_off.hill_hold_grade)
+    assert flat.since is None and flat.held == 0.0 and flat.brake(0.2, 0.0, 1, 0.0) == 0.0
+    downhill = HillHold(cal)
+    downhill.follow(0.0, 800.0, -grade)
+    downhill.follow(0.1, 0.0, -grade)  # facing downhill, the creep does not need it
+    assert downhill.since is None
+
+
+def test_creep_in_reverse_drives_the_car_backwards(cal):
+    tcu = _tcu(cal, gear=-1, phase="creep")
+    tcu.preselect_time["odd"] = -1.0
+    phase = Creep()
+    backwards = _in_gear(cal, -1, 0.0, engine_rpm=800.0, vehicle_speed=-1.0)
+    phase.enter(tcu, 0.0, backwards)
+    assert phase.start_speed == pytest.approx(1.0)  # rolling backwards at 1 m/s is the reverse creep's way
+    forwards = _in_gear(cal, -1, 0.0, engine_rpm=800.0, vehicle_speed=1.0)
+    phase.enter(tcu, 0.0, forwards)
+    assert phase.start_speed == 0.0  # rolling forwards in reverse: from nothing
