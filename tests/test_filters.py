@@ -106,4 +106,7 @@ def test_the_engaged_gear_is_the_gear_of_the_clutch_that_holds_more():
                "gear_even": np.array([2.0, 2.0, 2.0, 2.0, 4.0, 4.0])}
     gear = engaged_gear(signals.__getitem__)
     assert gear.tolist() == [0, 0, 1, 3, 4, 3]  # open, nearly open, odd holds, a tie (odd), even holds, odd
+    edge = {name: np.array([1.0, 1.5]) if "capacity" in name else values[:2] for name, values in signals.items()}
+    edge["clutch2_capacity"] = np.zeros(2)
+    assert engaged_gear(edge.__getitem__).tolist() == [1, 1]  # 1 N.m holds: the gear is engaged
     assert gear.dtype.kind == "i"

@@ -569,3 +569,48 @@ def test_creep_in_reverse_drives_the_car_backwards(cal):
     forwards = _in_gear(cal, -1, 0.0, engine_rpm=800.0, vehicle_speed=1.0)
     phase.enter(tcu, 0.0, forwards)
     assert phase.start_speed == 0.0  # rolling forwards in reverse: from nothing
+
+
+def test_creep_follows_its_target_speed_ramp_with_its_pid_and_the_brake_takes_its_torque(cal):
+    from dct_cosim.control.pid import PID
+
+    drive_off = cal.drive_off
+    target = drive_off.creep_speed_kmh / 3.6
+    for start_speed in (0.0, 0.5 * target):
+        tcu = _tcu(cal, phase="creep")
+        tcu.preselect_time["odd"] = -1.0
+        tcu.capacity["odd"] = 500.0  # (the smooth rate does not bind here)
+        phase = Creep()
+        m = _in_gear(cal, 1, 3.6 * start_speed, engine_rpm=800.0)
+        phase.enter(tcu, 1.0, m)
+        pid = PID.from_gains(drive_off.creep_pid, STEP, 0.0, drive_off.creep_max)
+        brake = 0.25 * drive_off.brake_hold
+        commands = phase.update(tcu, 1.0 + 0.5 * drive_off.creep_ramp_s, m, DriverInputs(0.0, brake, 0.0))
+        # half way up the ramp from where the car was: the error is half the way to the creep speed
+        error = 0.5 * (target - start_speed)
+        expected = tcu.anti_stall(pid.update(error) * (1.0 - brake / drive_off.brake_hold), m)
+        assert commands.on_clutch == pytest.approx(expected, rel=1e-9), start_speed
+        assert commands.select is None and commands.next is None
+    faster = _tcu(cal, phase="creep")
+    faster.preselect_time["odd"] = -1.0
+    phase = Creep()
+    rolling = _in_gear(cal, 1, 2 * 3.6 * target, engine_rpm=800.0)  # faster than the creep: no ramp, no drive
+    phase.enter(faster, 0.0, rolling)
+    assert phase.update(faster, 0.1, rolling, DriverInputs(0.0, 0.0, 0.0)).on_clutch == 0.0
+
+
+def test_drive_holds_a_shift_while_the_pedal_settles_or_the_engine_tips_out(cal):
+    tcu = _tcu(cal, gear=1, idle=2)
+    tcu.preselect_time["even"] = tcu.gear_since = -10.0
+    fast = _in_gear(cal, 1, 30.0, engine_rpm=6500.0)  # past the upshift speed
+    rate = cal.schedule.pedal_settle_rate
+    rising = Drive().update(tcu, 5.0, fast, DriverInputs(throttle=0.3, brake=0.0, grade=0.0, pedal_rate=2 * rate))
+    assert rising.next is None and rising.shift is None  # a tip-in under way may still ask for a lower gear
+    steady = Drive().update(tcu, 5.0, fast, DriverInputs(throttle=0.3, brake=0.0, grade=0.0, pedal_rate=0.5 * rate))
+    assert steady.next == "shift"
+    tcu.demand_falling = True
+    tipping = dataclasses.replace(fast, engine_torque_demand=cal.power_on_torque + 20.0)
+    waiting = Drive().update(tcu, 5.0, tipping, DriverInputs(throttle=0.0, brake=0.0, grade=0.0))
+    assert waiting.next is None  # off the pedal, the shift waits for the engine's tip-out to end
+    tcu.demand_falling = False
+    assert Drive().update(tcu, 5.0, tipping, DriverInputs(throttle=0.0, brake=0.0, grade=0.0)).next == "shift"

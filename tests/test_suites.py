@@ -5,6 +5,7 @@ JUnit XML against the schema CI servers read, the report's pages and plots, a cl
 from __future__ import annotations
 
 import json
+import math
 import re
 import shlex
 import shutil
@@ -19,6 +20,7 @@ import pytest
 from conftest import dask_cluster, missing
 
 from dct_cosim.cli import main
+from dct_cosim.compare import Trace
 from dct_cosim.resources import SCENARIO_DIR
 from dct_cosim.suites.file import SuiteError, load_suite
 
@@ -430,3 +432,83 @@ def test_the_check_report_speaks_junit_markdown_and_html_from_the_verdicts(tmp_p
     html = html_page(report, {})
     assert html.startswith("<!DOCTYPE html>") and '<tr class="failed"><td>cases/upshift_2_3_part_load</td>' in html
     assert '<tr class="error"><td>gone</td>' in html and "<script" not in html
+
+
+def test_a_signals_finding_names_its_sample_its_values_and_its_band(tmp_path):
+    from dct_cosim.compare import Trace
+    from dct_cosim.suites.check import compare_signals
+
+    time = np.arange(0.0, 2.0, 1e-2)
+    speed = 10.0 + 5.0 * np.sin(time)  # range 5 * (sin 1.99 - 0) ~ 4.56 over the window
+    baseline = Trace("baseline", time, {"vehicle_speed": speed, "engine_speed": speed})
+    bumped = speed.copy()
+    bumped[120] += 0.5
+    text = ('signals = ["vehicle_speed", "engine_speed"]\n[bands.signals]\n'
+            'vehicle_speed = { abs = 0.1, rel = 0.01, range = 0.02 }\n')
+    suite = _suite(tmp_path, text)
+    [finding] = compare_signals(suite, baseline, Trace("run", time, {"vehicle_speed": bumped, "engine_speed": speed}))
+    allowed = 0.1 + 0.01 * abs(speed[120]) + 0.02 * float(np.ptp(speed))
+    assert (finding.kind, finding.name, finding.baseline, finding.value) == ("signal", "vehicle_speed", speed[120],
+                                                                              bumped[120])
+    assert finding.difference == pytest.approx(0.5) and finding.allowed == pytest.approx(allowed)
+    assert finding.at_s == pytest.approx(1.2) and finding.outside and finding.band == "abs 0.1, rel 0.01, range 0.02"
+    assert finding.ratio == pytest.approx(0.5 / allowed)
+    assert finding.message().startswith(f"vehicle_speed: {bumped[120]:.6g} against {speed[120]:.6g} in the baseline "
+                                        "at t = 1.200 s (")
+    # a run on a finer grid is read on the baseline's samples: the same signal, nothing moved
+    fine = np.arange(0.0, 1.995, 1e-3)
+    same = Trace("run", fine, {n: 10.0 + 5.0 * np.sin(fine) for n in ("vehicle_speed", "engine_speed")})
+    moved = compare_signals(suite, baseline, same)
+    assert all(f.difference < 2e-4 for f in moved) and not any(f.name == "time" for f in moved)
+    # a signal on one side only
+    lacking = compare_signals(suite, baseline, Trace("run", time, {"vehicle_speed": speed}))
+    assert [(f.kind, f.name, f.value, f.outside, f.ratio) for f in lacking] == [
+        ("missing", "signal engine_speed", "absent from this run", True, math.inf)]
+    assert lacking[0].message() == "signal engine_speed: absent from this run"
+    extra = compare_signals(suite, Trace("baseline", time, {"vehicle_speed": speed}), baseline)
+    assert [(f.name, f.value) for f in extra] == [("signal engine_speed", "absent from the baseline")]
+    # not a number where the baseline has one is outside whatever the band; where both have none, nothing
+    holes = speed.copy()
+    holes[50] = np.nan
+    [hole] = compare_signals(suite, baseline, Trace("run", time, {"vehicle_speed": holes, "engine_speed": speed}))
+    assert hole.name == "vehicle_speed" and hole.at_s == pytest.approx(0.5) and hole.outside
+    both = Trace("b", time, {"vehicle_speed": holes, "engine_speed": speed})
+    assert compare_signals(suite, both, Trace("run", time, {"vehicle_speed": holes, "engine_speed": speed})) == []
+    # a run that ends half a sample or more from its baseline's end is said, on `time`
+    short = Trace("run", time[:-1], {"vehicle_speed": speed[:-1], "engine_speed": speed[:-1]})
+    [end] = [f for f in compare_signals(suite, baseline, short) if f.name == "time"]
+    assert (end.kind, end.baseline, end.value, end.band) == ("signal", time[-1], time[-2], "half a sample")
+    assert end.allowed == pytest.approx(0.005) and end.difference == pytest.approx(0.01) and end.outside
+
+
+def test_what_made_the_baseline_otherwise_is_noted_and_required_where_the_suite_asks(tmp_path):
+    from dct_cosim.suites.check import _provenance_notes
+
+    old = {"dct_cosim": {"version": "0.1.0", "code_sha256": "a" * 64}, "fmu": {"name": "D.fmu", "sha256": "b" * 64},
+           "files": {"x.toml": "1", "y.toml": "2"}}
+    new = {"dct_cosim": {"version": "0.2.0", "code_sha256": "c" * 64}, "fmu": {"name": "D.fmu", "sha256": "d" * 64},
+           "files": {"x.toml": "1", "y.toml": "3", "z.toml": "4"}}
+    notes, required = _provenance_notes(_suite(tmp_path, ""), old, new)
+    assert notes == ["the baseline was made by another dct-cosim (0.1.0, code aaaaaaaaaaaa; now 0.2.0, code "
+                     "cccccccccccc)", "the baseline was made with another FMU (bbbbbbbbbbbb against dddddddddddd now)",
+                     "files changed since the baseline: y.toml, z.toml"]
+    assert required == []
+    notes, required = _provenance_notes(_suite(tmp_path, 'require_same = ["fmu", "files"]\n'), old, new)
+    assert required == notes[1:]
+    assert _provenance_notes(_suite(tmp_path, 'require_same = ["dct_cosim"]\n'), old, old) == ([], [])
+
+
+def test_a_case_that_could_not_run_or_be_aligned_is_an_error_saying_why(tmp_path):
+    from dct_cosim.suites.check import judge_case
+    from dct_cosim.suites.runs import Baseline, lost_case
+
+    suite = _suite(tmp_path, 'signals = ["vehicle_speed"]\nalign = { signal = "vehicle_speed", value = 5.0 }\n')
+    time = np.arange(0.0, 1.0, 1e-3)
+    run = _case(time, time, {"vdv": 1.0})
+    baseline = Baseline("ok", "", {"vdv": 1.0}, Trace("baseline", time, {"vehicle_speed": time}), run.provenance)
+    lost = judge_case(suite, "x", lost_case("lost: its worker died (KilledWorker: ...)"), baseline)
+    assert (lost.outcome, lost.message) == ("error", "could not run: lost: its worker died (KilledWorker: ...)")
+    never = judge_case(suite, "x", run, baseline)  # the speed never reaches 5 m/s: no moment to align on
+    assert never.outcome == "error" and never.message == "--align: vehicle_speed never crosses 5 in baseline"
+    aligned = _suite(tmp_path, 'signals = ["vehicle_speed"]\nalign = { signal = "vehicle_speed", value = 0.5 }\n')
+    assert judge_case(aligned, "x", run, baseline).outcome == "passed"
