@@ -104,22 +104,9 @@ def _log(seconds: float, pedal, speed, brake=None, acceleration=None) -> tuple[n
 
 
 def test_events_found_in_a_made_up_drive():
-    # standing, launch at 1 s, a tip-in at 6 s, a tip-out at 9 s, braking to a stop at 12-15 s
-    def pedal(t):
-        return np.select([t < 1.0, t < 6.0, t < 6.3, t < 9.0, t < 9.3, t < 12.0],
-                         [0.0, 0.3, 0.3 + (t - 6.0) * 1.0, 0.6, 0.6 - (t - 9.0) * 2.0, 0.0], 0.0)
-
-    def speed(t):
-        rise = np.clip(t - 1.0, 0.0, 11.0) * 1.2
-        fall = np.clip(t - 12.0, 0.0, 3.0) / 3.0 * 13.2
-        return np.maximum(rise - fall, 0.0) * (t < 15.0)
-
-    def brake(t):
-        return np.where((t > 12.0) & (t < 16.0), 800.0, 0.0)
-
-    t, signals = _log(18.0, pedal, speed, brake)
+    t, signals, _ = _made_up_drive()
     kinds = [(e.kind, round(e.start_s, 1)) for e in find_events(t, signals, [])]
-    assert kinds == [("launch", 1.0), ("tip_in", 6.0), ("tip_out", 9.0), ("stop", 14.0)]
+    assert kinds == [("launch", 1.0), ("tip_in", 6.0), ("tip_out", 9.0), ("stop", 14.0), ("creep", 16.0)]
     shifted = find_events(t, signals, [{"from_gear": 2, "to_gear": 3, "start_s": 5.9, "end_s": 6.8,
                                         "kind": "power_on_upshift", "reason": "schedule"}])
     assert [(e.kind, e.event_class) for e in shifted][1] == ("shift", "power_on_upshift")

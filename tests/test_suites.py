@@ -43,6 +43,15 @@ def _project(folder: Path, bands: str = "", extra: str = "") -> Path:
     return suite
 
 
+def _baselined(tmp_path: Path, fmu, bands: str = "") -> tuple[Path, Path]:
+    """The team's folder (`_project`) with its baselines made through the CLI: (suite, baselines)."""
+    fmu()
+    suite = _project(tmp_path, bands)
+    base = tmp_path / "baselines"
+    assert main(["baseline", str(suite), "--out", str(base), "--quiet"]) == 0
+    return suite, base
+
+
 BANDS = """[bands.metrics]
 "shifts.*.peak_jerk_mps3" = { rel = 0.03 }
 "*" = { rel = 0.5, abs = 1e-3 }
@@ -118,10 +127,7 @@ def test_a_calibration_change_fails_exactly_its_case_naming_the_metric_and_the_b
 
 
 def test_a_broken_scenario_is_exit_2_and_the_other_cases_are_still_checked(tmp_path, capsys, fmu):
-    fmu()
-    suite = _project(tmp_path)
-    base = tmp_path / "baselines"
-    assert main(["baseline", str(suite), "--out", str(base), "--quiet"]) == 0
+    suite, base = _baselined(tmp_path, fmu)
     broken = tmp_path / "cases" / f"{DOWNSHIFT}.toml"
     broken.write_text(broken.read_text().replace("duration_s =", "duration_sec ="))
     junit = tmp_path / "check.xml"
@@ -139,10 +145,7 @@ def test_a_broken_scenario_is_exit_2_and_the_other_cases_are_still_checked(tmp_p
 
 
 def test_what_made_a_baseline_is_reported_and_can_be_required_to_match(tmp_path, capsys, fmu):
-    fmu()
-    suite = _project(tmp_path)
-    base = tmp_path / "baselines"
-    assert main(["baseline", str(suite), "--out", str(base), "--quiet"]) == 0
+    suite, base = _baselined(tmp_path, fmu)
     index = json.loads((base / "baseline.json").read_text())
     case = index["cases"][f"cases/{UPSHIFT}"]["provenance"]
     assert set(case["files"]) == {f"cases/{UPSHIFT}.toml", "vehicles/focus.toml", "calibration/focus.toml"}
@@ -161,10 +164,7 @@ def test_what_made_a_baseline_is_reported_and_can_be_required_to_match(tmp_path,
 
 
 def test_a_value_absent_on_one_side_and_a_case_without_a_baseline_are_named(tmp_path, capsys, fmu):
-    fmu()
-    suite = _project(tmp_path)
-    base = tmp_path / "baselines"
-    assert main(["baseline", str(suite), "--out", str(base), "--quiet"]) == 0
+    suite, base = _baselined(tmp_path, fmu)
     index = json.loads((base / "baseline.json").read_text())
     stored = base / index["cases"][f"cases/{UPSHIFT}"]["folder"] / "metrics.json"
     metrics = json.loads(stored.read_text())
