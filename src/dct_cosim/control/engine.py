@@ -25,8 +25,9 @@ from __future__ import annotations
 from bisect import bisect_left, bisect_right
 from typing import NamedTuple
 
+from dct_cosim.contract import Measurements
 from dct_cosim.control.calibration import Calibration
-from dct_cosim.control.phase import NO_TORQUE_LIMIT
+from dct_cosim.control.phase import NO_TORQUE_LIMIT, TcuReport
 
 
 class EngineCommand(NamedTuple):
@@ -62,7 +63,7 @@ class EngineController:
         k = min(max(k, 0), len(x) - 2)
         return max((y[k + 1] - y[k]) / (x[k + 1] - x[k]), 0.05)
 
-    def update(self, pedal: float, m, tcu) -> EngineCommand:
+    def update(self, pedal: float, m: Measurements, tcu: TcuReport) -> EngineCommand:
         """The command for the next step from the driver's `pedal`, the measurements `m` and the
         state of the transmission controller `tcu` (which gear drives, whether its clutch holds)."""
         cal, dt = self.cal, self.step

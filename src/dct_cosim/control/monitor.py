@@ -23,8 +23,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from dct_cosim.contract import Measurements
 from dct_cosim.control.calibration import Calibration
 from dct_cosim.control.drive_off import LAUNCH_GEARS
+from dct_cosim.control.phase import TcuReport
 from dct_cosim.gearbox import Shaft
 
 RPM = math.pi / 30
@@ -74,7 +76,7 @@ class Monitor:
         self.lug_speed = calibration.limits.lug_speed
         self.lug_s = calibration.limits.lug_s
 
-    def check(self, t: float, tcu, m) -> None:
+    def check(self, t: float, tcu: TcuReport, m: Measurements) -> None:
         """Raise InvariantViolation naming the first invariant the state at `t` breaks."""
         commands = tcu.commands
         if commands.clutch1 >= CARRYING_NM:
@@ -107,7 +109,8 @@ class Monitor:
             self.count = 0
             self.check_energy(t, m)
 
-    def _carrying(self, t: float, tcu, m, shaft: Shaft, capacity: float, selected: int) -> None:
+    def _carrying(self, t: float, tcu: TcuReport, m: Measurements, shaft: Shaft, capacity: float,
+                  selected: int) -> None:
         """The invariants of a shaft whose clutch carries torque: its gear, the drive-off gear, the
         engagement's slip energy."""
         believed = tcu.believed_gear(shaft)
@@ -173,7 +176,7 @@ class Monitor:
                     f"clutch heat: at t={t:.3f} s the {clutch} facing is at {temperature - 273.15:.0f} degC (limit "
                     f"{limit - 273.15:.0f} degC)")
 
-    def _shift_time(self, t: float, tcu) -> None:
+    def _shift_time(self, t: float, tcu: TcuReport) -> None:
         shift = tcu.shift
         limit = self.cal.shift_time_limit_s
         if shift is not None and t - shift.start_s > limit:

@@ -12,12 +12,16 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 from dct_cosim.contract import Measurements
 from dct_cosim.control.calibration import Calibration
 from dct_cosim.control.schedule import ShiftSchedule
 from dct_cosim.gearbox import Shaft
+
+if TYPE_CHECKING:  # (the TCU's records; only their types are read here)
+    from dct_cosim.control.shifts import ShiftRecord
+    from dct_cosim.control.tcu import Commands
 
 NO_TORQUE_LIMIT = 1000.0  # N.m: an engine torque limit that never acts (the FMU input range)
 NO_TORQUE_REQUEST = -NO_TORQUE_LIMIT  # N.m: an engine torque request that asks nothing
@@ -31,6 +35,24 @@ class DriverInputs:
     brake: float              # N.m at the wheels, the driver's braking
     grade: float              # rise over run, the inclination sensor
     pedal_rate: float = 0.0   # 1/s, the pedal's rate, low-passed
+
+
+class TcuReport(Protocol):
+    """What the engine controller and the run-time monitor read of the TCU: the calibration, the
+    shift under way, the commands it sent, the gear it drives in and believes each shaft in."""
+
+    @property
+    def cal(self) -> Calibration: ...
+
+    @property
+    def shift(self) -> ShiftRecord | None: ...
+
+    @property
+    def commands(self) -> Commands: ...
+
+    def driving_gear(self) -> int: ...
+
+    def believed_gear(self, shaft: Shaft) -> int: ...
 
 
 class ControllerView(Protocol):

@@ -109,7 +109,6 @@ class TransmissionController:
         self.lock_time_s: float | None = None
         self.shifts: list[ShiftRecord] = []
         self.shift: ShiftRecord | None = None
-        self.request: tuple[int, str] | None = None  # (gear to shift to now, why) set by drive
         self.shift_phase: TorquePhase | InertiaPhase | Handover | None = None  # the phase of the shift under way
         self.shift_state: ShiftState | None = None
         self.commands = Commands(gear_odd=self.preselected["odd"], gear_even=self.preselected["even"])
@@ -357,9 +356,10 @@ class TransmissionController:
             gear = self.phase.gear_change(self, m, inputs)
             if gear is not None:
                 self.select_gear(t, gear)
-            following = self._apply(t, self.phase.update(self, t, m, inputs), grade)
+            drive_off = self.phase.update(self, t, m, inputs)
+            following = self._apply(t, drive_off, grade)
             if following is not None:
-                self._leave_drive_off(t, m, following)
+                self._leave_drive_off(t, m, following, drive_off.shift)
         else:
             self._shift_sample(t, m, throttle, brake)
         commands = self.commands
@@ -414,8 +414,6 @@ class TransmissionController:
             self.hill_hold.follow(t, commands.follow_brake, uphill)
         if commands.hold:
             self.hill_hold.engage(t, uphill)
-        if commands.shift is not None:
-            self.request = commands.shift
         return commands.next
 
     def _apply_shift(self, t: float, m: Measurements) -> str | None:
@@ -439,12 +437,13 @@ class TransmissionController:
         self.phase = DRIVE_OFF_PHASES[name]()
         self.phase.enter(self, t, m)
 
-    def _leave_drive_off(self, t: float, m: Measurements, following: str) -> None:
+    def _leave_drive_off(self, t: float, m: Measurements, following: str, shift: tuple[int, str] | None) -> None:
+        """Into the phase `following` a drive-off phase asked for: a shift (to the gear `shift` names,
+        and why) or another drive-off phase."""
         if following == "shift":
-            if self.request is None:  # pragma: no cover - a programming error
+            if shift is None:  # pragma: no cover - a programming error
                 raise AssertionError("TCU: a shift without a request")
-            step, reason = self.request
-            self._start_shift(t, m, step, reason)
+            self._start_shift(t, m, *shift)
             return
         if self.phase_name == "launch" and following == "drive":
             self.lock_time_s = t if self.lock_time_s is None else self.lock_time_s
@@ -454,7 +453,6 @@ class TransmissionController:
     def _start_shift(self, t: float, m: Measurements, to_gear: int, reason: str, turned: bool = False) -> None:
         kind = shift_type(self.gear, to_gear, self.driving_torque(m), self.cal.power_on_torque)
         self.shift = ShiftRecord(self.gear, to_gear, t, kind, reason=reason, turned=turned)
-        self.request = None
         self._enter_shift_phase(t, m, 0)
 
     def _enter_shift_phase(self, t: float, m: Measurements, index: int) -> None:
