@@ -512,3 +512,18 @@ def test_a_case_that_could_not_run_or_be_aligned_is_an_error_saying_why(tmp_path
     assert never.outcome == "error" and never.message == "--align: vehicle_speed never crosses 5 in baseline"
     aligned = _suite(tmp_path, 'signals = ["vehicle_speed"]\nalign = { signal = "vehicle_speed", value = 0.5 }\n')
     assert judge_case(aligned, "x", run, baseline).outcome == "passed"
+
+
+def test_the_code_identity_is_a_digest_of_every_python_file_of_the_package():
+    import hashlib
+
+    import dct_cosim
+    from dct_cosim.suites.runs import code_identity
+
+    package = Path(dct_cosim.__file__).resolve().parent
+    sources = sorted(package.rglob("*.py"))
+    assert package / "control" / "tcu.py" in sources and package / "suites" / "runs.py" in sources
+    digest = hashlib.sha256()
+    for source in sources:
+        digest.update(source.relative_to(package).as_posix().encode() + b"\0" + source.read_bytes())
+    assert code_identity() == {"version": dct_cosim.__version__, "code_sha256": digest.hexdigest()}

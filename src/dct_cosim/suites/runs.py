@@ -4,6 +4,7 @@ FMU's SHA-256, the SHA-256 of each file the scenario reads), a folder written wh
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import sys
@@ -43,16 +44,17 @@ def _digest(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
+@functools.cache
 def code_identity() -> dict[str, str]:
-    """The dct-cosim that makes a run: its version and a digest of its Python code (two installs of
-    one version with other code are two dct-cosims)."""
-    from dct_cosim import __version__
+    """The dct-cosim that makes a run: its version and a digest of all of its Python code (two
+    installs of one version with other code are two dct-cosims)."""
+    import dct_cosim
 
-    package = Path(__file__).resolve().parent
+    package = Path(dct_cosim.__file__).resolve().parent
     digest = hashlib.sha256()
     for source in sorted(package.rglob("*.py")):
         digest.update(source.relative_to(package).as_posix().encode() + b"\0" + source.read_bytes())
-    return {"version": __version__, "code_sha256": digest.hexdigest()}
+    return {"version": dct_cosim.__version__, "code_sha256": digest.hexdigest()}
 
 
 def scenario_files(scenario: Any) -> list[Path]:
@@ -83,7 +85,7 @@ def run_case(scenario_path: str, signals: list[str], fmu_path: str | None, folde
         result = run(scenario, plant=worker_plant(model, fmu_path), progress=False)
         # as metrics.json holds them: what is compared with a stored baseline went through JSON too
         metrics = json.loads(json.dumps(finite_json(compute_metrics(result)), default=float))
-        provenance = {"dct_cosim": code_identity(), "fmu": {"name": fmu.name, "sha256": _digest(fmu)},
+        provenance = {"dct_cosim": dict(code_identity()), "fmu": {"name": fmu.name, "sha256": _digest(fmu)},
                       "files": {relative_path(f, Path(folder)): _digest(f) for f in scenario_files(scenario)}}
         return CaseRun(result.status, result.error or "", metrics, np.array(result.time),
                        {name: np.array(result.signal(name)) for name in signals}, provenance,
