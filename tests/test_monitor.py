@@ -9,6 +9,7 @@ from types import SimpleNamespace
 import pytest
 
 from dct_cosim import master
+from dct_cosim.contract import Measurements
 from dct_cosim.control.monitor import InvariantViolation, Monitor
 from dct_cosim.control.tcu import Commands
 from dct_cosim.master import make_plant, run
@@ -91,7 +92,7 @@ def _monitor(**limits) -> Monitor:
     return Monitor(calibration, rev_limit=712.1)
 
 
-def _state(**values) -> SimpleNamespace:
+def _state(**values) -> Measurements:
     """Measurements of a car stopped with both clutches open, overridden by `values`."""
     m = {name: 0.0 for name in (
         "engine_speed", "solid_shaft_speed", "hollow_shaft_speed", "output_shaft_speed", "clutch1_slip_speed",
@@ -99,7 +100,7 @@ def _state(**values) -> SimpleNamespace:
         "sync_loss", "damper_loss", "road_loss", "brake_loss", "heat_to_ambient", "stored_energy", "heat_stored")}
     m.update(clutch1_temperature=300.0, clutch2_temperature=300.0, engine_speed=83.8)
     m.update(values)
-    return SimpleNamespace(**m)
+    return Measurements(**m)
 
 
 def _tcu(gear_odd: int = 1, clutch1: float = 0.0, believed: int = 1, shift=None) -> SimpleNamespace:
