@@ -55,6 +55,7 @@ MODULES: dict[str, tuple[str, tuple[str, ...]]] = {
                                             "tests/test_driveability_events.py")),
     "shifts": ("src/dct_cosim/control/shifts.py", ("tests/test_phases.py",)),
     "drive_off": ("src/dct_cosim/control/drive_off.py", ("tests/test_phases.py",)),
+    "schedule": ("src/dct_cosim/control/schedule.py", ("tests/test_schedule.py", "tests/test_phases.py")),
     "suite_file": ("src/dct_cosim/suites/file.py", ("tests/test_suites.py",)),
     "suite_check": ("src/dct_cosim/suites/check.py", ("tests/test_suites.py",)),
 }
