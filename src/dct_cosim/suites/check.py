@@ -96,7 +96,7 @@ def compare_metrics(suite: Suite, baseline: dict, run: dict) -> list[Finding]:
         band = suite.metric_band(name)
         if _numeric(a) and _numeric(b):
             difference = abs(float(b) - float(a))
-            allowed = band.abs + band.rel * abs(float(a))
+            allowed = float(band.allowed(float(a)))
             if difference > 0:
                 findings.append(Finding("metric", name, a, b, difference, allowed, band.text(),
                                         outside=difference > allowed))
@@ -130,7 +130,7 @@ def compare_signals(suite: Suite, baseline: Trace, run: Trace) -> list[Finding]:
         a = baseline.signals[name][window]
         b = run.signals[name] if same_grid else np.interp(times, run.time, run.signals[name])
         band = suite.signal_band(name)
-        allowed = band.abs + band.rel * np.abs(a) + band.range * (float(np.ptp(a)) if len(a) else 0.0)
+        allowed = np.broadcast_to(band.allowed(a), a.shape)
         error = np.abs(b - a)
         if not len(error) or not np.any(error > 0) and np.array_equal(np.isnan(a), np.isnan(b)):
             continue

@@ -33,6 +33,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from dct_cosim.compare import DEFAULT_SIGNALS, MODEL_SIGNALS
 from dct_cosim.contract import nearest_name
 from dct_cosim.files import ScenarioError, Table, read_toml_file
@@ -55,6 +57,12 @@ class Band:
     abs: float = 0.0
     rel: float = 0.0
     range: float = 0.0
+
+    def allowed(self, baseline: float | np.ndarray) -> float | np.ndarray:
+        """What a run may differ from `baseline` by: at each sample of a signal, or for one value
+        (whose range is nothing)."""
+        spread = float(np.ptp(baseline)) if np.size(baseline) else 0.0
+        return self.abs + self.rel * np.abs(baseline) + self.range * spread
 
     def text(self) -> str:
         parts = [f"{name} {getattr(self, name):g}" for name in ("abs", "rel", "range") if getattr(self, name)]

@@ -171,7 +171,7 @@ def overlay_plot(report: CheckReport, verdict: CaseVerdict) -> bytes:
     for (left, right), name in zip(axes, names, strict=True):
         a = baseline.signals[name]
         band = report.suite.signal_band(name)
-        allowed = band.abs + band.rel * np.abs(a) + band.range * float(np.ptp(a))
+        allowed = band.allowed(a)
         left.plot(baseline.time, a, lw=1.0, label="baseline")
         left.plot(run.time, run.signals[name], "--", lw=1.0, label="this run")
         left.set_title(name, fontsize=9)
