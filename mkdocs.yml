@@ -5,7 +5,16 @@ site_dir: site
 theme:
   name: material
 hooks:
-  - src/dct_cosim/docgen.py
+  - src/dct_cosim/docsite/hook.py  # generated pages, figures from real runs, diagrams from the code
+extra_javascript:
+  - assets/mermaid.min.js  # pinned, from the npm registry by the hook: the diagrams need no CDN
+markdown_extensions:
+  - attr_list
+  - pymdownx.superfences:
+      custom_fences:
+        - name: mermaid
+          class: mermaid
+          format: !!python/name:pymdownx.superfences.fence_code_format
 plugins:
   - search
   - mkdocstrings:
@@ -17,6 +26,7 @@ plugins:
             docstring_style: google
 nav:
   - Getting started: index.md
+  - Gallery: gallery.md
   - Installing: install.md
   - Running a scenario and its results: results.md
   - The model: model.md

@@ -10,7 +10,7 @@ import sys
 import tomllib
 from pathlib import Path
 
-from dct_cosim.docgen import formats_page, key_readings, modelica_classes, reference_key
+from dct_cosim.docsite.reference import formats_page, key_readings, modelica_classes, reference_key
 from dct_cosim.resources import MODELICA_DIR, SCENARIO_DIR, bundled_scenarios
 
 REPOSITORY = Path(__file__).resolve().parents[1]  # where mkdocs.yml is

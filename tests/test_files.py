@@ -82,7 +82,7 @@ def test_the_tables_of_a_list_name_the_file_and_their_index():
 
 
 def test_every_key_asked_for_is_recorded_while_readings_are_kept():
-    Table.readings = []  # as docgen does, to document the file formats
+    Table.readings = []  # as the docs site does, to document the file formats
     try:
         table = Table({"a": 1.0, "b": {"c": True}}, FILE)
         table.get("a", "number", check=positive)

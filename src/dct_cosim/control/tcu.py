@@ -56,6 +56,7 @@ TRANSITIONS = {
     "launch": {"drive", "creep"},
     "drive": {"creep", "shift", "launch"},
 }
+AFTER_SHIFT = "drive"  # where a shift ends, completed or aborted (a change of mind begins the reversed shift)
 
 
 @dataclass
@@ -478,7 +479,7 @@ class TransmissionController:
         """A shift is over (done or aborted): in gear, the clutch ramps to its clamp (or, braked to
         a stop, the clutches let go)."""
         self.gear_since = t
-        self.phase_name = "drive"
+        self.phase_name = AFTER_SHIFT
         self.phase = Drive(declutching)
         self.shift_phase = self.shift_state = None
 

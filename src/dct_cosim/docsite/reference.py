@@ -1,10 +1,10 @@
-"""The pages of the documentation site made from the code and the README so that they cannot
-drift from them: the file formats from what the loaders ask of every bundled file
-(`Table.readings`), the Modelica library from its classes' description strings and Documentation
-annotations, the first page from the README.
+"""The reference pages made from the code and the README so that they cannot drift from them:
+the file formats from what the loaders ask of every bundled file (`Table.readings`), the Modelica
+library from its classes' description strings and Documentation annotations, the first page from
+the README.
 
-`python -m dct_cosim.docgen DIR` writes `formats.md` and `modelica.md` into DIR; as the site's
-mkdocs hook (mkdocs.yml) it writes them into `docs/reference` before every build.
+`python -m dct_cosim.docsite.reference DIR` writes `formats.md` and `modelica.md` into DIR; the
+site's mkdocs hook (`docsite/hook.py`) writes them into `docs/reference` before every build.
 """
 
 from __future__ import annotations
@@ -70,7 +70,7 @@ def _default(reading: KeyRead) -> str:
 def formats_page() -> str:
     """Markdown: every key of scenario, vehicle and calibration files, its type, default and what it must be."""
     lines = ["# File formats", "",
-             "Generated from what the loaders ask of every bundled file (`dct_cosim.docgen`): a key a loader",
+             "Generated from what the loaders ask of every bundled file (`dct_cosim.docsite`): a key a loader",
              "accepts is listed here, with the type it checks, its default and what it expects (ranges and",
              "units as the error messages state them). Paths inside a file are relative to that file;",
              "list items are written `name[]`.", ""]
@@ -150,7 +150,7 @@ def _text(info: str) -> str:
 def modelica_page() -> str:
     """Markdown: the library's classes with their description and documentation, by package."""
     lines = ["# The Modelica library", "",
-             "Generated from the classes in `modelica/` (`dct_cosim.docgen`): each class's description",
+             "Generated from the classes in `modelica/` (`dct_cosim.docsite`): each class's description",
              "string and its `Documentation(info=...)`, as a Modelica tool shows them.", ""]
     for name, kind, description, info in modelica_classes():
         depth = min(name.count(".") + 2, 4)
@@ -166,8 +166,9 @@ def index_page(readme: Path) -> str:
     return re.sub(r"\]\(docs/", "](", readme.read_text())
 
 
-def _write(path: Path, text: str) -> Path:
-    if not path.exists() or path.read_text() != text:  # unchanged pages keep their time (mkdocs serve)
+def write_text(path: Path, text: str) -> Path:
+    """Write a generated page, leaving an unchanged one alone (it keeps its time for mkdocs serve)."""
+    if not path.exists() or path.read_text() != text:
         path.write_text(text)
     return path
 
@@ -176,14 +177,7 @@ def write_pages(folder: Path) -> list[Path]:
     """Write the generated reference pages into `folder`."""
     folder.mkdir(parents=True, exist_ok=True)
     pages = {"formats.md": formats_page(), "modelica.md": modelica_page()}
-    return [_write(folder / name, text) for name, text in pages.items()]
-
-
-def on_pre_build(config: dict, **kwargs: object) -> None:
-    """mkdocs hook: the generated pages, before every build (the first page from the README)."""
-    docs = Path(config["docs_dir"])
-    write_pages(docs / "reference")
-    _write(docs / "index.md", index_page(Path(config["config_file_path"]).parent / "README.md"))
+    return [write_text(folder / name, text) for name, text in pages.items()]
 
 
 if __name__ == "__main__":
