@@ -4,6 +4,7 @@ docs_dir: docs
 site_dir: site
 theme:
   name: material
+  font: false  # the system fonts: the site loads nothing from outside it, and reads offline
 hooks:
   - src/dct_cosim/docsite/hook.py  # generated pages, figures from real runs, diagrams from the code
 extra_javascript:

@@ -18,9 +18,15 @@ def _label(name: str) -> str:
     return name.replace("_", " ")
 
 
+# a sentence ends at a full stop and a space, but not after an abbreviation such as "Fig." or "Eq."
+_SENTENCE_END = re.compile(r"(?<!\bFig)(?<!\bEq)(?<!\bEqs)(?<!\be\.g)(?<!\bi\.e)\.\s")
+
+
 def _first_sentence(cls: type) -> str:
+    """The first sentence of a class's text, fit for a Markdown table cell."""
     text = " ".join((inspect.getdoc(cls) or "").split())
-    return text.split(". ")[0].rstrip(".") + "."
+    sentence = _SENTENCE_END.split(text, maxsplit=1)[0].rstrip(".")
+    return sentence.replace("|", "\\|") + "."
 
 
 # -- the controller ---------------------------------------------------------------------------------

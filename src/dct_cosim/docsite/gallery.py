@@ -111,25 +111,27 @@ class FigureError(RuntimeError):
     """A figure's command failed; the message names the figure, the command and its output."""
 
 
-def _tree_digest(digest: Any, folder: Path) -> None:
-    for path in sorted(p for p in folder.rglob("*") if p.is_file() and "__pycache__" not in p.parts):
+def _tree_digest(digest: Any, folder: Path, skip: tuple[str, ...] = ()) -> None:
+    for path in sorted(p for p in folder.rglob("*") if p.is_file() and "__pycache__" not in p.parts
+                       and not set(skip) & set(p.relative_to(folder).parts)):
         digest.update(path.relative_to(folder).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
 
 
 def inputs_digest() -> str:
     """SHA-256 of what every figure is made from except its commands: dct-cosim's Python code,
-    the Modelica library, the FMU's target and runtime, the bundled scenarios."""
+    the Modelica library, the FMU's target and runtime, the bundled scenarios. The site's own code
+    (`docsite/`) is left out: it shows the figures and makes none of them."""
     import dct_cosim
 
     digest = hashlib.sha256(f"format {FORMAT}\0".encode())
     for folder in (Path(dct_cosim.__file__).resolve().parent, MODELICA_DIR, TARGET_DIR, RUNTIME_DIR, SCENARIO_DIR):
         digest.update(folder.name.encode() + b"\0")
-        _tree_digest(digest, folder)
+        _tree_digest(digest, folder, skip=("docsite",) if folder.name == "dct_cosim" else ())
     return digest.hexdigest()
 
 
 def figure_digest(figure: Figure, inputs: str) -> str:
-    return hashlib.sha256(json.dumps([inputs, figure.commands]).encode()).hexdigest()[:20]
+    return hashlib.sha256(json.dumps([inputs, figure.commands, figure.images]).encode()).hexdigest()[:20]
 
 
 def cache_root() -> Path:

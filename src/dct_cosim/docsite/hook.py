@@ -23,6 +23,8 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
+from mkdocs.exceptions import PluginError
+
 from dct_cosim.docsite import diagrams, gallery
 from dct_cosim.docsite.reference import index_page, write_pages, write_text
 from dct_cosim.resources import BUILD_DIR
@@ -33,13 +35,14 @@ MERMAID_SCRIPT = "assets/mermaid.min.js"  # in docs/, made by the build
 MERMAID_VERSION = "11.17.2"  # the major version mkdocs-material 9.8 drives
 MERMAID_TARBALL = f"https://registry.npmjs.org/mermaid/-/mermaid-{MERMAID_VERSION}.tgz"
 MERMAID_INTEGRITY = "sha512-V6K3C8EBdEsPFZXSKMJe6ppQOENxuHARr9GvHX4hh47lAbhMRD9qf4oEK7LoaRQxULMa80/qt5gHO73aCleBBg=="
-MARKER = re.compile(r"<!--\s*(figure|figures|diagram|table):?\s*([\w.]*)\s*([\w.]*)\s*-->")
+MARKER = re.compile(r"<!--\s*(figures|figure|diagram|table)\b:?\s*([\w.]*)\s*([\w.]*)\s*-->")
 
 _made: dict[str, Path] = {}  # each figure's folder, for the pages' markers
 
 
-class SiteError(RuntimeError):
-    """What the site cannot be built without; the message says what and where."""
+class SiteError(PluginError):
+    """What the site cannot be built without; the message says what and where (mkdocs prints it
+    as the build's error, without a traceback)."""
 
 
 def mermaid_script() -> bytes:
