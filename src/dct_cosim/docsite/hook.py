@@ -141,6 +141,7 @@ def on_page_markdown(markdown: str, page: Any, **kwargs: object) -> str:
         try:
             return expand(match.group(1), match.group(2), match.group(3), uri)
         except (KeyError, FileNotFoundError, ValueError) as error:
-            raise SiteError(f"docs/{uri}: {match.group(0)}: {error}") from error
+            reason = error.args[0] if isinstance(error, KeyError) and error.args else error  # str() would quote it
+            raise SiteError(f"docs/{uri}: {match.group(0)}: {reason}") from error
 
     return MARKER.sub(replace, markdown)
