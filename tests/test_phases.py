@@ -255,6 +255,42 @@ def test_a_kick_down_handover_is_shortened_to_its_budget_and_a_lift_closes_it_as
     assert half.on_coming >= abs(lifted.engine_torque - half.off_going) - 1e-9
 
 
+def test_a_held_power_on_handover_sets_the_engine_on_what_the_clutch_passes_so_it_does_not_catch_up(cal):
+    # a kick-down's handover with the on-coming clutch held from the start: the engine makes what
+    # it is allowed behind a spark lag, and the shaft speeds up twice as fast as the car's
+    # acceleration says (the driveline winding up). Without the tracking the on-coming clutch would
+    # pass the ramp short by J (true - estimated acceleration) + its rate x the lag, and catch up
+    from dct_cosim.control.shifts import HANDOVER_MARGIN
+
+    spark_lag_s = 0.015  # the plant engine's t_spark
+    tcu = _tcu(cal, gear=2, idle=1)
+    tcu.capacity.update(even=40.0, odd=0.0)
+    state = _shift(cal, tcu, 1, 150.0)
+    assert state.record.kind == "power_on_downshift" and state.on_coming == "odd"
+    m = _in_gear(cal, 2, 20.0, engine_torque=30.0, engine_torque_demand=150.0, vehicle_acceleration=1.0)
+    first = m.output_shaft_speed * cal.overall_ratio(1)
+    m = dataclasses.replace(m, engine_speed=first, solid_shaft_speed=first, clutch1_slip_speed=0.0)
+    estimated = tcu.shaft_acceleration(m, 1)
+    true = 2.0 * estimated
+    phase = Handover()
+    phase.enter(tcu, state, 0.0, m)
+    engine, off_going, carried, shortfall = 30.0, 40.0, [], []
+    for k in range(int(phase.duration / STEP)):
+        passing = engine - off_going - cal.engine_inertia * true  # (the off-going clutch slips: its capacity)
+        m = dataclasses.replace(m, engine_torque=engine, clutch1_torque=passing)
+        commands = phase.update(tcu, state, k * STEP, m)
+        off_going = commands.off_going
+        carried.append(passing)
+        shortfall.append(phase.on_last / HANDOVER_MARGIN - passing)
+        engine += STEP / spark_lag_s * (min(commands.torque_max, 150.0) - engine)
+    ramp_rate = phase.on_rate / HANDOVER_MARGIN
+    untracked = cal.engine_inertia * (true - estimated) + ramp_rate * spark_lag_s
+    middle = shortfall[len(shortfall) // 3:2 * len(shortfall) // 3]
+    assert max(middle) < 0.5 * untracked
+    # what the wheels get rises no faster than the ramp: no catch-up
+    assert max(np.diff(carried[len(carried) // 4:])) / STEP < 1.1 * ramp_rate
+
+
 # -- drive-off phases ---------------------------------------------------------------------------
 
 def test_standstill_keeps_the_clutch_open_and_leaves_on_the_pedal_or_the_brake(cal):

@@ -35,6 +35,7 @@ from dct_cosim.gearbox import Shaft
 NEXT, DONE = "next", "done"
 SLIP_CLOSING_S = 0.05  # s: a handover pulls the engine onto the on-coming shaft this fast
 LOCKUP_MIN_S = 0.1    # s: a shift's lock-up fades the inertia torque out over at least this time
+TRACKING_GAIN = 3.0    # N.m of engine torque per N.m that a held on-coming clutch passes short of its ramp
 HANDOVER_MARGIN = 1.1  # a power-on handover ends with the on-coming clutch this far over the engine torque
 # a power-on downshift's handover that would end the shift later than a kick-down should take
 # (`kickdown_max_s`) may move the wheels' torque faster, up to this many times the jerk target
@@ -347,6 +348,7 @@ class Handover:
         self.on_rate = max(0.5 * math.pi * max(HANDOVER_MARGIN * heading - self.on_start, 0.0) / self.duration,
                            view.smooth_rate(record.to_gear))
         self.on_last = self.on_start
+        self.held = False  # the on-coming clutch has held once (power on: the engine then sets its torque)
 
     def update(self, view: ControllerView, state: ShiftState, t: float, m: Measurements) -> ShiftCommands:
         cal = view.cal
@@ -370,7 +372,17 @@ class Handover:
             # less what closes the slip left on the on-coming clutch within SLIP_CLOSING_S
             shaft_acceleration = view.shaft_acceleration(m, state.record.to_gear)
             closing = cal.engine_inertia * max(view.slip(m, state.on_coming), 0.0) / SLIP_CLOSING_S
-            torque_max = on + off + cal.engine_inertia * max(shaft_acceleration, 0.0) - closing
+            # Once that clutch holds, its capacity no longer sets what it passes: the engine does,
+            # lagging the ramp (its spark path; the shaft speeding up ahead of the car while the
+            # driveline winds up) and then catching up, which the wheels feel as the shift's jerk.
+            # So the engine is set on what the clutch is measured to pass: the ramp less the
+            # capacity's margin, corrected by TRACKING_GAIN times the shortfall
+            self.held = self.held or abs(view.slip(m, state.on_coming)) < cal.clutch.lock_slip
+            passed = on
+            if self.held:
+                carried = m.clutch1_torque if state.on_coming == "odd" else m.clutch2_torque
+                passed = on / HANDOVER_MARGIN + TRACKING_GAIN * (on / HANDOVER_MARGIN - carried)
+            torque_max = passed + off + cal.engine_inertia * max(shaft_acceleration, 0.0) - closing
         else:
             on = max(on, abs(m.engine_torque - self.off_sign * off))
         locked = self.lock.locked(view, view.slip(m, state.on_coming))
