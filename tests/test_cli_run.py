@@ -38,7 +38,8 @@ def test_default_run_writes_every_result(tmp_path, capsys, fmu):
 def test_failed_run_keeps_what_it_computed(tmp_path, capsys, fmu):
     fmu()
     # 5 t up a 50 % grade with the throttle closed and the anti-stall calibrated out: the creep
-    # clutch stalls the engine, a real failure of the run
+    # clutch drags the engine down towards a stall, a real failure of the run (the monitor names
+    # the lugging before the plant's engine stalls)
     calibration = tmp_path / "no_anti_stall.toml"
     text = (SCENARIO_DIR / "calibration" / "focus.toml").read_text()
     assert "anti_stall_rpm = 700.0" in text
@@ -58,9 +59,9 @@ extra_mass_kg = 5000.0
 """)
     out = tmp_path / "out"
     assert main(["run", str(scenario), "--out", str(out), "--quiet"]) == 1
-    assert "engine stalled" in capsys.readouterr().err
+    assert "lugging" in capsys.readouterr().err
     metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["status"] == "failed" and "engine stalled" in metrics["error"]
+    assert metrics["status"] == "failed" and "lugging" in metrics["error"]
     data = np.load(out / "timeseries.npz")
     assert 0 < data["time"][-1] < 6.0
     assert data["time"][-1] == metrics["simulated_s"]

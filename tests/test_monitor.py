@@ -145,9 +145,23 @@ def test_a_locked_clutch_that_lugs_the_engine_fails_after_the_lug_time():
     monitor.ratios[1] = 15.0  # (the shaft turns at the believed gear's ratio)
     monitor.check(1.0, tcu, _state(**lugged))
     monitor.check(1.05, tcu, _state(**lugged))  # within the lug time
-    monitor.check(1.08, tcu, _state(**lugged, clutch1_slip_speed=20.0))  # slipping: not lugged, the timer restarts
+    # slipping with the engine the slower, the clutch pulls it up: not lugged, the timer restarts
+    monitor.check(1.08, tcu, _state(**lugged, clutch1_slip_speed=-20.0))
     monitor.check(1.1, tcu, _state(**lugged))
-    with pytest.raises(InvariantViolation, match=r"lugging: at t=1.250 s a locked clutch has held the engine at 550 "
+    with pytest.raises(InvariantViolation, match=r"lugging: at t=1.250 s a clutch has held the engine down at 550 "
                                                  r"rpm since t=1.100 s \(lug speed 650 rpm for at most 0.1 s\)"):
         monitor.check(1.25, tcu, _state(**lugged))
     _monitor().check(2.0, _tcu(), _state(engine_speed=500 * RPM))  # the clutches open: the engine idles low, no lug
+
+
+def test_a_slipping_clutch_that_drags_the_engine_down_below_the_lug_speed_fails_too():
+    # a braked stop that declutches too late: the clutch slips, the engine the faster, and still
+    # pulls it down with the car
+    monitor = _monitor()
+    monitor.ratios[1] = 15.0
+    dragged = dict(engine_speed=560 * RPM, solid_shaft_speed=540 * RPM, output_shaft_speed=540 * RPM / 15.0,
+                   clutch1_slip_speed=20 * RPM)
+    tcu = _tcu(clutch1=60.0)
+    monitor.check(3.0, tcu, _state(**dragged))
+    with pytest.raises(InvariantViolation, match=r"lugging: at t=3.150 s a clutch has held the engine down at 560 rpm"):
+        monitor.check(3.15, tcu, _state(**dragged))

@@ -362,11 +362,20 @@ def test_launch_rolling_faster_than_the_engine_asks_the_engine_up_first(cal):
 def test_drive_declutches_off_the_pedal_at_low_speed_into_creep_in_first(cal):
     tcu = _tcu(cal, gear=2, idle=3)
     phase = Drive()
-    slow = _in_gear(cal, 2, 8.0, engine_torque=-10.0, engine_torque_demand=-10.0)
+    from dct_cosim.control.drive_off import RELEASE_MARGIN
+
+    # the engine dragging the car through 2nd's clutch (even) with 10 N.m
+    slow = _in_gear(cal, 2, 8.0, engine_torque=-10.0, engine_torque_demand=-10.0, clutch2_torque=-10.0)
     assert slow.engine_speed < cal.drive_off.declutch_speed
     first = phase.update(tcu, 1.0, slow, DriverInputs(throttle=0.0, brake=0.0, grade=0.0))
-    # let go at the smooth rate of its gear
-    assert phase.declutching and first.on_clutch == pytest.approx(tcu.capacity["even"] - tcu.smooth_rate(2) * STEP)
+    # let go: at once from the clamp to a little over what the clutch carries ...
+    assert tcu.capacity["even"] > RELEASE_MARGIN * 10.0
+    assert phase.declutching and first.on_clutch == pytest.approx(RELEASE_MARGIN * 10.0)
+    # ... and from there at the smooth rate of its gear (a clutch carrying more than its release)
+    tcu.capacity.update(even=50.0)
+    pulling = dataclasses.replace(slow, clutch2_torque=-60.0)
+    second = phase.update(tcu, 1.0 + STEP, pulling, DriverInputs(throttle=0.0, brake=0.0, grade=0.0))
+    assert second.on_clutch == pytest.approx(50.0 - tcu.smooth_rate(2) * STEP)
     tcu.capacity.update(even=0.0, odd=0.0)
     done = phase.update(tcu, 1.1, slow, DriverInputs(throttle=0.0, brake=0.0, grade=0.0))
     assert done.declutched and done.next == "creep"

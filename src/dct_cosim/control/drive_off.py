@@ -42,6 +42,7 @@ class DriveOffCommands:
 
 
 LAUNCH_GEARS = (1, 2, -1)  # the gears a car drives off in: a clutch may slip to launch in these
+RELEASE_MARGIN = 1.1  # a clutch letting go in drive comes at once to this much over what it carries
 
 
 class DriveOffPhase:
@@ -238,7 +239,11 @@ class Drive(DriveOffPhase):
         elif not off_pedal and not over_speed:
             self.declutching = False  # back on the pedal: the clutch closes again
         if self.declutching:
-            commands.on_clutch = on_clutch = view.released(on)  # at the smooth rate
+            # at the smooth rate, but from what the clutch carries: between its clamp and that there
+            # is no torque to hand over, and a braked stop would pull the engine down with the car
+            # while the clutch came down through it
+            carried = abs(m.clutch1_torque if on == "odd" else m.clutch2_torque)
+            commands.on_clutch = on_clutch = min(view.released(on), RELEASE_MARGIN * carried)
             if on_clutch <= 0.0 and idle_clutch <= 0.0:
                 commands.declutched, commands.next = True, "creep"
             return commands

@@ -11,8 +11,9 @@ the run (status `failed`, its reason and time); a wrong run never says `ok`.
     shift time    no shift runs past the calibration's time limit
     tie-up        the two clutches never carry opposite torque beyond the calibration's tie-up limit
     over-rev      only the wheels may drive the engine past its rev limiter, and not far
-    lugging       no clutch stays locked with the engine below the calibration's lug speed for
-                  longer than its lug time (the car bucks, the engine nears stall)
+    lugging       no clutch that carries torque holds the engine below the calibration's lug
+                  speed (locked, or slipping with the engine the faster) for longer than its lug
+                  time (the car bucks, the engine nears stall)
     energy        the plant's energy account closes (engine work = losses + stored energy)
 
 A stall is the plant's own failure (the master ends the run on it).
@@ -100,7 +101,7 @@ class Monitor:
             raise InvariantViolation(
                 f"over-rev: at t={t:.3f} s the engine turns at {m.engine_speed / RPM:.0f} rpm (rev limit "
                 f"{(self.rev_limit or 0.0) / RPM:.0f} rpm): the wheels drove it")
-        if m.engine_speed < self.lug_speed and self._locked(commands, m):
+        if m.engine_speed < self.lug_speed and self._holding_down(commands, m):
             self._lugging(t, m)
         else:
             self.lugged_since = None
@@ -154,17 +155,18 @@ class Monitor:
                 f"engagement since t={engagement.start_s:.3f} s (limit {self.cal.limits.engagement_energy_J / 1e3:.0f}"
                 f" kJ)")
 
-    def _locked(self, commands, m) -> bool:
-        """Does a clutch that carries torque hold the engine to its shaft (slip below the lock slip)?"""
-        return (commands.clutch1 >= CARRYING_NM and abs(m.clutch1_slip_speed) < self.lock_slip
-                or commands.clutch2 >= CARRYING_NM and abs(m.clutch2_slip_speed) < self.lock_slip)
+    def _holding_down(self, commands, m) -> bool:
+        """Does a clutch that carries torque hold the engine to its shaft (slip below the lock slip)
+        or drag it down towards it (the engine the faster: a braked stop declutching too late)?"""
+        return (commands.clutch1 >= CARRYING_NM and m.clutch1_slip_speed > -self.lock_slip
+                or commands.clutch2 >= CARRYING_NM and m.clutch2_slip_speed > -self.lock_slip)
 
     def _lugging(self, t: float, m) -> None:
         if self.lugged_since is None:
             self.lugged_since = t
         if t - self.lugged_since > self.lug_s:
             raise InvariantViolation(
-                f"lugging: at t={t:.3f} s a locked clutch has held the engine at {m.engine_speed / RPM:.0f} rpm "
+                f"lugging: at t={t:.3f} s a clutch has held the engine down at {m.engine_speed / RPM:.0f} rpm "
                 f"since t={self.lugged_since:.3f} s (lug speed {self.lug_speed / RPM:.0f} rpm for at most "
                 f"{self.lug_s:g} s)")
 
