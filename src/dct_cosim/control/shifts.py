@@ -213,6 +213,13 @@ class InertiaPhase:
                        self.entry[state.on_coming] * abs(cal.overall_ratio(record.to_gear)))
             self.blend_s = max(self.BLEND_S, handover_time(cal, record.kind, held, 0.0) if held > 0.0 else 0.0)
         carrier_gear = record.to_gear if self.carrier == state.on_coming else record.from_gear
+        # the carrier itself comes from where it was slowly enough for the jerk target whatever the
+        # turn (a power-off upshift tipped into hands a clutch pulling the engine down to a phase
+        # that starts its speed change afresh)
+        self.carrier_blend_s = self.blend_s
+        if self.entry is not None and self.entry[self.carrier] > 0.0:
+            self.carrier_blend_s = max(self.blend_s, handover_time(
+                cal, record.kind, self.entry[self.carrier] * abs(cal.overall_ratio(carrier_gear)), 0.0))
         self.duration = inertia_time(cal, record.kind, self.gap, carrier_gear, self.engine_torque,
                                      self._target(view, state, m))
         # the lock-up (the on-coming clutch carrying): the inertia torque faded out over `lockup_time`
@@ -282,8 +289,10 @@ class InertiaPhase:
         residual = demand - self.sign * carrier
         other = state.on_coming if self.carrier == state.off_going else state.off_going
         blend = 1.0 - half_cosine(min((t - self.start) / self.blend_s, 1.0)) if self.entry is not None else 0.0
-        capacity = {self.carrier: carrier + blend * (self.entry[self.carrier] - carrier) if self.entry and blend
-                    else carrier,
+        carrier_blend = 1.0 - half_cosine(min((t - self.start) / self.carrier_blend_s, 1.0)) \
+            if self.entry is not None else 0.0
+        capacity = {self.carrier: carrier + carrier_blend * (self.entry[self.carrier] - carrier)
+                    if self.entry and carrier_blend else carrier,
                     other: blend * self.entry[other] if self.entry and blend else 0.0}
         torque_max = torque_min = None
         change_torque = cal.engine_inertia * abs(speed_change)

@@ -557,11 +557,15 @@ class TransmissionController:
           the engine's flare to the new speed as in a power-on downshift;
         - a power-on upshift lifted off in its torque phase: the on-coming clutch can pass on a
           driving engine's torque, not a dragging one's; the off-going clutch lets the engine fall
-          to the new speed as in a power-off upshift.
+          to the new speed as in a power-off upshift;
+        - a power-off upshift the driver tips into before the engine has fallen to the new speed:
+          a driving engine does not fall on its own, the on-coming clutch must pull it down while
+          passing its torque on, as in a power-on upshift's inertia phase (its torque cut, its
+          lock-up handing the inertia torque over), not hold it at synchronism for a handover.
 
-        The other phases carry either sign: the on-coming clutch of an upshift's inertia phase
-        pulls the engine down whatever its torque (what it cannot do the other clutch does), and
-        a power-on downshift's engine is asked for its flare (rev matching)."""
+        The other phases carry either sign: the on-coming clutch of a power-on upshift's inertia
+        phase pulls the engine down whatever its torque, and a power-on downshift's engine is
+        asked for its flare (rev matching)."""
         shift = self._shift()
         demand = self.driving_torque(m)
         kind: ShiftKind
@@ -569,6 +573,9 @@ class TransmissionController:
             kind = "power_on_downshift"
         elif shift.kind == "power_on_upshift" and self.phase_name == "torque_phase" and demand < 0.0:
             kind = "power_off_upshift"
+        elif shift.kind == "power_off_upshift" and self.phase_name == "inertia_phase" \
+                and demand > self.POWER_OFF_TO_ON * self.cal.power_on_torque:
+            kind = "power_on_upshift"
         else:
             return
         shift.conversions.append({"time_s": t, "from": shift.kind, "to": kind, "phase": self.phase_name})
