@@ -462,6 +462,23 @@ def test_a_power_on_upshift_is_stretched_where_the_torque_cut_cannot_take_its_in
         assert duration >= shift.inertia_s and felt_rate <= 1.001 * torque_rate
 
 
+def test_a_kick_downs_inertia_phase_is_stretched_where_full_load_leaves_the_engine_no_room_to_assist(cal):
+    from dct_cosim.control.shift_design import inertia_time
+
+    shift = cal.shifts["power_on_downshift"]
+    gap, target = 180.0, 440.0
+    full_load = cal.engine_full_load(target)
+    torque_rate = cal.jerk_target * cal.tire_radius * cal.drive_off.vehicle_mass / abs(cal.overall_ratio(2))
+    assert shift.engine_assist > 0.0
+    # part load: the engine gives its share of the inertia torque on top of the pedal's, unfelt
+    light = inertia_time(cal, "power_on_downshift", gap, 2, 20.0, target)
+    # at full load it has no room: the whole inertia torque is felt, and the phase keeps the jerk target
+    floored = inertia_time(cal, "power_on_downshift", gap, 2, full_load, target)
+    assert floored > light
+    peak = cal.engine_inertia * gap * math.pi / (2.0 * floored)
+    assert peak * math.pi / floored <= 1.001 * torque_rate
+
+
 def test_drive_slips_the_clutch_again_when_the_engine_lugs_in_a_launch_gear(cal):
     tcu = _tcu(cal, gear=1, idle=2)
     tcu.capacity.update(odd=300.0)

@@ -42,6 +42,16 @@ def inertia_time(cal: Calibration, kind: ShiftKind, gap: float, carrier_gear: in
         felt = 1.0 - shift.engine_assist if kind.endswith("downshift") else 1.0  # the engine's share is not felt
         # peak jerk of a half-cosine speed change: Je |gap| pi^2 / (2 T^2) * ratio / (r m)
         duration = max(duration, math.pi * math.sqrt(felt * cal.engine_inertia * abs(gap) / (2.0 * torque_rate)))
+        if kind.endswith("downshift"):
+            # the engine gives its share only as far as its full load leaves room above the pedal's
+            # torque (a kick-down's, at full load, none): the rest is felt too
+            room = max(cal.engine_full_load(target_speed) - max(engine_torque, 0.0), 0.0)
+            for _ in range(200):
+                peak = cal.engine_inertia * abs(gap) * math.pi / (2.0 * duration)
+                given = min(shift.engine_assist * peak, room)
+                if given >= shift.engine_assist * peak or (peak - given) * math.pi / duration <= torque_rate:
+                    break
+                duration *= 1.02
     if kind == "power_on_downshift":
         # what the engine can give beyond the share the off-going clutch keeps on the wheels
         spare = cal.engine_full_load(target_speed) - shift.min_drive_share * max(engine_torque, 0.0)
