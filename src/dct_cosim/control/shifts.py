@@ -213,11 +213,12 @@ class InertiaPhase:
                        self.entry[state.on_coming] * abs(cal.overall_ratio(record.to_gear)))
             self.blend_s = max(self.BLEND_S, handover_time(cal, record.kind, held, 0.0) if held > 0.0 else 0.0)
         carrier_gear = record.to_gear if self.carrier == state.on_coming else record.from_gear
-        # the carrier itself comes from where it was slowly enough for the jerk target whatever the
-        # turn (a power-off upshift tipped into hands a clutch pulling the engine down to a phase
-        # that starts its speed change afresh)
+        # in a power turn the carrier itself comes from where it was slowly enough for the jerk
+        # target (a power-off upshift tipped into hands a clutch pulling the engine down to a phase
+        # that starts its speed change afresh); in a change of mind it keeps the blend (into an
+        # upshift the carrier is the clutch to let go)
         self.carrier_blend_s = self.blend_s
-        if self.entry is not None and self.entry[self.carrier] > 0.0:
+        if self.entry is not None and record.conversions and self.entry[self.carrier] > 0.0:
             self.carrier_blend_s = max(self.blend_s, handover_time(
                 cal, record.kind, self.entry[self.carrier] * abs(cal.overall_ratio(carrier_gear)), 0.0))
         self.duration = inertia_time(cal, record.kind, self.gap, carrier_gear, self.engine_torque,

@@ -511,13 +511,16 @@ class TransmissionController:
 
     def _change_of_mind(self, t: float, m: Measurements, throttle: float, brake: float) -> None:
         """A request that reverses the shift under way: abort it while the on-coming clutch holds
-        nothing, else shift back to the gear it came from, from where the shift has got to."""
+        nothing and the engine still turns with the off-going clutch's shaft, else shift back to
+        the gear it came from, from where the shift has got to (an engine that has left that
+        shaft's speed is brought back by the reversed shift's inertia phase, not dragged back by
+        the off-going clutch closing on it)."""
         shift = self._shift()
         request = self.schedule.desired(t, m, throttle, shift.to_gear, shift.start_s, braking=brake > 0.0)
         back = request.gear <= shift.from_gear if shift.upshift else request.gear >= shift.from_gear
         if not back or request.gear == shift.to_gear:
             return
-        if self.capacity[self.on_coming] <= 0.0:
+        if self.capacity[self.on_coming] <= 0.0 and abs(self.slip(m, self.off_going)) < self.cal.clutch.slip_detect:
             # nothing handed over yet: the off-going clutch simply stays (drive ramps it to its clamp)
             self._close_shift(t, "aborted")
             self._back_to_drive(t)
