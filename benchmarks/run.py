@@ -271,7 +271,10 @@ def main() -> int:
     table["time"] = result.time
     for i, name in enumerate(INPUTS):
         table[name] = result.inputs[:, i]
-    pairs = []  # (co-simulation, simulate_fmu) run back to back, so that both meet the same spell of the machine
+    # (co-simulation, simulate_fmu, the FMU alone from C) run back to back, so that all three meet
+    # the same spell of the machine. The FMU alone: the closed loop's inputs replayed in one call
+    # into C, nothing between the steps, the limit of this design
+    triples = []
     with make_plant() as plant:
         for _ in range(1 if args.quick else 5):
             start = time.perf_counter()
@@ -280,9 +283,15 @@ def main() -> int:
             start = time.perf_counter()
             simulate_fmu(str(build_fmu()), input=table, step_size=scenario.step_s, output_interval=scenario.step_s,
                          stop_time=scenario.duration_s, output=SPEEDS)
-            pairs.append((ours, time.perf_counter() - start))
-    simulate_wall = statistics.median(theirs for _, theirs in pairs)
-    simulate_ratio = statistics.median(theirs / ours for ours, theirs in pairs)
+            theirs = time.perf_counter() - start
+            plant.start(start_inputs={"gear_odd": result.inputs[0, 3], "gear_even": result.inputs[0, 4]})
+            start = time.perf_counter()
+            plant.replay(result.inputs[:-1], scenario.step_s)
+            triples.append((ours, theirs, time.perf_counter() - start))
+    simulate_wall = statistics.median(theirs for _, theirs, _ in triples)
+    simulate_ratio = statistics.median(theirs / ours for ours, theirs, _ in triples)
+    alone_wall = statistics.median(alone for _, _, alone in triples)
+    alone_ratio = statistics.median(ours / alone for ours, _, alone in triples)
 
     # a drive cycle, whole and a sixth of it: memory must not grow with the length of the run
     cycles = {} if args.quick else {"wltc_300s": cycle_run(300.0), "wltc_1800s": cycle_run(1800.0)}
@@ -300,6 +309,8 @@ def main() -> int:
         "fmu_share": fmu_share,
         "ratio_vs_reference": reference_wall / wall,
         "ratio_vs_simulate_fmu": simulate_ratio,
+        "ratio_vs_fmu_alone_from_c": alone_ratio,
+        "python_share_vs_fmu": (1 - fmu_share) / fmu_share,
         "max_speed_error_rad_s": max_speed_error,
         "batch_runs_per_s_1proc": rate_1,
         "batch_runs_per_s_2proc": rate_2,
@@ -321,6 +332,7 @@ def main() -> int:
             "reference_wall_s": reference_wall,
             "reference_max_speed_error_rad_s": reference_error,
             "simulate_fmu_wall_s": simulate_wall,
+            "fmu_alone_from_c_wall_s": alone_wall,
             "batch_runs": batch_runs,
             "batch_scaling": rate_2 / rate_1,
             "fmu_time_s": wall * fmu_share,
@@ -344,6 +356,9 @@ def main() -> int:
               f"its max speed error {reference_error:.2e} rad/s")
         print(f"  fmpy simulate_fmu replaying the inputs: {simulate_wall:.3f} s, "
               f"{figures['ratio_vs_simulate_fmu']:.1f} x the co-simulation")
+        print(f"  the FMU alone from C on the same inputs (the limit of this design): {alone_wall:.3f} s; the "
+              f"closed loop takes {alone_ratio:.2f} x that; Python's part of a step "
+              f"{figures['python_share_vs_fmu']:.2f} x the FMU calls")
         print(f"  FMU max speed error against tolerance 1e-8: {max_speed_error:.2e} rad/s")
         print(f"  FMU integration: {counts['fmu_evaluations']} model evaluations, {counts['fmu_internal_steps']} "
               f"internal steps ({counts['fmu_rejected_steps']} rejected), {counts['fmu_jacobians']} Jacobians")

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 KEYS = {"upshift_wall_s", "realtime_factor", "fmu_share", "ratio_vs_reference", "ratio_vs_simulate_fmu",
+        "ratio_vs_fmu_alone_from_c", "python_share_vs_fmu",
         "max_speed_error_rad_s", "batch_runs_per_s_1proc", "batch_runs_per_s_2proc", "sweep_overhead_share",
         "peak_rss_mb"}
 

@@ -55,6 +55,26 @@ def test_the_plant_steps_an_fmu_as_fmpy_does_bit_for_bit(fmu):
     assert ours[-1, OUTPUTS.index("vehicle_speed")] > 1.0  # the inputs really drove the car
 
 
+def test_a_replay_from_c_makes_the_steps_of_the_plant_stepped_row_by_row_bit_for_bit(fmu):
+    _, inputs = launch_and_shift_inputs(stop=3.5)
+    with FmuPlant(fmu(), DRIVELINE_INPUTS, OUTPUTS) as plant:
+        plant.start()
+        stepped = np.array([plant.step(row, 1e-3) for row in inputs])
+        plant.start()
+        replayed = plant.replay(inputs, 1e-3)
+        assert plant.time == pytest.approx(3.5, abs=1e-9)
+        assert np.array_equal(replayed, stepped)
+        # the plant goes on stepping from where the replay left it
+        assert plant.step(inputs[-1], 1e-3)[OUTPUTS.index("vehicle_speed")] > 1.0
+        with pytest.raises(PlantError, match=r"replay inputs of shape \(3, 2\), expected \(steps, 6\)"):
+            plant.replay(np.zeros((3, 2)), 1e-3)
+        bad = inputs[:5].copy()
+        bad[3, DRIVELINE_INPUTS.index("gear_even")] = float("nan")
+        plant.start()
+        with pytest.raises(PlantError, match=r"Integer input 'gear_even' = nan at t=0.003000 s is no integer"):
+            plant.replay(bad, 1e-3)
+
+
 def test_a_gear_that_is_no_integer_and_the_wrong_number_of_inputs_are_named(fmu):
     with FmuPlant(fmu(), DRIVELINE_INPUTS, OUTPUTS) as plant:
         plant.start()

@@ -232,6 +232,25 @@ class FmuPlant:
             raise self._failure(status)
         return self._output_view.copy()
 
+    def replay(self, inputs: np.ndarray, step_size: float) -> np.ndarray:
+        """Step through recorded inputs (a row per step, in the order given at construction) in one
+        call into C, nothing else running between the steps; returns the outputs after each step (a
+        row per step). The same steps as `step` row by row, bit for bit: its time is the floor
+        under any co-simulation of this FMU on these inputs (the benchmark's FMU-alone time)."""
+        rows = np.ascontiguousarray(inputs, dtype=np.float64)
+        if rows.ndim != 2 or rows.shape[1] != len(self.inputs):
+            raise PlantError(f"{self.fmu_path.name}: replay inputs of shape {rows.shape}, expected (steps, "
+                             f"{len(self.inputs)}) in the order {', '.join(self.inputs)}")
+        out = np.empty((len(rows), len(self.outputs)))
+        done = ctypes.c_int(0)
+        double_p = ctypes.POINTER(ctypes.c_double)
+        status = stepper.replay_function()(self._stepper_ref, rows.ctypes.data_as(double_p), rows.shape[1], len(rows),
+                                           step_size, out.ctypes.data_as(double_p), ctypes.byref(done))
+        if status > 1:
+            self._inputs[:] = rows[done.value]  # the row that failed, for the message
+            raise self._failure(status)
+        return out
+
     def set_inputs(self, inputs: Sequence[float] | np.ndarray) -> None:
         """Apply the inputs (in the order given at construction) without advancing time; the Real
         and the Integer ones each only when the instance does not hold them already."""

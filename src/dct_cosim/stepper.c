@@ -107,3 +107,30 @@ int stepper_step(Stepper *s, double step_size)
     s->time += step_size;
     return stepper_get_outputs(s);
 }
+
+/* The plant alone, driven from C: `count` steps of step_size, the inputs of step k read from row k
+   of `rows` (each `row_length` values, in the caller's order), the outputs after step k written to
+   row k of `out` (each n_outputs values). Nothing else runs between the steps, so its time is the
+   floor under any co-simulation of this FMU on these inputs. Returns as stepper_step; on a failure
+   `count_done` holds the steps made. */
+int stepper_replay(Stepper *s, const double *rows, int row_length, int count, double step_size, double *out,
+                   int *count_done)
+{
+    const double *inputs = s->inputs;
+    double *outputs = s->outputs;
+    int status = 0;
+    *count_done = 0;
+    for (int k = 0; k < count; ++k) {
+        s->inputs = rows + (size_t)k * (size_t)row_length;
+        s->outputs = out + (size_t)k * (size_t)s->n_outputs;
+        status = stepper_step(s, step_size);
+        if (status > 1) {
+            for (int i = 0; i < s->n_outputs; ++i) outputs[i] = s->outputs[i];  /* for the caller's message */
+            break;
+        }
+        *count_done = k + 1;
+    }
+    s->inputs = inputs;
+    s->outputs = outputs;
+    return status;
+}

@@ -98,10 +98,24 @@ def _unconverted(function: Any) -> Any:
     return unchecked
 
 
-def functions() -> tuple[Any, Any, Any]:
-    """stepper_set_inputs(stepper), stepper_get_outputs(stepper), stepper_step(stepper, step_size)."""
+def _library() -> ctypes.CDLL:
     global _LIBRARY
     if _LIBRARY is None:
         _LIBRARY = ctypes.CDLL(str(library_path()))
-    return tuple(_unconverted(getattr(_LIBRARY, name))
+    return _LIBRARY
+
+
+def functions() -> tuple[Any, Any, Any]:
+    """stepper_set_inputs(stepper), stepper_get_outputs(stepper), stepper_step(stepper, step_size)."""
+    return tuple(_unconverted(getattr(_library(), name))
                  for name in ("stepper_set_inputs", "stepper_get_outputs", "stepper_step"))
+
+
+def replay_function() -> Any:
+    """stepper_replay(stepper, rows, row_length, count, step_size, out, count_done): the plant
+    alone over recorded inputs, from C (its arguments converted by ctypes: one call per replay)."""
+    replay = _library().stepper_replay
+    replay.argtypes = [ctypes.POINTER(Stepper), _double_p, ctypes.c_int, ctypes.c_int, ctypes.c_double, _double_p,
+                       _int_p]
+    replay.restype = ctypes.c_int
+    return replay
