@@ -131,6 +131,42 @@ class ControllerSlave(_ScenarioSlave):
             register(f"calibration.{key}", Fmi2Causality.parameter, getter=lambda k=key: self.values[k],
                      setter=lambda v, k=key: self._set_parameter(k, v), variability=Fmi2Variability.tunable,
                      description="the calibration file's value of this key")
+        # an importer sets every measurement and reads every command at each step: those go
+        # straight to and from their places by value reference (per variable through
+        # pythonfmu's getters and setters they cost three times the block's own step)
+        by_name = {variable.name: reference for reference, variable in self.vars.items()}
+        self.measured_slots = {by_name[name]: index for index, name in enumerate(OUTPUTS)}
+        self.driver_names = {by_name[name]: name for name in DRIVER_SIGNALS}
+        self.real_commands = {by_name[name]: name for name in CONTROLLER_OUTPUTS if name not in INTEGER_INPUTS}
+        self.integer_commands = {by_name[name]: name for name in CONTROLLER_OUTPUTS if name in INTEGER_INPUTS}
+
+    def set_real(self, vrs: list[int], values: list[float]) -> None:
+        measured, slots, driver, driver_names = self.measured, self.measured_slots, self.driver, self.driver_names
+        others: list[tuple[int, float]] = []
+        for reference, value in zip(vrs, values, strict=True):
+            slot = slots.get(reference)
+            if slot is not None:
+                measured[slot] = value
+            elif reference in driver_names:
+                setattr(driver, driver_names[reference], value)
+            else:
+                others.append((reference, value))
+        if others:  # the calibration (the block is made again), or a reference that is no Real input
+            super().set_real([reference for reference, _ in others], [value for _, value in others])
+
+    def get_real(self, vrs: list[int]) -> list[float]:
+        names = self.real_commands
+        if self.starting or not all(reference in names for reference in vrs):
+            return super().get_real(vrs)
+        commands = self.commands
+        return [float(getattr(commands, names[reference])) for reference in vrs]
+
+    def get_integer(self, vrs: list[int]) -> list[int]:
+        names = self.integer_commands
+        if self.starting or not all(reference in names for reference in vrs):
+            return super().get_integer(vrs)
+        commands = self.commands
+        return [int(getattr(commands, names[reference])) for reference in vrs]
 
     def _set_parameter(self, key: str, value: float) -> None:
         self.values[key] = value
