@@ -242,7 +242,7 @@ class Drive(DriveOffPhase):
             # at the smooth rate, but from what the clutch carries: between its clamp and that there
             # is no torque to hand over, and a braked stop would pull the engine down with the car
             # while the clutch came down through it
-            carried = abs(m.clutch1_torque if on == "odd" else m.clutch2_torque)
+            carried = abs(view.clutch_torque(m, on))
             commands.on_clutch = on_clutch = min(view.released(on), RELEASE_MARGIN * carried)
             if on_clutch <= 0.0 and idle_clutch <= 0.0:
                 commands.declutched, commands.next = True, "creep"

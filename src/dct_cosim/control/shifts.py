@@ -157,7 +157,7 @@ class TorquePhase:
         # and the off-going one, still locked, is back-driven (by half the tie-up limit): as when the
         # engine still accelerates hard and its inertia takes part of the torque the tables are
         # ratios of. Released now, before the two fight
-        carried = m.clutch1_torque if state.off_going == "odd" else m.clutch2_torque
+        carried = view.clutch_torque(m, state.off_going)
         back_driven = -carried if state.record.kind == "power_on_upshift" else carried
         handed_over = back_driven > 0.5 * view.cal.limits.tie_up_Nm
         return ShiftCommands(off, on, result=NEXT if slipping or released or handed_over
@@ -390,8 +390,8 @@ class Handover:
             self.held = self.held or abs(view.slip(m, state.on_coming)) < cal.clutch.lock_slip
             passed = on
             if self.held:
-                carried = m.clutch1_torque if state.on_coming == "odd" else m.clutch2_torque
-                passed = on / HANDOVER_MARGIN + TRACKING_GAIN * (on / HANDOVER_MARGIN - carried)
+                ramp = on / HANDOVER_MARGIN
+                passed = ramp + TRACKING_GAIN * (ramp - view.clutch_torque(m, state.on_coming))
             torque_max = passed + off + cal.engine_inertia * max(shaft_acceleration, 0.0) - closing
         else:
             on = max(on, abs(m.engine_torque - self.off_sign * off))

@@ -157,6 +157,9 @@ class TransmissionController:
     def slip(self, m: Measurements, shaft: Shaft) -> float:
         return m.clutch1_slip_speed if shaft == "odd" else m.clutch2_slip_speed
 
+    def clutch_torque(self, m: Measurements, shaft: Shaft) -> float:
+        return m.clutch1_torque if shaft == "odd" else m.clutch2_torque
+
     def shaft_acceleration(self, m: Measurements, gear: int) -> float:
         """How fast the clutch shaft of `gear` speeds up with the car (rad/s2, from the measured
         vehicle acceleration)."""

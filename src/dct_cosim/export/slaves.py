@@ -154,19 +154,21 @@ class ControllerSlave(_ScenarioSlave):
         if others:  # the calibration (the block is made again), or a reference that is no Real input
             super().set_real([reference for reference, _ in others], [value for _, value in others])
 
-    def get_real(self, vrs: list[int]) -> list[float]:
-        names = self.real_commands
+    def _commands(self, vrs: list[int], names: dict[int, str]) -> list[Any] | None:
+        """The block's commands of these references straight from it, or None where one of them
+        is none of `names` or the commands still follow the initialisation (pythonfmu's getters)."""
         if self.starting or not all(reference in names for reference in vrs):
-            return super().get_real(vrs)
+            return None
         commands = self.commands
-        return [float(getattr(commands, names[reference])) for reference in vrs]
+        return [getattr(commands, names[reference]) for reference in vrs]
+
+    def get_real(self, vrs: list[int]) -> list[float]:
+        values = self._commands(vrs, self.real_commands)
+        return super().get_real(vrs) if values is None else [float(value) for value in values]
 
     def get_integer(self, vrs: list[int]) -> list[int]:
-        names = self.integer_commands
-        if self.starting or not all(reference in names for reference in vrs):
-            return super().get_integer(vrs)
-        commands = self.commands
-        return [int(getattr(commands, names[reference])) for reference in vrs]
+        values = self._commands(vrs, self.integer_commands)
+        return super().get_integer(vrs) if values is None else [int(value) for value in values]
 
     def _set_parameter(self, key: str, value: float) -> None:
         self.values[key] = value
