@@ -54,6 +54,8 @@ MODULES: dict[str, tuple[str, tuple[str, ...]]] = {
     "filters": ("src/dct_cosim/filters.py", ("tests/test_filters.py", "tests/test_metrics.py",
                                             "tests/test_driveability_events.py")),
     "shifts": ("src/dct_cosim/control/shifts.py", ("tests/test_phases.py",)),
+    "view": ("src/dct_cosim/control/view.py", ("tests/test_phases.py",)),
+    "rating": ("src/dct_cosim/rating.py", ("tests/test_driveability_events.py",)),
     "drive_off": ("src/dct_cosim/control/drive_off.py", ("tests/test_phases.py",)),
     "schedule": ("src/dct_cosim/control/schedule.py", ("tests/test_schedule.py", "tests/test_phases.py")),
     "suite_file": ("src/dct_cosim/suites/file.py", ("tests/test_suites.py",)),

@@ -67,9 +67,9 @@ def _fmu_only_where_marked(request, monkeypatch):
         raise AssertionError(f"{request.node.nodeid} builds or loads the FMU: give it the `fmu` fixture or "
                              "mark it @pytest.mark.fmu")
 
-    from dct_cosim import build, cli, master
+    from dct_cosim import build, cli_commands, master
 
-    for module in (build, cli, master):
+    for module in (build, cli_commands, master):
         monkeypatch.setattr(module, "build_fmu", refuse)
 
 

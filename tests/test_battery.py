@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 
 from dct_cosim import drives
-from dct_cosim.driveability import EVENT_CLASSES, FEATURES, driveability
+from dct_cosim.driveability import driveability
 from dct_cosim.master import make_plant, run
 from dct_cosim.metrics import compute_metrics
+from dct_cosim.rating import EVENT_CLASSES, FEATURES
 from dct_cosim.resources import SCENARIO_DIR
 from dct_cosim.scenario import load_scenario
 

@@ -73,7 +73,7 @@ def test_every_key_of_the_bundled_sweep_and_problem_files_is_declared_and_docume
 # -- the diagrams, drawn from the code ---------------------------------------------------------------
 
 def test_the_controller_diagram_holds_every_transition_and_every_shift_phase():
-    from dct_cosim.control.shifts import SEQUENCES
+    from dct_cosim.control.shift_record import SEQUENCES
     from dct_cosim.control.tcu import AFTER_SHIFT, TRANSITIONS
 
     text = diagrams.controller_diagram()

@@ -11,23 +11,19 @@ import numpy as np
 import pytest
 
 from dct_cosim.driveability import (
-    NO_RATING,
     ArraySignals,
     Event,
-    RatingModel,
-    TransferFunction,
     driveability,
     event_features,
     find_events,
     kick,
-    load_rating_model,
-    rate_events,
     response_delay,
     shifts_from_gear,
     shuffle,
     torque_hole,
 )
 from dct_cosim.files import ScenarioError
+from dct_cosim.rating import NO_RATING, RatingModel, TransferFunction, load_rating_model, rate_events
 
 DT = 1e-3
 

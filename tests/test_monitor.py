@@ -11,7 +11,7 @@ import pytest
 from dct_cosim import master
 from dct_cosim.contract import Measurements
 from dct_cosim.control.monitor import InvariantViolation, Monitor
-from dct_cosim.control.tcu import Commands
+from dct_cosim.control.state import Commands
 from dct_cosim.master import make_plant, run
 from dct_cosim.resources import SCENARIO_DIR
 from dct_cosim.scenario import load_scenario
@@ -50,7 +50,7 @@ def test_a_selected_gear_other_than_the_believed_one_fails_the_run(plant, monkey
         def step(self, t, m, driver):
             commands = self.block.step(t, m, driver)
             if t > 0.5:  # what the TCU commands, and so what reaches the plant
-                self.tcu.commands.gear_odd = commands.gear_odd = 3
+                self.tcu.state.commands.gear_odd = commands.gear_odd = 3
             return commands
 
     monkeypatch.setattr(master, "controller_for", Sabotaged)

@@ -13,10 +13,15 @@ import pytest
 from dct_cosim.contract import Measurements
 from dct_cosim.control.drive_off import Creep, Drive, Launch, Standstill
 from dct_cosim.control.phase import NO_TORQUE_REQUEST, DriverInputs
+from dct_cosim.control.schedule import ShiftSchedule
 from dct_cosim.control.shift_design import shift_type
-from dct_cosim.control.shifts import DONE, NEXT, SEQUENCES, Handover, InertiaPhase, ShiftRecord, ShiftState, TorquePhase
+from dct_cosim.control.shift_record import DONE, NEXT, SEQUENCES, ShiftRecord, ShiftState
+from dct_cosim.control.shifts import Handover, InertiaPhase, TorquePhase
+from dct_cosim.control.state import TcuState
 from dct_cosim.control.tables import half_cosine
-from dct_cosim.control.tcu import TransmissionController, shaft_of
+from dct_cosim.control.tcu import TransmissionController
+from dct_cosim.control.view import TcuView
+from dct_cosim.gearbox import shaft_of
 from dct_cosim.resources import SCENARIO_DIR
 from dct_cosim.scenario import load_scenario
 
@@ -29,8 +34,11 @@ def cal():
     return load_scenario(SCENARIO_DIR / "upshift_1_2.toml").calibration
 
 
-def _tcu(cal, gear: int = 1, phase: str = "drive", idle: int | None = None) -> TransmissionController:
-    return TransmissionController(cal, STEP, start_gear=gear, start_phase=phase, idle_gear=idle)
+def _view(cal, gear: int = 1, phase: str = "drive", idle: int | None = None) -> TcuView:
+    """What a phase reads: a hand-made state record (in `gear`, `phase` under way, `idle` selected
+    on the other shaft) with the calibration, no TCU and no plant; a test sets the record's fields."""
+    state = TcuState(cal, STEP, start_gear=gear, start_phase=phase, idle_gear=idle)
+    return TcuView(cal, STEP, "drive", ShiftSchedule(cal, True, None), state)
 
 
 def _in_gear(cal, gear: int, vehicle_kmh: float, engine_rpm: float | None = None, **values: float) -> Measurements:
@@ -49,10 +57,10 @@ def _in_gear(cal, gear: int, vehicle_kmh: float, engine_rpm: float | None = None
     return Measurements(**fields)
 
 
-def _shift(cal, tcu: TransmissionController, to_gear: int, torque: float, t: float = 0.0) -> ShiftState:
-    kind = shift_type(tcu.gear, to_gear, torque, cal.power_on_torque)
-    record = ShiftRecord(tcu.gear, to_gear, t, kind)
-    return ShiftState(record, cal.shifts[kind], shaft_of(tcu.gear), shaft_of(to_gear), SEQUENCES[kind][-1]
+def _shift(cal, view: TcuView, to_gear: int, torque: float, t: float = 0.0) -> ShiftState:
+    kind = shift_type(view.gear, to_gear, torque, cal.power_on_torque)
+    record = ShiftRecord(view.gear, to_gear, t, kind)
+    return ShiftState(record, cal.shifts[kind], shaft_of(view.gear), shaft_of(to_gear), SEQUENCES[kind][-1]
                       == "inertia_phase")
 
 
@@ -79,58 +87,58 @@ def test_each_shift_type_has_its_sequence(cal, from_gear, to_gear, torque, kind,
 # -- torque phase -------------------------------------------------------------------------------
 
 def test_the_torque_phase_blends_from_the_clamp_and_follows_its_tables(cal):
-    tcu = _tcu(cal)
-    clamp = tcu.capacity["odd"]
-    state = _shift(cal, tcu, 2, 150.0)
+    view = _view(cal)
+    clamp = view.state.capacity["odd"]
+    state = _shift(cal, view, 2, 150.0)
     phase = TorquePhase()
     m = _in_gear(cal, 1, 30.0, engine_torque=150.0, engine_torque_demand=150.0)
-    phase.enter(tcu, state, 0.0, m)
-    first = phase.update(tcu, state, 0.0, m)
+    phase.enter(view, state, 0.0, m)
+    first = phase.update(view, state, 0.0, m)
     tables = state.calibration
     assert first.off_going == pytest.approx(clamp)  # the clamp at entry, not a step to the table
     assert first.on_coming == pytest.approx(150.0 * tables.on_coming_torque(0.0))
     assert first.result is None and first.torque_max is None and first.torque_min is None
-    later = phase.update(tcu, state, 0.1, m)  # past the blend: the tables alone
+    later = phase.update(view, state, 0.1, m)  # past the blend: the tables alone
     assert later.off_going == pytest.approx(150.0 * tables.off_going_torque(0.1))
     assert later.on_coming == pytest.approx(150.0 * tables.on_coming_torque(0.1))
 
 
 def test_the_torque_phase_ends_when_the_off_going_clutch_slips_or_is_released(cal):
-    tcu = _tcu(cal)
-    state = _shift(cal, tcu, 2, 150.0)
+    view = _view(cal)
+    state = _shift(cal, view, 2, 150.0)
     phase = TorquePhase()
     m = _in_gear(cal, 1, 30.0, engine_torque=150.0, engine_torque_demand=150.0)
-    phase.enter(tcu, state, 0.0, m)
-    assert phase.update(tcu, state, 0.01, m).result is None
+    phase.enter(view, state, 0.0, m)
+    assert phase.update(view, state, 0.01, m).result is None
     slipping = dataclasses.replace(m, clutch1_slip_speed=1.5 * cal.clutch.slip_detect)
-    assert phase.update(tcu, state, 0.02, slipping).result == NEXT
+    assert phase.update(view, state, 0.02, slipping).result == NEXT
     end = state.calibration.off_going_torque.end
-    released = phase.update(tcu, state, end, m)
+    released = phase.update(view, state, end, m)
     assert released.off_going == 0.0 and released.result == NEXT
     # or, still locked, when it is back-driven by more than half the tie-up limit: the on-coming
     # clutch carries more than the drive (an engine still accelerating keeps some of its torque)
     limit = cal.limits.tie_up_Nm
     for carried, result in ((0.4 * limit, None), (-0.4 * limit, None), (-0.6 * limit, NEXT)):
         locked = dataclasses.replace(m, clutch1_torque=carried, clutch2_torque=150.0 - carried)
-        assert phase.update(tcu, state, 0.03, locked).result == result, carried
+        assert phase.update(view, state, 0.03, locked).result == result, carried
 
 
 # -- inertia phase ------------------------------------------------------------------------------
 
 def test_the_upshift_inertia_phase_pulls_the_engine_down_with_the_on_coming_clutch(cal):
-    tcu = _tcu(cal, idle=2)
-    state = _shift(cal, tcu, 2, 150.0)
+    view = _view(cal, idle=2)
+    state = _shift(cal, view, 2, 150.0)
     phase = InertiaPhase()
     m = _in_gear(cal, 1, 30.0, engine_torque=150.0, engine_torque_demand=150.0)
     m = dataclasses.replace(m, clutch2_slip_speed=m.engine_speed - m.hollow_shaft_speed)
-    phase.enter(tcu, state, 0.0, m)
+    phase.enter(view, state, 0.0, m)
     assert phase.carrier == "even" and phase.gap > 0.0
-    commands = phase.update(tcu, state, 0.0, m)
+    commands = phase.update(view, state, 0.0, m)
     assert commands.off_going == 0.0  # the off-going clutch is out: the torque phase released it
     # the carrier takes the engine torque less the designed inertia torque (none at the start of the half cosine)
-    assert commands.on_coming == pytest.approx(150.0 - cal.engine_inertia * tcu.shaft_acceleration(m, 2), rel=1e-6)
+    assert commands.on_coming == pytest.approx(150.0 - cal.engine_inertia * view.shaft_acceleration(m, 2), rel=1e-6)
     assert commands.torque_max == pytest.approx(150.0)  # no speed change yet: nothing to cut
-    middle = phase.update(tcu, state, 0.5 * phase.duration, m)
+    middle = phase.update(view, state, 0.5 * phase.duration, m)
     cut = min(state.calibration.torque_reduction * 150.0, cal.engine_inertia * 0.5 * math.pi * phase.gap
               / phase.duration)
     assert middle.torque_max == pytest.approx(150.0 - cut, rel=1e-6)  # the spark cut takes the inertia torque
@@ -138,35 +146,35 @@ def test_the_upshift_inertia_phase_pulls_the_engine_down_with_the_on_coming_clut
 
 
 def test_the_inertia_phase_last_ends_once_the_on_coming_clutch_has_held_for_the_lock_time(cal):
-    tcu = _tcu(cal, idle=2)
-    state = _shift(cal, tcu, 2, 150.0)
+    view = _view(cal, idle=2)
+    state = _shift(cal, view, 2, 150.0)
     phase = InertiaPhase()
     m = _in_gear(cal, 1, 30.0, engine_torque=150.0, engine_torque_demand=150.0)
-    phase.enter(tcu, state, 0.0, m)
+    phase.enter(view, state, 0.0, m)
     locked = dataclasses.replace(m, clutch2_slip_speed=0.5 * cal.clutch.lock_slip)
     steps = round(cal.clutch.lock_hold_s / STEP)
-    results = [phase.update(tcu, state, (k + 1) * STEP, locked).result for k in range(steps)]
+    results = [phase.update(view, state, (k + 1) * STEP, locked).result for k in range(steps)]
     assert results[:-1] == [None] * (steps - 1) and results[-1] == DONE
     slipping = dataclasses.replace(m, clutch2_slip_speed=2.0 * cal.clutch.lock_slip)
-    assert phase.update(tcu, state, 1.0, slipping).result is None  # the timer starts again
+    assert phase.update(view, state, 1.0, slipping).result is None  # the timer starts again
 
 
 def test_the_power_on_downshift_inertia_phase_flares_the_engine_on_the_off_going_clutch(cal):
-    tcu = _tcu(cal, gear=5, idle=4)
-    state = _shift(cal, tcu, 3, 150.0)
+    view = _view(cal, gear=5, idle=4)
+    state = _shift(cal, view, 3, 150.0)
     assert state.record.kind == "power_on_downshift" and not state.inertia_last
     phase = InertiaPhase()
     m = _in_gear(cal, 5, 80.0, engine_torque=150.0, engine_torque_demand=150.0)
     third = m.output_shaft_speed * cal.overall_ratio(3)
     m = dataclasses.replace(m, solid_shaft_speed=third, clutch1_slip_speed=m.engine_speed - third)
-    phase.enter(tcu, state, 0.0, m)
+    phase.enter(view, state, 0.0, m)
     assert phase.carrier == "odd" and phase.gap < 0.0  # the engine is to rise to 3rd's speed
-    commands = phase.update(tcu, state, 0.0, m)
+    commands = phase.update(view, state, 0.0, m)
     assert commands.on_coming == 0.0 and 0.0 <= commands.off_going <= 150.0
     assert commands.torque_min is not None and commands.torque_min > 150.0  # rev matching on top of the pedal
     assert commands.result is None
     crossed = dataclasses.replace(m, clutch1_slip_speed=0.1)  # the engine has reached the on-coming shaft
-    assert phase.update(tcu, state, 0.2, crossed).result == NEXT
+    assert phase.update(view, state, 0.2, crossed).result == NEXT
 
 
 # -- handover -----------------------------------------------------------------------------------
@@ -177,14 +185,14 @@ def test_a_power_off_upshifts_inertia_phase_is_designed_on_the_gear_the_wheels_f
     # the wheels felt the inertia torque through 2nd)
     from dct_cosim.control.shift_design import inertia_time
 
-    tcu = _tcu(cal, gear=2, idle=5)
-    state = _shift(cal, tcu, 5, -20.0)
+    view = _view(cal, gear=2, idle=5)
+    state = _shift(cal, view, 5, -20.0)
     assert state.record.kind == "power_off_upshift" and state.off_going == "even"
     m = _in_gear(cal, 2, 60.0, engine_torque=-20.0, engine_torque_demand=-20.0)
     fifth = m.output_shaft_speed * cal.overall_ratio(5)
     m = dataclasses.replace(m, solid_shaft_speed=fifth, clutch1_slip_speed=m.engine_speed - fifth)
     phase = InertiaPhase()
-    phase.enter(tcu, state, 0.0, m)
+    phase.enter(view, state, 0.0, m)
     target = fifth * (1 - state.calibration.speed_margin)
     on_fifth = inertia_time(cal, "power_off_upshift", phase.gap, 5, -20.0, target)
     on_second = inertia_time(cal, "power_off_upshift", phase.gap, 2, -20.0, target)
@@ -195,9 +203,9 @@ def test_a_power_off_upshift_tipped_into_goes_on_at_the_rate_the_engine_already_
     # turned power-on in its inertia phase, the on-coming clutch still pulling the engine down at
     # (200 - 10) N.m / Je: the power-on phase's path begins at that rate (the steepest point of a
     # half cosine), not at rest, which the engine would run ahead of
-    tcu = _tcu(cal, gear=2, idle=3)
-    tcu.capacity.update(even=0.0, odd=200.0)
-    state = _shift(cal, tcu, 3, 150.0)
+    view = _view(cal, gear=2, idle=3)
+    view.state.capacity.update(even=0.0, odd=200.0)
+    state = _shift(cal, view, 3, 150.0)
     state.record.turned = True
     state.record.conversions.append({"time_s": 0.0, "from": "power_off_upshift", "to": "power_on_upshift",
                                      "phase": "inertia_phase"})
@@ -205,17 +213,17 @@ def test_a_power_off_upshift_tipped_into_goes_on_at_the_rate_the_engine_already_
     third = m.output_shaft_speed * cal.overall_ratio(3)
     m = dataclasses.replace(m, solid_shaft_speed=third, clutch1_slip_speed=m.engine_speed - third)
     phase = InertiaPhase()
-    phase.enter(tcu, state, 0.0, m)
+    phase.enter(view, state, 0.0, m)
     falling = (200.0 - 10.0) / cal.engine_inertia
     rate = 0.5 * math.pi * phase.path_gap * (1.0 - phase.path_start) / phase.duration
     assert phase.path_start == 0.5 and phase.path_gap == pytest.approx(2.0 * phase.gap)
     # at that rate, or slower where the inertia torque of that rate could not go at the jerk target
-    fade = 0.5 * math.pi * cal.engine_inertia * falling / tcu.smooth_rate(3)
+    fade = 0.5 * math.pi * cal.engine_inertia * falling / view.smooth_rate(3)
     assert rate == pytest.approx(falling) if phase.duration > fade else phase.duration == pytest.approx(fade)
     assert 0.5 * falling < rate <= falling
     fresh = InertiaPhase()
     state.record.conversions.clear()
-    fresh.enter(tcu, state, 0.0, m)
+    fresh.enter(view, state, 0.0, m)
     assert fresh.path_start == 0.0 and fresh.path_gap == fresh.gap
 
 
@@ -223,42 +231,42 @@ def test_a_power_off_upshifts_off_going_clutch_catches_the_engine_at_the_old_gea
     # the engine fallen past its path (below it), the off-going clutch, the only one that can speed
     # it up, catches it: through 2nd that brakes the car, so it rises no faster than the smooth
     # rate of 2nd, where the PID alone would step it
-    tcu = _tcu(cal, gear=2, idle=3)
-    state = _shift(cal, tcu, 3, -20.0)
+    view = _view(cal, gear=2, idle=3)
+    state = _shift(cal, view, 3, -20.0)
     m = _in_gear(cal, 2, 50.0, engine_torque=-20.0, engine_torque_demand=-20.0)
     third = m.output_shaft_speed * cal.overall_ratio(3)
     m = dataclasses.replace(m, solid_shaft_speed=third, clutch1_slip_speed=m.engine_speed - third)
     phase = InertiaPhase()
-    phase.enter(tcu, state, 0.0, m)
-    tcu.capacity["even"] = 0.0
+    phase.enter(view, state, 0.0, m)
+    view.state.capacity["even"] = 0.0
     low = dataclasses.replace(m, engine_speed=third + 5.0, clutch_input_speed=third + 5.0)
-    rate = tcu.smooth_rate(2) * STEP
+    rate = view.smooth_rate(2) * STEP
     capacity = []
     for k in range(50):
-        commands = phase.update(tcu, state, 0.5 * phase.duration + k * STEP, low)
-        tcu.capacity["even"] = commands.off_going
+        commands = phase.update(view, state, 0.5 * phase.duration + k * STEP, low)
+        view.state.capacity["even"] = commands.off_going
         capacity.append(commands.off_going)
     assert capacity[0] == pytest.approx(rate) and capacity[-1] > 20 * rate
     assert all(b - a <= rate + 1e-9 for a, b in zip(capacity[:-1], capacity[1:], strict=True))
 
 
 def test_the_power_off_upshift_handover_ramps_one_clutch_out_and_the_other_in(cal):
-    tcu = _tcu(cal, gear=2, idle=3)
-    tcu.capacity.update(even=40.0, odd=5.0)
-    state = _shift(cal, tcu, 3, -20.0)
+    view = _view(cal, gear=2, idle=3)
+    view.state.capacity.update(even=40.0, odd=5.0)
+    state = _shift(cal, view, 3, -20.0)
     assert state.record.kind == "power_off_upshift"
     phase = Handover()
     m = _in_gear(cal, 2, 50.0, engine_torque=-20.0, engine_torque_demand=-20.0)
     third = m.output_shaft_speed * cal.overall_ratio(3)
     m = dataclasses.replace(m, engine_speed=third, solid_shaft_speed=third, clutch1_slip_speed=0.0)
-    phase.enter(tcu, state, 0.0, m)
-    start = phase.update(tcu, state, 0.0, m)
+    phase.enter(view, state, 0.0, m)
+    start = phase.update(view, state, 0.0, m)
     assert start.off_going == pytest.approx(40.0) and start.torque_min == NO_TORQUE_REQUEST
-    half = phase.update(tcu, state, 0.5 * phase.duration, m)
+    half = phase.update(view, state, 0.5 * phase.duration, m)
     assert half.off_going == pytest.approx(40.0 * (1.0 - half_cosine(0.5)))
-    assert 5.0 < half.on_coming <= tcu.clamp_capacity(m)
+    assert 5.0 < half.on_coming <= view.clamp_capacity(m)
     steps = round(cal.clutch.lock_hold_s / STEP) + 1
-    results = [phase.update(tcu, state, phase.duration + k * STEP, m).result for k in range(steps)]
+    results = [phase.update(view, state, phase.duration + k * STEP, m).result for k in range(steps)]
     assert results[-1] == DONE and results[0] is None  # over, and locked for the hold time
 
 
@@ -266,47 +274,47 @@ def test_a_power_off_upshift_handover_tipped_into_holds_the_engine_and_is_not_st
     # the driver back on the pedal as the engine reaches the new speed: the handover hands over the
     # drag in its own time (the engine controller ramps the pedal's torque in once the clutch
     # holds) and the on-coming clutch holds the rising engine torque with a margin
-    tcu = _tcu(cal, gear=2, idle=3)
-    tcu.capacity.update(even=5.0, odd=20.0)
-    tcu.last_throttle = 1.0
-    state = _shift(cal, tcu, 3, -20.0)
+    view = _view(cal, gear=2, idle=3)
+    view.state.capacity.update(even=5.0, odd=20.0)
+    view.state.last_throttle = 1.0
+    state = _shift(cal, view, 3, -20.0)
     m = _in_gear(cal, 2, 50.0, engine_torque=-5.0, engine_torque_demand=-5.0)
     third = m.output_shaft_speed * cal.overall_ratio(3)
     m = dataclasses.replace(m, engine_speed=third, solid_shaft_speed=third, clutch1_slip_speed=0.0)
     phase = Handover()
-    phase.enter(tcu, state, 0.0, m)
+    phase.enter(view, state, 0.0, m)
     assert phase.duration == pytest.approx(state.calibration.handover_s)
     rising = dataclasses.replace(m, engine_torque=80.0, engine_torque_demand=90.0)
-    assert phase.update(tcu, state, 0.01, rising).on_coming >= 1.05 * 80.0
+    assert phase.update(view, state, 0.01, rising).on_coming >= 1.05 * 80.0
 
 
 def test_a_power_on_downshift_handover_raises_the_on_coming_clutch_over_the_engine_torque_in_its_time(cal):
     from dct_cosim.control.shift_design import handover_time
     from dct_cosim.control.shifts import HANDOVER_MARGIN, SLIP_CLOSING_S
 
-    tcu = _tcu(cal, gear=4, idle=3)
-    tcu.capacity.update(even=80.0, odd=0.0)  # 4th's clutch (even) carries, 3rd's (odd) comes on
-    state = _shift(cal, tcu, 3, 150.0)
+    view = _view(cal, gear=4, idle=3)
+    view.state.capacity.update(even=80.0, odd=0.0)  # 4th's clutch (even) carries, 3rd's (odd) comes on
+    state = _shift(cal, view, 3, 150.0)
     assert state.record.kind == "power_on_downshift" and (state.off_going, state.on_coming) == ("even", "odd")
     m = _in_gear(cal, 4, 60.0, engine_torque=150.0, engine_torque_demand=150.0)
     third = m.output_shaft_speed * cal.overall_ratio(3)
     m = dataclasses.replace(m, engine_speed=third + 2.0, solid_shaft_speed=third, clutch1_slip_speed=2.0)
     phase = Handover()
-    phase.enter(tcu, state, 0.1, m)
-    heading = max(150.0, tcu.schedule.asked_torque(m, tcu.last_throttle))
+    phase.enter(view, state, 0.1, m)
+    heading = max(150.0, view.schedule.asked_torque(m, view.state.last_throttle))
     designed = handover_time(cal, "power_on_downshift", 80.0 * abs(cal.overall_ratio(4)),
                              heading * abs(cal.overall_ratio(3)))
     assert phase.duration == pytest.approx(designed) and phase.off_sign == 1.0 and phase.power_on
     assert phase.on_rate == pytest.approx(max(0.5 * math.pi * HANDOVER_MARGIN * heading / designed,
-                                              tcu.smooth_rate(3)))
-    start = phase.update(tcu, state, 0.1, m)
+                                              view.smooth_rate(3)))
+    start = phase.update(view, state, 0.1, m)
     assert start.off_going == pytest.approx(80.0) and start.on_coming == pytest.approx(0.0)
     # the engine is held to what the clutches pass on, less what closes the slip left in SLIP_CLOSING_S
-    acceleration = max(tcu.shaft_acceleration(m, 3), 0.0)
+    acceleration = max(view.shaft_acceleration(m, 3), 0.0)
     assert start.torque_max == pytest.approx(80.0 + cal.engine_inertia * acceleration
                                              - cal.engine_inertia * 2.0 / SLIP_CLOSING_S)
     steps = int(phase.duration / STEP)
-    ramp = [phase.update(tcu, state, 0.1 + (k + 1) * STEP, m) for k in range(steps)]
+    ramp = [phase.update(view, state, 0.1 + (k + 1) * STEP, m) for k in range(steps)]
     rises = np.diff([c.on_coming for c in ramp])
     assert rises.max() <= phase.on_rate * STEP + 1e-9  # never faster than its slope
     half = ramp[steps // 2 - 1]
@@ -315,7 +323,7 @@ def test_a_power_on_downshift_handover_raises_the_on_coming_clutch_over_the_engi
     assert all(c.result is None and c.torque_min == NO_TORQUE_REQUEST for c in ramp)
     locked = dataclasses.replace(m, engine_speed=third, clutch1_slip_speed=0.0)
     hold = round(cal.clutch.lock_hold_s / STEP) + 1
-    results = [phase.update(tcu, state, 0.1 + phase.duration + k * STEP, locked) for k in range(hold)]
+    results = [phase.update(view, state, 0.1 + phase.duration + k * STEP, locked) for k in range(hold)]
     assert results[-1].result == DONE and results[-1].torque_max is None  # over: the engine is its own again
     assert results[-1].on_coming == pytest.approx(HANDOVER_MARGIN * 150.0) and results[-1].off_going == 0.0
 
@@ -323,21 +331,21 @@ def test_a_power_on_downshift_handover_raises_the_on_coming_clutch_over_the_engi
 def test_a_kick_down_handover_is_shortened_to_its_budget_and_a_lift_closes_it_as_power_off(cal):
     from dct_cosim.control.shifts import HANDOVER_JERK_HEADROOM
 
-    tcu = _tcu(cal, gear=4, idle=3)
-    tcu.capacity.update(even=80.0, odd=0.0)
-    state = _shift(cal, tcu, 3, 150.0, t=0.0)
+    view = _view(cal, gear=4, idle=3)
+    view.state.capacity.update(even=80.0, odd=0.0)
+    state = _shift(cal, view, 3, 150.0, t=0.0)
     m = _in_gear(cal, 4, 60.0, engine_torque=150.0, engine_torque_demand=150.0)
     third = m.output_shaft_speed * cal.overall_ratio(3)
     m = dataclasses.replace(m, engine_speed=third, solid_shaft_speed=third, clutch1_slip_speed=0.0)
     relaxed = Handover()
-    relaxed.enter(tcu, state, 0.05, m)
+    relaxed.enter(view, state, 0.05, m)
     late = Handover()
-    late.enter(tcu, state, cal.schedule.kickdown_max_s, m)  # no time left: as quick as the jerk headroom lets it
+    late.enter(view, state, cal.schedule.kickdown_max_s, m)  # no time left: as quick as the jerk headroom lets it
     quickest = max(relaxed.duration / HANDOVER_JERK_HEADROOM, state.calibration.handover_s)
     assert late.duration == pytest.approx(min(relaxed.duration, quickest))
     assert late.duration <= relaxed.duration
     lifted = dataclasses.replace(m, engine_torque=-10.0, engine_torque_demand=-10.0)
-    half = relaxed.update(tcu, state, 0.05 + 0.5 * relaxed.duration, lifted)
+    half = relaxed.update(view, state, 0.05 + 0.5 * relaxed.duration, lifted)
     assert half.torque_max is None  # lifted: no torque held, the engine drags
     # the on-coming clutch closes on the engine as in a power-off handover, no faster than its slope
     assert half.on_coming <= relaxed.on_rate * (0.5 * relaxed.duration + STEP) + 1e-9
@@ -352,22 +360,22 @@ def test_a_held_power_on_handover_sets_the_engine_on_what_the_clutch_passes_so_i
     from dct_cosim.control.shifts import HANDOVER_MARGIN
 
     spark_lag_s = 0.015  # the plant engine's t_spark
-    tcu = _tcu(cal, gear=2, idle=1)
-    tcu.capacity.update(even=40.0, odd=0.0)
-    state = _shift(cal, tcu, 1, 150.0)
+    view = _view(cal, gear=2, idle=1)
+    view.state.capacity.update(even=40.0, odd=0.0)
+    state = _shift(cal, view, 1, 150.0)
     assert state.record.kind == "power_on_downshift" and state.on_coming == "odd"
     m = _in_gear(cal, 2, 20.0, engine_torque=30.0, engine_torque_demand=150.0, vehicle_acceleration=1.0)
     first = m.output_shaft_speed * cal.overall_ratio(1)
     m = dataclasses.replace(m, engine_speed=first, solid_shaft_speed=first, clutch1_slip_speed=0.0)
-    estimated = tcu.shaft_acceleration(m, 1)
+    estimated = view.shaft_acceleration(m, 1)
     true = 2.0 * estimated
     phase = Handover()
-    phase.enter(tcu, state, 0.0, m)
+    phase.enter(view, state, 0.0, m)
     engine, off_going, carried, shortfall = 30.0, 40.0, [], []
     for k in range(int(phase.duration / STEP)):
         passing = engine - off_going - cal.engine_inertia * true  # (the off-going clutch slips: its capacity)
         m = dataclasses.replace(m, engine_torque=engine, clutch1_torque=passing)
-        commands = phase.update(tcu, state, k * STEP, m)
+        commands = phase.update(view, state, k * STEP, m)
         off_going = commands.off_going
         carried.append(passing)
         shortfall.append(phase.on_last / HANDOVER_MARGIN - passing)
@@ -383,99 +391,99 @@ def test_a_held_power_on_handover_sets_the_engine_on_what_the_clutch_passes_so_i
 # -- drive-off phases ---------------------------------------------------------------------------
 
 def test_standstill_keeps_the_clutch_open_and_leaves_on_the_pedal_or_the_brake(cal):
-    tcu = _tcu(cal, phase="standstill")
+    view = _view(cal, phase="standstill")
     phase = Standstill()
     m = _in_gear(cal, 1, 0.0, engine_rpm=800.0)
-    held = phase.update(tcu, 0.0, m, DriverInputs(throttle=0.0, brake=500.0, grade=0.0))
+    held = phase.update(view, 0.0, m, DriverInputs(throttle=0.0, brake=500.0, grade=0.0))
     assert held.on_clutch == 0.0 and held.next is None and held.follow_brake == 500.0 and not held.hold
-    launch = phase.update(tcu, 0.1, m, DriverInputs(throttle=0.3, brake=500.0, grade=0.0))
+    launch = phase.update(view, 0.1, m, DriverInputs(throttle=0.3, brake=500.0, grade=0.0))
     assert launch.next == "launch" and launch.hold
-    released = phase.update(tcu, 0.2, m, DriverInputs(throttle=0.0, brake=0.0, grade=0.0))
+    released = phase.update(view, 0.2, m, DriverInputs(throttle=0.0, brake=0.0, grade=0.0))
     assert released.next == "creep" and released.hold
 
 
 def test_creep_rises_at_the_smooth_rate_and_stops_on_the_brake(cal):
-    tcu = _tcu(cal, phase="creep")
-    tcu.preselect_time["odd"] = -1.0  # 1st has been in for a while
+    view = _view(cal, phase="creep")
+    view.state.preselect_time["odd"] = -1.0  # 1st has been in for a while
     phase = Creep()
     m = _in_gear(cal, 1, 0.0, engine_rpm=800.0)
-    phase.enter(tcu, 0.0, m)
-    first = phase.update(tcu, 0.5, m, DriverInputs(throttle=0.0, brake=0.0, grade=0.0))
-    assert first.on_clutch == pytest.approx(tcu.smooth_rate(1) * STEP)  # from nothing, at the smooth rate
+    phase.enter(view, 0.0, m)
+    first = phase.update(view, 0.5, m, DriverInputs(throttle=0.0, brake=0.0, grade=0.0))
+    assert first.on_clutch == pytest.approx(view.smooth_rate(1) * STEP)  # from nothing, at the smooth rate
     assert first.next is None and first.select is None
-    braked = phase.update(tcu, 0.6, m, DriverInputs(throttle=0.0, brake=cal.drive_off.brake_hold, grade=0.0))
+    braked = phase.update(view, 0.6, m, DriverInputs(throttle=0.0, brake=cal.drive_off.brake_hold, grade=0.0))
     assert braked.on_clutch == 0.0 and braked.next == "standstill"
-    assert phase.update(tcu, 0.7, m, DriverInputs(throttle=0.3, brake=0.0, grade=0.0)).next == "launch"
+    assert phase.update(view, 0.7, m, DriverInputs(throttle=0.3, brake=0.0, grade=0.0)).next == "launch"
 
 
 def test_creep_rolling_on_the_pedal_chooses_the_gear_for_the_speed(cal):
-    tcu = _tcu(cal, phase="creep")
+    view = _view(cal, phase="creep")
     phase = Creep()
     m = _in_gear(cal, 1, 40.0, engine_rpm=800.0)
-    phase.enter(tcu, 0.0, m)
-    assert phase.gear_change(tcu, m, DriverInputs(throttle=0.0, brake=0.0, grade=0.0)) is None  # off the pedal
-    gear = phase.gear_change(tcu, m, DriverInputs(throttle=0.3, brake=0.0, grade=0.0))
-    assert gear is not None and gear > 1 and gear == tcu.schedule.gear_for(m, 0.3)
+    phase.enter(view, 0.0, m)
+    assert phase.gear_change(view, m, DriverInputs(throttle=0.0, brake=0.0, grade=0.0)) is None  # off the pedal
+    gear = phase.gear_change(view, m, DriverInputs(throttle=0.3, brake=0.0, grade=0.0))
+    assert gear is not None and gear > 1 and gear == view.schedule.gear_for(m, 0.3)
 
 
 def test_launch_locks_into_drive_and_gives_up_when_the_pedal_is_lifted(cal):
-    tcu = _tcu(cal, phase="launch")
-    tcu.preselect_time["odd"] = -1.0
+    view = _view(cal, phase="launch")
+    view.state.preselect_time["odd"] = -1.0
     phase = Launch()
     standing = _in_gear(cal, 1, 0.0, engine_rpm=1200.0)
-    phase.enter(tcu, 0.0, standing)
-    taking_up = phase.update(tcu, STEP, standing, DriverInputs(throttle=0.3, brake=0.0, grade=0.0))
+    phase.enter(view, 0.0, standing)
+    taking_up = phase.update(view, STEP, standing, DriverInputs(throttle=0.3, brake=0.0, grade=0.0))
     assert 0.0 <= taking_up.on_clutch <= cal.drive_off.launch_rate * STEP + 1e-12  # the take-up rate
     assert taking_up.next is None
-    lifted = phase.update(tcu, 2 * STEP, standing, DriverInputs(throttle=0.0, brake=0.0, grade=0.0))
+    lifted = phase.update(view, 2 * STEP, standing, DriverInputs(throttle=0.0, brake=0.0, grade=0.0))
     assert lifted.next == "creep"
     phase = Launch()
     locked = _in_gear(cal, 1, 10.0)  # the engine turning with 1st
-    phase.enter(tcu, 0.0, locked)
+    phase.enter(view, 0.0, locked)
     steps = round(cal.clutch.lock_hold_s / STEP)
-    results = [phase.update(tcu, (k + 1) * STEP, locked, DriverInputs(0.3, 0.0, 0.0)).next for k in range(steps)]
+    results = [phase.update(view, (k + 1) * STEP, locked, DriverInputs(0.3, 0.0, 0.0)).next for k in range(steps)]
     assert results[-1] == "drive" and results[0] is None
 
 
 def test_launch_rolling_faster_than_the_engine_asks_the_engine_up_first(cal):
-    tcu = _tcu(cal, phase="launch")
-    tcu.preselect_time["odd"] = -1.0
+    view = _view(cal, phase="launch")
+    view.state.preselect_time["odd"] = -1.0
     phase = Launch()
     m = _in_gear(cal, 1, 20.0, engine_rpm=800.0)  # 1st's shaft well above the engine
-    phase.enter(tcu, 0.0, m)
-    commands = phase.update(tcu, STEP, m, DriverInputs(throttle=0.3, brake=0.0, grade=0.0))
+    phase.enter(view, 0.0, m)
+    commands = phase.update(view, STEP, m, DriverInputs(throttle=0.3, brake=0.0, grade=0.0))
     assert commands.on_clutch == 0.0  # the clutch waits for the engine (it would brake the car)
     assert commands.torque_min is not None and commands.torque_min > m.engine_torque_demand
 
 
 def test_drive_declutches_off_the_pedal_at_low_speed_into_creep_in_first(cal):
-    tcu = _tcu(cal, gear=2, idle=3)
+    view = _view(cal, gear=2, idle=3)
     phase = Drive()
     from dct_cosim.control.drive_off import RELEASE_MARGIN
 
     # the engine dragging the car through 2nd's clutch (even) with 10 N.m
     slow = _in_gear(cal, 2, 8.0, engine_torque=-10.0, engine_torque_demand=-10.0, clutch2_torque=-10.0)
     assert slow.engine_speed < cal.drive_off.declutch_speed
-    first = phase.update(tcu, 1.0, slow, DriverInputs(throttle=0.0, brake=0.0, grade=0.0))
+    first = phase.update(view, 1.0, slow, DriverInputs(throttle=0.0, brake=0.0, grade=0.0))
     # let go: at once from the clamp to a little over what the clutch carries ...
-    assert tcu.capacity["even"] > RELEASE_MARGIN * 10.0
+    assert view.state.capacity["even"] > RELEASE_MARGIN * 10.0
     assert phase.declutching and first.on_clutch == pytest.approx(RELEASE_MARGIN * 10.0)
     # ... and from there at the smooth rate of its gear (a clutch carrying more than its release)
-    tcu.capacity.update(even=50.0)
+    view.state.capacity.update(even=50.0)
     pulling = dataclasses.replace(slow, clutch2_torque=-60.0)
-    second = phase.update(tcu, 1.0 + STEP, pulling, DriverInputs(throttle=0.0, brake=0.0, grade=0.0))
-    assert second.on_clutch == pytest.approx(50.0 - tcu.smooth_rate(2) * STEP)
-    tcu.capacity.update(even=0.0, odd=0.0)
-    done = phase.update(tcu, 1.1, slow, DriverInputs(throttle=0.0, brake=0.0, grade=0.0))
+    second = phase.update(view, 1.0 + STEP, pulling, DriverInputs(throttle=0.0, brake=0.0, grade=0.0))
+    assert second.on_clutch == pytest.approx(50.0 - view.smooth_rate(2) * STEP)
+    view.state.capacity.update(even=0.0, odd=0.0)
+    done = phase.update(view, 1.1, slow, DriverInputs(throttle=0.0, brake=0.0, grade=0.0))
     assert done.declutched and done.next == "creep"
 
 
 def test_drive_asks_for_a_shift_once_the_next_gear_is_preselected_and_in(cal):
-    tcu = _tcu(cal, gear=1, idle=2)
-    tcu.preselect_time["even"] = tcu.gear_since = -10.0
+    view = _view(cal, gear=1, idle=2)
+    view.state.preselect_time["even"] = view.state.gear_since = -10.0
     phase = Drive()
     fast = _in_gear(cal, 1, 30.0, engine_rpm=6500.0)  # past the upshift speed
-    commands = phase.update(tcu, 5.0, fast, DriverInputs(throttle=0.3, brake=0.0, grade=0.0))
+    commands = phase.update(view, 5.0, fast, DriverInputs(throttle=0.3, brake=0.0, grade=0.0))
     assert commands.next == "shift" and commands.shift is not None and commands.shift[0] == 2
     assert commands.on_clutch is not None and commands.preselect is None
 
@@ -484,16 +492,16 @@ def test_a_held_preselection_gives_way_when_its_gear_spins_the_idle_shaft_too_fa
     # just after a 1-2 at full pedal 1st stays preselected for its hold (a 2-1 may follow); once 1st
     # would spin the odd shaft past preselect_max_rpm, 3rd is selected at once, hold or not, so
     # that the 2-3 finds it synchronized in time (else it waits and the engine runs into its limiter)
-    tcu = _tcu(cal, gear=2, idle=1)
-    tcu.gear_since = tcu.preselect_time["odd"] = 4.0
+    view = _view(cal, gear=2, idle=1)
+    view.state.gear_since = view.state.preselect_time["odd"] = 4.0
     phase = Drive()
     t = 4.0 + cal.sync.after_shift_s + 0.01
-    assert t - tcu.gear_since < cal.schedule.preselect_hold_s  # (the hold still runs)
+    assert t - view.state.gear_since < cal.schedule.preselect_hold_s  # (the hold still runs)
 
     def preselection(kmh: float) -> int | None:
         m = _in_gear(cal, 2, kmh, vehicle_acceleration=3.0)
         m = dataclasses.replace(m, solid_shaft_speed=m.output_shaft_speed * abs(cal.overall_ratio(1)))
-        return phase.update(tcu, t, m, DriverInputs(throttle=1.0, brake=0.0, grade=0.0)).preselect
+        return phase.update(view, t, m, DriverInputs(throttle=1.0, brake=0.0, grade=0.0)).preselect
 
     def first_gear_rpm(kmh: float) -> float:
         return kmh / 3.6 / cal.tire_radius * abs(cal.overall_ratio(1)) / RPM
@@ -509,21 +517,21 @@ def _closed_inertia_phase(cal, demand, steps_max: int = 3000):
     slips at the command (the engine gives min(demand(t), the phase's limit)) until the slip closes;
     the car's speed held. Returns the clutch commands and the engine torques, step by step, to DONE,
     and the step at which the slip closed."""
-    tcu = _tcu(cal, idle=2)
-    state = _shift(cal, tcu, 2, demand(0.0))
+    view = _view(cal, idle=2)
+    state = _shift(cal, view, 2, demand(0.0))
     phase = InertiaPhase()
     m = _in_gear(cal, 1, 30.0, engine_torque=demand(0.0), engine_torque_demand=demand(0.0), vehicle_acceleration=0.0)
     hollow = m.hollow_shaft_speed
     engine = m.engine_speed
     m = dataclasses.replace(m, clutch2_slip_speed=engine - hollow)
-    phase.enter(tcu, state, 0.0, m)
+    phase.enter(view, state, 0.0, m)
     clutch, torques, limit, closed_at = [], [], math.inf, None
     for k in range(steps_max):
         t = k * STEP
         torque = min(demand(t), limit)
         m = dataclasses.replace(m, engine_speed=engine, clutch_input_speed=engine, clutch2_slip_speed=engine - hollow,
                                 engine_torque=torque, engine_torque_demand=demand(t))
-        commands = phase.update(tcu, state, t, m)
+        commands = phase.update(view, state, t, m)
         clutch.append(commands.on_coming)
         torques.append(torque)
         if closed_at is None and engine - hollow < cal.clutch.lock_slip:
@@ -593,38 +601,38 @@ def test_a_kick_downs_inertia_phase_is_stretched_where_full_load_leaves_the_engi
 
 
 def test_drive_slips_the_clutch_again_when_the_engine_lugs_in_a_launch_gear(cal):
-    tcu = _tcu(cal, gear=1, idle=2)
-    tcu.capacity.update(odd=300.0)
+    view = _view(cal, gear=1, idle=2)
+    view.state.capacity.update(odd=300.0)
     lugging = _in_gear(cal, 1, 3.0, engine_torque=40.0, engine_torque_demand=40.0)
     assert lugging.engine_speed < cal.drive_off.anti_stall_speed
     pressed = DriverInputs(throttle=0.3, brake=0.0, grade=0.1)
-    assert Drive().update(tcu, 1.0, lugging, pressed).next == "launch"
+    assert Drive().update(view, 1.0, lugging, pressed).next == "launch"
     launch = Launch()
-    launch.enter(tcu, 1.0, lugging)
+    launch.enter(view, 1.0, lugging)
     assert launch.relaunch and launch.floor == pytest.approx(40.0)  # from the engine's torque, not the clamp
-    commands = launch.update(tcu, 1.0 + STEP, lugging, pressed)
+    commands = launch.update(view, 1.0 + STEP, lugging, pressed)
     assert commands.next is None and launch.lockup_start is None  # no lock-up before the engine is back up
     faster = _in_gear(cal, 3, 60.0, engine_torque=40.0, engine_torque_demand=40.0)
-    assert Drive().update(_tcu(cal, gear=3, idle=4), 1.0, faster, pressed).next != "launch"  # not above 2nd
+    assert Drive().update(_view(cal, gear=3, idle=4), 1.0, faster, pressed).next != "launch"  # not above 2nd
 
 
 def test_a_power_off_upshift_fades_the_on_coming_clutchs_push_before_the_engine_reaches_its_shaft(cal):
     # 2-3 off the pedal at high speed: the engine's drag alone is too slow, so the on-coming clutch
     # pulls it down (the car feels that as a push); the push is faded out by the time the engine
     # crosses the new gear's speed (the handover's start), not cut off there
-    tcu = _tcu(cal, gear=2, idle=3)
-    state = _shift(cal, tcu, 3, -20.0)
+    view = _view(cal, gear=2, idle=3)
+    state = _shift(cal, view, 3, -20.0)
     assert state.record.kind == "power_off_upshift"
     phase = InertiaPhase()
     m = _in_gear(cal, 2, 60.0, engine_torque=-20.0, engine_torque_demand=-20.0, vehicle_acceleration=0.0)
     off_shaft, on_shaft = m.hollow_shaft_speed, m.solid_shaft_speed
     engine = m.engine_speed
-    phase.enter(tcu, state, 0.0, m)
+    phase.enter(view, state, 0.0, m)
     pulls = []
     for k in range(3000):
         m = dataclasses.replace(m, engine_speed=engine, clutch_input_speed=engine,
                                 clutch2_slip_speed=engine - off_shaft, clutch1_slip_speed=engine - on_shaft)
-        commands = phase.update(tcu, state, k * STEP, m)
+        commands = phase.update(view, state, k * STEP, m)
         if commands.result == NEXT:
             break
         pulls.append(commands.on_coming)
@@ -640,16 +648,16 @@ def test_a_power_off_upshift_fades_the_on_coming_clutchs_push_before_the_engine_
 def test_off_the_pedal_the_idle_governors_torque_makes_no_power_on_shift(cal):
     # braking hard in 3rd, the engine near idle: its controller asks 34 N.m to hold idle, which is
     # the engine's own need, not the driver's: the 3-2 is a power-off downshift
-    tcu = _tcu(cal, gear=3, idle=2)
+    view = _view(cal, gear=3, idle=2)
     idling = _in_gear(cal, 3, 20.0, engine_torque=34.0, engine_torque_demand=34.0)
-    tcu.last_throttle = 0.0
-    assert tcu.driving_torque(idling) == 0.0
-    assert shift_type(3, 2, tcu.driving_torque(idling), cal.power_on_torque) == "power_off_downshift"
+    view.state.last_throttle = 0.0
+    assert view.driving_torque(idling) == 0.0
+    assert shift_type(3, 2, view.driving_torque(idling), cal.power_on_torque) == "power_off_downshift"
     dragging = dataclasses.replace(idling, engine_torque_demand=-15.0)
-    assert tcu.driving_torque(dragging) == -15.0  # a dragging engine stays dragging
-    tcu.last_throttle = 0.3
-    assert tcu.driving_torque(idling) == 34.0  # on the pedal: the driver's
-    assert shift_type(3, 2, tcu.driving_torque(idling), cal.power_on_torque) == "power_on_downshift"
+    assert view.driving_torque(dragging) == -15.0  # a dragging engine stays dragging
+    view.state.last_throttle = 0.3
+    assert view.driving_torque(idling) == 34.0  # on the pedal: the driver's
+    assert shift_type(3, 2, view.driving_torque(idling), cal.power_on_torque) == "power_on_downshift"
 
 
 def test_a_shift_record_times_its_phases_and_sums_itself_up():
@@ -735,14 +743,14 @@ def test_the_hill_hold_lets_go_after_its_time_on_the_pedal_and_holds_nothing_on_
 
 
 def test_creep_in_reverse_drives_the_car_backwards(cal):
-    tcu = _tcu(cal, gear=-1, phase="creep")
-    tcu.preselect_time["odd"] = -1.0
+    view = _view(cal, gear=-1, phase="creep")
+    view.state.preselect_time["odd"] = -1.0
     phase = Creep()
     backwards = _in_gear(cal, -1, 0.0, engine_rpm=800.0, vehicle_speed=-1.0)
-    phase.enter(tcu, 0.0, backwards)
+    phase.enter(view, 0.0, backwards)
     assert phase.start_speed == pytest.approx(1.0)  # rolling backwards at 1 m/s is the reverse creep's way
     forwards = _in_gear(cal, -1, 0.0, engine_rpm=800.0, vehicle_speed=1.0)
-    phase.enter(tcu, 0.0, forwards)
+    phase.enter(view, 0.0, forwards)
     assert phase.start_speed == 0.0  # rolling forwards in reverse: from nothing
 
 
@@ -752,22 +760,22 @@ def test_creep_follows_its_target_speed_ramp_with_its_pid_and_the_brake_takes_it
     drive_off = cal.drive_off
     target = drive_off.creep_speed_kmh / 3.6
     for start_speed in (0.0, 0.5 * target):
-        tcu = _tcu(cal, phase="creep")
-        tcu.preselect_time["odd"] = -1.0
-        tcu.capacity["odd"] = 500.0  # (the smooth rate does not bind here)
+        view = _view(cal, phase="creep")
+        view.state.preselect_time["odd"] = -1.0
+        view.state.capacity["odd"] = 500.0  # (the smooth rate does not bind here)
         phase = Creep()
         m = _in_gear(cal, 1, 3.6 * start_speed, engine_rpm=800.0)
-        phase.enter(tcu, 1.0, m)
+        phase.enter(view, 1.0, m)
         pid = PID.from_gains(drive_off.creep_pid, STEP, 0.0, drive_off.creep_max)
         brake = 0.25 * drive_off.brake_hold
-        commands = phase.update(tcu, 1.0 + 0.5 * drive_off.creep_ramp_s, m, DriverInputs(0.0, brake, 0.0))
+        commands = phase.update(view, 1.0 + 0.5 * drive_off.creep_ramp_s, m, DriverInputs(0.0, brake, 0.0))
         # half way up the ramp from where the car was: the error is half the way to the creep speed
         error = 0.5 * (target - start_speed)
-        expected = tcu.anti_stall(pid.update(error) * (1.0 - brake / drive_off.brake_hold), m)
+        expected = view.anti_stall(pid.update(error) * (1.0 - brake / drive_off.brake_hold), m)
         assert commands.on_clutch == pytest.approx(expected, rel=1e-9), start_speed
         assert commands.select is None and commands.next is None
-    faster = _tcu(cal, phase="creep")
-    faster.preselect_time["odd"] = -1.0
+    faster = _view(cal, phase="creep")
+    faster.state.preselect_time["odd"] = -1.0
     phase = Creep()
     rolling = _in_gear(cal, 1, 2 * 3.6 * target, engine_rpm=800.0)  # faster than the creep: no ramp, no drive
     phase.enter(faster, 0.0, rolling)
@@ -783,26 +791,27 @@ def test_a_shift_turned_round_in_a_tip_out_takes_the_power_type_of_the_torque_st
     m = _in_gear(cal, 3, 60.0, engine_torque=120.0, engine_torque_demand=120.0)
     kinds = {}
     for turned, to_gear in ((True, 4), (False, 4), (True, 2)):
-        tcu = _tcu(cal, gear=3, idle=to_gear)
-        tcu.last_throttle, tcu.demand_falling = 0.0, True
-        tcu._start_shift(1.0, m, to_gear, "test", turned=turned)
-        kinds[turned, to_gear] = tcu.shift.kind
+        controller = TransmissionController(cal, STEP, start_gear=3, start_phase="drive", idle_gear=to_gear)
+        controller.state.last_throttle, controller.state.demand_falling = 0.0, True
+        controller._start_shift(1.0, m, to_gear, "test", turned=turned)
+        assert controller.state.shift is not None
+        kinds[turned, to_gear] = controller.state.shift.kind
     assert kinds == {(True, 4): "power_on_upshift", (False, 4): "power_off_upshift",
                      (True, 2): "power_off_downshift"}
 
 
 def test_drive_holds_a_shift_while_the_pedal_settles_or_the_engine_tips_out(cal):
-    tcu = _tcu(cal, gear=1, idle=2)
-    tcu.preselect_time["even"] = tcu.gear_since = -10.0
+    view = _view(cal, gear=1, idle=2)
+    view.state.preselect_time["even"] = view.state.gear_since = -10.0
     fast = _in_gear(cal, 1, 30.0, engine_rpm=6500.0)  # past the upshift speed
     rate = cal.schedule.pedal_settle_rate
-    rising = Drive().update(tcu, 5.0, fast, DriverInputs(throttle=0.3, brake=0.0, grade=0.0, pedal_rate=2 * rate))
+    rising = Drive().update(view, 5.0, fast, DriverInputs(throttle=0.3, brake=0.0, grade=0.0, pedal_rate=2 * rate))
     assert rising.next is None and rising.shift is None  # a tip-in under way may still ask for a lower gear
-    steady = Drive().update(tcu, 5.0, fast, DriverInputs(throttle=0.3, brake=0.0, grade=0.0, pedal_rate=0.5 * rate))
+    steady = Drive().update(view, 5.0, fast, DriverInputs(throttle=0.3, brake=0.0, grade=0.0, pedal_rate=0.5 * rate))
     assert steady.next == "shift"
-    tcu.demand_falling = True
+    view.state.demand_falling = True
     tipping = dataclasses.replace(fast, engine_torque_demand=cal.power_on_torque + 20.0)
-    waiting = Drive().update(tcu, 5.0, tipping, DriverInputs(throttle=0.0, brake=0.0, grade=0.0))
+    waiting = Drive().update(view, 5.0, tipping, DriverInputs(throttle=0.0, brake=0.0, grade=0.0))
     assert waiting.next is None  # off the pedal, the shift waits for the engine's tip-out to end
-    tcu.demand_falling = False
-    assert Drive().update(tcu, 5.0, tipping, DriverInputs(throttle=0.0, brake=0.0, grade=0.0)).next == "shift"
+    view.state.demand_falling = False
+    assert Drive().update(view, 5.0, tipping, DriverInputs(throttle=0.0, brake=0.0, grade=0.0)).next == "shift"

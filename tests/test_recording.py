@@ -118,11 +118,11 @@ def test_a_spilled_run_writes_the_results_of_the_run_kept_in_memory(tmp_path, mo
 
 
 def test_a_run_of_more_samples_than_a_default_csv_holds_writes_npz_only_unless_asked(tmp_path, monkeypatch, fmu):
-    from dct_cosim import cli
+    from dct_cosim import cli, cli_commands
     from dct_cosim.resources import SCENARIO_DIR
 
     fmu()
-    monkeypatch.setattr(cli, "CSV_ROWS", 1000)  # the short upshift's 2001 samples are "many"
+    monkeypatch.setattr(cli_commands, "CSV_ROWS", 1000)  # the short upshift's 2001 samples are "many"
     scenario = str(SCENARIO_DIR / "upshift_1_2_short.toml")
     assert cli.main(["run", scenario, "--out", str(tmp_path / "long"), "--quiet", "--no-plots"]) == 0
     assert not (tmp_path / "long" / "timeseries.csv").exists() and (tmp_path / "long" / "timeseries.npz").exists()

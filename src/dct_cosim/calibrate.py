@@ -41,7 +41,7 @@ from dct_cosim.scenario import ScenarioError, load_scenario
 from dct_cosim.targets import Target, load_target
 
 if TYPE_CHECKING:
-    from dct_cosim.driveability import RatingModel
+    from dct_cosim.rating import RatingModel
 
 PENALTY = 100.0
 

@@ -18,7 +18,7 @@ from dct_cosim.control.calibration import (
     ShiftType,
     Synchronizer,
 )
-from dct_cosim.control.shifts import SEQUENCES
+from dct_cosim.control.shift_record import SEQUENCES
 from dct_cosim.control.tables import Table1D
 from dct_cosim.files import ScenarioError, Table, in_range, positive, read_with_overrides
 from dct_cosim.gearbox import MAX_FORWARD_GEARS

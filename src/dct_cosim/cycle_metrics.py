@@ -8,13 +8,14 @@ from functools import partial
 
 import numpy as np
 
+from dct_cosim.control.shift_record import ShiftMetrics
 from dct_cosim.cycles import CO2_PER_FUEL, FUEL_DENSITY, MILE, US_GALLON, Cycle, outside_band
 from dct_cosim.filters import engaged_gear, parts
 from dct_cosim.result import RunResult
 from dct_cosim.series import extremes, running_sum, value_at
 
 
-def cycle_metrics(result: RunResult, shifts: list[dict]) -> dict:
+def cycle_metrics(result: RunResult, shifts: list[ShiftMetrics]) -> dict:
     """How the run followed its drive cycle, and what it cost: trace error, share of time outside
     the WLTP tolerance band, distance, fuel (l/100 km and US mpg) and CO2, by the cycle's phases too
     and, for the FTP-75, the bag-weighted composite; shifts by type, time in each gear, clutch

@@ -260,10 +260,10 @@ def judge_drive(seed: int, ranges: DriveRanges = DriveRanges(), vehicle: str = "
     `vehicle` and `calibration` files given; its driveability events graded by `rating`, if given)."""
     import tempfile
 
-    from dct_cosim.driveability import NO_RATING
     from dct_cosim.executors import worker_plant
     from dct_cosim.master import run
     from dct_cosim.metrics import compute_metrics
+    from dct_cosim.rating import NO_RATING
     from dct_cosim.scenario import load_scenario
 
     document = random_drive(seed, ranges, vehicle, calibration)

@@ -16,7 +16,7 @@ from dct_cosim.scenario import load_scenario
 from dct_cosim.targets import Target, fit_error
 
 if TYPE_CHECKING:
-    from dct_cosim.driveability import RatingModel
+    from dct_cosim.rating import RatingModel
 
 METRICS = ["completed", "shift_duration_s", "torque_phase_s", "inertia_phase_s", "shift_peak_jerk_mps3", "shift_vdv",
            "peak_jerk_mps3", "vdv", "max_tie_up_Nm", "fuel_l_per_100km", "cycle_shifts", "cycle_outside_share",
@@ -100,9 +100,9 @@ def evaluate(base: str, values: dict[str, float], target: Target | None = None,
              rating: RatingModel | None = None) -> dict[str, Any]:
     """Run the base scenario with `values` (its driveability events graded by `rating`, if given);
     never raises: a failure is a row with its error."""
-    from dct_cosim.driveability import NO_RATING
     from dct_cosim.master import run
     from dct_cosim.metrics import compute_metrics
+    from dct_cosim.rating import NO_RATING
 
     try:
         scenario = load_scenario(base, values)
@@ -118,8 +118,8 @@ def evaluate(base: str, values: dict[str, float], target: Target | None = None,
 
 def load_rating(path: Path, data: dict) -> RatingModel | None:
     """The rating model a sweep or calibration problem file names (`rating`), or None."""
-    from dct_cosim.driveability import load_rating_model
     from dct_cosim.files import ScenarioError
+    from dct_cosim.rating import load_rating_model
 
     if "rating" not in data:
         return None

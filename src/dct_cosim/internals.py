@@ -24,9 +24,11 @@ PART_LOAD_MAP = "engine.partLoad"       # the engine's charge map (a Table2D's p
 
 # heat capacitors whose start temperature the model binds to a parameter: the FMU fixes such a
 # start at build, so a run gives it from the parameter's value (a cold start, a hot day)
+ENGINE_START_TEMPERATURE = "engineCooling.T_start"  # K, the engine's block and oil at the start
+CLUTCH_AMBIENT_TEMPERATURE = "clutchThermal.T_ambient"  # K, the clutches' surroundings and their start
 THERMAL_STARTS = {
-    "engineCooling.T_start": ("engineCooling.engineBlock.T", "engineCooling.oil.T"),
-    "clutchThermal.T_ambient": tuple(f"clutchThermal.{part}.T" for part in (
+    ENGINE_START_TEMPERATURE: ("engineCooling.engineBlock.T", "engineCooling.oil.T"),
+    CLUTCH_AMBIENT_TEMPERATURE: tuple(f"clutchThermal.{part}.T" for part in (
         "facing1", "facing2", "pressurePlate1", "pressurePlate2", "centrePlate", "housing")),
 }
 

@@ -23,7 +23,8 @@ from dct_cosim.control.drive_off import LAUNCH_GEARS
 from dct_cosim.control.driver import Driver, DriverBlock, SpeedFollower
 from dct_cosim.control.monitor import InvariantViolation, Monitor
 from dct_cosim.control.tables import Table1D, Table2D
-from dct_cosim.control.tcu import KMH, TransmissionController
+from dct_cosim.control.tcu import TransmissionController
+from dct_cosim.control.view import KMH
 from dct_cosim.gearbox import GEARBOXES, shaft_of, sync_name
 from dct_cosim.internals import (
     CHARGES,
@@ -381,5 +382,5 @@ def run(scenario: Scenario, plant: Plant | None = None, progress: bool | None = 
     at_defaults = sorted(name for name, variable in plant.variables.items()
                          if getattr(variable, "causality", None) == "parameter" and name not in given)
     return RunResult(scenario, times, outputs.finish(), inputs.finish(), units, tcu.records(),
-                     tcu.lock_time_s, status, error, list(tcu.refusals), wall, at_defaults, begin,
-                     list(tcu.protection.events))
+                     tcu.state.lock_time_s, status, error, list(tcu.refusals), wall, at_defaults, begin,
+                     list(tcu.state.protection.events))

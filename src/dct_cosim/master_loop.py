@@ -58,7 +58,7 @@ class StepLoop:
         """Take `steps` steps from the start's measurements `m`; the first applies `first_row`."""
         plant, controller, driver, monitor, bar = self.plant, self.controller, self.driver, self.monitor, self.progress
         inputs, outputs, dt, every, jacobi = self.inputs, self.outputs, self.dt, self.every, self.jacobi
-        tcu = controller.tcu
+        report = controller.tcu.view  # what the monitor reads of the TCU
         show = bool(bar.enabled)
         for k in range(steps):
             t = k * dt
@@ -80,7 +80,7 @@ class StepLoop:
             if m.engine_stalled > 0.5 or m.engine_speed < STALL_SPEED:
                 raise PlantError(f"engine stalled at t={t + dt:.3f} s ({m.engine_speed * 30 / 3.141592653589793:.0f} "
                                  "rpm)")
-            monitor.check(t + dt, tcu, m)
+            monitor.check(t + dt, report, m)
             if show:
                 bar.update(k + 1, t + dt)
             if self.stop_requests:

@@ -73,8 +73,9 @@ def _shift_events(result: RunResult):
         marks = [(start, f"{name} start")]
         marks += [(phase["start_s"], f"{name} {phase['phase'].replace('_', ' ')} start")
                   for phase in shift.get("phases", [])]
-        if shift.get("end_s") is not None:
-            marks.append((shift["end_s"], f"{name} end ({shift.get('outcome', '')})"))
+        end = shift.get("end_s")
+        if end is not None:
+            marks.append((end, f"{name} end ({shift.get('outcome', '')})"))
         for time, label in marks:
             event = v4_blocks.EventBlock(sync_base=int(round(time * 1e6)), sync_factor=1e-6,
                                          event_type=v4c.EVENT_TYPE_MARKER)

@@ -4,14 +4,17 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
+from typing import cast
 
 import numpy as np
 
+from dct_cosim.control.shift_record import ShiftMetrics, ShiftQuality, ShiftSummary
 from dct_cosim.cycle_metrics import against_measured, cycle_metrics
-from dct_cosim.driveability import NO_RATING, RatingModel, run_driveability
+from dct_cosim.driveability import run_driveability
 from dct_cosim.filters import JERK_FILTER_HZ, lowpass_parts, parts, vibration_dose_value
 from dct_cosim.gearbox import shaft_of
 from dct_cosim.performance import acceleration_metrics, floored_span
+from dct_cosim.rating import NO_RATING, RatingModel
 from dct_cosim.result import RunResult
 from dct_cosim.series import change, extremes, running_sum, value_at
 
@@ -59,14 +62,14 @@ SHIFT_TAIL_S = 0.15     # a shift's window runs on this long after lock-up (the 
 SETTLE_S = 0.3          # a run that starts moving in gear: run metrics start after this
 
 
-def _shafts(shift: dict) -> tuple[str, str]:
+def _shafts(shift: ShiftSummary) -> tuple[str, str]:
     """Signal-name prefixes of the off-going and on-coming clutch."""
     def clutch(gear: int) -> str:
         return "clutch2" if shaft_of(gear) == "even" else "clutch1"
     return clutch(shift["from_gear"]), clutch(shift["to_gear"])
 
 
-def shift_window(result: RunResult, shift: dict, until_s: float) -> tuple[int, int] | None:
+def shift_window(result: RunResult, shift: ShiftSummary, until_s: float) -> tuple[int, int] | None:
     """First and last sample of a shift's window: its start to lock-up plus SHIFT_TAIL_S, never
     into the next shift (`until_s`); None if no sample lies in it."""
     times = result.times
@@ -75,7 +78,7 @@ def shift_window(result: RunResult, shift: dict, until_s: float) -> tuple[int, i
     return (first, stop - 1) if stop > first else None
 
 
-def shift_quality(result: RunResult, shift: dict, window: tuple[int, int], peak_jerk: float) -> dict:
+def shift_quality(result: RunResult, shift: ShiftSummary, window: tuple[int, int], peak_jerk: float) -> ShiftQuality:
     """Quality of one shift inside its window (`shift_window`; its peak jerk given): VDV of the
     change of acceleration, energy per clutch, engine flare, torque-phase dip of the output torque
     and tie-up (torque the off-going clutch carries against the on-coming one). Reads the window's
@@ -102,7 +105,7 @@ def shift_quality(result: RunResult, shift: dict, window: tuple[int, int], peak_
     off_torque, on_torque = part(f"{off}_torque", first, last + 1), part(f"{on}_torque", first, last + 1)
     opposed = (np.sign(off_torque) * np.sign(on_torque) < 0)
     tie_up = float(np.max(np.minimum(np.abs(off_torque), np.abs(on_torque))[opposed])) if np.any(opposed) else 0.0
-    quality = {
+    quality: ShiftQuality = {
         "peak_jerk_mps3": peak_jerk,
         "vdv": vibration_dose_value(acceleration - acceleration[0], result.sample_s),
         "clutch1_energy_J": value_at(result, "clutch1_loss", last) - value_at(result, "clutch1_loss", first),
@@ -167,7 +170,7 @@ def compute_metrics(result: RunResult, rating: RatingModel = NO_RATING) -> dict:
     output_torque_range = extremes(result, "output_shaft_torque")
     vdv = float(sum(np.sum(result.signal_part("vehicle_acceleration", first, stop) ** 4)
                     for first, stop in parts(settled_from, samples)) * dt) ** 0.25
-    shifts = [dict(s) for s in result.shifts]
+    shifts = [cast(ShiftMetrics, dict(s)) for s in result.shifts]  # (copies: the quality is added)
     windows = [shift_window(result, shift, shifts[k + 1]["start_s"] if k + 1 < len(shifts) else math.inf)
                for k, shift in enumerate(shifts)]
     peak_jerk, shift_peaks = _jerk_peaks(result, settled_from, windows)

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dct_cosim.contract import INPUTS, OUTPUTS
+from dct_cosim.control.shift_record import ShiftSummary
 from dct_cosim.recording import Samples, SampleTimes
 from dct_cosim.scenario import Scenario
 
@@ -22,7 +23,7 @@ class RunResult:
     output_samples: Samples     # len(time) rows of OUTPUTS
     input_samples: Samples      # inputs applied from time[k] to time[k+1]; last row repeats
     units: dict[str, str]
-    shifts: list[dict]
+    shifts: list[ShiftSummary]
     lock_time_s: float | None
     status: str = "ok"          # ok, failed, refused (a request the TCU would not carry out), interrupted
     error: str | None = None

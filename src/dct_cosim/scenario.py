@@ -17,6 +17,7 @@ from dct_cosim.control.driver import FollowerGains
 from dct_cosim.cycles import KMH, Cycle, CycleError, load_cycle
 from dct_cosim.files import ScenarioError, Table, in_range, read_with_overrides
 from dct_cosim.gearbox import MAX_FORWARD_GEARS
+from dct_cosim.internals import ENGINE_START_TEMPERATURE
 from dct_cosim.resources import SCENARIO_DIR
 from dct_cosim.vehicle import Vehicle, load_vehicle, plant_values
 
@@ -58,7 +59,6 @@ class Scenario:
         return values
 
 
-ENGINE_START_TEMPERATURE = "engineCooling.T_start"  # the FMU parameter [start] engine_temperature_C sets (K)
 CYCLE_RECORD_STEP = 0.01  # s: a drive cycle keeps its outputs every 10 ms (an hour stays in memory)
 
 

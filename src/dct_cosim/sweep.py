@@ -40,7 +40,7 @@ from dct_cosim.scenario import ScenarioError, load_scenario
 from dct_cosim.targets import Target, load_target
 
 if TYPE_CHECKING:
-    from dct_cosim.driveability import RatingModel
+    from dct_cosim.rating import RatingModel
 
 SWEEP_KEYS = {  # the keys of a sweep file, declared once: the loader checks against them, the docs list them
     "base": "the scenario file the runs vary, relative to the sweep file (required)",

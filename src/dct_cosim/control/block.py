@@ -30,10 +30,10 @@ class ControllerBlock:
         """The commands the plant starts on, before the first sample: the TCU's initial clutches and
         gear selections, no torque intervention, the pedal straight to the throttle (the engine
         controller starts at the driver's pedal: a moving start is settled)."""
-        tcu = self.tcu
-        self.ecu = EngineController(tcu.cal, tcu.step, throttle=driver.accelerator_pedal)
-        return PlantInputs(driver.accelerator_pedal, tcu.capacity["odd"], tcu.capacity["even"],
-                           tcu.commands.gear_odd, tcu.commands.gear_even, driver.grade, driver.driver_brake_torque,
+        view = self.tcu.view
+        self.ecu = EngineController(view.cal, view.step, throttle=driver.accelerator_pedal)
+        return PlantInputs(driver.accelerator_pedal, view.capacity["odd"], view.capacity["even"],
+                           view.commands.gear_odd, view.commands.gear_even, driver.grade, driver.driver_brake_torque,
                            NO_TORQUE_LIMIT, -NO_TORQUE_LIMIT)
 
     def step(self, t: float, m: Measurements, driver: DriverOutputs) -> PlantInputs:
@@ -42,7 +42,7 @@ class ControllerBlock:
         if self.ecu is None:
             raise RuntimeError("ControllerBlock.step before start")
         command = self.tcu.update(t, m, driver.accelerator_pedal, driver.driver_brake_torque, driver.grade)
-        engine = self.ecu.update(driver.accelerator_pedal, m, self.tcu)
+        engine = self.ecu.update(driver.accelerator_pedal, m, self.tcu.view)
         return PlantInputs(engine.throttle, command.clutch1, command.clutch2, command.gear_odd, command.gear_even,
                            driver.grade, max(driver.driver_brake_torque, command.hold_brake),
                            min(command.engine_torque_max, engine.torque_max), command.engine_torque_min)

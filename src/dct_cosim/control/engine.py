@@ -63,21 +63,21 @@ class EngineController:
         k = min(max(k, 0), len(x) - 2)
         return max((y[k + 1] - y[k]) / (x[k + 1] - x[k]), 0.05)
 
-    def update(self, pedal: float, m: Measurements, tcu: TcuReport) -> EngineCommand:
+    def update(self, pedal: float, m: Measurements, report: TcuReport) -> EngineCommand:
         """The command for the next step from the driver's `pedal`, the measurements `m` and the
-        state of the transmission controller `tcu` (which gear drives, whether its clutch holds)."""
+        state of the transmission controller `report` (which gear drives, whether its clutch holds)."""
         cal, dt = self.cal, self.step
-        gear = tcu.driving_gear()
+        gear = report.driving_gear()
         if gear == 0:  # nothing holds the engine to the wheels: the pedal goes straight through
             self.throttle, self.correction = pedal, 0.0
             return EngineCommand(pedal, NO_TORQUE_LIMIT)
-        span = max(tcu.cal.engine_full_load(m.engine_speed), 1.0)  # N.m per unit of throttle (about)
+        span = max(report.cal.engine_full_load(m.engine_speed), 1.0)  # N.m per unit of throttle (about)
         change = (pedal - self.throttle) * dt / (cal.lag_s + dt)
         torque_rate = self.torque_rates[gear]  # N.m/s
         slope = self.slope(change > 0)
         rate = torque_rate / (span * slope)
         self.throttle += min(max(change, -rate * dt), rate * dt)
-        if tcu.shift is None:  # anti-jerk, in gear: against the engine running ahead of the wheels
+        if report.shift is None:  # anti-jerk, in gear: against the engine running ahead of the wheels
             ahead = m.engine_speed - m.wheel_speed * self.ratios[gear]
             self.correction = min(max(cal.anti_jerk_gain * ahead, 0.0), cal.anti_jerk_limit)
         else:  # in a shift it fades out at the shaping's rate, not in a step

@@ -77,21 +77,21 @@ class Monitor:
         self.lug_speed = calibration.limits.lug_speed
         self.lug_s = calibration.limits.lug_s
 
-    def check(self, t: float, tcu: TcuReport, m: Measurements) -> None:
+    def check(self, t: float, report: TcuReport, m: Measurements) -> None:
         """Raise InvariantViolation naming the first invariant the state at `t` breaks."""
-        commands = tcu.commands
+        commands = report.commands
         if commands.clutch1 >= CARRYING_NM:
-            self._carrying(t, tcu, m, "odd", commands.clutch1, commands.gear_odd)
+            self._carrying(t, report, m, "odd", commands.clutch1, commands.gear_odd)
         else:
             self.engagements["odd"] = None
         if commands.clutch2 >= CARRYING_NM:
-            self._carrying(t, tcu, m, "even", commands.clutch2, commands.gear_even)
+            self._carrying(t, report, m, "even", commands.clutch2, commands.gear_even)
         else:
             self.engagements["even"] = None
         if m.clutch1_temperature > self.facing_limit or m.clutch2_temperature > self.facing_limit:
             self._heat(t, m)
-        if tcu.shift is not None and t - tcu.shift.start_s > self.shift_limit:
-            self._shift_time(t, tcu)
+        if report.shift is not None and t - report.shift.start_s > self.shift_limit:
+            self._shift_time(t, report)
         first, second = m.clutch1_torque, m.clutch2_torque
         if first * second < 0.0 and min(abs(first), abs(second)) > self.tie_up_limit:
             raise InvariantViolation(
@@ -110,11 +110,11 @@ class Monitor:
             self.count = 0
             self.check_energy(t, m)
 
-    def _carrying(self, t: float, tcu: TcuReport, m: Measurements, shaft: Shaft, capacity: float,
+    def _carrying(self, t: float, report: TcuReport, m: Measurements, shaft: Shaft, capacity: float,
                   selected: int) -> None:
         """The invariants of a shaft whose clutch carries torque: its gear, the drive-off gear, the
         engagement's slip energy."""
-        believed = tcu.believed_gear(shaft)
+        believed = report.believed_gear(shaft)
         if believed != selected:
             raise InvariantViolation(
                 f"gear: at t={t:.3f} s the controller believes gear {believed} on the {shaft} shaft, whose "
@@ -131,7 +131,7 @@ class Monitor:
         slip = m.clutch1_slip_speed if odd else m.clutch2_slip_speed
         # driving the car off: the engine faster than a shaft it could not be locked to (it would stall)
         if (slip if believed >= 0 else -slip) > self.slip_detect and abs(shaft_speed) < self.drive_off_speed \
-                and tcu.shift is None and believed not in self.launch_gears:
+                and report.shift is None and believed not in self.launch_gears:
             raise InvariantViolation(
                 f"launch gear: at t={t:.3f} s the {shaft} clutch slips ({slip / RPM:.0f} rpm) to drive the car "
                 f"off in gear {believed} (shaft at {shaft_speed / RPM:.0f} rpm)")
@@ -178,8 +178,8 @@ class Monitor:
                     f"clutch heat: at t={t:.3f} s the {clutch} facing is at {temperature - 273.15:.0f} degC (limit "
                     f"{limit - 273.15:.0f} degC)")
 
-    def _shift_time(self, t: float, tcu: TcuReport) -> None:
-        shift = tcu.shift
+    def _shift_time(self, t: float, report: TcuReport) -> None:
+        shift = report.shift
         limit = self.cal.shift_time_limit_s
         if shift is not None and t - shift.start_s > limit:
             raise InvariantViolation(

@@ -20,8 +20,8 @@ from dct_cosim.control.schedule import ShiftSchedule
 from dct_cosim.gearbox import Shaft
 
 if TYPE_CHECKING:  # (the TCU's records; only their types are read here)
-    from dct_cosim.control.shifts import ShiftRecord
-    from dct_cosim.control.tcu import Commands
+    from dct_cosim.control.shift_record import ShiftRecord
+    from dct_cosim.control.state import Commands
 
 NO_TORQUE_LIMIT = 1000.0  # N.m: an engine torque limit that never acts (the FMU input range)
 NO_TORQUE_REQUEST = -NO_TORQUE_LIMIT  # N.m: an engine torque request that asks nothing

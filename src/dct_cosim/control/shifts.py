@@ -21,18 +21,15 @@ applies the commands and holds the table of transitions.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import ClassVar, Literal
+from typing import ClassVar
 
 from dct_cosim.contract import Measurements
-from dct_cosim.control.calibration import ShiftKind, ShiftType
 from dct_cosim.control.phase import NO_TORQUE_REQUEST, ControllerView, LockTimer
 from dct_cosim.control.pid import PID
 from dct_cosim.control.shift_design import handover_time, inertia_time
+from dct_cosim.control.shift_record import DONE, NEXT, ShiftCommands, ShiftState
 from dct_cosim.control.tables import half_cosine
-from dct_cosim.gearbox import Shaft
 
-NEXT, DONE = "next", "done"
 SLIP_CLOSING_S = 0.05  # s: a handover pulls the engine onto the on-coming shaft this fast
 LOCKUP_MIN_S = 0.1    # s: a shift's lock-up fades the inertia torque out over at least this time
 TRACKING_GAIN = 3.0    # N.m of engine torque per N.m that a held on-coming clutch passes short of its ramp
@@ -40,90 +37,6 @@ HANDOVER_MARGIN = 1.1  # a power-on handover ends with the on-coming clutch this
 # a power-on downshift's handover that would end the shift later than a kick-down should take
 # (`kickdown_max_s`) may move the wheels' torque faster, up to this many times the jerk target
 HANDOVER_JERK_HEADROOM = 1.3
-
-PhaseName = Literal["torque_phase", "inertia_phase", "handover"]
-
-# the phases of each shift type, in order
-SEQUENCES: dict[ShiftKind, tuple[PhaseName, ...]] = {
-    "power_on_upshift": ("torque_phase", "inertia_phase"),
-    "power_off_downshift": ("torque_phase", "inertia_phase"),
-    "power_on_downshift": ("inertia_phase", "handover"),
-    "power_off_upshift": ("inertia_phase", "handover"),
-}
-
-
-@dataclass
-class ShiftRecord:
-    """Timing of one shift, filled in as it happens (its quality comes from the time series)."""
-
-    from_gear: int
-    to_gear: int
-    start_s: float
-    kind: ShiftKind
-    phases: list[tuple[PhaseName, float]] = field(default_factory=list)   # (phase, start time)
-    end_s: float | None = None
-    outcome: str | None = None          # completed, redirected (a new request took over), aborted
-    reason: str = ""                    # what asked for it: schedule, kick-down, forced, rev limit, ...
-    conversions: list[dict] = field(default_factory=list)  # power-on <-> power-off turns, with their times
-    turned: bool = False                # turned round: begun by a change of mind, or a power turn
-
-    @property
-    def upshift(self) -> bool:
-        return self.to_gear > self.from_gear
-
-    def phase_time(self, name: str) -> float | None:
-        """How long the phase `name` lasted (None if it never began or is under way)."""
-        for k, (phase, start) in enumerate(self.phases):
-            if phase == name:
-                end = self.phases[k + 1][1] if k + 1 < len(self.phases) else self.end_s
-                return None if end is None else end - start
-        return None
-
-    def summary(self) -> dict:
-        torque = self.phase_time("torque_phase")
-        if torque is None:
-            torque = self.phase_time("handover")
-        return {
-            "from_gear": self.from_gear,
-            "to_gear": self.to_gear,
-            "kind": self.kind,
-            "direction": "up" if self.upshift else "down",
-            "power": "on" if self.kind.startswith("power_on") else "off",
-            "skip": abs(self.to_gear - self.from_gear) > 1,
-            "reason": self.reason,
-            "start_s": self.start_s,
-            "phases": [{"phase": name, "start_s": start} for name, start in self.phases],
-            "torque_phase_s": torque,
-            "inertia_phase_s": self.phase_time("inertia_phase"),
-            "end_s": self.end_s,
-            "duration_s": (self.end_s - self.start_s) if self.end_s is not None else None,
-            "completed": self.outcome == "completed",
-            "outcome": self.outcome or "under way",
-            "conversions": self.conversions,
-        }
-
-
-@dataclass(frozen=True, slots=True)
-class ShiftState:
-    """What a shift phase knows of the shift it is part of (made by the controller at each phase's entry)."""
-
-    record: ShiftRecord      # gears, type, start, whether it was turned round
-    calibration: ShiftType   # the tables and times of its type
-    off_going: Shaft          # the shaft of the gear it leaves ("odd" or "even")
-    on_coming: Shaft          # the shaft of the gear it goes to
-    inertia_last: bool       # the sequence ends with the inertia phase (the on-coming clutch carries it)
-
-
-@dataclass(slots=True)
-class ShiftCommands:
-    """What a shift phase commands for the next step."""
-
-    off_going: float                  # N.m, the off-going clutch's capacity
-    on_coming: float                  # N.m, the on-coming clutch's capacity
-    torque_max: float | None = None   # N.m, an engine torque limit it asks for (None: it asks none)
-    torque_min: float | None = None   # N.m, an engine torque request (None: it asks none)
-    result: str | None = None         # NEXT or DONE once its exit condition holds
-
 
 class TorquePhase:
     """Torque phase before the inertia phase (power-on upshift, power-off downshift): both

@@ -1,5 +1,5 @@
 """Diagrams drawn from the code, as Mermaid text that the site renders: the TCU's states and
-phases (from `tcu.TRANSITIONS` and `shifts.SEQUENCES`), a driveline's structure (from its Modelica
+phases (from `tcu.TRANSITIONS` and `shift_record.SEQUENCES`), a driveline's structure (from its Modelica
 components and connect equations) and the house's floors (from docs/layout.md and every module's
 imports). A change of the controller, the model or the imports changes its picture."""
 
@@ -34,7 +34,7 @@ def _first_sentence(cls: type) -> str:
 def controller_diagram() -> str:
     """The TCU's drive-off phases with the transitions it allows, and the shift as a composite
     state holding each shift type's sequence of phases."""
-    from dct_cosim.control.shifts import SEQUENCES
+    from dct_cosim.control.shift_record import SEQUENCES
     from dct_cosim.control.tcu import AFTER_SHIFT, TRANSITIONS
 
     lines = ["stateDiagram-v2", "    direction LR"]

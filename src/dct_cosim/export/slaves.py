@@ -124,7 +124,7 @@ class ControllerSlave(_ScenarioSlave):
             else:
                 self._real(name, Fmi2Causality.output, getter=lambda n=name: float(self._output(n)),
                            description="to the plant's input of this name")
-        self._integer("gear", Fmi2Causality.output, getter=lambda: self.block.tcu.gear if self.block else 0,
+        self._integer("gear", Fmi2Causality.output, getter=lambda: self.block.tcu.state.gear if self.block else 0,
                       description="the gear the TCU takes the car to be in")
         for key, value in self.defaults.items():
             register = self._integer if isinstance(value, int) else self._real

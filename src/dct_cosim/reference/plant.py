@@ -44,8 +44,10 @@ from dct_cosim.contract import INPUTS, OUTPUTS, Contract, read_contract
 from dct_cosim.gearbox import SIX_SPEED, sync_name
 from dct_cosim.internals import (
     CHARGES,
+    CLUTCH_AMBIENT_TEMPERATURE,
     CLUTCH_INPUT_SPEED,
     ENGINE_SPEED,
+    ENGINE_START_TEMPERATURE,
     HALF_SHAFT_TWIST,
     INPUT_SHAFT_TWIST,
     OUTPUT_SHAFT_SPEED,
@@ -131,10 +133,10 @@ class ReferencePlant:
         if p["engine.P_accessory"] != 0:  # the paper's engine drives no accessories: refuse, not ignore
             raise PlantError(f"reference plant: engine.P_accessory = {p['engine.P_accessory']} W: the paper's model "
                              "has no accessory load (run the FMU plant)")
-        self.t_engine = p["engineCooling.T_start"]
+        self.t_engine = p[ENGINE_START_TEMPERATURE]
         if self.t_engine < max(p["engine.T_friction_reference"], p["engine.T_enrichment_end"]):
-            raise PlantError(f"reference plant: engineCooling.T_start = {self.t_engine:g} K: the paper's engine is "
-                             "warm, its model has no cold start (run the FMU plant)")
+            raise PlantError(f"reference plant: {ENGINE_START_TEMPERATURE} = {self.t_engine:g} K: the paper's engine "
+                             "is warm, its model has no cold start (run the FMU plant)")
         if "i7" in p:  # a seven-speed vehicle's data: the paper's gearbox has six speeds
             raise PlantError("reference plant: a seventh gear (i7): the paper's model is the six-speed DCT of its "
                              "Fig. 2 (run the FMU plant, DCT.Driveline7)")
@@ -154,7 +156,7 @@ class ReferencePlant:
         self.pedal_p = _array(p, "engine.partLoad.knots_2")
         self.pedal_map = np.array([[p[f"engine.partLoad.values[{i},{j}]"] for j in range(1, len(self.pedal_p) + 1)]
                                    for i in range(1, len(self.pedal_w) + 1)])
-        self.t_ambient = p["clutchThermal.T_ambient"]
+        self.t_ambient = p[CLUTCH_AMBIENT_TEMPERATURE]
         self.mu_ref = p["clutch1.mu_ref"]
         self.drag0, self.drag_slope = p["engine.T_drag_0"], p["engine.T_drag_slope"]
         self.t_spark, self.t_air = p["engine.t_spark"], p["engine.t_air"]
