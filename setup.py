@@ -28,7 +28,7 @@ ROOT = Path(__file__).resolve().parent
 PACKAGE = ROOT / "src" / "dct_cosim"
 COMPILED = sorted(str(p.relative_to(ROOT / "src")) for p in (PACKAGE / "control").glob("*.py")
                   if p.name != "__init__.py") + [f"dct_cosim/{name}.py"
-                                                 for name in ("contract", "gearbox", "master_loop")]
+                                                 for name in ("contract", "gearbox", "cosim/master_loop")]
 BUNDLED = ("modelica", "fmu/target", "fmu/runtime", "scenarios")  # as dct_cosim.resources.BUNDLED
 LEFT_OUT = shutil.ignore_patterns("__pycache__", "*.pyc", "*_tuned*")  # what .gitignore keeps out of them
 

@@ -50,16 +50,16 @@ MODULES: dict[str, tuple[str, tuple[str, ...]]] = {
                                                    "tests/test_pid.py::test_table_interpolates_and_holds_its_ends")),
     "files": ("src/dct_cosim/files.py", ("tests/test_files.py", "tests/test_scenario_files.py")),
     "contract": ("src/dct_cosim/contract.py", ("tests/test_contract.py",)),  # 2 s once the FMU is built
-    "driveability": ("src/dct_cosim/driveability.py", ("tests/test_driveability_events.py",)),
-    "filters": ("src/dct_cosim/filters.py", ("tests/test_filters.py", "tests/test_metrics.py",
+    "driveability": ("src/dct_cosim/analysis/driveability.py", ("tests/test_driveability_events.py",)),
+    "filters": ("src/dct_cosim/analysis/filters.py", ("tests/test_filters.py", "tests/test_metrics.py",
                                             "tests/test_driveability_events.py")),
     "shifts": ("src/dct_cosim/control/shifts.py", ("tests/test_phases.py",)),
     "view": ("src/dct_cosim/control/view.py", ("tests/test_phases.py",)),
-    "rating": ("src/dct_cosim/rating.py", ("tests/test_driveability_events.py",)),
+    "rating": ("src/dct_cosim/analysis/rating.py", ("tests/test_driveability_events.py",)),
     "drive_off": ("src/dct_cosim/control/drive_off.py", ("tests/test_phases.py",)),
     "schedule": ("src/dct_cosim/control/schedule.py", ("tests/test_schedule.py", "tests/test_phases.py")),
-    "suite_file": ("src/dct_cosim/suites/file.py", ("tests/test_suites.py",)),
-    "suite_check": ("src/dct_cosim/suites/check.py", ("tests/test_suites.py",)),
+    "suite_file": ("src/dct_cosim/studies/suites/file.py", ("tests/test_suites.py",)),
+    "suite_check": ("src/dct_cosim/studies/suites/check.py", ("tests/test_suites.py",)),
 }
 # the unit tests alone (pytest -m "not fmu"): a module's tests that run the FMU cover most of its
 # functions and would make each mutant cost a run; the contract's tests read the FMU's description

@@ -26,14 +26,14 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
 from dct_cosim import compilation  # noqa: E402
-from dct_cosim.build import build_fmu  # noqa: E402
 from dct_cosim.contract import INPUTS, OUTPUTS  # noqa: E402
-from dct_cosim.executors import Executor  # noqa: E402
-from dct_cosim.master import make_plant, run  # noqa: E402
-from dct_cosim.plant import FmuPlant  # noqa: E402
-from dct_cosim.reference import ReferencePlant  # noqa: E402
+from dct_cosim.cosim.master import make_plant, run  # noqa: E402
+from dct_cosim.inputs.scenario import load_scenario  # noqa: E402
+from dct_cosim.plants.build import build_fmu  # noqa: E402
+from dct_cosim.plants.plant import FmuPlant  # noqa: E402
+from dct_cosim.plants.reference import ReferencePlant  # noqa: E402
 from dct_cosim.resources import SCENARIO_DIR  # noqa: E402
-from dct_cosim.scenario import load_scenario  # noqa: E402
+from dct_cosim.studies.executors import Executor  # noqa: E402
 
 SPEEDS = ["engine_speed", "clutch_input_speed", "solid_shaft_speed", "hollow_shaft_speed", "output_shaft_speed",
           "wheel_speed"]
@@ -115,7 +115,7 @@ def step_split(scenario, result, wall: float, fmu_share: float, repeats: int) ->
     and the driver block (each replayed over the run's recorded measurements, least of `repeats`),
     and the rest: the master's loop, the run-time monitor and the recording."""
     from dct_cosim.contract import Measurements
-    from dct_cosim.master import controller_for, driver_for
+    from dct_cosim.cosim.master import controller_for, driver_for
 
     rows = [Measurements(*row.tolist()) for row in result.outputs]
     steps = len(rows) - 1
@@ -167,7 +167,7 @@ def batch(runs: int, workers: int) -> float:
 def sweep_overhead(repeats: int) -> float:
     """Share of a sweep point's time (a 2 s upshift) that is not the run itself: loading the
     scenario with its values, the metrics, the row."""
-    from dct_cosim.executors import evaluate
+    from dct_cosim.studies.executors import evaluate
 
     base = str(SCENARIO_DIR / "upshift_1_2_short.toml")
     evaluate(base, {})  # the worker's plant is loaded once
@@ -182,8 +182,8 @@ def sweep_overhead(repeats: int) -> float:
 
 CYCLE_PROBE = """
 import json, resource, sys, time
-from dct_cosim.master import run
-from dct_cosim.scenario import load_scenario
+from dct_cosim.cosim.master import run
+from dct_cosim.inputs.scenario import load_scenario
 scenario = load_scenario(sys.argv[1])
 scenario.duration_s = float(sys.argv[2])
 start = time.perf_counter()
@@ -195,10 +195,10 @@ print(json.dumps({"wall_s": time.perf_counter() - start, "status": result.status
 
 LONG_PROBE = """
 import json, resource, sys, tempfile, time
-from dct_cosim.master import run
-from dct_cosim.metrics import compute_metrics
-from dct_cosim.results import write_results
-from dct_cosim.scenario import load_scenario
+from dct_cosim.cosim.master import run
+from dct_cosim.analysis.metrics import compute_metrics
+from dct_cosim.analysis.results import write_results
+from dct_cosim.inputs.scenario import load_scenario
 scenario = load_scenario(sys.argv[1])
 scenario.duration_s = float(sys.argv[2])
 scenario.record_step_s = scenario.step_s

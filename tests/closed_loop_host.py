@@ -23,7 +23,7 @@ from fmpy.fmi2 import FMU2Slave
 
 from dct_cosim.contract import INTEGER_INPUTS, OUTPUTS
 from dct_cosim.export.slaves import CONTROLLER_OUTPUTS, DRIVER_SIGNALS
-from dct_cosim.ssp import closed_loop_connections
+from dct_cosim.export.ssp import closed_loop_connections
 
 
 def _unpack(ssp: Path, folder: Path) -> tuple[dict[str, Path], dict[str, float], float]:

@@ -19,7 +19,7 @@ import pytest
 from hypothesis import settings
 from hypothesis.database import DirectoryBasedExampleDatabase
 
-from dct_cosim.build import build_fmu
+from dct_cosim.plants.build import build_fmu
 
 # Hypothesis draws new examples in every run (no derandomize): from a seed drawn anew, or given with
 # --hypothesis-seed=N or HYPOTHESIS_SEED=N to run the same examples again; the seed is printed at the
@@ -67,7 +67,9 @@ def _fmu_only_where_marked(request, monkeypatch):
         raise AssertionError(f"{request.node.nodeid} builds or loads the FMU: give it the `fmu` fixture or "
                              "mark it @pytest.mark.fmu")
 
-    from dct_cosim import build, cli_commands, master
+    from dct_cosim import cli_commands
+    from dct_cosim.cosim import master
+    from dct_cosim.plants import build
 
     for module in (build, cli_commands, master):
         monkeypatch.setattr(module, "build_fmu", refuse)

@@ -9,13 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dct_cosim import drives
-from dct_cosim.driveability import driveability
-from dct_cosim.master import make_plant, run
-from dct_cosim.metrics import compute_metrics
-from dct_cosim.rating import EVENT_CLASSES, FEATURES
+from dct_cosim.analysis.driveability import driveability
+from dct_cosim.analysis.metrics import compute_metrics
+from dct_cosim.analysis.rating import EVENT_CLASSES, FEATURES
+from dct_cosim.cosim.master import make_plant, run
+from dct_cosim.inputs.scenario import load_scenario
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.scenario import load_scenario
+from dct_cosim.studies import drives
 
 BATTERY = sorted((SCENARIO_DIR / "battery").glob("*.toml"))
 

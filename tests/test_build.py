@@ -10,8 +10,8 @@ import zipfile
 
 import pytest
 
-from dct_cosim.build import BuildError, build_fmu
 from dct_cosim.cli import main
+from dct_cosim.plants.build import BuildError, build_fmu
 from dct_cosim.resources import MODELICA_DIR
 
 pytestmark = pytest.mark.fmu  # every test here builds (or sets out to build) an FMU from the Modelica source

@@ -69,9 +69,9 @@ extra_mass_kg = 5000.0
 
 
 def test_the_plot_process_draws_what_the_run_itself_would(fmu):
-    from dct_cosim.master import run
-    from dct_cosim.results import Plotter, plot_all
-    from dct_cosim.scenario import load_scenario
+    from dct_cosim.analysis.results import Plotter, plot_all
+    from dct_cosim.cosim.master import run
+    from dct_cosim.inputs.scenario import load_scenario
 
     result = run(load_scenario(SCENARIO_DIR / "upshift_1_2_short.toml"), progress=False)
     with Plotter() as plotter:

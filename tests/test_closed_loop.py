@@ -15,14 +15,14 @@ import pytest
 from conftest import ecospy_or_skip
 from fmpy import read_model_description
 
+from dct_cosim.analysis.metrics import compute_metrics
 from dct_cosim.cli import main
 from dct_cosim.contract import OUTPUTS
+from dct_cosim.cosim.master import run
+from dct_cosim.cosim.result import RunResult
 from dct_cosim.export.slaves import CONTROLLER_OUTPUTS, DRIVER_SIGNALS
-from dct_cosim.master import run
-from dct_cosim.metrics import compute_metrics
+from dct_cosim.inputs.scenario import load_scenario
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.result import RunResult
-from dct_cosim.scenario import load_scenario
 
 SHORT = SCENARIO_DIR / "upshift_1_2_short.toml"   # a settled start in 1st, a 1-2 upshift
 HILL = SCENARIO_DIR / "battery" / "hill_start_20pct.toml"  # brake, grade, hill hold, launch
@@ -189,7 +189,7 @@ def test_the_reference_plant_as_an_fmu_runs_as_it_does_in_process(tmp_path):
                            str(out), "--quiet", "--no-plots", "--format", "npz"], capture_output=True, text=True,
                           timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
-    from dct_cosim.reference import ReferencePlant
+    from dct_cosim.plants.reference import ReferencePlant
 
     scenario = load_scenario(SHORT)
     in_process = run(scenario, plant=ReferencePlant(scenario.vehicle.parameters), progress=False)

@@ -21,9 +21,9 @@ SCENARIOS = ["upshift_1_2_short", "battery/kickdown_6_3", "battery/tip_in_tip_ou
 FINGERPRINT = """
 import hashlib, json, sys
 from dct_cosim import compilation
-from dct_cosim.master import run
+from dct_cosim.cosim.master import run
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.scenario import load_scenario
+from dct_cosim.inputs.scenario import load_scenario
 digests = {}
 for name in sys.argv[1:]:
     result = run(load_scenario(SCENARIO_DIR / f"{name}.toml"), progress=False)
@@ -71,8 +71,8 @@ def test_a_scenario_copies_and_pickles_whole_compiled_or_not(fmu):
 
     import numpy as np
 
-    from dct_cosim.master import run
-    from dct_cosim.scenario import load_scenario
+    from dct_cosim.cosim.master import run
+    from dct_cosim.inputs.scenario import load_scenario
 
     fmu()
     scenario = load_scenario(SCENARIO_DIR / "upshift_1_2_short.toml")

@@ -11,13 +11,22 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dct_cosim.cycle_metrics import against_measured, economy, ftp75_composite
-from dct_cosim.cycles import CYCLE_DIR, FUEL_DENSITY, MILE, US_GALLON, Cycle, CycleError, load_cycle, outside_band
-from dct_cosim.epa_records import EPA_DIR, find_test, load_test_records
-from dct_cosim.master import make_plant, run
-from dct_cosim.metrics import compute_metrics
+from dct_cosim.analysis.cycle_metrics import against_measured, economy, ftp75_composite
+from dct_cosim.analysis.metrics import compute_metrics
+from dct_cosim.cosim.master import make_plant, run
+from dct_cosim.inputs.cycles import (
+    CYCLE_DIR,
+    FUEL_DENSITY,
+    MILE,
+    US_GALLON,
+    Cycle,
+    CycleError,
+    load_cycle,
+    outside_band,
+)
+from dct_cosim.inputs.epa_records import EPA_DIR, find_test, load_test_records
+from dct_cosim.inputs.scenario import ScenarioError, load_scenario
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.scenario import ScenarioError, load_scenario
 
 KMH = 1 / 3.6
 

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from dct_cosim.epa_records import EPA_DIR, find_test, load_test_records
 from dct_cosim.files import ScenarioError
+from dct_cosim.inputs.epa_records import EPA_DIR, find_test, load_test_records
+from dct_cosim.inputs.vehicle import RoadLoad, load_vehicle
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.vehicle import RoadLoad, load_vehicle
 
 VEHICLES = SCENARIO_DIR / "vehicles"
 ELANTRA = VEHICLES / "elantra_2022_7dct.toml"

@@ -58,8 +58,8 @@ def test_every_modelica_class_has_its_documentation():
 
 
 def test_every_key_of_the_bundled_sweep_and_problem_files_is_declared_and_documented():
-    from dct_cosim.calibrate import PROBLEM_KEYS
-    from dct_cosim.sweep import SWEEP_KEYS
+    from dct_cosim.studies.calibrate import PROBLEM_KEYS
+    from dct_cosim.studies.sweep import SWEEP_KEYS
 
     page = formats_page()
     for folder, declared in (("sweeps", SWEEP_KEYS), ("tuning", PROBLEM_KEYS)):

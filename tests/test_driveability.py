@@ -11,12 +11,12 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from dct_cosim.analysis.metrics import jerk
 from dct_cosim.contract import INPUTS, OUTPUTS
 from dct_cosim.control.protection import ClutchProtection
-from dct_cosim.master import make_plant, run
-from dct_cosim.metrics import jerk
+from dct_cosim.cosim.master import make_plant, run
+from dct_cosim.inputs.scenario import load_scenario
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.scenario import load_scenario
 
 BATTERY = SCENARIO_DIR / "battery"
 

@@ -10,7 +10,7 @@ import re
 import numpy as np
 import pytest
 
-from dct_cosim.driveability import (
+from dct_cosim.analysis.driveability import (
     ArraySignals,
     Event,
     driveability,
@@ -22,8 +22,8 @@ from dct_cosim.driveability import (
     shuffle,
     torque_hole,
 )
+from dct_cosim.analysis.rating import NO_RATING, RatingModel, TransferFunction, load_rating_model, rate_events
 from dct_cosim.files import ScenarioError
-from dct_cosim.rating import NO_RATING, RatingModel, TransferFunction, load_rating_model, rate_events
 
 DT = 1e-3
 
@@ -216,7 +216,7 @@ def test_every_event_of_a_made_up_drive_has_its_window_its_details_and_its_featu
 
 
 def test_a_trace_read_as_a_log_gives_the_events_of_its_signals_and_its_gear_gives_the_shifts():
-    from dct_cosim.driveability import trace_driveability
+    from dct_cosim.analysis.driveability import trace_driveability
 
     t, signals, shifts = _made_up_drive()
     values = {name: signals.signal(name) for name in ("throttle", "vehicle_speed", "brake_torque")}
@@ -240,7 +240,7 @@ def test_a_trace_read_as_a_log_gives_the_events_of_its_signals_and_its_gear_give
 
 
 def test_a_shift_is_rated_as_a_kick_down_a_change_of_mind_or_by_its_power_type():
-    from dct_cosim.driveability import shift_class
+    from dct_cosim.analysis.driveability import shift_class
 
     assert shift_class({"kind": "power_on_downshift", "reason": "kick-down"}) == "kick_down"
     assert shift_class({"kind": "power_on_upshift", "reason": "change of mind"}) == "change_of_mind"
@@ -337,7 +337,7 @@ def test_array_signals_give_floats_and_name_what_they_lack():
 
 
 def test_a_run_too_long_to_rate_says_so_and_a_short_one_is_rated_from_its_own_log():
-    from dct_cosim.driveability import MAX_SAMPLES, run_driveability
+    from dct_cosim.analysis.driveability import MAX_SAMPLES, run_driveability
 
     class Long:
         times = range(MAX_SAMPLES + 1)
@@ -362,9 +362,9 @@ def test_an_event_as_metrics_json_holds_it():
 
 @pytest.fixture(scope="module")
 def upshift(fmu):
-    from dct_cosim.master import make_plant, run
+    from dct_cosim.cosim.master import make_plant, run
+    from dct_cosim.inputs.scenario import load_scenario
     from dct_cosim.resources import SCENARIO_DIR
-    from dct_cosim.scenario import load_scenario
 
     with make_plant(fmu()) as plant:
         return run(load_scenario(SCENARIO_DIR / "upshift_1_2.toml"), plant=plant, progress=False)
@@ -386,7 +386,7 @@ def test_a_run_and_its_own_time_series_read_as_a_log_give_the_same_features_and_
     from_run = driveability(upshift.time, upshift, upshift.shifts, model)
     names = ("throttle", "vehicle_speed", "brake_torque", "vehicle_acceleration", "gear_odd", "gear_even")
     log = ArraySignals(upshift.sample_s, {name: upshift.signal(name).copy() for name in names})
-    from dct_cosim.filters import engaged_gear
+    from dct_cosim.analysis.filters import engaged_gear
 
     gear = engaged_gear(upshift.signal)
     logged = shifts_from_gear(upshift.time, gear, log.signal("throttle"))

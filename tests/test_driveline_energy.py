@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from conftest import DRIVELINE_INPUTS, launch_and_shift_inputs
 
-from dct_cosim.plant import FmuPlant
+from dct_cosim.plants.plant import FmuPlant
 
 ACCOUNT = ["engine_work", "clutch1_loss", "clutch2_loss", "sync_loss", "damper_loss", "road_loss", "stored_energy"]
 CHECKS = ["clutch1_torque", "clutch2_torque", "solid_shaft_speed", "hollow_shaft_speed", "clutch_input_speed",

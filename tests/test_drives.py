@@ -14,8 +14,13 @@ import pytest
 from hypothesis import HealthCheck, given, seed, settings
 from hypothesis import strategies as st
 
+from dct_cosim.analysis.metrics import compute_metrics
 from dct_cosim.cli import main
-from dct_cosim.drives import (
+from dct_cosim.cosim.master import make_plant, run
+from dct_cosim.inputs.scenario import load_scenario
+from dct_cosim.inputs.vehicle import load_vehicle
+from dct_cosim.resources import SCENARIO_DIR
+from dct_cosim.studies.drives import (
     START_SPEEDS_KMH,
     Drive,
     DriveRanges,
@@ -29,11 +34,6 @@ from dct_cosim.drives import (
     violations,
     write_drive,
 )
-from dct_cosim.master import make_plant, run
-from dct_cosim.metrics import compute_metrics
-from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.scenario import load_scenario
-from dct_cosim.vehicle import load_vehicle
 
 CI_DRIVES = 40
 REGRESSIONS = sorted((SCENARIO_DIR / "drives").glob("*.toml"))

@@ -10,10 +10,10 @@ from concurrent.futures import ProcessPoolExecutor
 
 import pytest
 
-from dct_cosim.master import run
-from dct_cosim.metrics import compute_metrics
+from dct_cosim.analysis.metrics import compute_metrics
+from dct_cosim.cosim.master import run
+from dct_cosim.inputs.scenario import load_scenario
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.scenario import load_scenario
 
 TESTS = ("ftp75", "hwfet", "us06")
 # fresh worker processes: a forked worker can inherit a lock another thread of the test process held
@@ -83,7 +83,7 @@ def elantra(fmu) -> dict:
 def test_the_elantra_drives_the_city_and_highway_tests_and_its_cold_start_costs_what_the_car_s_does(elantra):
     # the seven-speed car through the FTP-75 and HWFET, within the tolerance band, every phase driven,
     # in all seven gears on the highway; bag 1 against bag 3 within 5 % of the record's (+10.9 %)
-    from dct_cosim.epa_records import EPA_DIR, find_test, load_test_records
+    from dct_cosim.inputs.epa_records import EPA_DIR, find_test, load_test_records
 
     for name in ("ftp75", "hwfet"):
         outcome = elantra[name]

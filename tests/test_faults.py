@@ -21,17 +21,17 @@ from conftest import free_port
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from dct_cosim import executors as executors_module
-from dct_cosim.calibrate import CalibrationFailed, calibrate, load_problem
+from dct_cosim.analysis.compare import CompareError, compare, load_bands, load_trace
+from dct_cosim.analysis.results import is_result_folder
 from dct_cosim.cli import main
-from dct_cosim.compare import CompareError, compare, load_bands, load_trace
-from dct_cosim.executors import SweepError
-from dct_cosim.master import make_plant, run
-from dct_cosim.plant import PlantError
+from dct_cosim.cosim.master import make_plant, run
+from dct_cosim.inputs.scenario import ScenarioError, load_scenario
+from dct_cosim.plants.plant import PlantError
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.results import is_result_folder
-from dct_cosim.scenario import ScenarioError, load_scenario
-from dct_cosim.sweep import load_sweep, read_table, run_sweep
+from dct_cosim.studies import executors as executors_module
+from dct_cosim.studies.calibrate import CalibrationFailed, calibrate, load_problem
+from dct_cosim.studies.executors import SweepError
+from dct_cosim.studies.sweep import load_sweep, read_table, run_sweep
 
 VEHICLE = SCENARIO_DIR / "vehicles" / "focus.toml"
 CALIBRATION = SCENARIO_DIR / "calibration" / "focus.toml"
@@ -136,9 +136,9 @@ def test_a_signal_at_any_moment_stops_the_run_between_two_steps(tmp_path, monkey
     once lost a block. Every trial is interrupted."""
     import numpy as np
 
-    from dct_cosim import recording
-    from dct_cosim.master import make_plant, raise_interrupted, run
-    from dct_cosim.scenario import load_scenario
+    from dct_cosim.cosim import recording
+    from dct_cosim.cosim.master import make_plant, raise_interrupted, run
+    from dct_cosim.inputs.scenario import load_scenario
 
     monkeypatch.setattr(recording, "BLOCK_ROWS", 8)
     monkeypatch.setattr(recording, "IN_MEMORY_ROWS", 40)

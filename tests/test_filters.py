@@ -8,8 +8,16 @@ import math
 import numpy as np
 import pytest
 
-from dct_cosim import filters
-from dct_cosim.filters import Scratch, engaged_gear, lowpass, lowpass_parts, parts, recursion, vibration_dose_value
+from dct_cosim.analysis import filters
+from dct_cosim.analysis.filters import (
+    Scratch,
+    engaged_gear,
+    lowpass,
+    lowpass_parts,
+    parts,
+    recursion,
+    vibration_dose_value,
+)
 
 
 def test_parts_cover_the_samples_in_order_without_overlap(monkeypatch):

@@ -9,14 +9,14 @@ from fmpy import extract, read_model_description, simulate_fmu
 from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 
-from dct_cosim.build import build_fmu
+from dct_cosim.analysis.results import replay_start_values
 from dct_cosim.contract import INPUTS, OUTPUTS
-from dct_cosim.master import run
-from dct_cosim.plant import FmuPlant
+from dct_cosim.cosim.master import run
+from dct_cosim.cosim.result import RunResult
+from dct_cosim.inputs.scenario import load_scenario
+from dct_cosim.plants.build import build_fmu
+from dct_cosim.plants.plant import FmuPlant
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.result import RunResult
-from dct_cosim.results import replay_start_values
-from dct_cosim.scenario import load_scenario
 
 
 @pytest.fixture(scope="module")

@@ -14,7 +14,7 @@ from fmpy.build import build_platform_binary
 from fmpy.validation import validate_fmu
 
 from dct_cosim.contract import INPUTS
-from dct_cosim.plant import FmuPlant, PlantError
+from dct_cosim.plants.plant import FmuPlant, PlantError
 
 OUTPUTS = ["engine_speed", "clutch_input_speed", "solid_shaft_speed", "hollow_shaft_speed", "output_shaft_speed",
            "vehicle_speed", "clutch1_torque", "clutch2_torque", "output_shaft_torque", "input_shaft_torque"]
@@ -275,7 +275,7 @@ def test_the_structural_jacobian_pattern_holds_every_sensitivity(fmu):
     # the solver perturbs the states whose derivatives share no row together (column
     # compression): a sensitivity outside the pattern would be lost. Probed by Model Exchange at
     # states of a launch (clutch slipping, then locked, 2nd synchronizing and engaged).
-    from dct_cosim.dependencies import jacobian_pattern
+    from dct_cosim.plants.dependencies import jacobian_pattern
 
     path = str(fmu())
     with zipfile.ZipFile(path) as archive:

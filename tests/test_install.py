@@ -89,10 +89,10 @@ def test_the_installed_package_reads_its_data_from_the_wheel_and_builds_in_the_u
 
 @pytest.mark.fmu  # builds the FMU itself
 def test_a_run_from_the_wheel_in_an_empty_folder_equals_the_source_trees(installed, tmp_path):
-    from dct_cosim.master import run
-    from dct_cosim.metrics import compute_metrics
+    from dct_cosim.analysis.metrics import compute_metrics
+    from dct_cosim.cosim.master import run
+    from dct_cosim.inputs.scenario import load_scenario
     from dct_cosim.resources import SCENARIO_DIR
-    from dct_cosim.scenario import load_scenario
 
     done = _cli(installed, tmp_path, "run", "upshift_1_2_short", "--quiet", "--no-plots")  # a bundled one by name
     assert done.returncode == 0, done.stderr
@@ -157,8 +157,8 @@ def test_a_sweep_on_dask_workers_that_run_the_installed_wheel(installed, tmp_pat
     # scheduler, workers and the CLI all import the package from the wheel: the workers build their
     # FMU from the wheel's Modelica library into their own cache folder (a source tree's package
     # would build into the tree's fmu/build), and every row is the run done by the source tree
-    from dct_cosim.executors import evaluate
-    from dct_cosim.sweep import load_sweep, read_table
+    from dct_cosim.studies.executors import evaluate
+    from dct_cosim.studies.sweep import load_sweep, read_table
 
     assert _cli(installed, tmp_path, "init", "mine").returncode == 0
     workers_cache = tmp_path / "workers_cache"

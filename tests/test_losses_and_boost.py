@@ -9,11 +9,11 @@ import math
 import numpy as np
 import pytest
 
+from dct_cosim.analysis.metrics import energy_account
+from dct_cosim.cosim.master import make_plant, run
 from dct_cosim.gearbox import SEVEN_SPEED
-from dct_cosim.master import make_plant, run
-from dct_cosim.metrics import energy_account
+from dct_cosim.inputs.scenario import load_scenario
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.scenario import load_scenario
 
 pytestmark = pytest.mark.fmu
 

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 from asammdf import MDF, Signal
 
-from dct_cosim.calibrate import calibrate, load_problem
+from dct_cosim.analysis.compare import CompareError, align, compare, load_trace
 from dct_cosim.cli import main
-from dct_cosim.compare import CompareError, align, compare, load_trace
-from dct_cosim.master import make_plant, run
+from dct_cosim.cosim.master import make_plant, run
+from dct_cosim.inputs.scenario import load_scenario
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.scenario import load_scenario
+from dct_cosim.studies.calibrate import calibrate, load_problem
 
 SHORT = SCENARIO_DIR / "upshift_1_2_short.toml"
 
@@ -92,7 +92,7 @@ def test_a_measured_mdf4_log_is_converted_resampled_aligned_and_compared(tmp_pat
 
 
 def _result_trace(result):
-    from dct_cosim.compare import Trace
+    from dct_cosim.analysis.compare import Trace
     from dct_cosim.contract import OUTPUTS
 
     return Trace(result.scenario.name, result.time, {n: result.signal(n) for n in OUTPUTS})
@@ -160,7 +160,7 @@ log = "car.mf4"
 map = "map.toml"
 signals = ["engine_speed"]
 ''')
-    from dct_cosim.sweep import load_sweep, read_table, run_sweep
+    from dct_cosim.studies.sweep import load_sweep, read_table, run_sweep
 
     rows = read_table(run_sweep(load_sweep(tmp_path / "sweep.toml"), tmp_path / "out", progress=False))
     best = min(rows, key=lambda r: float(r["fit_error"]))

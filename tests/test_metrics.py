@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from dct_cosim.filters import first_order, lowpass
+from dct_cosim.analysis.filters import first_order, lowpass
 
 
 def test_the_first_order_filter_is_its_recursion():
@@ -45,9 +45,9 @@ def _short_upshift(folder, extra: str):
 def test_a_record_step_coarser_than_the_step_is_said_in_the_metrics_and_bounded_by_the_duration(tmp_path, fmu):
     import pytest
 
-    from dct_cosim.master import run
-    from dct_cosim.metrics import compute_metrics
-    from dct_cosim.scenario import ScenarioError, load_scenario
+    from dct_cosim.analysis.metrics import compute_metrics
+    from dct_cosim.cosim.master import run
+    from dct_cosim.inputs.scenario import ScenarioError, load_scenario
 
     fmu()
     fine_path, coarse_path, long_path = (_short_upshift(tmp_path / name, extra) for name, extra in
@@ -89,10 +89,10 @@ def test_metrics_read_part_by_part_are_the_whole_runs(monkeypatch, fmu):
     # gradient of the zero-phase filter of the whole signal, bit for bit
     import dataclasses
 
-    from dct_cosim import filters, metrics
-    from dct_cosim.master import run
+    from dct_cosim.analysis import filters, metrics
+    from dct_cosim.cosim.master import run
+    from dct_cosim.inputs.scenario import load_scenario
     from dct_cosim.resources import SCENARIO_DIR
-    from dct_cosim.scenario import load_scenario
 
     fmu()
     for name, duration in (("wltc3b.toml", 40.0), ("whole_drive.toml", 25.0), ("creep.toml", None),
@@ -115,7 +115,7 @@ def test_metrics_read_part_by_part_are_the_whole_runs(monkeypatch, fmu):
 
 
 def test_the_sample_times_are_the_arrays_they_stand_for():
-    from dct_cosim.recording import SampleTimes
+    from dct_cosim.cosim.recording import SampleTimes
 
     for times in (SampleTimes(1001, 10, 1e-3), SampleTimes(1001, 10, 1e-3, 10.004), SampleTimes(1, 1, 1e-3),
                   SampleTimes(7, 3, 0.1, 1.9)):

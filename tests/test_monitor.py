@@ -8,13 +8,13 @@ from types import SimpleNamespace
 
 import pytest
 
-from dct_cosim import master
 from dct_cosim.contract import Measurements
 from dct_cosim.control.monitor import InvariantViolation, Monitor
 from dct_cosim.control.state import Commands
-from dct_cosim.master import make_plant, run
+from dct_cosim.cosim import master
+from dct_cosim.cosim.master import make_plant, run
+from dct_cosim.inputs.scenario import load_scenario
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.scenario import load_scenario
 
 RPM = 3.141592653589793 / 30
 

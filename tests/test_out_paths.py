@@ -15,9 +15,9 @@ from pathlib import Path
 import pytest
 from conftest import missing
 
+from dct_cosim.analysis.results import RESULT_FILES
 from dct_cosim.cli import main
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.results import RESULT_FILES
 
 KINDS = ("missing", "empty", "file", "foreign", "result", "input_file", "under_file", "nested_missing")
 
@@ -284,9 +284,9 @@ def test_random_out_paths_never_change_an_input_or_someone_elses_file(world, tmp
 def test_a_work_folder_removed_while_written_is_an_error_and_nothing_is_put_in_place(tmp_path):
     # (a temporary-files cleaner, another process): the writes after it would make the folder
     # again with part of the result; that part must never replace the old result
+    from dct_cosim.analysis.results import RESULT_FOLDER
     from dct_cosim.files import write_atomic
     from dct_cosim.folders import atomic_folder
-    from dct_cosim.results import RESULT_FOLDER
 
     out = tmp_path / "out"
     out.mkdir()

@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-from dct_cosim.performance import QUARTER_MILE_M, ROLLOUT_M, acceleration_metrics, floored_span
+from dct_cosim.analysis.performance import QUARTER_MILE_M, ROLLOUT_M, acceleration_metrics, floored_span
 from dct_cosim.resources import SCENARIO_DIR
 
 PEDAL = [(0.0, 0.0), (1.0, 0.0), (1.1, 1.0)]   # floored (0.99) at 1.099 s

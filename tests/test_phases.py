@@ -22,8 +22,8 @@ from dct_cosim.control.tables import half_cosine
 from dct_cosim.control.tcu import TransmissionController
 from dct_cosim.control.view import TcuView
 from dct_cosim.gearbox import shaft_of
+from dct_cosim.inputs.scenario import load_scenario
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.scenario import load_scenario
 
 STEP = 1e-3
 RPM = math.pi / 30

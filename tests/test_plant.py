@@ -12,13 +12,13 @@ import pytest
 from fmpy import simulate_fmu
 from scipy.linalg import expm
 
+from dct_cosim.analysis.metrics import compute_metrics
 from dct_cosim.contract import INPUTS
-from dct_cosim.master import make_plant, run
-from dct_cosim.metrics import compute_metrics
-from dct_cosim.plant import FmuPlant, PlantError
+from dct_cosim.cosim.master import make_plant, run
+from dct_cosim.inputs.scenario import load_scenario
+from dct_cosim.inputs.vehicle import load_vehicle
+from dct_cosim.plants.plant import FmuPlant, PlantError
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.scenario import load_scenario
-from dct_cosim.vehicle import load_vehicle
 
 RPM = math.pi / 30
 VEHICLE = load_vehicle(SCENARIO_DIR / "vehicles" / "focus.toml")

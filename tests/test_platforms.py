@@ -18,11 +18,11 @@ import pytest
 from conftest import HARNESS_DIR, missing, module_or_skip
 from fmpy import read_model_description
 
-from dct_cosim.build import LAYOUTS, _fmi_headers, build_fmu
 from dct_cosim.contract import INPUTS
-from dct_cosim.master import make_plant, run
+from dct_cosim.cosim.master import make_plant, run
+from dct_cosim.inputs.scenario import load_scenario
+from dct_cosim.plants.build import LAYOUTS, _fmi_headers, build_fmu
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.scenario import load_scenario
 
 pytestmark = pytest.mark.fmu  # every test here builds (or sets out to build) an FMU from the Modelica source
 

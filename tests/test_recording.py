@@ -12,8 +12,8 @@ import pickle
 import numpy as np
 import pytest
 
-from dct_cosim import recording
-from dct_cosim.recording import Samples
+from dct_cosim.cosim import recording
+from dct_cosim.cosim.recording import Samples
 
 
 @pytest.fixture

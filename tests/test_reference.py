@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 from fmpy import read_csv, simulate_fmu
 
-from dct_cosim.compare import Trace, compare
+from dct_cosim.analysis.compare import Trace, compare
+from dct_cosim.analysis.golden import CASES, GOLDEN_DIR, SIGNALS
+from dct_cosim.analysis.metrics import compute_metrics
 from dct_cosim.contract import OUTPUTS
-from dct_cosim.golden import CASES, GOLDEN_DIR, SIGNALS
-from dct_cosim.master import make_plant, run
-from dct_cosim.metrics import compute_metrics
-from dct_cosim.reference import ReferencePlant
+from dct_cosim.cosim.master import make_plant, run
+from dct_cosim.inputs.scenario import load_scenario
+from dct_cosim.plants.reference import ReferencePlant
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.scenario import load_scenario
 
 PAPER_SCENARIOS = ["launch", "creep", "uphill_tow_launch", "upshift_1_2", "downshift_5_4"]
 SPEEDS = ["engine_speed", "clutch_input_speed", "output_shaft_speed", "wheel_speed", "vehicle_speed"]
@@ -80,7 +80,7 @@ def test_reference_plant_conserves_energy_in_a_launch_and_shift():
 
 @pytest.mark.parametrize("case", CASES)
 def test_golden_traces_replayed_in_simulate_fmu(case, fmu):
-    # a regression check: the traces were recorded by this code (dct_cosim.golden), so this holds the
+    # a regression check: the traces were recorded by this code (dct_cosim.analysis.golden), so this holds the
     # FMU to its own earlier numbers; the agreement with the paper's equations above validates it
     inputs = read_csv(str(GOLDEN_DIR / f"{case}_in.csv"))
     reference = read_csv(str(GOLDEN_DIR / f"{case}_ref.csv"))
@@ -98,7 +98,7 @@ def test_golden_traces_replayed_in_simulate_fmu(case, fmu):
 
 
 def test_compare_reads_a_measured_log_through_a_column_mapping(tmp_path, fmu_plant):
-    from dct_cosim.compare import load_trace
+    from dct_cosim.analysis.compare import load_trace
 
     scenario = load_scenario(SCENARIO_DIR / "launch.toml")
     result = run(scenario, plant=fmu_plant, progress=False)

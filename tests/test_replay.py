@@ -15,14 +15,14 @@ import pytest
 from conftest import ecos_step, ecospy_or_skip
 from fmpy import read_model_description, simulate_fmu
 
-from dct_cosim.build import build_fmu
+from dct_cosim.analysis.results import replay_start_values
 from dct_cosim.contract import INPUTS, OUTPUTS
-from dct_cosim.master import run
-from dct_cosim.plant import FmuPlant
+from dct_cosim.cosim.master import run
+from dct_cosim.cosim.result import RunResult
+from dct_cosim.inputs.scenario import load_scenario
+from dct_cosim.plants.build import build_fmu
+from dct_cosim.plants.plant import FmuPlant
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.result import RunResult
-from dct_cosim.results import replay_start_values
-from dct_cosim.scenario import load_scenario
 
 SCENARIO = "battery/kickdown_6_3"
 RESOLUTION = {"rad/s": 1.0, "N.m": 1.0, "J": 10.0, "K": 0.1, "m/s": 0.01, "m/s2": 0.1, "kg/s": 1e-4, "kg": 1e-4,

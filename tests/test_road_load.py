@@ -11,8 +11,8 @@ import pytest
 from fmpy import simulate_fmu
 
 from dct_cosim.files import ScenarioError
+from dct_cosim.inputs.vehicle import MPH, POUND_FORCE, RoadLoad, load_vehicle
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.vehicle import MPH, POUND_FORCE, RoadLoad, load_vehicle
 
 PAPER_CAR = SCENARIO_DIR / "vehicles" / "focus.toml"
 # The 2022 Hyundai Elantra 1.6 T-GDI DCT's record (EPA 2022 test car list, test vehicle CN7U1G6TD142F)

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
+from dct_cosim.inputs.scenario import ScenarioError, load_scenario
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.scenario import ScenarioError, load_scenario
 
 VEHICLE = SCENARIO_DIR / "vehicles" / "focus.toml"
 CALIBRATION = SCENARIO_DIR / "calibration" / "focus.toml"
@@ -140,7 +140,7 @@ def test_a_ragged_matrix_in_the_vehicle_file_is_an_error(tmp_path):
 
 
 def test_an_array_element_can_be_overridden_by_its_fmu_name(tmp_path):
-    from dct_cosim.vehicle import load_vehicle
+    from dct_cosim.inputs.vehicle import load_vehicle
 
     vehicle = load_vehicle(VEHICLE, {"plant.engine.fullLoad.values[5]": 190.0})
     assert vehicle["engine.fullLoad.values[5]"] == 190.0

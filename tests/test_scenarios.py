@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from fmpy import read_model_description
 
-from dct_cosim.master import make_plant, run
-from dct_cosim.metrics import compute_metrics
+from dct_cosim.analysis.metrics import compute_metrics
+from dct_cosim.cosim.master import make_plant, run
+from dct_cosim.inputs.scenario import load_scenario
+from dct_cosim.inputs.vehicle import load_vehicle
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.scenario import load_scenario
-from dct_cosim.vehicle import load_vehicle
 
 RPM = math.pi / 30
 

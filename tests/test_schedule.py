@@ -9,8 +9,8 @@ import pytest
 
 from dct_cosim.contract import Measurements
 from dct_cosim.control.schedule import BRISK_ACCELERATION, ShiftSchedule
+from dct_cosim.inputs.scenario import load_scenario
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.scenario import load_scenario
 
 KMH = 1 / 3.6
 

@@ -9,14 +9,14 @@ import math
 import numpy as np
 import pytest
 
-from dct_cosim.calibration_file import load_calibration
 from dct_cosim.cli import main
+from dct_cosim.cosim.master import run
 from dct_cosim.files import read_toml_file
-from dct_cosim.master import run
+from dct_cosim.inputs.calibration_file import load_calibration
+from dct_cosim.inputs.scenario import load_scenario
+from dct_cosim.inputs.schedule_design import design_for, design_schedule, engine_rise
+from dct_cosim.inputs.vehicle import POUND, load_vehicle
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.scenario import load_scenario
-from dct_cosim.schedule_design import design_for, design_schedule, engine_rise
-from dct_cosim.vehicle import POUND, load_vehicle
 
 VEHICLES, CALIBRATIONS = SCENARIO_DIR / "vehicles", SCENARIO_DIR / "calibration"
 PAPER, PAPER_CALIBRATION = VEHICLES / "focus.toml", CALIBRATIONS / "focus.toml"

@@ -6,11 +6,11 @@ from __future__ import annotations
 
 import pytest
 
+from dct_cosim.cosim.master import make_plant, run
 from dct_cosim.files import ScenarioError
 from dct_cosim.gearbox import SEVEN_SPEED, SIX_SPEED, shaft_of
-from dct_cosim.master import make_plant, run
+from dct_cosim.inputs.scenario import load_scenario
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.scenario import load_scenario
 
 ELANTRA = SCENARIO_DIR / "vehicles" / "elantra_2022_7dct.toml"
 CALIBRATION = SCENARIO_DIR / "calibration" / "elantra_2022_7dct.toml"

@@ -138,7 +138,7 @@ def test_the_page_shows_its_images_and_diagrams_without_console_errors(site, bro
 
 def test_the_site_holds_its_generated_pages(site):
     assert (site / "reference" / "formats" / "index.html").is_file()
-    assert "dct_cosim.master.run" in (site / "api" / "index.html").read_text()
+    assert "dct_cosim.cosim.master.run" in (site / "api" / "index.html").read_text()
     # the first page is the README's text, its links into the site
     first = (site / "index.html").read_text()
     assert "Two commands on a fresh machine" in first and 'href="ci/"' in first and 'href="docs/' not in first

@@ -10,9 +10,9 @@ import pytest
 from fmpy import read_model_description
 
 from dct_cosim.cli import main
+from dct_cosim.export.ssp import write_ssp
+from dct_cosim.inputs.vehicle import load_vehicle
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.ssp import write_ssp
-from dct_cosim.vehicle import load_vehicle
 
 FOCUS = SCENARIO_DIR / "vehicles" / "focus.toml"
 SSD = "{http://ssp-standard.org/SSP1/SystemStructureDescription}"

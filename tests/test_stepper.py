@@ -11,8 +11,8 @@ from conftest import DRIVELINE_INPUTS, launch_and_shift_inputs
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 
-from dct_cosim import stepper
-from dct_cosim.plant import FmuPlant, PlantError
+from dct_cosim.plants import stepper
+from dct_cosim.plants.plant import FmuPlant, PlantError
 
 OUTPUTS = ["engine_speed", "clutch_input_speed", "hollow_shaft_speed", "vehicle_speed", "clutch1_torque",
            "clutch2_torque"]

@@ -19,10 +19,10 @@ import numpy as np
 import pytest
 from conftest import dask_cluster, missing
 
+from dct_cosim.analysis.compare import Trace
 from dct_cosim.cli import main
-from dct_cosim.compare import Trace
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.suites.file import SuiteError, load_suite
+from dct_cosim.studies.suites.file import SuiteError, load_suite
 
 UPSHIFT = "upshift_2_3_part_load"      # a power-on upshift: its jerk follows the inertia phase's design time
 DOWNSHIFT = "coast_downshift_4_3"      # a power-off downshift: no power-on upshift in it
@@ -278,7 +278,7 @@ def _suite(tmp_path: Path, text: str) -> object:
 
 
 def test_a_band_is_abs_plus_rel_times_the_baseline_and_the_first_matching_pattern_gives_it(tmp_path):
-    from dct_cosim.suites.check import compare_metrics
+    from dct_cosim.studies.suites.check import compare_metrics
 
     suite = _suite(tmp_path, '[bands.metrics]\n"shifts.*.jerk" = { rel = 0.1 }\n"*" = { abs = 0.5, rel = 0.01 }\n')
     base = {"shifts": [{"jerk": 10.0, "kind": "up"}], "energy": 100.0, "fuel": None, "wall_s": 3.0, "n": 2}
@@ -303,8 +303,8 @@ def test_a_band_is_abs_plus_rel_times_the_baseline_and_the_first_matching_patter
 
 
 def test_signals_are_held_at_every_sample_and_the_align_rule_takes_a_time_shift_out(tmp_path):
-    from dct_cosim.compare import Trace
-    from dct_cosim.suites.check import compare_signals
+    from dct_cosim.analysis.compare import Trace
+    from dct_cosim.studies.suites.check import compare_signals
 
     time = np.arange(0.0, 4.0, 1e-3)
     speed = np.clip(time - 1.0, 0.0, None) * 5.0  # the car moves off at 1 s
@@ -343,7 +343,7 @@ def test_a_suite_runs_the_plant_fmu_it_names(tmp_path, capsys, fmu):
 
 
 def _case(time: np.ndarray, speed: np.ndarray, metrics: dict, status: str = "ok", files: str = "a") -> object:
-    from dct_cosim.suites.runs import CaseRun
+    from dct_cosim.studies.suites.runs import CaseRun
 
     provenance = {"dct_cosim": {"version": "0.1.0", "code_sha256": "c" * 64}, "fmu": {"name": "D.fmu",
                                                                                    "sha256": "f" * 64},
@@ -353,8 +353,8 @@ def _case(time: np.ndarray, speed: np.ndarray, metrics: dict, status: str = "ok"
 
 
 def test_baselines_written_and_read_back_judge_a_run_without_the_fmu(tmp_path):
-    from dct_cosim.suites.check import judge_case
-    from dct_cosim.suites.runs import read_baselines, write_baselines
+    from dct_cosim.studies.suites.check import judge_case
+    from dct_cosim.studies.suites.runs import read_baselines, write_baselines
 
     suite = _suite(tmp_path, 'signals = ["vehicle_speed"]\nrequire_same = ["dct_cosim"]\n'
                              '[bands.metrics]\n"peak*" = { rel = 0.05 }\n')
@@ -400,9 +400,9 @@ def test_baselines_written_and_read_back_judge_a_run_without_the_fmu(tmp_path):
 
 
 def test_the_check_report_speaks_junit_markdown_and_html_from_the_verdicts(tmp_path):
-    from dct_cosim.suites.check import CheckReport, judge_case
-    from dct_cosim.suites.report import html_page, junit_xml, markdown
-    from dct_cosim.suites.runs import read_baselines, write_baselines
+    from dct_cosim.studies.suites.check import CheckReport, judge_case
+    from dct_cosim.studies.suites.report import html_page, junit_xml, markdown
+    from dct_cosim.studies.suites.runs import read_baselines, write_baselines
 
     suite = _suite(tmp_path, 'signals = ["vehicle_speed"]\n')
     time = np.arange(0.0, 1.0, 1e-3)
@@ -435,8 +435,8 @@ def test_the_check_report_speaks_junit_markdown_and_html_from_the_verdicts(tmp_p
 
 
 def test_a_signals_finding_names_its_sample_its_values_and_its_band(tmp_path):
-    from dct_cosim.compare import Trace
-    from dct_cosim.suites.check import compare_signals
+    from dct_cosim.analysis.compare import Trace
+    from dct_cosim.studies.suites.check import compare_signals
 
     time = np.arange(0.0, 2.0, 1e-2)
     speed = 10.0 + 5.0 * np.sin(time)  # range 5 * (sin 1.99 - 0) ~ 4.56 over the window
@@ -482,7 +482,7 @@ def test_a_signals_finding_names_its_sample_its_values_and_its_band(tmp_path):
 
 
 def test_what_made_the_baseline_otherwise_is_noted_and_required_where_the_suite_asks(tmp_path):
-    from dct_cosim.suites.check import _provenance_notes
+    from dct_cosim.studies.suites.check import _provenance_notes
 
     old = {"dct_cosim": {"version": "0.1.0", "code_sha256": "a" * 64}, "fmu": {"name": "D.fmu", "sha256": "b" * 64},
            "files": {"x.toml": "1", "y.toml": "2"}}
@@ -499,8 +499,8 @@ def test_what_made_the_baseline_otherwise_is_noted_and_required_where_the_suite_
 
 
 def test_a_case_that_could_not_run_or_be_aligned_is_an_error_saying_why(tmp_path):
-    from dct_cosim.suites.check import judge_case
-    from dct_cosim.suites.runs import Baseline, lost_case
+    from dct_cosim.studies.suites.check import judge_case
+    from dct_cosim.studies.suites.runs import Baseline, lost_case
 
     suite = _suite(tmp_path, 'signals = ["vehicle_speed"]\nalign = { signal = "vehicle_speed", value = 5.0 }\n')
     time = np.arange(0.0, 1.0, 1e-3)
@@ -518,11 +518,11 @@ def test_the_code_identity_is_a_digest_of_every_python_file_of_the_package():
     import hashlib
 
     import dct_cosim
-    from dct_cosim.suites.runs import code_identity
+    from dct_cosim.studies.suites.runs import code_identity
 
     package = Path(dct_cosim.__file__).resolve().parent
     sources = sorted(package.rglob("*.py"))
-    assert package / "control" / "tcu.py" in sources and package / "suites" / "runs.py" in sources
+    assert package / "control" / "tcu.py" in sources and package / "studies" / "suites" / "runs.py" in sources
     digest = hashlib.sha256()
     for source in sources:
         digest.update(source.relative_to(package).as_posix().encode() + b"\0" + source.read_bytes())

@@ -14,12 +14,12 @@ from pathlib import Path
 import pytest
 from conftest import dask_cluster
 
-from dct_cosim.calibrate import calibrate, load_problem
-from dct_cosim.executors import SweepError, evaluate
 from dct_cosim.folders import OutputBusy
+from dct_cosim.inputs.scenario import load_scenario
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.scenario import load_scenario
-from dct_cosim.sweep import load_sweep, read_table, run_sweep
+from dct_cosim.studies.calibrate import calibrate, load_problem
+from dct_cosim.studies.executors import SweepError, evaluate
+from dct_cosim.studies.sweep import load_sweep, read_table, run_sweep
 
 GRID = SCENARIO_DIR / "sweeps" / "upshift_ramps.toml"
 
@@ -145,7 +145,7 @@ def test_a_run_whose_worker_died_is_a_failed_row_saying_so():
     from concurrent.futures import Future
     from concurrent.futures.process import BrokenProcessPool
 
-    from dct_cosim.executors import METRICS, _outcome, failed_row
+    from dct_cosim.studies.executors import METRICS, _outcome, failed_row
 
     lost: Future = Future()
     lost.set_exception(BrokenProcessPool("A process in the process pool was terminated abruptly"))

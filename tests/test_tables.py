@@ -11,8 +11,8 @@ from scipy.interpolate import RegularGridInterpolator
 from scipy.linalg import expm
 from scipy.optimize import fsolve
 
-from dct_cosim.build import BuildError, build_fmu
-from dct_cosim.plant import FmuPlant, PlantError
+from dct_cosim.plants.build import BuildError, build_fmu
+from dct_cosim.plants.plant import FmuPlant, PlantError
 
 # DCTTests.TableInterpolation
 CURVE_KNOTS, CURVE_VALUES = [-1.0, 0.0, 0.5, 2.0, 3.5], [2.0, -1.0, 4.0, 4.5, 0.0]

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from fmpy import simulate_fmu
 
-from dct_cosim.master import run
+from dct_cosim.cosim.master import run
+from dct_cosim.inputs.scenario import ScenarioError, load_scenario
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.scenario import ScenarioError, load_scenario
 
 NU_40, NU_100, EXPONENT, REFERENCE = 60e-6, 10.5e-6, 0.24, 353.15   # the Engine's defaults
 

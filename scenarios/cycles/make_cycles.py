@@ -43,7 +43,7 @@ def _fastsim(folder: Path, name: str) -> list[float]:
 
 def _write(name: str, speeds_kmh: list[float], header: str, phases: str = "") -> None:
     lines = [f"# {line}" for line in header.strip().splitlines()]
-    if phases:  # the regulation's phases, read by dct_cosim.cycles (per-phase fuel and the FTP's bag weighting)
+    if phases:  # the regulation's phases, read by dct_cosim.inputs.cycles (per-phase fuel and the FTP's bag weighting)
         lines.append(f"# phases: {phases}")
     lines.append("time_s,speed_kmh")
     lines += [f"{t},{round(v, 4):g}" for t, v in enumerate(speeds_kmh)]

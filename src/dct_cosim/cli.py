@@ -8,7 +8,6 @@ import signal
 import sys
 from pathlib import Path
 
-from dct_cosim.build import DEFAULT_MODEL, BuildError
 from dct_cosim.cli_commands import (
     CSV_ROWS,
     baseline_command,
@@ -26,9 +25,10 @@ from dct_cosim.cli_commands import (
     ssp_command,
     sweep_command,
 )
-from dct_cosim.master import Interrupted, raise_interrupted
-from dct_cosim.plant import PlantError
-from dct_cosim.scenario import DEFAULT_SCENARIO, ScenarioError
+from dct_cosim.cosim.master import Interrupted, raise_interrupted
+from dct_cosim.inputs.scenario import DEFAULT_SCENARIO, ScenarioError
+from dct_cosim.plants.build import DEFAULT_MODEL, BuildError
+from dct_cosim.plants.plant import PlantError
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -184,7 +184,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _formats(text: str) -> tuple[str, ...]:
-    from dct_cosim.results import FORMATS
+    from dct_cosim.analysis.results import FORMATS
 
     chosen = tuple(part.strip() for part in text.split(",") if part.strip())
     if not chosen or any(part not in FORMATS for part in chosen):

@@ -9,10 +9,10 @@ import signal
 import sys
 from pathlib import Path
 
-from dct_cosim.build import DEFAULT_MODEL, build_fmu
 from dct_cosim.contract import Plant
+from dct_cosim.inputs.scenario import ScenarioError
+from dct_cosim.plants.build import DEFAULT_MODEL, build_fmu
 from dct_cosim.resources import BUILD_DIR
-from dct_cosim.scenario import ScenarioError
 
 CSV_ROWS = 1_000_000  # samples a run's default CSV holds at most (16.7 min at 1 ms, about 780 MB)
 
@@ -25,21 +25,21 @@ def build_command(args: argparse.Namespace) -> int:
 
 
 def ssp_command(args: argparse.Namespace) -> int:
-    from dct_cosim.ssp import write_closed_loop_ssp, write_ssp
+    from dct_cosim.export.ssp import write_closed_loop_ssp, write_ssp
 
     platforms = tuple(args.platforms.split(",")) if args.platforms else None
     try:
         if args.closed_loop is not None:
             if args.vehicle:
                 raise ValueError("--vehicle: the closed-loop system runs the scenario's own vehicle")
-            from dct_cosim.scenario import load_scenario
+            from dct_cosim.inputs.scenario import load_scenario
 
             scenario = load_scenario(args.closed_loop)
             fmu = build_fmu(scenario.vehicle.gearbox.model, platforms=platforms)  # the FMU of the car's gearbox
             out = Path(args.out) if args.out else fmu.parent / f"{scenario.name}_closed_loop.ssp"
             path = write_closed_loop_ssp(args.closed_loop, fmu, out)
         else:  # the FMU of the first vehicle's gearbox (default the six speeds), a parameter set of each
-            from dct_cosim.vehicle import load_vehicle
+            from dct_cosim.inputs.vehicle import load_vehicle
 
             model = load_vehicle(args.vehicle[0]).gearbox.model if args.vehicle else DEFAULT_MODEL
             fmu = build_fmu(model, platforms=platforms)
@@ -53,7 +53,7 @@ def ssp_command(args: argparse.Namespace) -> int:
 
 def export_command(args: argparse.Namespace) -> int:
     from dct_cosim.export import export_blocks
-    from dct_cosim.scenario import load_scenario
+    from dct_cosim.inputs.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
     out = Path(args.out) if args.out else BUILD_DIR / scenario.name
@@ -70,13 +70,13 @@ def export_reference_command(args: argparse.Namespace) -> int:
 
 
 def run_command(args: argparse.Namespace) -> int:
+    from dct_cosim.analysis.results import Plotter, check_output_folder
     from dct_cosim.folders import output_lock
-    from dct_cosim.results import Plotter, check_output_folder
-    from dct_cosim.scenario import load_scenario
+    from dct_cosim.inputs.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
     if args.rating is not None:  # read before the run: a bad file fails at once
-        from dct_cosim.rating import load_rating_model
+        from dct_cosim.analysis.rating import load_rating_model
 
         args.rating = load_rating_model(args.rating)
     if args.plant not in ("fmu", "reference"):  # another plant FMU: it must offer the contract, said now
@@ -99,18 +99,18 @@ def run_command(args: argparse.Namespace) -> int:
 
 
 def _run_and_write(args: argparse.Namespace, scenario, out: Path, plotter) -> int:
-    from dct_cosim.master import run
-    from dct_cosim.metrics import compute_metrics
-    from dct_cosim.results import write_results
-    from dct_cosim.summary import summary_text
+    from dct_cosim.analysis.metrics import compute_metrics
+    from dct_cosim.analysis.results import write_results
+    from dct_cosim.analysis.summary import summary_text
+    from dct_cosim.cosim.master import run
 
     plant: Plant | None = None
     if args.plant == "reference":
-        from dct_cosim.reference import ReferencePlant
+        from dct_cosim.plants.reference import ReferencePlant
 
         plant = ReferencePlant(scenario.vehicle.parameters)
     elif args.plant != "fmu":
-        from dct_cosim.master import make_plant
+        from dct_cosim.cosim.master import make_plant
 
         plant = make_plant(args.plant)
     try:
@@ -149,9 +149,9 @@ def _run_and_write(args: argparse.Namespace, scenario, out: Path, plotter) -> in
 def compare_command(args: argparse.Namespace) -> int:
     import json
 
-    from dct_cosim.compare import align, compare, load_bands, load_trace, write_comparison
+    from dct_cosim.analysis.compare import align, compare, load_bands, load_trace, write_comparison
+    from dct_cosim.analysis.results import check_files_folder
     from dct_cosim.folders import output_lock
-    from dct_cosim.results import check_files_folder
 
     inputs = tuple(p for p in (args.first, args.second, args.map, args.tolerance) if p)
     out = check_files_folder(args.out, inputs) if args.out else None
@@ -163,8 +163,8 @@ def compare_command(args: argparse.Namespace) -> int:
     bands = load_bands(args.tolerance, signals) if args.tolerance else None
     report = compare(first, second, signals, bands)
     if args.driveability:  # each side's events and features (and grades), found by the same code
-        from dct_cosim.driveability import trace_driveability
-        from dct_cosim.rating import NO_RATING, load_rating_model
+        from dct_cosim.analysis.driveability import trace_driveability
+        from dct_cosim.analysis.rating import NO_RATING, load_rating_model
 
         model = load_rating_model(args.rating) if args.rating else NO_RATING
         report["driveability"] = {trace.label: trace_driveability(trace.time, trace.signals, trace.times,
@@ -178,9 +178,9 @@ def compare_command(args: argparse.Namespace) -> int:
 
 
 def sweep_command(args: argparse.Namespace) -> int:
+    from dct_cosim.analysis.results import check_files_folder
     from dct_cosim.folders import output_lock
-    from dct_cosim.results import check_files_folder
-    from dct_cosim.sweep import load_sweep, read_table, run_sweep
+    from dct_cosim.studies.sweep import load_sweep, read_table, run_sweep
 
     sweep = load_sweep(args.sweep)
     out = check_files_folder(Path(args.out) if args.out else Path("results") / f"sweep_{sweep.path.stem}",
@@ -195,9 +195,9 @@ def sweep_command(args: argparse.Namespace) -> int:
 
 
 def calibrate_command(args: argparse.Namespace) -> int:
-    from dct_cosim.calibrate import CalibrationFailed, calibrate, load_problem
+    from dct_cosim.analysis.results import check_files_folder
     from dct_cosim.folders import output_lock
-    from dct_cosim.results import check_files_folder
+    from dct_cosim.studies.calibrate import CalibrationFailed, calibrate, load_problem
 
     problem = load_problem(args.problem)
     out = check_files_folder(Path(args.out) if args.out else Path("results") / f"calibrate_{problem.path.stem}",
@@ -245,9 +245,9 @@ def init_command(args: argparse.Namespace) -> int:
 
 def _drive_car(args: argparse.Namespace) -> tuple[str, str]:
     """The car the random drives run on, its files read once up front: (vehicle, calibration)."""
-    from dct_cosim.calibration_file import load_calibration
-    from dct_cosim.drives import DEFAULT_CALIBRATION, DEFAULT_VEHICLE
-    from dct_cosim.vehicle import load_vehicle
+    from dct_cosim.inputs.calibration_file import load_calibration
+    from dct_cosim.inputs.vehicle import load_vehicle
+    from dct_cosim.studies.drives import DEFAULT_CALIBRATION, DEFAULT_VEHICLE
 
     vehicle = Path(args.vehicle or DEFAULT_VEHICLE).resolve()
     calibration = Path(args.calibration or DEFAULT_CALIBRATION).resolve()
@@ -256,10 +256,10 @@ def _drive_car(args: argparse.Namespace) -> tuple[str, str]:
 
 
 def design_schedule_command(args: argparse.Namespace) -> int:
-    from dct_cosim.calibration_file import load_calibration
-    from dct_cosim.drives import DEFAULT_CALIBRATION, DEFAULT_VEHICLE
-    from dct_cosim.schedule_design import design_for
-    from dct_cosim.vehicle import load_vehicle
+    from dct_cosim.inputs.calibration_file import load_calibration
+    from dct_cosim.inputs.schedule_design import design_for
+    from dct_cosim.inputs.vehicle import load_vehicle
+    from dct_cosim.studies.drives import DEFAULT_CALIBRATION, DEFAULT_VEHICLE
 
     out = Path(args.out)
     if out.exists() and not args.force:
@@ -279,10 +279,10 @@ def design_schedule_command(args: argparse.Namespace) -> int:
 def drives_command(args: argparse.Namespace) -> int:
     import json
 
-    from dct_cosim.drives import DriveRanges, failure_table, run_drives, write_drive
+    from dct_cosim.analysis.results import check_files_folder
     from dct_cosim.files import write_atomic
     from dct_cosim.folders import output_lock
-    from dct_cosim.results import check_files_folder
+    from dct_cosim.studies.drives import DriveRanges, failure_table, run_drives, write_drive
 
     given = args.out or "results/drives"
     out = check_files_folder(given)  # a symlink followed, a file or a run's result folder refused
@@ -293,7 +293,7 @@ def drives_command(args: argparse.Namespace) -> int:
     vehicle, calibration = _drive_car(args)  # a bad file is said now, not in every drive
     rating = None
     if args.rating:
-        from dct_cosim.rating import load_rating_model
+        from dct_cosim.analysis.rating import load_rating_model
 
         rating = load_rating_model(args.rating)
     seeds = list(range(args.first, args.first + args.count))
@@ -323,8 +323,8 @@ def drives_command(args: argparse.Namespace) -> int:
 
 
 def baseline_command(args: argparse.Namespace) -> int:
-    from dct_cosim.suites.file import load_suite
-    from dct_cosim.suites.runs import BASELINE_FOLDER, run_cases, write_baselines
+    from dct_cosim.studies.suites.file import load_suite
+    from dct_cosim.studies.suites.runs import BASELINE_FOLDER, run_cases, write_baselines
 
     suite = load_suite(args.suite)
     BASELINE_FOLDER.check(args.out)  # said before any run, not after them
@@ -343,9 +343,9 @@ def baseline_command(args: argparse.Namespace) -> int:
 
 
 def check_command(args: argparse.Namespace) -> int:
-    from dct_cosim.suites.check import check_suite
-    from dct_cosim.suites.file import load_suite
-    from dct_cosim.suites.report import REPORT_FOLDER, write_junit, write_report
+    from dct_cosim.studies.suites.check import check_suite
+    from dct_cosim.studies.suites.file import load_suite
+    from dct_cosim.studies.suites.report import REPORT_FOLDER, write_junit, write_report
 
     suite = load_suite(args.suite)
     if args.junit is not None and Path(args.junit).is_dir():

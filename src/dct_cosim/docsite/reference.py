@@ -16,9 +16,9 @@ import sys
 from pathlib import Path
 
 from dct_cosim.files import KeyRead, Table
+from dct_cosim.inputs.scenario import load_scenario
 from dct_cosim.resources import MODELICA_DIR, SCENARIO_DIR, bundled_scenarios
-from dct_cosim.scenario import load_scenario
-from dct_cosim.suites.file import load_suite
+from dct_cosim.studies.suites.file import load_suite
 
 ROLES = ("scenario", "vehicle", "calibration", "suite")
 KINDS = {"number": "number", "integer": "integer", "string": "string", "boolean": "boolean", "table": "table",
@@ -97,10 +97,10 @@ def formats_page() -> str:
 def _declared_sections() -> list[str]:
     """The files whose keys their modules declare as tables of descriptions (sweeps, calibration
     problems, targets, mapping and tolerance files)."""
-    from dct_cosim.calibrate import LIMITS, PROBLEM_KEYS
-    from dct_cosim.compare import BAND_KEYS, MAPPING_KEYS
-    from dct_cosim.sweep import SWEEP_KEYS
-    from dct_cosim.targets import TARGET_KEYS
+    from dct_cosim.analysis.compare import BAND_KEYS, MAPPING_KEYS
+    from dct_cosim.studies.calibrate import LIMITS, PROBLEM_KEYS
+    from dct_cosim.studies.sweep import SWEEP_KEYS
+    from dct_cosim.studies.targets import TARGET_KEYS
 
     sections = [("Sweep files (`scenarios/sweeps/*.toml`)", SWEEP_KEYS, ""),
                 ("Calibration problem files (`scenarios/tuning/*.toml`)", PROBLEM_KEYS, ""),

@@ -68,7 +68,7 @@ def _build(name: str, slave: str, work: Path, project: list[Path], target: Path)
 
 def _driveline(work: Path, fmu_path: Path | None) -> Path:
     """A folder `driveline` in `work` holding the Driveline's modelDescription.xml."""
-    from dct_cosim.build import build_fmu
+    from dct_cosim.plants.build import build_fmu
 
     folder = work / "driveline"
     folder.mkdir()

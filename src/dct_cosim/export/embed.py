@@ -9,9 +9,9 @@ import shutil
 from pathlib import Path
 from typing import Any
 
-from dct_cosim.cycles import CYCLE_DIR
 from dct_cosim.files import read_toml_file
-from dct_cosim.scenario import Scenario, load_scenario
+from dct_cosim.inputs.cycles import CYCLE_DIR
+from dct_cosim.inputs.scenario import Scenario, load_scenario
 
 MANIFEST = "manifest.json"
 

@@ -23,10 +23,10 @@ from pythonfmu.enums import Fmi2Status
 from dct_cosim.contract import INPUTS, INTEGER_INPUTS, OUTPUTS, Measurements, PlantInputs, read_contract
 from dct_cosim.control.block import ControllerBlock
 from dct_cosim.control.driver import DriverBlock, DriverOutputs
+from dct_cosim.cosim.master import controller_for, driver_for
 from dct_cosim.export.embed import calibration_scalars, load_embedded
-from dct_cosim.master import controller_for, driver_for
-from dct_cosim.plant import PlantError
-from dct_cosim.reference import ReferencePlant
+from dct_cosim.plants.plant import PlantError
+from dct_cosim.plants.reference import ReferencePlant
 
 DRIVELINE_DESCRIPTION = "driveline/modelDescription.xml"  # in the resources: the contract the block was made for
 DRIVER_SIGNALS = tuple(f.name for f in fields(DriverOutputs))  # the driver block's outputs, the controller's inputs
@@ -223,7 +223,7 @@ class DriverSlave(_ScenarioSlave):
 
 
 class ReferencePlantSlave(_BlockSlave):
-    """The paper-equation reference plant (`dct_cosim.reference`) behind the Driveline's contract:
+    """The paper-equation reference plant (`dct_cosim.plants.reference`) behind the Driveline's contract:
     its inputs and outputs, its parameters (the Driveline's names and defaults), and the start
     states a settled start sets (as locals with exact start values; those the reference plant
     has no state for are taken and left alone)."""

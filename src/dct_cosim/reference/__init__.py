@@ -1,5 +1,0 @@
-"""Independent reference plant written from the paper's causal equations of motion."""
-
-from dct_cosim.reference.plant import ReferencePlant
-
-__all__ = ["ReferencePlant"]
