@@ -15,7 +15,7 @@ from dct_cosim.analysis.rating import EVENT_CLASSES, FEATURES
 from dct_cosim.cosim.master import make_plant, run
 from dct_cosim.inputs.scenario import load_scenario
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.studies import drives
+from dct_cosim.studies import random_drives as drives
 
 BATTERY = sorted((SCENARIO_DIR / "battery").glob("*.toml"))
 

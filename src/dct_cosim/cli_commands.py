@@ -247,7 +247,7 @@ def _drive_car(args: argparse.Namespace) -> tuple[str, str]:
     """The car the random drives run on, its files read once up front: (vehicle, calibration)."""
     from dct_cosim.inputs.calibration_file import load_calibration
     from dct_cosim.inputs.vehicle import load_vehicle
-    from dct_cosim.studies.drives import DEFAULT_CALIBRATION, DEFAULT_VEHICLE
+    from dct_cosim.studies.random_drives import DEFAULT_CALIBRATION, DEFAULT_VEHICLE
 
     vehicle = Path(args.vehicle or DEFAULT_VEHICLE).resolve()
     calibration = Path(args.calibration or DEFAULT_CALIBRATION).resolve()
@@ -259,7 +259,7 @@ def design_schedule_command(args: argparse.Namespace) -> int:
     from dct_cosim.inputs.calibration_file import load_calibration
     from dct_cosim.inputs.schedule_design import design_for
     from dct_cosim.inputs.vehicle import load_vehicle
-    from dct_cosim.studies.drives import DEFAULT_CALIBRATION, DEFAULT_VEHICLE
+    from dct_cosim.studies.random_drives import DEFAULT_CALIBRATION, DEFAULT_VEHICLE
 
     out = Path(args.out)
     if out.exists() and not args.force:
@@ -282,7 +282,7 @@ def drives_command(args: argparse.Namespace) -> int:
     from dct_cosim.analysis.results import check_files_folder
     from dct_cosim.files import write_atomic
     from dct_cosim.folders import output_lock
-    from dct_cosim.studies.drives import DriveRanges, failure_table, run_drives, write_drive
+    from dct_cosim.studies.random_drives import DriveRanges, failure_table, run_drives, write_drive
 
     given = args.out or "results/drives"
     out = check_files_folder(given)  # a symlink followed, a file or a run's result folder refused

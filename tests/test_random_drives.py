@@ -20,7 +20,7 @@ from dct_cosim.cosim.master import make_plant, run
 from dct_cosim.inputs.scenario import load_scenario
 from dct_cosim.inputs.vehicle import load_vehicle
 from dct_cosim.resources import SCENARIO_DIR
-from dct_cosim.studies.drives import (
+from dct_cosim.studies.random_drives import (
     START_SPEEDS_KMH,
     Drive,
     DriveRanges,
