@@ -4,6 +4,7 @@ Commands at entry, at the edges, the exit conditions, and the sequence of each s
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 
@@ -221,6 +222,14 @@ def test_a_power_off_upshift_tipped_into_goes_on_at_the_rate_the_engine_already_
     fade = 0.5 * math.pi * cal.engine_inertia * falling / view.smooth_rate(3)
     assert rate == pytest.approx(falling) if phase.duration > fade else phase.duration == pytest.approx(fade)
     assert 0.5 * falling < rate <= falling
+    # the path begins at the carrier's torque: past the short blend the carrier follows the path
+    # alone, what it held at entry no longer counts (held on longer, it pulls the engine past the
+    # path, and the lock-up comes with the inertia torque still on)
+    later = InertiaPhase.BLEND_S + STEP
+    as_entered, entered_lower = copy.deepcopy(phase), copy.deepcopy(phase)
+    assert entered_lower.entry is not None
+    entered_lower.entry["odd"] = 100.0
+    assert as_entered.update(view, state, later, m).on_coming == entered_lower.update(view, state, later, m).on_coming
     fresh = InertiaPhase()
     state.record.conversions.clear()
     fresh.enter(view, state, 0.0, m)

@@ -153,6 +153,10 @@ class InertiaPhase:
                 fade = 0.5 * math.pi * cal.engine_inertia * falling / self.torque_rate  # (the carrier's: 'to')
                 self.path_start, self.path_gap = 0.5, 2.0 * self.gap
                 self.duration = max(0.5 * math.pi * self.gap / falling, fade, LOCKUP_MIN_S)
+                # the path starts at the carrier's torque and fades at the jerk target: the
+                # carrier follows it after the short blend (held longer on its entry torque it
+                # pulls the engine past the path, and locks with the inertia torque still on)
+                self.carrier_blend_s = self.blend_s
         # the lock-up (the on-coming clutch carrying): the inertia torque faded out over `lockup_time`
         # as the slip closes; before it, None
         self.lockup_start: float | None = None
