@@ -576,6 +576,27 @@ def test_a_lift_off_in_the_inertia_phase_leaves_no_inertia_torque_to_drop_at_loc
     assert min(torques) < 10.0  # (the cut took the inertia torque from the lifted pedal's torque)
 
 
+def test_a_power_on_upshifts_lock_up_begins_on_the_rate_the_engine_falls_at(cal):
+    # near the path's end the path's rate is small, but the engine falls at 400 rad/s2 (the clutch
+    # passes that much more than the engine gives: a cut that bit harder, a lift, a clutch hotter
+    # than its table): the lock-up's fade begins on that rate, early enough to take the inertia
+    # torque out before the slip closes, not on the path's
+    view = _view(cal, idle=2)
+    state = _shift(cal, view, 2, 150.0)
+    m = _in_gear(cal, 1, 30.0, engine_torque=150.0, engine_torque_demand=150.0, vehicle_acceleration=0.0)
+    phase = InertiaPhase()
+    phase.enter(view, state, 0.0, m)
+    late = 0.95 * phase.duration
+    path_rate = 0.5 * math.pi * phase.gap / phase.duration * math.sin(0.95 * math.pi)
+    falling = 400.0
+    assert path_rate < 0.5 * falling
+    engine = m.hollow_shaft_speed + 10.0
+    m = dataclasses.replace(m, engine_speed=engine, clutch_input_speed=engine, clutch2_slip_speed=10.0,
+                            clutch2_torque=150.0 + cal.engine_inertia * falling)
+    phase.update(view, state, late, m)
+    assert phase.lockup_start == late and phase.lockup_rate == pytest.approx(falling)
+
+
 def test_a_power_on_upshift_is_stretched_where_the_torque_cut_cannot_take_its_inertia_torque(cal):
     from dct_cosim.control.shift_design import inertia_time
 

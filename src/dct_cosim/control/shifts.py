@@ -176,6 +176,12 @@ class InertiaPhase:
         toward = 1.0 if state.record.upshift else -1.0  # the engine comes down onto the shaft in an upshift
         slip = toward * (m.engine_speed - on_speed)
         rate = abs(speed_change)
+        if state.record.kind == "power_on_upshift":
+            # the rate the engine falls at now (the on-coming clutch against the engine's torque):
+            # an engine ahead of its path (a cut that bit harder, a lift, a clutch hotter than its
+            # table) closes the slip faster than the path says, and the fade must begin early
+            # enough for that rate
+            rate = max(rate, (abs(view.clutch_torque(m, state.on_coming)) - m.engine_torque) / cal.engine_inertia)
         if self.lockup_start is None:
             fade = max(LOCKUP_MIN_S, 0.5 * math.pi * cal.engine_inertia * rate / self.torque_rate)
             if rate > 0.0 and 0.0 < slip <= 0.5 * rate * fade:
