@@ -58,6 +58,7 @@ from dct_cosim.internals import (
 )
 from dct_cosim.plants.build import build_fmu
 from dct_cosim.plants.plant import PlantError
+from dct_cosim.plants.reference.engine import PaperEngine
 from dct_cosim.road import road_load
 
 SLIPPING, ENGAGED = 0, 1
@@ -79,16 +80,6 @@ class _Variable:
     unit: str
     causality: str = "output"
     start: float | None = None
-
-
-def _array(parameters: Mapping[str, float], name: str) -> list[float]:
-    """The values of an array parameter held as scalars 'name[1]', 'name[2]', ..."""
-    values: list[float] = []
-    while f"{name}[{len(values) + 1}]" in parameters:
-        values.append(parameters[f"{name}[{len(values) + 1}]"])
-    if not values:
-        raise PlantError(f"reference plant: no values for the array parameter {name!r}")
-    return values
 
 
 @lru_cache(maxsize=1)
@@ -150,45 +141,12 @@ class ReferencePlant:
         self.f_roll, self.c_d, self.area = p["vehicle.f_roll"], p["vehicle.c_d"], p["vehicle.area"]
         self.rho, self.g = p["vehicle.rho_air"], p["vehicle.g_n"]
         self.v_roll, self.f_speed = p["vehicle.v_roll"], p["vehicle.f_speed"]
-        self.map_w = _array(p, "engine.fullLoad.knots")
-        self.map_t = _array(p, "engine.fullLoad.values")
-        self.pedal_w = _array(p, "engine.partLoad.knots_1")
-        self.pedal_p = _array(p, "engine.partLoad.knots_2")
-        self.pedal_map = np.array([[p[f"engine.partLoad.values[{i},{j}]"] for j in range(1, len(self.pedal_p) + 1)]
-                                   for i in range(1, len(self.pedal_w) + 1)])
+        self.engine = PaperEngine(p)
         self.t_ambient = p[CLUTCH_AMBIENT_TEMPERATURE]
         self.mu_ref = p["clutch1.mu_ref"]
-        self.drag0, self.drag_slope = p["engine.T_drag_0"], p["engine.T_drag_slope"]
-        self.t_spark, self.t_air = p["engine.t_spark"], p["engine.t_air"]
-        # manifold filling and induction lags, as DCT.Sources.Engine has them
-        self.filling = 4.0 * math.pi * p["engine.V_manifold"] / (
-            p["engine.eta_volumetric"] * p["engine.V_displacement"])
-        self.phi_induction = p["engine.phi_induction"]
-        self.w_filling_min = p["engine.w_filling_min"]
-        self.w_idle, self.k_idle, self.t_idle_max = p["engine.w_idle"], p["engine.k_idle"], p["engine.T_idle_max"]
         self.cone = {g: p[f"{sync_name(g)}.tau_cone"] for g in SIX_SPEED.gears}
         self.gear_ratio = {g: -p["iR"] if g == -1 else p[f"i{g}"] for g in SIX_SPEED.gears}
         self.J_out = output_side_inertia(p)
-
-    def engine_torque(self, w: float, throttle: float) -> float:
-        """Te(w, throttle): full-load curve, closed-throttle drag and idle governor (Fig. 3)."""
-        return self._engine_torques(w, throttle)[0]
-
-    def pedal_fraction(self, w: float, throttle: float) -> float:
-        """The pedal map: the fraction of the way from drag to full load the throttle asks for,
-        bilinear in (speed, pedal), held at the edges, as DCT.Tables.Table2D."""
-        throttle = min(max(throttle, 0.0), 1.0)
-        by_speed = [float(np.interp(w, self.pedal_w, column)) for column in self.pedal_map.T]
-        return float(np.interp(throttle, self.pedal_p, by_speed))
-
-    def _engine_torques(self, w: float, throttle: float, charge: float | None = None) -> tuple[float, float, float]:
-        """(demand, full load, closed throttle) at speed w with the cylinders' `charge` (a pedal
-        map fraction; None: the one the pedal `throttle` asks for, without the manifold's lag)."""
-        full = float(np.interp(w, self.map_w, self.map_t))
-        closed = -(self.drag0 + self.drag_slope * abs(w))
-        fraction = self.pedal_fraction(w, throttle) if charge is None else charge
-        idle = min(max(self.k_idle * (self.w_idle - w), 0.0), self.t_idle_max)
-        return min(closed + fraction * (full - closed) + idle, full), full, closed
 
     def road_load(self, v: float, grade: float) -> tuple[float, float]:
         """Eq. (8): TLoad = (f W + RA + RG) r; returns (torque, dissipated power)."""
@@ -206,7 +164,7 @@ class ReferencePlant:
         shaft_speed = (x[W_ODD], x[W_EVEN])
         # torque intervention as the Modelica engine has it: a reduction with the spark
         # retard's time constant, a request above the pedal with the air path's
-        demand, full, closed = self._engine_torques(we, throttle, x[CHARGE_CYLINDER])
+        demand, full, closed = self.engine.torques(we, throttle, x[CHARGE_CYLINDER])
         torque_max, torque_min = u[7], u[8]
         boost, reduction = x[TAU_BOOST], x[TAU_REDUCTION]
         te = max(min(demand + boost, full) - reduction, closed)
@@ -261,11 +219,12 @@ class ReferencePlant:
                 g = self.gear[s]
                 cone = t_sync[s] / self.gear_ratio[g] if g is not None else 0.0
                 dx[W_ODD + s] = (t_cl[s] - cone) / self._shaft_inertia(s)
-        dx[TAU_BOOST] = (max(torque_min - demand, 0.0) - boost) / self.t_air
-        w_filling = max(we, self.w_filling_min)
-        dx[CHARGE_MANIFOLD] = (self.pedal_fraction(we, throttle) - x[CHARGE_MANIFOLD]) * w_filling / self.filling
-        dx[CHARGE_CYLINDER] = (x[CHARGE_MANIFOLD] - x[CHARGE_CYLINDER]) * w_filling / self.phi_induction
-        dx[TAU_REDUCTION] = (max(demand + boost - torque_max, 0.0) - reduction) / self.t_spark
+        engine = self.engine
+        dx[TAU_BOOST] = (max(torque_min - demand, 0.0) - boost) / engine.t_air
+        w_filling = max(we, engine.w_filling_min)
+        dx[CHARGE_MANIFOLD] = (engine.pedal_fraction(we, throttle) - x[CHARGE_MANIFOLD]) * w_filling / engine.filling
+        dx[CHARGE_CYLINDER] = (x[CHARGE_MANIFOLD] - x[CHARGE_CYLINDER]) * w_filling / engine.phi_induction
+        dx[TAU_REDUCTION] = (max(demand + boost - torque_max, 0.0) - reduction) / engine.t_spark
         dx[TWIST_OUT] = w6 - ww
         dx[W_W] = (t_out - t_load) / self.I_vehicle                  # Eqs. (5), (13), (17), (21), (28)
         dx[E_ENGINE] = te * we
@@ -379,8 +338,8 @@ class ReferencePlant:
         self._configure(parameters or {})
         self.time = start_time
         self.x = np.zeros(N_STATES)
-        self.x[W_E] = self.w_idle
-        self.x[W_1] = self.w_idle  # the clutch input side turns with the engine through its damper
+        self.x[W_E] = self.engine.w_idle
+        self.x[W_1] = self.engine.w_idle  # the clutch input side turns with the engine through its damper
         states = dict(start_states or {})
         names = {ENGINE_SPEED: W_E, CLUTCH_INPUT_SPEED: W_1, SHAFT_SPEED["odd"]: W_ODD, SHAFT_SPEED["even"]: W_EVEN,
                  OUTPUT_SHAFT_SPEED: W_6, VEHICLE_SPEED: W_W, INPUT_SHAFT_TWIST: TWIST_IN,
