@@ -4,7 +4,6 @@ Commands at entry, at the edges, the exit conditions, and the sequence of each s
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import math
 
@@ -226,7 +225,9 @@ def test_a_power_off_upshift_tipped_into_goes_on_at_the_rate_the_engine_already_
     # alone, what it held at entry no longer counts (held on longer, it pulls the engine past the
     # path, and the lock-up comes with the inertia torque still on)
     later = InertiaPhase.BLEND_S + STEP
-    as_entered, entered_lower = copy.deepcopy(phase), copy.deepcopy(phase)
+    as_entered, entered_lower = InertiaPhase(), InertiaPhase()
+    as_entered.enter(view, state, 0.0, m)
+    entered_lower.enter(view, state, 0.0, m)
     assert entered_lower.entry is not None
     entered_lower.entry["odd"] = 100.0
     assert as_entered.update(view, state, later, m).on_coming == entered_lower.update(view, state, later, m).on_coming
