@@ -13,12 +13,12 @@ from collections.abc import Mapping
 
 from dct_cosim.contract import Measurements
 from dct_cosim.control.calibration import Calibration
+from dct_cosim.control.drive_off import KMH
 from dct_cosim.control.schedule import ShiftSchedule
 from dct_cosim.control.shift_record import ShiftRecord
 from dct_cosim.control.state import Commands, TcuState
 from dct_cosim.gearbox import Shaft, shaft_of
 
-KMH = 1 / 3.6
 SYNC_BRIDGE = 300 * math.pi / 30  # rad/s a rolling car's synchronizer is given to bridge unasked
 
 

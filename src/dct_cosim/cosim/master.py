@@ -22,12 +22,12 @@ from dct_cosim.control.driver import Driver, DriverBlock, SpeedFollower
 from dct_cosim.control.monitor import InvariantViolation, Monitor
 from dct_cosim.control.tables import Table1D, Table2D
 from dct_cosim.control.tcu import TransmissionController
-from dct_cosim.control.view import KMH
 from dct_cosim.cosim import recording
 from dct_cosim.cosim.master_loop import Interrupted, StepLoop
 from dct_cosim.cosim.recording import Samples, SampleTimes
 from dct_cosim.cosim.result import RunResult
 from dct_cosim.gearbox import GEARBOXES, shaft_of, sync_name
+from dct_cosim.inputs.cycles import KMH
 from dct_cosim.inputs.scenario import Scenario
 from dct_cosim.internals import (
     CHARGES,
