@@ -339,7 +339,7 @@ def test_a_power_on_downshift_handover_raises_the_on_coming_clutch_over_the_engi
 
 
 def test_a_kick_down_handover_is_shortened_to_its_budget_and_a_lift_closes_it_as_power_off(cal):
-    from dct_cosim.control.shifts import HANDOVER_JERK_HEADROOM
+    from dct_cosim.control.shift_design import JERK_HEADROOM
 
     view = _view(cal, gear=4, idle=3)
     view.state.capacity.update(even=80.0, odd=0.0)
@@ -350,8 +350,8 @@ def test_a_kick_down_handover_is_shortened_to_its_budget_and_a_lift_closes_it_as
     relaxed = Handover()
     relaxed.enter(view, state, 0.05, m)
     late = Handover()
-    late.enter(view, state, cal.schedule.kickdown_max_s, m)  # no time left: as quick as the jerk headroom lets it
-    quickest = max(relaxed.duration / HANDOVER_JERK_HEADROOM, state.calibration.handover_s)
+    late.enter(view, state, cal.shift_time_budget_s, m)  # no time left: as quick as the jerk headroom lets it
+    quickest = max(relaxed.duration / JERK_HEADROOM, state.calibration.handover_s)
     assert late.duration == pytest.approx(min(relaxed.duration, quickest))
     assert late.duration <= relaxed.duration
     lifted = dataclasses.replace(m, engine_torque=-10.0, engine_torque_demand=-10.0)
@@ -360,6 +360,54 @@ def test_a_kick_down_handover_is_shortened_to_its_budget_and_a_lift_closes_it_as
     # the on-coming clutch closes on the engine as in a power-off handover, no faster than its slope
     assert half.on_coming <= relaxed.on_rate * (0.5 * relaxed.duration + STEP) + 1e-9
     assert half.on_coming >= abs(lifted.engine_torque - half.off_going) - 1e-9
+
+
+def test_a_power_on_handover_takes_the_time_of_the_torque_given_now_and_rises_on_the_pedals_half_cosine(cal):
+    # the pedal asks for full load, the engine gives 100 N.m so far (a turbo's boost still
+    # building): the off-going clutch goes out in the time of the wheels' torque step to 100 N.m in
+    # the new gear; the on-coming one rises along the half cosine to the pedal's torque, no higher
+    # than the engine's torque with the margin, and the shift is done once it holds that
+    from dct_cosim.control.shift_design import JERK_HEADROOM, budgeted, handover_time
+    from dct_cosim.control.shifts import HANDOVER_MARGIN
+
+    view = _view(cal, gear=4, idle=3)
+    view.state.capacity.update(even=60.0, odd=0.0)
+    view.state.last_throttle = 1.0
+    state = _shift(cal, view, 3, 150.0)
+    m = _in_gear(cal, 4, 60.0, engine_torque=100.0, engine_torque_demand=100.0)
+    third = m.output_shaft_speed * cal.overall_ratio(3)
+    m = dataclasses.replace(m, engine_speed=third, solid_shaft_speed=third, clutch1_slip_speed=0.0)
+    asked = view.schedule.asked_torque(m, 1.0)
+    assert asked > 150.0
+    before = 60.0 * abs(cal.overall_ratio(4))
+    now = handover_time(cal, "power_on_downshift", before, 100.0 * abs(cal.overall_ratio(3)))
+    planned = handover_time(cal, "power_on_downshift", before, asked * abs(cal.overall_ratio(3)))
+    planned = budgeted(planned, cal.shift_time_budget_s - 0.2,
+                       max(planned / JERK_HEADROOM, state.calibration.handover_s))
+    phase = Handover()
+    phase.enter(view, state, 0.2, m)
+    assert phase.duration == pytest.approx(now) and now < planned
+    assert phase.on_duration == pytest.approx(planned)
+    assert phase.on_rate == pytest.approx(max(0.5 * math.pi * HANDOVER_MARGIN * asked / planned, view.smooth_rate(3)))
+    steps = int(planned / STEP) + 30
+    held = [phase.update(view, state, 0.2 + (k + 1) * STEP, m) for k in range(steps)]
+    curve = [HANDOVER_MARGIN * asked * half_cosine(min((k + 1) * STEP / planned, 1.0)) for k in range(steps)]
+    assert [c.on_coming for c in held] == pytest.approx([min(c, HANDOVER_MARGIN * 100.0) for c in curve])
+    done = next(k for k, c in enumerate(held) if c.result == DONE)
+    assert (done + 1) * STEP >= now and held[done].on_coming == pytest.approx(HANDOVER_MARGIN * 100.0)
+    assert held[done].off_going == 0.0 and (done + 1) * STEP < planned
+    # the engine's torque goes on up faster than the clutch may follow: the clutch rises no faster
+    # than its slope, and holds the engine until it has caught up
+    phase = Handover()
+    phase.enter(view, state, 0.2, m)
+    engine = [min(100.0 + 1000.0 * k * STEP, 180.0) for k in range(steps + 400)]
+    rising = [phase.update(view, state, 0.2 + (k + 1) * STEP,
+                           dataclasses.replace(m, engine_torque=torque, engine_torque_demand=torque))
+              for k, torque in enumerate(engine)]
+    assert max(np.diff([c.on_coming for c in rising])) <= phase.on_rate * STEP + 1e-9
+    done = next(k for k, c in enumerate(rising) if c.result == DONE)
+    assert rising[done].on_coming >= HANDOVER_MARGIN * engine[done] - 1e-9
+    assert all(c.torque_max is not None for c in rising[:done])
 
 
 def test_a_held_power_on_handover_sets_the_engine_on_what_the_clutch_passes_so_it_does_not_catch_up(cal):
@@ -612,6 +660,39 @@ def test_a_power_on_upshift_is_stretched_where_the_torque_cut_cannot_take_its_in
         cut = shift.torque_reduction * torque
         felt_rate = math.pi / duration * math.sqrt(max(peak * peak - cut * cut, 0.0))
         assert duration >= shift.inertia_s and felt_rate <= 1.001 * torque_rate
+
+
+@pytest.mark.parametrize("torque", [150.0, 20.0])
+def test_an_inertia_phase_that_would_end_its_shift_past_its_time_budget_is_shortened_within_the_jerk_headroom(
+        cal, torque):
+    from dct_cosim.control.shift_design import BUDGET_MIN_SHARE, JERK_HEADROOM, inertia_time
+    from dct_cosim.control.shifts import LOCKUP_MIN_S
+
+    shift = cal.shifts["power_on_upshift"]
+    torque_rate = cal.jerk_target * cal.tire_radius * cal.drive_off.vehicle_mass / abs(cal.overall_ratio(2))
+    view = _view(cal, idle=2)
+    m = _in_gear(cal, 1, 30.0, engine_rpm=5000.0, engine_torque=torque, engine_torque_demand=torque)
+    m = dataclasses.replace(m, clutch2_slip_speed=m.engine_speed - m.hollow_shaft_speed)
+    durations = []
+    for since in (0.0, 0.3, 0.6, 2.0):  # the time the shift has taken before its inertia phase
+        state = _shift(cal, view, 2, torque, t=-since)
+        phase = InertiaPhase()
+        phase.enter(view, state, 0.0, m)
+        designed = inertia_time(cal, "power_on_upshift", phase.gap, 2, torque, phase._target(view, state, m))
+        budget = cal.shift_time_budget_s - since - LOCKUP_MIN_S - cal.clutch.lock_hold_s
+        assert phase.duration <= designed
+        if designed <= budget:
+            assert phase.duration == designed
+        else:
+            # shortened to the budget, but its felt jerk within the headroom and its time no less
+            # than the calibration's share
+            assert phase.duration >= min(designed, max(budget, BUDGET_MIN_SHARE * shift.inertia_s)) - 1e-12
+            peak = cal.engine_inertia * phase.gap * math.pi / (2.0 * phase.duration)
+            cut = shift.torque_reduction * torque
+            felt_rate = math.pi / phase.duration * math.sqrt(max(peak * peak - cut * cut, 0.0))
+            assert felt_rate <= 1.001 * JERK_HEADROOM * torque_rate
+        durations.append(phase.duration)
+    assert durations[0] > durations[-1] and durations == sorted(durations, reverse=True)
 
 
 def test_a_kick_downs_inertia_phase_is_stretched_where_full_load_leaves_the_engine_no_room_to_assist(cal):

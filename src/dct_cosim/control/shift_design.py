@@ -8,6 +8,12 @@ import math
 
 from dct_cosim.control.calibration import Calibration, ShiftKind
 
+# a phase that would end its shift later than the shift's time budget may move the wheels' torque
+# faster, up to this many times the jerk target
+JERK_HEADROOM = 1.3
+# ... and an inertia phase so shortened takes no less than this share of the calibration's time
+BUDGET_MIN_SHARE = 0.5
+
 
 def shift_type(from_gear: int, to_gear: int, engine_torque: float, power_on_torque: float) -> ShiftKind:
     """The power type of a shift: power-on when the engine drives (above `power_on_torque`)."""
@@ -18,15 +24,17 @@ def shift_type(from_gear: int, to_gear: int, engine_torque: float, power_on_torq
 
 
 def inertia_time(cal: Calibration, kind: ShiftKind, gap: float, carrier_gear: int, engine_torque: float,
-                 target_speed: float) -> float:
+                 target_speed: float, shortest: float | None = None, jerk: float | None = None) -> float:
     """The designed time of an inertia phase that changes the engine speed by `gap` (rad/s) with
-    the clutch of `carrier_gear` carrying: the calibration's, stretched where the inertia torque
-    the car would feel would change faster than the jerk target, and in a power-on downshift
-    where the engine, at `engine_torque` from the pedal, has too little spare torque to flare."""
+    the clutch of `carrier_gear` carrying: the calibration's (or `shortest`), stretched where the
+    inertia torque the car would feel would change faster than the jerk target (or `jerk`), and
+    in a power-on downshift where the engine, at `engine_torque` from the pedal, has too little
+    spare torque to flare."""
     shift = cal.shifts[kind]
-    duration = shift.inertia_s
+    duration = shift.inertia_s if shortest is None else shortest
     # the jerk target as a rate of the clutch torque (N.m/s at the carrier's shaft)
-    torque_rate = cal.jerk_target * cal.tire_radius * cal.drive_off.vehicle_mass / abs(cal.overall_ratio(carrier_gear))
+    jerk = cal.jerk_target if jerk is None else jerk
+    torque_rate = jerk * cal.tire_radius * cal.drive_off.vehicle_mass / abs(cal.overall_ratio(carrier_gear))
     if kind == "power_on_upshift":
         # the engine's torque cut takes the inertia torque up to `torque_reduction` of its torque;
         # the rest is felt. Of a half cosine's inertia torque A sin(pi t/T), the part above the cut C
@@ -57,6 +65,12 @@ def inertia_time(cal: Calibration, kind: ShiftKind, gap: float, carrier_gear: in
         spare = cal.engine_full_load(target_speed) - shift.min_drive_share * max(engine_torque, 0.0)
         duration = max(duration, 0.5 * math.pi * abs(gap) * cal.engine_inertia / max(spare, 1.0))
     return duration
+
+
+def budgeted(designed: float, budget: float, quickest: float) -> float:
+    """A phase's time within the shift's `budget` (s left): the `designed` time where it fits, else
+    the budget, but no shorter than `quickest` (the phase at the jerk headroom)."""
+    return min(designed, max(budget, quickest))
 
 
 def handover_time(cal: Calibration, kind: ShiftKind, wheel_torque_before: float, wheel_torque_after: float) -> float:

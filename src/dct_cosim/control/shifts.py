@@ -26,7 +26,7 @@ from typing import ClassVar
 from dct_cosim.contract import Measurements
 from dct_cosim.control.phase import NO_TORQUE_REQUEST, ControllerView, LockTimer
 from dct_cosim.control.pid import PID
-from dct_cosim.control.shift_design import handover_time, inertia_time
+from dct_cosim.control.shift_design import BUDGET_MIN_SHARE, JERK_HEADROOM, budgeted, handover_time, inertia_time
 from dct_cosim.control.shift_record import DONE, NEXT, ShiftCommands, ShiftState
 from dct_cosim.control.tables import half_cosine
 
@@ -34,9 +34,6 @@ SLIP_CLOSING_S = 0.05  # s: a handover pulls the engine onto the on-coming shaft
 LOCKUP_MIN_S = 0.1    # s: a shift's lock-up fades the inertia torque out over at least this time
 TRACKING_GAIN = 3.0    # N.m of engine torque per N.m that a held on-coming clutch passes short of its ramp
 HANDOVER_MARGIN = 1.1  # a power-on handover ends with the on-coming clutch this far over the engine torque
-# a power-on downshift's handover that would end the shift later than a kick-down should take
-# (`kickdown_max_s`) may move the wheels' torque faster, up to this many times the jerk target
-HANDOVER_JERK_HEADROOM = 1.3
 
 class TorquePhase:
     """Torque phase before the inertia phase (power-on upshift, power-off downshift): both
@@ -138,8 +135,17 @@ class InertiaPhase:
         if self.entry is not None and record.conversions and self.entry[self.carrier] > 0.0:
             self.carrier_blend_s = max(self.blend_s, handover_time(
                 cal, record.kind, self.entry[self.carrier] * abs(cal.overall_ratio(carrier_gear)), 0.0))
-        self.duration = inertia_time(cal, record.kind, self.gap, felt_gear, self.engine_torque,
-                                     self._target(view, state, m))
+        target = self._target(view, state, m)
+        self.duration = inertia_time(cal, record.kind, self.gap, felt_gear, self.engine_torque, target)
+        if state.inertia_last:
+            # the phase ends the shift: its path ends a lock-up before the shift's time budget, if
+            # the jerk headroom lets it
+            budget = cal.shift_time_budget_s - (t - record.start_s) - LOCKUP_MIN_S - cal.clutch.lock_hold_s
+            if self.duration > budget:
+                quickest = inertia_time(cal, record.kind, self.gap, felt_gear, self.engine_torque, target,
+                                        shortest=BUDGET_MIN_SHARE * shift.inertia_s,
+                                        jerk=JERK_HEADROOM * cal.jerk_target)
+                self.duration = budgeted(self.duration, budget, quickest)
         self.torque_rate = view.smooth_rate(carrier_gear)  # the carrier's torque moves no faster (N.m/s)
         # the designed path: a half cosine over `path_gap` from `path_start` (0: at rest). A power-off
         # upshift tipped into hands over an engine its on-coming clutch is already pulling down: the
@@ -273,11 +279,14 @@ class Handover:
     has reached the on-coming shaft's speed. The off-going clutch ramps out and the on-coming one
     rises (to just over the engine torque, power on; to its clamp, power off) along half cosines
     over `handover_s` (longer where the change of the wheels' torque would jerk beyond the
-    target). In a power-on downshift the engine torque is held to what the two clutches carry,
-    less what closes the slip, so the engine settles on the new speed while the wheels' torque
-    rises; in a power-off upshift the on-coming clutch takes at once the drag the off-going
-    one leaves on the engine, so the engine does not sag below the new speed. Done when both
-    ramps are over and the on-coming clutch is locked."""
+    target, shorter, within the jerk headroom, where the shift would overrun its time budget;
+    power on, the on-coming clutch's half cosine heads for the torque the pedal asks, capped at
+    the engine's torque, and the off-going one's takes the time of the torque given now). In a
+    power-on downshift the engine torque is held to what the two clutches carry, less what
+    closes the slip, so the engine settles on the new speed while the wheels' torque rises; in
+    a power-off upshift the on-coming clutch takes at once the drag the off-going one leaves on
+    the engine, so the engine does not sag below the new speed. Done when both ramps are over
+    and the on-coming clutch is locked."""
 
     name: ClassVar[str] = "handover"
 
@@ -291,20 +300,28 @@ class Handover:
         self.off_sign = -1.0 if record.upshift else 1.0
         self.power_on = record.kind == "power_on_downshift"
         # the wheels' torque passes from what the off-going clutch carries to the engine torque in
-        # the new gear: a half cosine whose peak jerk stays below the target. The engine torque is
-        # taken where the pedal has it heading (its manifold may still be filling after a tip-in),
-        # and the on-coming clutch never rises faster than that half cosine's steepest slope
-        # (a power-off upshift hands over the engine's drag: a tip-in meanwhile reaches the wheels
-        # through the engine controller's own ramp once the clutch holds, so it is not planned for)
-        heading = abs(m.engine_torque_demand) if not self.power_on \
-            else max(abs(m.engine_torque_demand), view.schedule.asked_torque(m, view.last_throttle))
-        self.duration = handover_time(cal, record.kind, self.off_start * abs(cal.overall_ratio(record.from_gear)),
-                                      heading * abs(cal.overall_ratio(record.to_gear)))
+        # the new gear: a half cosine whose peak jerk stays below the target. Power on, the engine
+        # may still be on its way up (its manifold filling after a tip-in, a turbo's boost building
+        # for a second): the off-going clutch goes out in the time of the torque the engine gives
+        # now, and the on-coming one rises along the half cosine to the torque the pedal asks
+        # (`on_level` over `on_duration`), no higher than the engine's torque with the margin: a
+        # turbo's handover ends once the clutch holds what the engine gives, not when the boost
+        # has built. (A power-off upshift hands over the engine's drag: a tip-in meanwhile reaches
+        # the wheels through the engine controller's own ramp once the clutch holds, so it is not
+        # planned for)
+        demand = abs(m.engine_torque_demand)
+        before = self.off_start * abs(cal.overall_ratio(record.from_gear))
+        self.duration = handover_time(cal, record.kind, before, demand * abs(cal.overall_ratio(record.to_gear)))
+        self.on_duration, self.on_level = self.duration, HANDOVER_MARGIN * demand
         if self.power_on:
-            budget = cal.schedule.kickdown_max_s - (t - record.start_s)
-            quickest = max(self.duration / HANDOVER_JERK_HEADROOM, cal.shifts[record.kind].handover_s)
-            self.duration = min(self.duration, max(budget, quickest))
-        self.on_rate = max(0.5 * math.pi * max(HANDOVER_MARGIN * heading - self.on_start, 0.0) / self.duration,
+            heading = max(demand, view.schedule.asked_torque(m, view.last_throttle))
+            planned = handover_time(cal, record.kind, before, heading * abs(cal.overall_ratio(record.to_gear)))
+            quickest = max(planned / JERK_HEADROOM, cal.shifts[record.kind].handover_s)
+            self.on_duration = budgeted(planned, cal.shift_time_budget_s - (t - record.start_s), quickest)
+            self.on_level = HANDOVER_MARGIN * heading
+            self.duration = min(self.duration, self.on_duration)
+        # the on-coming clutch never rises faster than its half cosine's steepest slope
+        self.on_rate = max(0.5 * math.pi * max(self.on_level - self.on_start, 0.0) / self.on_duration,
                            view.smooth_rate(record.to_gear))
         self.on_last = self.on_start
         self.held = False  # the on-coming clutch has held once (power on: the engine then sets its torque)
@@ -321,12 +338,21 @@ class Handover:
         lifted = self.power_on and m.engine_torque_demand < cal.power_on_torque
         target = HANDOVER_MARGIN * abs(m.engine_torque_demand) if self.power_on and not lifted \
             else view.clamp_capacity(m)
-        on = self.on_start + (max(target, self.on_start) - self.on_start) * smooth
+        if self.power_on and not lifted:
+            x_on = (t - self.start) / self.on_duration
+            planned = self.on_start + (max(self.on_level, self.on_start) - self.on_start) * half_cosine(x_on) \
+                if x_on < 1.0 else math.inf
+            on = min(planned, max(target, self.on_start))
+        else:
+            on = self.on_start + (max(target, self.on_start) - self.on_start) * smooth
         if self.power_on:
             on = min(on, self.on_last + self.on_rate * view.step)
             self.on_last = on
         torque_max = None
-        if self.power_on and not lifted and x < 1.0:
+        # (a clutch still short of the engine's torque at the ramp's end, the engine having gone on
+        # up faster than the clutch may follow, holds the engine until it has caught up: let go, the
+        # engine would flare and the clutch catch it in a step)
+        if self.power_on and not lifted and (x < 1.0 or on < min(target, cal.clutch.max_capacity) - 1e-9):
             # the engine gives what the clutches pass on, plus what keeps it turning with the car,
             # less what closes the slip left on the on-coming clutch within SLIP_CLOSING_S
             shaft_acceleration = view.shaft_acceleration(m, state.record.to_gear)
