@@ -14,11 +14,11 @@ typedef struct {
     unsigned int magic;
     int ny, np, nx;
     InstanceState state;
-    double time, h, h_after_inputs, span, newton_error_factor;
+    double time, h, h_after_inputs, span, newton_error_factor, h_prev;
     int outputs_valid, jac_valid, jac_age, derivative_valid;
 } StateHeader;
 
-#define STATE_MAGIC 0x44435434u /* "DCT4" */
+#define STATE_MAGIC 0x44435435u /* "DCT5" */
 
 static const char *const TYPE_NAME[] = {"Real", "Integer", "Boolean"};
 
@@ -80,6 +80,7 @@ static void load_start_values(Instance *m)
     s->time = 0.0;
     s->h = 0.0;
     s->h_after_inputs = 0.0;
+    s->h_prev = 0.0;
     s->span = 0.0;
     s->newton_error_factor = 0.0;
     s->steps = s->rejected = s->jacobians = s->evaluations = 0;
@@ -455,6 +456,7 @@ Status instance_set_states(Instance *m, const char *function, const double x[], 
         if (!isfinite(x[i])) return instance_reject(m, function, "a state is not finite");
     }
     if (nx > 0) memcpy(m->solver.y, x, nx * sizeof(double));
+    m->solver.h_prev = 0.0;
     solver_touch(&m->solver, 0);
     m->outputs_valid = 0;
     m->derivatives_valid = 0;
@@ -490,7 +492,7 @@ Status instance_get_nominals(Instance *m, const char *function, double nominals[
 size_t instance_state_size(void)
 {
     return sizeof(StateHeader)
-        + (size_t)(MODEL_NY + MODEL_NP + MODEL_NX + MODEL_NX * MODEL_NX) * sizeof(double);
+        + (size_t)(MODEL_NY + MODEL_NP + 3 * MODEL_NX + MODEL_NX * MODEL_NX) * sizeof(double);
 }
 
 static unsigned char *put(unsigned char *at, const double *from, int n)
@@ -521,13 +523,15 @@ Status instance_get_state(Instance *m, const char *function, void **state)
     if (!buffer) return instance_reject(m, function, "out of memory");
     const Solver *s = &m->solver;
     StateHeader header = {STATE_MAGIC, MODEL_NY, MODEL_NP, MODEL_NX, m->state, s->time, s->h, s->h_after_inputs, s->span,
-                          s->newton_error_factor,
+                          s->newton_error_factor, s->h_prev,
                           m->outputs_valid, s->jac_valid, s->jac_age, s->derivative_valid};
     memcpy(buffer, &header, sizeof header);
     unsigned char *at = buffer + sizeof header;
     at = put(at, s->y, MODEL_NY);
     at = put(at, s->p, MODEL_NP);
     at = put(at, s->dx0, MODEL_NX);
+    at = put(at, s->x_prev, MODEL_NX);
+    at = put(at, s->k_end, MODEL_NX);
     put(at, s->jac, MODEL_NX * MODEL_NX);
     *state = buffer;
     return STATUS_OK;
@@ -544,6 +548,8 @@ Status instance_set_state(Instance *m, const char *function, const void *state)
     at = take(at, s->y, MODEL_NY);
     at = take(at, s->p, MODEL_NP);
     at = take(at, s->dx0, MODEL_NX);
+    at = take(at, s->x_prev, MODEL_NX);
+    at = take(at, s->k_end, MODEL_NX);
     take(at, s->jac, MODEL_NX * MODEL_NX);
     m->state = header.state;
     s->time = header.time;
@@ -556,6 +562,7 @@ Status instance_set_state(Instance *m, const char *function, const void *state)
     s->lu_h = -1.0;  /* the LU is not part of the state: refactor from the restored Jacobian */
     s->jac_age = header.jac_age;
     s->derivative_valid = header.derivative_valid;
+    s->h_prev = header.h_prev;
     m->derivatives_valid = 0;
     return STATUS_OK;
 }

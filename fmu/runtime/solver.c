@@ -12,16 +12,19 @@
 #define NEWTON_MAX_ITER 30
 #define MAX_BLOCK 64
 #define MAX_SUBSTEPS 1000000
-#define JACOBIAN_MAX_AGE 50
+/* a Jacobian serves this many accepted steps (a failed iteration or two rejections in a row ask
+   for a fresh one sooner): 50 and 200 both cost more model evaluations (docs/model.md) */
+#define JACOBIAN_MAX_AGE 100
 #define STRETCH 1.25
 #define NEWTON_STAGE_ITER 8
 /* a stage is converged when its estimated remaining error is 1 % of the tolerance: a looser
    test let poorly converged stages of stiff stick-slip transitions pass (docs/model.md) */
 #define NEWTON_STAGE_TOL 0.01
 /* A stage whose first increment, times the error factor of the rate measured last (grown by
-   the power 0.8 at each use, Hairer & Wanner's safeguard, so that a stale rate does not stay),
-   is within 0.3 x the stage tolerance is converged after one model evaluation instead of two;
-   Hairer & Wanner's own 1 x let the energy integrals drift (docs/model.md). */
+   the power 0.8 at each internal step, Hairer & Wanner's safeguard, so that a stale rate does
+   not stay; grown at each stage instead, a step's second stage seldom passed on its first
+   increment), is within 0.3 x the stage tolerance is converged after one model evaluation
+   instead of two; Hairer & Wanner's own 1 x let the energy integrals drift (docs/model.md). */
 #define FIRST_ITERATION_SAFETY 0.3
 #define RATE_AGING 0.8
 
@@ -65,6 +68,8 @@ int solver_init(Solver *s, int ny, int np, int nx)
     s->group_columns = calloc((size_t)nx + 1, sizeof(int));
     s->jac_step = calloc((size_t)nx + 1, sizeof(double));
     s->x_scratch = calloc((size_t)nx + 1, sizeof(double));
+    s->x_prev = calloc((size_t)nx + 1, sizeof(double));
+    s->k_end = calloc((size_t)nx + 1, sizeof(double));
     s->nominal = calloc((size_t)nx + 1, sizeof(double));
     for (int i = 0; i < nx; ++i) s->nominal[i] = 1.0;
     for (int v = 0; v < MODEL_NVARIABLES && s->nominal; ++v) {
@@ -73,7 +78,7 @@ int solver_init(Solver *s, int ny, int np, int nx)
     }
     if (!s->y || !s->p || !s->y_work || !s->dx0 || !s->dx1 || !s->k1 || !s->k2 || !s->x_new
         || !s->x_stage || !s->err || !s->jac || !s->lu || !s->pivot || !s->nominal
-        || !s->coupled || !s->decoupled || !s->x_scratch || !s->lu_nonzeros.l_start || !s->lu_nonzeros.u_start
+        || !s->coupled || !s->decoupled || !s->x_scratch || !s->x_prev || !s->k_end || !s->lu_nonzeros.l_start || !s->lu_nonzeros.u_start
         || !s->lu_nonzeros.l_rows || !s->lu_nonzeros.u_cols || !s->lu_nonzeros.l_values || !s->lu_nonzeros.u_values
         || !s->lu_nonzeros.inverse_diagonal
         || !s->d_start || !s->d_states || !s->d_values || !s->d_diagonal || !s->column_group || !s->row_claimed || !s->group_start || !s->group_columns
@@ -89,7 +94,7 @@ void solver_free(Solver *s)
 {
     free(s->y); free(s->p); free(s->y_work); free(s->dx0); free(s->dx1); free(s->k1);
     free(s->k2); free(s->x_new); free(s->x_stage); free(s->err); free(s->jac); free(s->lu);
-    free(s->pivot); free(s->nominal); free(s->coupled); free(s->decoupled); free(s->x_scratch);
+    free(s->pivot); free(s->nominal); free(s->coupled); free(s->decoupled); free(s->x_scratch); free(s->x_prev); free(s->k_end);
     free(s->lu_nonzeros.l_start); free(s->lu_nonzeros.u_start); free(s->lu_nonzeros.l_rows); free(s->lu_nonzeros.u_cols);
     free(s->lu_nonzeros.l_values); free(s->lu_nonzeros.u_values); free(s->lu_nonzeros.inverse_diagonal);
     free(s->d_start); free(s->d_states); free(s->d_values); free(s->d_diagonal);
@@ -99,7 +104,7 @@ void solver_free(Solver *s)
 
 void solver_touch(Solver *s, int parameters_changed)
 {
-    if (parameters_changed) s->jac_valid = 0;
+    if (parameters_changed) { s->jac_valid = 0; s->h_prev = 0.0; }
     if (!s->jac_valid) s->lu_h = -1.0;
     s->derivative_valid = 0;
 }
@@ -385,7 +390,7 @@ static int solve_stage(Solver *s, double time, const double *base, double dh, do
 {
     int nx = s->nx;
     double previous = 0.0;
-    double error_factor = s->newton_error_factor > 0.0 ? pow(s->newton_error_factor, RATE_AGING) : 0.0;
+    double error_factor = s->newton_error_factor;
     for (int iter = 0; iter < NEWTON_STAGE_ITER; ++iter) {
         if (evaluate(s, time, Y, k) != 0) return -1;
         for (int i = 0; i < nx; ++i) delta[i] = base[i] + dh * k[i] - Y[i];
@@ -494,9 +499,19 @@ int solver_advance(Solver *s, double span, double t_end)
         }
         const double *x0 = s->y;
         /* trapezoidal stage: Y2 = x0 + d h (k1 + f(Y2)) */
+        if (s->newton_error_factor > 0.0) s->newton_error_factor = pow(s->newton_error_factor, RATE_AGING);
+        double gh = TRBDF2_GAMMA * h;
         for (int i = 0; i < nx; ++i) {
             base[i] = x0[i] + TRBDF2_D * h * k1[i];
-            Y2[i] = x0[i] + TRBDF2_GAMMA * h * k1[i];
+            Y2[i] = x0[i] + gh * k1[i];
+        }
+        if (s->h_prev > 0.0) {
+            /* the trapezoidal stage's predictor: the explicit Euler guess (k1 with the inputs
+               just set) plus the trajectory's curvature, that of the quadratic through the last
+               accepted step's start with the slope at its end (its own inputs). It lets the
+               stage pass on its first increment twice as often (docs/model.md) */
+            double inv = 1.0 / (s->h_prev * s->h_prev);
+            for (int i = 0; i < nx; ++i) Y2[i] += gh * gh * (s->x_prev[i] - x0[i] + s->h_prev * s->k_end[i]) * inv;
         }
         int ok = solve_stage(s, t_start + done + TRBDF2_GAMMA * h, base, TRBDF2_D * h, Y2, k2, delta) == 0;
         /* BDF2 stage: Y3 = x0 + w h (k1 + k2) + d h f(Y3) */
@@ -518,9 +533,12 @@ int solver_advance(Solver *s, double span, double t_end)
             done = last ? span : done + h;
             /* the states Y3 with f(Y3) in k3, and as warm starts for the next projections the
                algebraics of the stage's last Newton evaluation in y_work */
+            memcpy(s->x_prev, s->y, (size_t)nx * sizeof(double));
+            s->h_prev = h;
             memcpy(s->y, s->y_work, (size_t)s->ny * sizeof(double));
             memcpy(s->y, Y3, (size_t)nx * sizeof(double));
             memcpy(k1, k3, (size_t)nx * sizeof(double));
+            memcpy(s->k_end, k3, (size_t)nx * sizeof(double));
             s->steps++;
             s->jac_age++;
             /* third-order local error: step factor err^(-1/3) */
