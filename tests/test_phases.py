@@ -663,9 +663,10 @@ def test_a_power_on_upshift_is_stretched_where_the_torque_cut_cannot_take_its_in
 
 
 @pytest.mark.parametrize("torque", [150.0, 20.0])
-def test_an_inertia_phase_that_would_end_its_shift_past_its_time_budget_is_shortened_within_the_jerk_headroom(
-        cal, torque):
-    from dct_cosim.control.shift_design import BUDGET_MIN_SHARE, JERK_HEADROOM, inertia_time
+def test_an_inertia_phase_stretched_past_its_shifts_time_budget_moves_faster_within_the_jerk_headroom(cal, torque):
+    # a 1-2 at 5 000 rpm: little torque to cut (20 N.m) stretches the phase for the jerk target
+    # well past the calibration's time, much (150 N.m) hardly at all
+    from dct_cosim.control.shift_design import JERK_HEADROOM, inertia_time
     from dct_cosim.control.shifts import LOCKUP_MIN_S
 
     shift = cal.shifts["power_on_upshift"]
@@ -680,19 +681,23 @@ def test_an_inertia_phase_that_would_end_its_shift_past_its_time_budget_is_short
         phase.enter(view, state, 0.0, m)
         designed = inertia_time(cal, "power_on_upshift", phase.gap, 2, torque, phase._target(view, state, m))
         budget = cal.shift_time_budget_s - since - LOCKUP_MIN_S - cal.clutch.lock_hold_s
-        assert phase.duration <= designed
-        if designed <= budget:
+        # never longer than designed, never shorter than the calibration's time
+        assert shift.inertia_s <= phase.duration <= designed
+        if designed <= max(budget, shift.inertia_s):
             assert phase.duration == designed
         else:
-            # shortened to the budget, but its felt jerk within the headroom and its time no less
-            # than the calibration's share
-            assert phase.duration >= min(designed, max(budget, BUDGET_MIN_SHARE * shift.inertia_s)) - 1e-12
+            # shortened to the budget, its felt jerk within the headroom
+            quickest = inertia_time(cal, "power_on_upshift", phase.gap, 2, torque, phase._target(view, state, m),
+                                    jerk=JERK_HEADROOM * cal.jerk_target)
+            assert phase.duration == pytest.approx(max(budget, quickest)) and phase.duration < designed
             peak = cal.engine_inertia * phase.gap * math.pi / (2.0 * phase.duration)
             cut = shift.torque_reduction * torque
             felt_rate = math.pi / phase.duration * math.sqrt(max(peak * peak - cut * cut, 0.0))
             assert felt_rate <= 1.001 * JERK_HEADROOM * torque_rate
         durations.append(phase.duration)
-    assert durations[0] > durations[-1] and durations == sorted(durations, reverse=True)
+    assert durations == sorted(durations, reverse=True)
+    if torque < 100.0:
+        assert durations[0] > durations[-1]
 
 
 def test_a_kick_downs_inertia_phase_is_stretched_where_full_load_leaves_the_engine_no_room_to_assist(cal):

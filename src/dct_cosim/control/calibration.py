@@ -18,6 +18,7 @@ ShiftKind = Literal["power_on_upshift", "power_off_upshift", "power_on_downshift
 SHIFT_KINDS: tuple[ShiftKind, ...] = get_args(ShiftKind)
 
 RPM = math.pi / 30  # rad/s per rpm
+SHIFT_TIME_BUDGET_S = 1.1  # s: a shift's time budget where its calibration gives none
 
 
 @dataclass
@@ -194,7 +195,7 @@ class Calibration:
     shift_time_limit_s: float           # a shift not done this long after it began has failed
     torque_restore_rate: float          # N.m/s: an engine torque intervention is withdrawn this fast
     jerk_target: float                  # m/s3: inertia phases and handovers are stretched to stay below it
-    shift_time_budget_s: float = 1.1    # s: ... unless the shift would end later than this after it began
+    shift_time_budget_s: float = SHIFT_TIME_BUDGET_S  # s: ... unless the shift would end later than this
     pedal_map: Table1D | None = None    # fraction of the way from drag to full load against the pedal (the ECU's)
     limits: Limits = field(default_factory=Limits)
     driveability: Driveability = field(default_factory=Driveability)

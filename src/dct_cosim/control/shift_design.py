@@ -11,8 +11,6 @@ from dct_cosim.control.calibration import Calibration, ShiftKind
 # a phase that would end its shift later than the shift's time budget may move the wheels' torque
 # faster, up to this many times the jerk target
 JERK_HEADROOM = 1.3
-# ... and an inertia phase so shortened takes no less than this share of the calibration's time
-BUDGET_MIN_SHARE = 0.5
 
 
 def shift_type(from_gear: int, to_gear: int, engine_torque: float, power_on_torque: float) -> ShiftKind:
@@ -24,14 +22,14 @@ def shift_type(from_gear: int, to_gear: int, engine_torque: float, power_on_torq
 
 
 def inertia_time(cal: Calibration, kind: ShiftKind, gap: float, carrier_gear: int, engine_torque: float,
-                 target_speed: float, shortest: float | None = None, jerk: float | None = None) -> float:
+                 target_speed: float, jerk: float | None = None) -> float:
     """The designed time of an inertia phase that changes the engine speed by `gap` (rad/s) with
-    the clutch of `carrier_gear` carrying: the calibration's (or `shortest`), stretched where the
+    the clutch of `carrier_gear` carrying: the calibration's, stretched where the
     inertia torque the car would feel would change faster than the jerk target (or `jerk`), and
     in a power-on downshift where the engine, at `engine_torque` from the pedal, has too little
     spare torque to flare."""
     shift = cal.shifts[kind]
-    duration = shift.inertia_s if shortest is None else shortest
+    duration = shift.inertia_s
     # the jerk target as a rate of the clutch torque (N.m/s at the carrier's shaft)
     jerk = cal.jerk_target if jerk is None else jerk
     torque_rate = jerk * cal.tire_radius * cal.drive_off.vehicle_mass / abs(cal.overall_ratio(carrier_gear))

@@ -26,7 +26,7 @@ from typing import ClassVar
 from dct_cosim.contract import Measurements
 from dct_cosim.control.phase import NO_TORQUE_REQUEST, ControllerView, LockTimer
 from dct_cosim.control.pid import PID
-from dct_cosim.control.shift_design import BUDGET_MIN_SHARE, JERK_HEADROOM, budgeted, handover_time, inertia_time
+from dct_cosim.control.shift_design import JERK_HEADROOM, budgeted, handover_time, inertia_time
 from dct_cosim.control.shift_record import DONE, NEXT, ShiftCommands, ShiftState
 from dct_cosim.control.tables import half_cosine
 
@@ -138,12 +138,12 @@ class InertiaPhase:
         target = self._target(view, state, m)
         self.duration = inertia_time(cal, record.kind, self.gap, felt_gear, self.engine_torque, target)
         if state.inertia_last:
-            # the phase ends the shift: its path ends a lock-up before the shift's time budget, if
-            # the jerk headroom lets it
+            # the phase ends the shift: a path stretched for the jerk target ends a lock-up before
+            # the shift's time budget, if the jerk headroom lets it (never shorter than the
+            # calibration's time: that is the calibrator's)
             budget = cal.shift_time_budget_s - (t - record.start_s) - LOCKUP_MIN_S - cal.clutch.lock_hold_s
-            if self.duration > budget:
+            if self.duration > max(budget, shift.inertia_s):
                 quickest = inertia_time(cal, record.kind, self.gap, felt_gear, self.engine_torque, target,
-                                        shortest=BUDGET_MIN_SHARE * shift.inertia_s,
                                         jerk=JERK_HEADROOM * cal.jerk_target)
                 self.duration = budgeted(self.duration, budget, quickest)
         self.torque_rate = view.smooth_rate(carrier_gear)  # the carrier's torque moves no faster (N.m/s)

@@ -8,6 +8,7 @@ from typing import Any
 
 from dct_cosim.control.calibration import (
     RPM,
+    SHIFT_TIME_BUDGET_S,
     Calibration,
     ClutchLimits,
     Driveability,
@@ -231,7 +232,8 @@ def load_calibration(path: Path | str, vehicle: Vehicle, overrides: dict[str, An
         shift_time_limit_s=shift.get("time_limit_s", "number", check=in_range(0.1, 10.0)),
         torque_restore_rate=shift.get("torque_restore_Nm_per_s", "number", check=positive),
         jerk_target=shift.get("jerk_target_mps3", "number", check=in_range(0.5, 100.0)),
-        shift_time_budget_s=shift.get("time_budget_s", "number", default=1.1, check=in_range(0.1, 10.0)),
+        shift_time_budget_s=shift.get("time_budget_s", "number", default=SHIFT_TIME_BUDGET_S,
+                                      check=in_range(0.1, 10.0)),
     )
     limits = root.get("limits", "table", default=None, expected="a table: what the run-time monitor fails a run for")
     if limits is not None:
