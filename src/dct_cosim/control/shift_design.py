@@ -24,10 +24,10 @@ def shift_type(from_gear: int, to_gear: int, engine_torque: float, power_on_torq
 def inertia_time(cal: Calibration, kind: ShiftKind, gap: float, carrier_gear: int, engine_torque: float,
                  target_speed: float, jerk: float | None = None) -> float:
     """The designed time of an inertia phase that changes the engine speed by `gap` (rad/s) with
-    the clutch of `carrier_gear` carrying: the calibration's, stretched where the
-    inertia torque the car would feel would change faster than the jerk target (or `jerk`), and
-    in a power-on downshift where the engine, at `engine_torque` from the pedal, has too little
-    spare torque to flare."""
+    the clutch of `carrier_gear` carrying: the calibration's, stretched where the inertia torque
+    the car would feel would change faster than the jerk target (or `jerk`), and in a power-on
+    downshift where the engine, at `engine_torque` from the pedal, has too little spare torque to
+    flare."""
     shift = cal.shifts[kind]
     duration = shift.inertia_s
     # the jerk target as a rate of the clutch torque (N.m/s at the carrier's shaft)

@@ -340,9 +340,9 @@ class Handover:
             else view.clamp_capacity(m)
         if self.power_on and not lifted:
             x_on = (t - self.start) / self.on_duration
-            planned = self.on_start + (max(self.on_level, self.on_start) - self.on_start) * half_cosine(x_on) \
+            curve = self.on_start + (max(self.on_level, self.on_start) - self.on_start) * half_cosine(x_on) \
                 if x_on < 1.0 else math.inf
-            on = min(planned, max(target, self.on_start))
+            on = min(curve, max(target, self.on_start))
         else:
             on = self.on_start + (max(target, self.on_start) - self.on_start) * smooth
         if self.power_on:
