@@ -492,7 +492,7 @@ Status instance_get_nominals(Instance *m, const char *function, double nominals[
 size_t instance_state_size(void)
 {
     return sizeof(StateHeader)
-        + (size_t)(MODEL_NY + MODEL_NP + 3 * MODEL_NX + MODEL_NX * MODEL_NX) * sizeof(double);
+        + (size_t)(MODEL_NY + MODEL_NP + 2 * MODEL_NX + MODEL_NX * MODEL_NX) * sizeof(double);
 }
 
 static unsigned char *put(unsigned char *at, const double *from, int n)
@@ -531,7 +531,6 @@ Status instance_get_state(Instance *m, const char *function, void **state)
     at = put(at, s->p, MODEL_NP);
     at = put(at, s->dx0, MODEL_NX);
     at = put(at, s->x_prev, MODEL_NX);
-    at = put(at, s->k_end, MODEL_NX);
     put(at, s->jac, MODEL_NX * MODEL_NX);
     *state = buffer;
     return STATUS_OK;
@@ -549,7 +548,6 @@ Status instance_set_state(Instance *m, const char *function, const void *state)
     at = take(at, s->p, MODEL_NP);
     at = take(at, s->dx0, MODEL_NX);
     at = take(at, s->x_prev, MODEL_NX);
-    at = take(at, s->k_end, MODEL_NX);
     take(at, s->jac, MODEL_NX * MODEL_NX);
     m->state = header.state;
     s->time = header.time;

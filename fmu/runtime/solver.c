@@ -450,6 +450,9 @@ int solver_advance(Solver *s, double span, double t_end)
     /* 1 until the first internal step after an input change is accepted */
     int first_after_inputs = !s->derivative_valid;
     if (!s->derivative_valid) {
+        /* f with the inputs of the step that reached this point: the first stage's predictor
+           takes the trajectory's curvature from it */
+        memcpy(s->k_end, s->dx0, (size_t)nx * sizeof(double));
         if (evaluate(s, s->time, s->y, s->dx0) != 0) return -1;
         memcpy(s->y, s->y_work, (size_t)s->ny * sizeof(double));
         s->derivative_valid = 1;
@@ -511,7 +514,8 @@ int solver_advance(Solver *s, double span, double t_end)
                accepted step's start with the slope at its end (its own inputs). It lets the
                stage pass on its first increment twice as often (docs/model.md) */
             double inv = 1.0 / (s->h_prev * s->h_prev);
-            for (int i = 0; i < nx; ++i) Y2[i] += gh * gh * (s->x_prev[i] - x0[i] + s->h_prev * s->k_end[i]) * inv;
+            const double *slope_end = first_after_inputs ? s->k_end : k1;
+            for (int i = 0; i < nx; ++i) Y2[i] += gh * gh * (s->x_prev[i] - x0[i] + s->h_prev * slope_end[i]) * inv;
         }
         int ok = solve_stage(s, t_start + done + TRBDF2_GAMMA * h, base, TRBDF2_D * h, Y2, k2, delta) == 0;
         /* BDF2 stage: Y3 = x0 + w h (k1 + k2) + d h f(Y3) */
@@ -538,7 +542,6 @@ int solver_advance(Solver *s, double span, double t_end)
             memcpy(s->y, s->y_work, (size_t)s->ny * sizeof(double));
             memcpy(s->y, Y3, (size_t)nx * sizeof(double));
             memcpy(k1, k3, (size_t)nx * sizeof(double));
-            memcpy(s->k_end, k3, (size_t)nx * sizeof(double));
             s->steps++;
             s->jac_age++;
             /* third-order local error: step factor err^(-1/3) */

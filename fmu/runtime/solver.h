@@ -37,7 +37,8 @@ typedef struct {
     int *column_group, *row_claimed;   /* scratch of the grouping */
     double lu_h;          /* step size the LU was factored for (kept across steps), -1: none */
     double *x_scratch;
-    double *x_prev, *k_end;    /* the last accepted step's start and f at its end (its inputs) */
+    double *x_prev;            /* the last accepted step's start */
+    double *k_end;             /* f at its end with its inputs, kept across an input change */
     double h_prev;             /* its size; 0: none to predict from */
     /* rate / (1 - rate) of the last stage iteration that measured its convergence rate: the
        remaining error per unit of increment (0: none measured yet) */
