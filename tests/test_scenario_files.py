@@ -161,3 +161,38 @@ def test_values_given_to_one_load_do_not_reach_the_next_and_an_edited_file_is_re
     assert load_scenario(path).duration_s == 1.0
     path.write_text(GOOD.replace("duration_s = 1.0", "duration_s = 2.5"))
     assert load_scenario(path).duration_s == 2.5
+
+
+def test_the_tcu_takes_each_clutchs_friction_fade_from_the_vehicles_friction_table(tmp_path):
+    from dct_cosim.control.protection import ClutchProtection
+
+    scenario = load_scenario(write(tmp_path, GOOD))
+    fade = scenario.calibration.friction_fade
+    assert fade is not None and set(fade) == {"odd", "even"}
+    # the table over mu_ref = 0.3: none at 20 degC and 10 rad/s, 0.195 / 0.3 at 350 degC, more slipping faster
+    assert fade["odd"](293.15, 10.0) == pytest.approx(1.0) and fade["even"](623.15, 10.0) == pytest.approx(0.195 / 0.3)
+    assert fade["odd"](498.15, 10.0) == pytest.approx(0.5 * (0.294 + 0.279) / 0.3)  # (between the rows)
+    assert fade["odd"](293.15, 200.0) == pytest.approx(0.310 / 0.3)
+    # the TCU's estimate scales each command by the inverse of the fade at its facing temperature
+    cal = scenario.calibration
+    protection = ClutchProtection(cal.protection, scenario.step_s, cal.engine_inertia, fade=fade)
+    protection.facing["even"] = 623.15
+    m = type("M", (), dict(clutch1_slip_speed=0.0, clutch2_slip_speed=0.0, clutch_input_speed=100.0,
+                           engine_speed=100.0, engine_torque=50.0, vehicle_speed=0.0))()
+    protection.update(0.0, m, {"odd": 0.0, "even": 0.0})
+    assert protection.compensation["odd"] == pytest.approx(1.0 / fade["odd"](protection.facing["odd"], 0.0))
+    assert protection.compensation["even"] == pytest.approx(1.0 / fade["even"](protection.facing["even"], 0.0))
+    assert protection.compensation["even"] > 1.4
+    # each command is the wanted torque times its compensation; a faded clutch is held to what the
+    # actuator's limit lets it carry, and what the TCU wants with it
+    capacity = {"odd": 100.0, "even": 500.0}
+    limit = cal.clutch.max_capacity
+    assert 500.0 * protection.compensation["even"] > limit
+    clutch1, clutch2 = protection.actuate(capacity, limit)
+    assert clutch1 == pytest.approx(100.0 * protection.compensation["odd"]) and clutch2 == pytest.approx(limit)
+    assert capacity["odd"] == 100.0 and capacity["even"] == pytest.approx(limit / protection.compensation["even"])
+    # a friction coefficient of zero or less would ask for an infinite command
+    vehicle = tmp_path / "vehicle.toml"
+    vehicle.write_text(VEHICLE.read_text().replace("[0.189, 0.195, 0.198, 0.202]]", "[0.189, 0.0, 0.198, 0.202]]", 1))
+    path = write(tmp_path, GOOD.replace(str(VEHICLE), str(vehicle)))
+    expect_error(path, str(vehicle), "key 'plant.clutch1.friction.values'", "above 0", "found 0")

@@ -20,7 +20,10 @@ import pytest
 from conftest import dask_cluster, missing
 
 from dct_cosim.analysis.compare import Trace
+from dct_cosim.analysis.metrics import compute_metrics
 from dct_cosim.cli import main
+from dct_cosim.cosim.master import run
+from dct_cosim.inputs.scenario import load_scenario
 from dct_cosim.resources import SCENARIO_DIR
 from dct_cosim.studies.suites.file import SuiteError, load_suite
 
@@ -113,7 +116,14 @@ def test_a_calibration_change_fails_exactly_its_case_naming_the_metric_and_the_b
     message = failure.get("message")
     assert message.startswith("shifts.0.peak_jerk_mps3: ") and "band (rel 0.03)" in message, message
     moved = float(re.search(r"\(([+-][\d.]+) %\)", message).group(1))
-    assert 4.0 <= abs(moved) <= 7.0, message  # about the 5 % the design time moves it
+    # the change the check reports is the one the two calibrations' runs make (from the baseline's
+    # metrics and the case run again here), and larger than the band
+    index = json.loads((base / "baseline.json").read_text())
+    stored = base / index["cases"][f"cases/{UPSHIFT}"]["folder"] / "metrics.json"
+    before = json.loads(stored.read_text())["shifts"][0]["peak_jerk_mps3"]
+    after = compute_metrics(run(load_scenario(tmp_path / "cases" / f"{UPSHIFT}.toml"),
+                                progress=False))["shifts"][0]["peak_jerk_mps3"]
+    assert moved == pytest.approx(100.0 * (after / before - 1.0), abs=0.01) and abs(moved) > 3.0, message
     # the other case says what changed under it, and passes
     assert "files changed since the baseline: calibration/focus.toml" in cases[f"cases/{DOWNSHIFT}"].findtext(
         "system-out")

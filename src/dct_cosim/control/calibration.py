@@ -10,8 +10,9 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Literal, get_args
 
-from dct_cosim.control.tables import Table1D
+from dct_cosim.control.tables import Table1D, Table2D
 from dct_cosim.copying import by_fields
+from dct_cosim.gearbox import Shaft
 
 # the four power types of a shift, each with its own [<kind>] table of the calibration
 ShiftKind = Literal["power_on_upshift", "power_off_upshift", "power_on_downshift", "power_off_downshift"]
@@ -197,6 +198,9 @@ class Calibration:
     jerk_target: float                  # m/s3: inertia phases and handovers are stretched to stay below it
     shift_time_budget_s: float = SHIFT_TIME_BUDGET_S  # s: ... unless the shift would end later than this
     pedal_map: Table1D | None = None    # fraction of the way from drag to full load against the pedal (the ECU's)
+    # each clutch's friction coefficient over the one its commands refer to, against the facing
+    # temperature (K) and the slip speed (rad/s): the TCU scales its commands by it (None: no fade)
+    friction_fade: dict[Shaft, Table2D] | None = None
     limits: Limits = field(default_factory=Limits)
     driveability: Driveability = field(default_factory=Driveability)
     protection: ThermalEstimate = field(default_factory=ThermalEstimate)

@@ -61,7 +61,8 @@ class TcuState:
         self.protection_hold = False  # a drive-off phase's hot clutch lets the brakes hold the car
         self.lock_time_s: float | None = None  # when the launch locked up
         self.hill_hold = HillHold(calibration)
-        self.protection = ClutchProtection(calibration.protection, step, calibration.engine_inertia)
+        self.protection = ClutchProtection(calibration.protection, step, calibration.engine_inertia,
+                                           fade=calibration.friction_fade)
         self.shift: ShiftRecord | None = None  # the shift under way
         self.shift_phase: TorquePhase | InertiaPhase | Handover | None = None  # its phase
         self.shift_state: ShiftState | None = None  # what that phase knows of the shift

@@ -115,7 +115,7 @@ class TransmissionController:
         if not state.entered:
             state.phase.enter(view, t, m)
             state.entered = True
-        state.protection.update(t, m, state.capacity)  # the commands that acted over the step just made
+        state.protection.update(t, m, state.capacity)  # the torques asked over the step just made
         limit = self.cal.sync.slip
         if abs(m.sync_odd_slip_speed) >= limit:
             state.unsynchronized_at["odd"] = t
@@ -136,8 +136,7 @@ class TransmissionController:
         else:
             self._shift_sample(t, m, throttle, brake)
         commands = state.commands
-        commands.clutch1 = state.capacity["odd"]
-        commands.clutch2 = state.capacity["even"]
+        commands.clutch1, commands.clutch2 = state.protection.actuate(state.capacity, self.cal.clutch.max_capacity)
         commands.gear_odd = state.preselected["odd"]
         commands.gear_even = state.preselected["even"]
         commands.engine_torque_max = state.torque_max

@@ -20,9 +20,9 @@ from dct_cosim.control.calibration import (
     Synchronizer,
 )
 from dct_cosim.control.shift_record import SEQUENCES
-from dct_cosim.control.tables import Table1D
+from dct_cosim.control.tables import Table1D, Table2D
 from dct_cosim.files import ScenarioError, Table, in_range, positive, read_with_overrides
-from dct_cosim.gearbox import MAX_FORWARD_GEARS
+from dct_cosim.gearbox import MAX_FORWARD_GEARS, Shaft
 from dct_cosim.inputs.vehicle import Vehicle
 
 
@@ -104,34 +104,62 @@ def _shift_type(root: Table, kind: ShiftKind) -> tuple[ShiftType, Table]:
     return shift, table
 
 
+def _array(vehicle: Vehicle, name: str) -> list[float]:
+    """A Modelica array parameter of the vehicle data (`name[1]`, `name[2]`, ...) in its order."""
+    prefix = f"{name}["
+    values = {int(k[len(prefix):-1]): v for k, v in vehicle.parameters.items() if k.startswith(prefix)}
+    return [values[i] for i in sorted(values)]
+
+
+def _matrix(vehicle: Vehicle, name: str) -> dict[tuple[int, int], float]:
+    """A Modelica matrix parameter of the vehicle data by its (row, column), counted from 1."""
+    prefix = f"{name}["
+    return {(int(i), int(j)): v for k, v in vehicle.parameters.items() if k.startswith(prefix)
+            for i, j in [k[len(prefix):-1].split(",")]}
+
+
 def _pedal_map(vehicle: Vehicle) -> Table1D | None:
     """The engine's pedal map as the engine controller knows it: the fraction of the way from drag
     to full-load torque against the pedal, averaged over the map's speeds (None without a map)."""
-    knots = [v for k, v in sorted(vehicle.parameters.items(), key=lambda item: item[0])
-             if k.startswith("engine.partLoad.knots_2[")]
-    prefix = "engine.partLoad.values["
-    cells = {tuple(int(i) for i in k[len(prefix):-1].split(",")): v for k, v in vehicle.parameters.items()
-             if k.startswith(prefix)}
+    knots = _array(vehicle, "engine.partLoad.knots_2")
+    cells = _matrix(vehicle, "engine.partLoad.values")
     if not knots or not cells:
         return None
     rows = sorted({i for i, _ in cells})
     columns = sorted({j for _, j in cells})
     fractions = [sum(cells[(i, j)] for i in rows) / len(rows) for j in columns]
-    return Table1D(sorted(knots), fractions, name="engine.partLoad")
+    return Table1D(knots, fractions, name="engine.partLoad")
 
 
 def full_load_curve(vehicle: Vehicle) -> Table1D:
     """The engine's full-load curve from the vehicle data (the torque limit an ECU reports)."""
-    def array(name: str) -> list[float]:
-        prefix = f"engine.fullLoad.{name}["
-        values = {int(k[len(prefix):-1]): v for k, v in vehicle.parameters.items() if k.startswith(prefix)}
-        return [values[i] for i in sorted(values)]
-
-    knots, values = array("knots"), array("values")
+    knots, values = _array(vehicle, "engine.fullLoad.knots"), _array(vehicle, "engine.fullLoad.values")
     if not knots or len(knots) != len(values):
         raise ScenarioError(f"{vehicle.path}: key 'plant.engine.fullLoad.knots': expected the engine's full-load "
                             "curve (equal-length knots and values), found nothing")
     return Table1D(knots, values, name="engine.fullLoad")
+
+
+def friction_fade(vehicle: Vehicle) -> dict[Shaft, Table2D] | None:
+    """Each clutch's friction as the TCU knows it (the supplier's friction characteristic in the
+    vehicle data): its friction coefficient against the facing temperature and the slip speed,
+    over the reference one its commands refer to (None: the vehicle gives no friction table)."""
+    fade: dict[Shaft, Table2D] = {}
+    clutches: tuple[tuple[Shaft, str], ...] = (("odd", "clutch1"), ("even", "clutch2"))
+    for shaft, clutch in clutches:
+        temperatures = _array(vehicle, f"{clutch}.friction.knots_1")
+        slips = _array(vehicle, f"{clutch}.friction.knots_2")
+        cells = _matrix(vehicle, f"{clutch}.friction.values")
+        reference = vehicle.parameters.get(f"{clutch}.mu_ref", 0.0)
+        if not temperatures or not slips or len(cells) != len(temperatures) * len(slips) or reference <= 0.0:
+            return None
+        if min(cells.values()) <= 0.0:
+            raise ScenarioError(f"{vehicle.path}: key 'plant.{clutch}.friction.values': expected friction "
+                                f"coefficients above 0, found {min(cells.values()):g}")
+        fade[shaft] = Table2D(temperatures, slips, [[cells[(i, j)] / reference for j in range(1, len(slips) + 1)]
+                                                    for i in range(1, len(temperatures) + 1)],
+                              name=f"{clutch}.friction")
+    return fade
 
 
 def load_calibration(path: Path | str, vehicle: Vehicle, overrides: dict[str, Any] | None = None) -> Calibration:
@@ -194,6 +222,7 @@ def load_calibration(path: Path | str, vehicle: Vehicle, overrides: dict[str, An
         engine_inertia=vehicle.parameters.get("Ie", 0.2) + vehicle.parameters.get("I1", 0.06),
         engine_full_load=full_load_curve(vehicle),
         pedal_map=_pedal_map(vehicle),
+        friction_fade=friction_fade(vehicle),
         clutch=ClutchLimits(
             max_capacity=clutch.get("max_capacity_Nm", "number", check=positive),
             clamp_margin=clutch.get("clamp_margin", "number", check=in_range(1.0, 5.0)),
