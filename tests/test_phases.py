@@ -16,7 +16,7 @@ from dct_cosim.control.phase import NO_TORQUE_REQUEST, DriverInputs
 from dct_cosim.control.schedule import ShiftSchedule
 from dct_cosim.control.shift_design import shift_type
 from dct_cosim.control.shift_record import DONE, NEXT, SEQUENCES, ShiftRecord, ShiftState
-from dct_cosim.control.shifts import Handover, InertiaPhase, TorquePhase
+from dct_cosim.control.shifts import LOCKUP_MIN_S, Handover, InertiaPhase, TorquePhase
 from dct_cosim.control.state import TcuState
 from dct_cosim.control.tables import half_cosine
 from dct_cosim.control.tcu import TransmissionController
@@ -175,6 +175,33 @@ def test_the_power_on_downshift_inertia_phase_flares_the_engine_on_the_off_going
     assert commands.result is None
     crossed = dataclasses.replace(m, clutch1_slip_speed=0.1)  # the engine has reached the on-coming shaft
     assert phase.update(view, state, 0.2, crossed).result == NEXT
+
+
+def test_a_power_on_downshift_whose_path_ends_short_of_the_new_speed_lets_the_engine_up_at_the_smooth_rate(cal):
+    # the carrier (the off-going clutch) grips as asked, and the PID alone would hold the engine a
+    # few rad/s short of the on-coming shaft: once the path is over it lets the engine up at its
+    # gear's smooth rate
+    view = _view(cal, gear=5, idle=4)
+    state = _shift(cal, view, 4, 150.0)
+    assert state.record.kind == "power_on_downshift" and state.off_going == "odd"
+    m = _in_gear(cal, 5, 80.0, engine_torque=150.0, engine_torque_demand=150.0)
+    fourth = m.output_shaft_speed * cal.overall_ratio(4)
+    m = dataclasses.replace(m, hollow_shaft_speed=fourth, clutch2_slip_speed=m.engine_speed - fourth)
+    phase = InertiaPhase()
+    phase.enter(view, state, 0.0, m)
+    engine = fourth - 3.0
+    short = dataclasses.replace(m, engine_speed=engine, clutch_input_speed=engine, clutch2_slip_speed=-3.0,
+                                clutch1_slip_speed=engine - m.solid_shaft_speed)
+    held = 100.0
+    view.state.capacity["odd"] = held
+    for k in range(5):
+        commands = phase.update(view, state, phase.duration + (k + 1) * STEP, short)
+        view.state.capacity["odd"] = commands.off_going
+    assert commands.result is None
+    assert view.state.capacity["odd"] == pytest.approx(held - 5 * view.smooth_rate(5) * STEP, rel=1e-9)
+    # on its path the carrier follows the feed-forward instead
+    view.state.capacity["odd"] = held
+    assert phase.update(view, state, 0.5 * phase.duration, short).off_going > held
 
 
 # -- handover -----------------------------------------------------------------------------------
@@ -625,25 +652,89 @@ def test_a_lift_off_in_the_inertia_phase_leaves_no_inertia_torque_to_drop_at_loc
     assert min(torques) < 10.0  # (the cut took the inertia torque from the lifted pedal's torque)
 
 
+def _upshift_inertia_phase(cal, torque: float = 150.0, state: ShiftState | None = None):
+    """A power-on 1-2 upshift's inertia phase entered at t = 0 in 1st at 30 km/h with the engine at
+    `torque`, the car's speed held: (view, shift state, phase, measurements at entry)."""
+    view = _view(cal, idle=2)
+    state = state or _shift(cal, view, 2, torque)
+    m = _in_gear(cal, 1, 30.0, engine_torque=torque, engine_torque_demand=torque, vehicle_acceleration=0.0)
+    phase = InertiaPhase()
+    phase.enter(view, state, 0.0, m)
+    return view, state, phase, m
+
+
+def _slipping(m: Measurements, slip: float, **values: float) -> Measurements:
+    """`m` with the engine `slip` (rad/s) above the on-coming (hollow) shaft."""
+    engine = m.hollow_shaft_speed + slip
+    return dataclasses.replace(m, engine_speed=engine, clutch_input_speed=engine, clutch2_slip_speed=slip, **values)
+
+
 def test_a_power_on_upshifts_lock_up_begins_on_the_rate_the_engine_falls_at(cal):
     # near the path's end the path's rate is small, but the engine falls at 400 rad/s2 (the clutch
     # passes that much more than the engine gives: a cut that bit harder, a lift, a clutch hotter
     # than its table): the lock-up's fade begins on that rate, early enough to take the inertia
     # torque out before the slip closes, not on the path's
-    view = _view(cal, idle=2)
-    state = _shift(cal, view, 2, 150.0)
-    m = _in_gear(cal, 1, 30.0, engine_torque=150.0, engine_torque_demand=150.0, vehicle_acceleration=0.0)
-    phase = InertiaPhase()
-    phase.enter(view, state, 0.0, m)
+    view, state, phase, m = _upshift_inertia_phase(cal)
     late = 0.95 * phase.duration
     path_rate = 0.5 * math.pi * phase.gap / phase.duration * math.sin(0.95 * math.pi)
     falling = 400.0
     assert path_rate < 0.5 * falling
-    engine = m.hollow_shaft_speed + 10.0
-    m = dataclasses.replace(m, engine_speed=engine, clutch_input_speed=engine, clutch2_slip_speed=10.0,
-                            clutch2_torque=150.0 + cal.engine_inertia * falling)
-    phase.update(view, state, late, m)
+    phase.update(view, state, late, _slipping(m, 10.0, clutch2_torque=150.0 + cal.engine_inertia * falling))
     assert phase.lockup_start == late and phase.lockup_rate == pytest.approx(falling)
+    # the 10 rad/s left are less than the shortest fade at that rate closes: the fade takes the time
+    # they leave, so that the slip and its rate reach zero together (not a lock at 400 rad/s2)
+    assert 0.5 * falling * LOCKUP_MIN_S > 10.0 and phase.lockup_time == pytest.approx(2.0 * 10.0 / falling)
+
+
+def test_once_the_lock_ups_fade_is_over_a_slip_left_closes_on_the_clutch_rising_at_its_smooth_rate(cal):
+    # near lock a facing grips a few per cent less than the command assumes (its friction falls with
+    # the slip), and the engine's torque comes back as the cut goes: the feed-forward would hold the
+    # slip that is left where the PID balances it. Once the fade is over the clutch rises at its
+    # smooth rate from what it held until the slip closes
+    view, state, phase, m = _upshift_inertia_phase(cal)
+    phase.lockup_start, phase.lockup_time, phase.lockup_rate = 0.5, 0.1, 100.0
+    m = _slipping(m, 3.0)
+    rate = view.smooth_rate(2)
+    start = 200.0  # N.m: more than the feed-forward asks (the engine's torque, the PID's part)
+    view.state.capacity["even"] = start
+    for k in range(5):
+        view.state.capacity["even"] = phase.update(view, state, 0.65 + k * STEP, m).on_coming
+    assert view.state.capacity["even"] == pytest.approx(start + 5 * rate * STEP, rel=1e-9)
+    # before the fade is over the clutch follows the designed slip instead
+    phase.lockup_start = 0.55
+    assert phase.update(view, state, 0.6, m).on_coming < start
+    # a path that has ended with no lock-up begun (the engine lagging it) closes the same way
+    view, state, phase, m = _upshift_inertia_phase(cal)
+    view.state.capacity["even"] = start
+    commands = phase.update(view, state, phase.duration + STEP, _slipping(m, 3.0))
+    assert phase.lockup_start is None and commands.on_coming == pytest.approx(start + rate * STEP, rel=1e-9)
+
+
+def test_a_power_on_upshifts_lock_up_fades_only_the_inertia_torque_its_cut_leaves_to_the_car(cal):
+    # the engine falls at 400 rad/s2 with the cut taking all of its inertia torque: the car feels
+    # none of it, so the fade takes the shortest lock-up time and begins only that close to the
+    # shaft; without a cut, or in a lift that would take the torque asked (and its cut) away within
+    # the fade, the same fall is felt and the fade begins far earlier
+    falling = 400.0
+    engine_torque = 2.0 * cal.engine_inertia * falling / cal.shifts["power_on_upshift"].torque_reduction
+    shortest = 0.5 * falling * LOCKUP_MIN_S  # the slip that closes in the shortest lock-up time
+
+    def lockup_start(reduction: float, slip: float, lifting: float = 0.0) -> float | None:
+        upshift = _shift(cal, _view(cal, idle=2), 2, engine_torque)
+        upshift = dataclasses.replace(upshift, calibration=dataclasses.replace(upshift.calibration,
+                                                                               torque_reduction=reduction))
+        view, state, phase, m = _upshift_inertia_phase(cal, engine_torque, upshift)
+        phase.demand_rate = -lifting  # (N.m/s: as the phase has measured the demand falling)
+        phase.update(view, state, 0.9 * phase.duration,
+                     _slipping(m, slip, clutch2_torque=engine_torque + cal.engine_inertia * falling))
+        return phase.lockup_start
+
+    cut = cal.shifts["power_on_upshift"].torque_reduction
+    assert lockup_start(cut, 2.0 * shortest) is None
+    assert lockup_start(cut, 0.9 * shortest) is not None
+    assert lockup_start(0.0, 2.0 * shortest) is not None
+    assert lockup_start(cut, 2.0 * shortest, lifting=0.1 * engine_torque) is None  # (a slow lift keeps its cut)
+    assert lockup_start(cut, 2.0 * shortest, lifting=20.0 * engine_torque) is not None
 
 
 def test_a_power_on_upshift_is_stretched_where_the_torque_cut_cannot_take_its_inertia_torque(cal):

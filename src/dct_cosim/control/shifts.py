@@ -34,6 +34,7 @@ SLIP_CLOSING_S = 0.05  # s: a handover pulls the engine onto the on-coming shaft
 LOCKUP_MIN_S = 0.1    # s: a shift's lock-up fades the inertia torque out over at least this time
 TRACKING_GAIN = 3.0    # N.m of engine torque per N.m that a held on-coming clutch passes short of its ramp
 HANDOVER_MARGIN = 1.1  # a power-on handover ends with the on-coming clutch this far over the engine torque
+DEMAND_RATE_FILTER_S = 0.02  # s: the torque demand's rate, as an inertia phase reads it, is low-passed
 
 class TorquePhase:
     """Torque phase before the inertia phase (power-on upshift, power-off downshift): both
@@ -109,6 +110,7 @@ class InertiaPhase:
         self.pid = PID(shift.speed_pid["kp"], shift.speed_pid["ki"], shift.speed_pid["kd"], view.step, -limit, limit,
                        derivative_filter_s=shift.speed_pid["derivative_filter_s"])
         self.engine_torque = m.engine_torque_demand  # what the pedal asks of the engine (the ECU reports it)
+        self.demand, self.demand_rate = m.engine_torque_demand, 0.0  # ... and how fast that moves (N.m/s)
         # a shift turned round (a change of mind, a turn to the other power type) hands its clutches
         # over as they are: each comes from what it held to what the phase asks over blend_s, not
         # in a step
@@ -189,9 +191,13 @@ class InertiaPhase:
             # enough for that rate
             rate = max(rate, (abs(view.clutch_torque(m, state.on_coming)) - m.engine_torque) / cal.engine_inertia)
         if self.lockup_start is None:
-            fade = max(LOCKUP_MIN_S, 0.5 * math.pi * cal.engine_inertia * rate / self.torque_rate)
+            if t - self.start >= self.duration:  # the path is over with no fade begun: the clutch closes the rest
+                return designed, speed_change
+            fade = self._fade_time(view, state, m, rate)
             if rate > 0.0 and 0.0 < slip <= 0.5 * rate * fade:
-                self.lockup_start, self.lockup_time, self.lockup_rate = t, fade, rate
+                # a slip already short of what the fade closes (the rate rose at once) fades over
+                # the time it leaves at that rate, so that slip and rate reach zero together
+                self.lockup_start, self.lockup_time, self.lockup_rate = t, min(fade, 2.0 * slip / rate), rate
                 self.designed_slip = slip
             else:
                 return designed, speed_change
@@ -203,6 +209,24 @@ class InertiaPhase:
         self.designed_slip = max(left, 0.0)
         return on_speed + toward * self.designed_slip, -toward * closing
 
+    def _fade_time(self, view: ControllerView, state: ShiftState, m: Measurements, rate: float) -> float:
+        """The time a lock-up takes to fade the engine's speed change of `rate` (rad/s2) out at the
+        jerk target: of its inertia torque only what the car would feel. In a power-on upshift the
+        engine's cut takes it up to `torque_reduction` of the torque asked (the cut goes as the fade
+        does, the on-coming clutch keeping its torque meanwhile); in a lift the cut left is that of
+        the torque asked at the fade's end, the demand going on falling as it does now."""
+        whole = view.cal.engine_inertia * rate
+        fade = max(LOCKUP_MIN_S, 0.5 * math.pi * whole / self.torque_rate)
+        if state.record.kind != "power_on_upshift":
+            return fade
+        asked = max(min(self.engine_torque, m.engine_torque_demand), 0.0)
+        reduction = state.calibration.torque_reduction
+        fade = LOCKUP_MIN_S
+        for _ in range(4):  # (a longer fade leaves a lift less torque to cut: it converges from below)
+            left = max(asked + min(self.demand_rate, 0.0) * fade, 0.0)
+            fade = max(LOCKUP_MIN_S, 0.5 * math.pi * max(whole - reduction * left, 0.0) / self.torque_rate)
+        return fade
+
     def _target(self, view: ControllerView, state: ShiftState, m: Measurements) -> float:
         margin = state.calibration.speed_margin
         on_speed = view.shaft_speed(m, state.on_coming)
@@ -212,6 +236,9 @@ class InertiaPhase:
         cal, shift, record = view.cal, state.calibration, state.record
         kind = record.kind
         progress = min((t - self.start) / self.duration, 1.0)
+        alpha = view.step / (DEMAND_RATE_FILTER_S + view.step)
+        self.demand_rate += alpha * ((m.engine_torque_demand - self.demand) / view.step - self.demand_rate)
+        self.demand = m.engine_torque_demand
         # the on-coming shaft speeds up or slows down with the car: follow it
         shaft_acceleration = view.shaft_acceleration(m, record.to_gear)
         x = self.path_start + (1.0 - self.path_start) * progress
@@ -234,11 +261,20 @@ class InertiaPhase:
             # smooth rate of that gear (its letting go is not slowed: held while the on-coming
             # clutch pulls the engine down, the two would tie up)
             carrier = min(carrier, view.capacity[self.carrier] + self.torque_rate * view.step)
-        if state.inertia_last and self.sign * view.slip(m, self.carrier) < 0.0:
-            # the engine has passed the new speed (or the shaft has, the car slowing fast): the clutch
-            # closes on it, rising to its clamp at the smooth rate of its gear rather than in a step
+        # the lock-up's fade is over, or the path has ended with none begun (the engine lagging it)
+        faded = (t - self.lockup_start >= self.lockup_time if self.lockup_start is not None
+                 else progress >= 1.0)
+        if state.inertia_last and (faded or self.sign * view.slip(m, self.carrier) < 0.0):
+            # the engine has passed the new speed (or the shaft has, the car slowing fast), or the
+            # lock-up's fade is over with a slip left (a clutch that grips less near lock than the
+            # command assumes holds the slip): the clutch closes on it, rising to its clamp at the
+            # smooth rate of its gear rather than in a step
             carrier = min(view.clamp_capacity(m), max(carrier, view.capacity[self.carrier])
                           + view.smooth_rate(record.to_gear) * view.step)
+        elif kind == "power_on_downshift" and progress >= 1.0:
+            # the path is over with the engine still short of the new speed (a carrier gripping as
+            # asked holds it where the PID balances): the carrier lets it up at its smooth rate
+            carrier = min(carrier, max(view.capacity[self.carrier] - self.torque_rate * view.step, 0.0))
         residual = demand - self.sign * carrier
         other = state.on_coming if self.carrier == state.off_going else state.off_going
         blend = 1.0 - half_cosine(min((t - self.start) / self.blend_s, 1.0)) if self.entry is not None else 0.0
