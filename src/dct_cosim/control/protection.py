@@ -54,7 +54,7 @@ class ClutchProtection:
     protected_since: dict[Shaft, float] = field(default_factory=lambda: {"odd": 0.0, "even": 0.0})
     fade: dict[Shaft, Table2D] | None = None  # each clutch's friction against its facing temperature and slip
     # what a command is scaled by so that the clutch passes the torque asked of it: the reference
-    # friction coefficient over the facing's own at the estimated temperature
+    # friction coefficient over the facing's own at the estimated temperature and the slip
     compensation: dict[Shaft, float] = field(default_factory=lambda: {"odd": 1.0, "even": 1.0})
     heating: dict[Shaft, float] = field(default_factory=lambda: {"odd": 0.0, "even": 0.0})  # K/s, each facing now
 

@@ -147,18 +147,19 @@ def friction_fade(vehicle: Vehicle) -> dict[Shaft, Table2D] | None:
     fade: dict[Shaft, Table2D] = {}
     clutches: tuple[tuple[Shaft, str], ...] = (("odd", "clutch1"), ("even", "clutch2"))
     for shaft, clutch in clutches:
-        temperatures = _array(vehicle, f"{clutch}.friction.knots_1")
-        slips = _array(vehicle, f"{clutch}.friction.knots_2")
-        cells = _matrix(vehicle, f"{clutch}.friction.values")
         reference = vehicle.parameters.get(f"{clutch}.mu_ref", 0.0)
-        if not temperatures or not slips or len(cells) != len(temperatures) * len(slips) or reference <= 0.0:
+        try:
+            table = Table2D.from_parameters(vehicle.parameters, f"{clutch}.friction")
+        except (KeyError, ValueError):
             return None
-        if min(cells.values()) <= 0.0:
+        if not table.knots_1 or reference <= 0.0:
+            return None
+        lowest = min(float(row.y.min()) for row in table.rows)
+        if lowest <= 0.0:
             raise ScenarioError(f"{vehicle.path}: key 'plant.{clutch}.friction.values': expected friction "
-                                f"coefficients above 0, found {min(cells.values()):g}")
-        fade[shaft] = Table2D(temperatures, slips, [[cells[(i, j)] / reference for j in range(1, len(slips) + 1)]
-                                                    for i in range(1, len(temperatures) + 1)],
-                              name=f"{clutch}.friction")
+                                f"coefficients above 0, found {lowest:g}")
+        fade[shaft] = Table2D(table.knots_1, table.rows[0].x.tolist(),
+                              [(row.y / reference).tolist() for row in table.rows], name=table.name)
     return fade
 
 
