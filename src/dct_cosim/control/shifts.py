@@ -216,16 +216,20 @@ class InertiaPhase:
         does, the on-coming clutch keeping its torque meanwhile); in a lift the cut left is that of
         the torque asked at the fade's end, the demand going on falling as it does now."""
         whole = view.cal.engine_inertia * rate
-        fade = max(LOCKUP_MIN_S, 0.5 * math.pi * whole / self.torque_rate)
         if state.record.kind != "power_on_upshift":
-            return fade
-        asked = max(min(self.engine_torque, m.engine_torque_demand), 0.0)
+            return max(LOCKUP_MIN_S, 0.5 * math.pi * whole / self.torque_rate)
+        asked = self._asked(m)
         reduction = state.calibration.torque_reduction
         fade = LOCKUP_MIN_S
         for _ in range(4):  # (a longer fade leaves a lift less torque to cut: it converges from below)
             left = max(asked + min(self.demand_rate, 0.0) * fade, 0.0)
             fade = max(LOCKUP_MIN_S, 0.5 * math.pi * max(whole - reduction * left, 0.0) / self.torque_rate)
         return fade
+
+    def _asked(self, m: Measurements) -> float:
+        """The torque the pedal asks of the engine that a power-on upshift's cut is taken from: what
+        it asked as the phase began, or less if the driver has lifted since."""
+        return max(min(self.engine_torque, m.engine_torque_demand), 0.0)
 
     def _target(self, view: ControllerView, state: ShiftState, m: Measurements) -> float:
         margin = state.calibration.speed_margin
@@ -286,8 +290,7 @@ class InertiaPhase:
         torque_max = torque_min = None
         change_torque = cal.engine_inertia * abs(speed_change)
         if kind == "power_on_upshift" and shift.torque_reduction > 0.0:
-            # cut from what the pedal asks now, if the driver has lifted since the phase began
-            asked = max(min(self.engine_torque, m.engine_torque_demand), 0.0)
+            asked = self._asked(m)
             cut = min(shift.torque_reduction * asked, change_torque)
             torque_max = asked - cut
         elif kind == "power_off_upshift" and residual > 0.0:  # the drag alone is too slow
