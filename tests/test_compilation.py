@@ -105,3 +105,72 @@ def test_an_extension_without_its_record_is_not_run(tmp_path):
     mode, where = done.stdout.split("\n")[:2]
     assert mode == "pure Python (compiled extensions without their record)" and where.endswith("tables.py")
     assert "dct_cosim.control.tables" in done.stderr and "has a compiled extension but no record" in done.stderr
+
+
+def _written_out_records() -> list[type]:
+    """The dataclasses of the compiled modules whose `__init__` is written out (init=False)."""
+    import dataclasses
+    import importlib
+
+    from dct_cosim.compilation import PACKAGE
+
+    records = []
+    for source in sorted([*(PACKAGE / "control").glob("*.py"), PACKAGE / "contract.py"]):
+        module = importlib.import_module(f"dct_cosim.{source.relative_to(PACKAGE).with_suffix('').as_posix()}"
+                                         .replace("/", "."))
+        records += [value for value in vars(module).values()
+                    if isinstance(value, type) and value.__module__ == module.__name__
+                    and dataclasses.is_dataclass(value) and not value.__dataclass_params__.init]  # type: ignore[attr-defined]
+    return records
+
+
+def _declared_types(record: type) -> dict[str, str]:
+    """The record's field annotations as its source writes them (a compiled class keeps no usable ones)."""
+    import ast
+    import importlib
+
+    source = importlib.import_module(record.__module__).__file__
+    assert source is not None
+    python = source[: source.index(".", source.rindex("/"))] + ".py"
+    tree = ast.parse(open(python).read())
+    body = next(node for node in tree.body if isinstance(node, ast.ClassDef) and node.name == record.__name__).body
+    return {node.target.id: ast.unparse(node.annotation) for node in body
+            if isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name)}
+
+
+def _sample(kind: str, i: int):
+    """A value of the declared type `kind`, told apart from every other field's."""
+    if kind.startswith("tuple"):
+        return (i, f"reason {i}")
+    if kind.startswith("bool"):
+        return i % 2 == 0
+    if kind.startswith("int"):
+        return i + 1
+    if kind.startswith("str"):
+        return f"text {i}"
+    return i + 0.25
+
+
+def test_the_records_written_out_for_the_compiler_are_the_per_step_ones():
+    # (mypyc runs a dataclass's generated __init__ interpreted: 25 000 instructions for the 44
+    # measurements of a step, against about 1 500 written out)
+    names = {record.__name__ for record in _written_out_records()}
+    assert {"Measurements", "PlantInputs", "Commands", "DriverOutputs", "DriverInputs", "DriveOffCommands",
+            "ShiftCommands"} <= names
+
+
+@pytest.mark.parametrize("record", _written_out_records(), ids=lambda record: record.__name__)
+def test_a_written_out_init_takes_the_declared_fields_in_order_with_their_defaults(record):
+    import dataclasses
+
+    declared, types = dataclasses.fields(record), _declared_types(record)
+    values = [_sample(types[field.name], i) for i, field in enumerate(declared)]
+    for made in (record(*values), record(**{field.name: value for field, value in zip(declared, values, strict=True)})):
+        assert [getattr(made, field.name) for field in declared] == values
+        assert dataclasses.astuple(made) == tuple(values)
+    required = [field for field in declared if field.default is dataclasses.MISSING]
+    defaulted = record(*values[:len(required)])
+    assert [getattr(defaulted, field.name) for field in declared[len(required):]] == \
+        [field.default for field in declared[len(required):]]
+    with pytest.raises(TypeError):
+        record(*values, values[0])  # one more than declared

@@ -62,7 +62,7 @@ def test_a_malformed_2d_table_is_refused_by_its_name():
     with pytest.raises(ValueError, match=r"^table: one row of values per knot of the first input$"):
         Table2D([0.0, 1.0], [0.0, 1.0], [[0.0, 1.0]])
     with pytest.raises(ValueError, match=r"^map: breakpoints must increase strictly$"):
-        Table2D([1.0, 0.0], [0.0, 1.0], [[0.0, 1.0], [2.0, 3.0]], name="map")(0.5, 0.5)
+        Table2D([1.0, 0.0], [0.0, 1.0], [[0.0, 1.0], [2.0, 3.0]], name="map")  # refused made, not first used
     with pytest.raises(ValueError, match=r"^map: breakpoints must increase strictly$"):
         Table2D([0.0, 1.0], [1.0, 0.0], [[0.0, 1.0], [2.0, 3.0]], name="map")
     with pytest.raises(ValueError, match=r"^table: x and y must be equal-length lists of numbers$"):

@@ -26,7 +26,7 @@ from fmpy import read_model_description
 from dct_cosim.copying import by_fields
 
 
-@dataclass(slots=True)
+@dataclass(init=False, slots=True)
 class PlantInputs:
     """What the controller commands the plant for the next step: the contract's inputs, in order
     (`INPUTS`). Units are the plant's (see `Contract.units`)."""
@@ -41,6 +41,20 @@ class PlantInputs:
     engine_torque_max: float = 0.0   # N.m, the spark path's limit (torque intervention)
     engine_torque_min: float = 0.0   # N.m, the engine torque request (throttle blip)
 
+    def __init__(self, throttle: float = 0.0, clutch1_capacity: float = 0.0, clutch2_capacity: float = 0.0,
+                 gear_odd: int = 0, gear_even: int = 0, grade: float = 0.0, brake_torque: float = 0.0,
+                 engine_torque_max: float = 0.0, engine_torque_min: float = 0.0) -> None:
+        # written out, not generated: mypyc compiles it (a dataclass's own __init__ runs interpreted)
+        self.throttle = throttle
+        self.clutch1_capacity = clutch1_capacity
+        self.clutch2_capacity = clutch2_capacity
+        self.gear_odd = gear_odd
+        self.gear_even = gear_even
+        self.grade = grade
+        self.brake_torque = brake_torque
+        self.engine_torque_max = engine_torque_max
+        self.engine_torque_min = engine_torque_min
+
     def row(self) -> tuple[float, ...]:
         """The inputs as a row in `INPUTS` order."""
         return (self.throttle, self.clutch1_capacity, self.clutch2_capacity, self.gear_odd, self.gear_even,
@@ -50,7 +64,7 @@ class PlantInputs:
         return by_fields(self)
 
 
-@dataclass(slots=True)
+@dataclass(init=False, slots=True)
 class Measurements:
     """What the plant reports after a step: the contract's outputs, in order (`OUTPUTS`), made from
     one row of plant outputs with `Measurements(*row)`. Units are the plant's."""
@@ -99,6 +113,68 @@ class Measurements:
     wheel_brake_torque: float = 0.0
     engine_coolant_temperature: float = 0.0    # K
     engine_oil_temperature: float = 0.0        # K
+
+    def __init__(self, engine_speed: float = 0.0, engine_torque: float = 0.0, engine_torque_demand: float = 0.0,
+                 clutch_input_speed: float = 0.0, solid_shaft_speed: float = 0.0, hollow_shaft_speed: float = 0.0,
+                 transfer1_speed: float = 0.0, transfer2_speed: float = 0.0, output_shaft_speed: float = 0.0,
+                 wheel_speed: float = 0.0, vehicle_speed: float = 0.0, vehicle_acceleration: float = 0.0,
+                 input_shaft_torque: float = 0.0, output_shaft_torque: float = 0.0, clutch1_torque: float = 0.0,
+                 clutch2_torque: float = 0.0, clutch1_slip_speed: float = 0.0, clutch2_slip_speed: float = 0.0,
+                 sync_odd_slip_speed: float = 0.0, sync_even_slip_speed: float = 0.0, engine_work: float = 0.0,
+                 clutch1_loss: float = 0.0, clutch2_loss: float = 0.0, sync_loss: float = 0.0,
+                 gearbox_loss: float = 0.0, damper_loss: float = 0.0, road_loss: float = 0.0, brake_loss: float = 0.0,
+                 stored_energy: float = 0.0, heat_stored: float = 0.0, heat_to_ambient: float = 0.0,
+                 clutch1_temperature: float = 0.0, clutch2_temperature: float = 0.0,
+                 centre_plate_temperature: float = 0.0, housing_temperature: float = 0.0,
+                 clutch1_friction_coefficient: float = 0.0, clutch2_friction_coefficient: float = 0.0,
+                 engine_stalled: float = 0.0, engine_fuel_cut: float = 0.0, fuel_flow: float = 0.0,
+                 fuel_mass: float = 0.0, wheel_brake_torque: float = 0.0, engine_coolant_temperature: float = 0.0,
+                 engine_oil_temperature: float = 0.0) -> None:
+        # written out, not generated: mypyc compiles it (a dataclass's own __init__ runs interpreted)
+        self.engine_speed = engine_speed
+        self.engine_torque = engine_torque
+        self.engine_torque_demand = engine_torque_demand
+        self.clutch_input_speed = clutch_input_speed
+        self.solid_shaft_speed = solid_shaft_speed
+        self.hollow_shaft_speed = hollow_shaft_speed
+        self.transfer1_speed = transfer1_speed
+        self.transfer2_speed = transfer2_speed
+        self.output_shaft_speed = output_shaft_speed
+        self.wheel_speed = wheel_speed
+        self.vehicle_speed = vehicle_speed
+        self.vehicle_acceleration = vehicle_acceleration
+        self.input_shaft_torque = input_shaft_torque
+        self.output_shaft_torque = output_shaft_torque
+        self.clutch1_torque = clutch1_torque
+        self.clutch2_torque = clutch2_torque
+        self.clutch1_slip_speed = clutch1_slip_speed
+        self.clutch2_slip_speed = clutch2_slip_speed
+        self.sync_odd_slip_speed = sync_odd_slip_speed
+        self.sync_even_slip_speed = sync_even_slip_speed
+        self.engine_work = engine_work
+        self.clutch1_loss = clutch1_loss
+        self.clutch2_loss = clutch2_loss
+        self.sync_loss = sync_loss
+        self.gearbox_loss = gearbox_loss
+        self.damper_loss = damper_loss
+        self.road_loss = road_loss
+        self.brake_loss = brake_loss
+        self.stored_energy = stored_energy
+        self.heat_stored = heat_stored
+        self.heat_to_ambient = heat_to_ambient
+        self.clutch1_temperature = clutch1_temperature
+        self.clutch2_temperature = clutch2_temperature
+        self.centre_plate_temperature = centre_plate_temperature
+        self.housing_temperature = housing_temperature
+        self.clutch1_friction_coefficient = clutch1_friction_coefficient
+        self.clutch2_friction_coefficient = clutch2_friction_coefficient
+        self.engine_stalled = engine_stalled
+        self.engine_fuel_cut = engine_fuel_cut
+        self.fuel_flow = fuel_flow
+        self.fuel_mass = fuel_mass
+        self.wheel_brake_torque = wheel_brake_torque
+        self.engine_coolant_temperature = engine_coolant_temperature
+        self.engine_oil_temperature = engine_oil_temperature
 
     def __reduce__(self) -> tuple[Any, ...]:
         return by_fields(self)

@@ -24,7 +24,7 @@ KMH = 1 / 3.6
 GRAVITY = 9.80665
 
 
-@dataclass(slots=True)
+@dataclass(init=False, slots=True)
 class DriveOffCommands:
     """What a drive-off phase commands for the next step (None: as it is)."""
 
@@ -39,6 +39,23 @@ class DriveOffCommands:
     hold: bool = False                 # the hill hold takes over the brake now
     shift: tuple[int, str] | None = None  # the gear to shift to and why (with next = "shift")
     next: str | None = None            # the phase to go to
+
+    def __init__(self, on_clutch: float | None = None, idle_clutch: float | None = None,
+                 torque_min: float | None = None, select: int | None = None, preselect: int | None = None,
+                 declutched: bool = False, protection_hold: bool = False, follow_brake: float | None = None,
+                 hold: bool = False, shift: tuple[int, str] | None = None, next: str | None = None) -> None:
+        # written out, not generated: mypyc compiles it (a dataclass's own __init__ runs interpreted)
+        self.on_clutch = on_clutch
+        self.idle_clutch = idle_clutch
+        self.torque_min = torque_min
+        self.select = select
+        self.preselect = preselect
+        self.declutched = declutched
+        self.protection_hold = protection_hold
+        self.follow_brake = follow_brake
+        self.hold = hold
+        self.shift = shift
+        self.next = next
 
 
 LAUNCH_GEARS = (1, 2, -1)  # the gears a car drives off in: a clutch may slip to launch in these

@@ -86,13 +86,19 @@ class SpeedFollower:
         return 0.0, min(-demand, 1.0) * g.brake_Nm
 
 
-@dataclass(slots=True)
+@dataclass(init=False, slots=True)
 class DriverOutputs:
     """What the driver block gives each step: the pedals and the road under the car."""
 
     accelerator_pedal: float = 0.0   # 0..1
     driver_brake_torque: float = 0.0  # N.m at the wheels, what the driver brakes with
     grade: float = 0.0               # rise over run, the road where the car is (to the plant and the TCU)
+
+    def __init__(self, accelerator_pedal: float = 0.0, driver_brake_torque: float = 0.0, grade: float = 0.0) -> None:
+        # written out, not generated: mypyc compiles it (a dataclass's own __init__ runs interpreted)
+        self.accelerator_pedal = accelerator_pedal
+        self.driver_brake_torque = driver_brake_torque
+        self.grade = grade
 
 
 class DriverBlock:

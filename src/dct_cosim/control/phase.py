@@ -27,7 +27,7 @@ NO_TORQUE_LIMIT = 1000.0  # N.m: an engine torque limit that never acts (the FMU
 NO_TORQUE_REQUEST = -NO_TORQUE_LIMIT  # N.m: an engine torque request that asks nothing
 
 
-@dataclass(slots=True)
+@dataclass(init=False, slots=True)
 class DriverInputs:
     """The driver's side of a TCU sample."""
 
@@ -35,6 +35,13 @@ class DriverInputs:
     brake: float              # N.m at the wheels, the driver's braking
     grade: float              # rise over run, the inclination sensor
     pedal_rate: float = 0.0   # 1/s, the pedal's rate, low-passed
+
+    def __init__(self, throttle: float, brake: float, grade: float, pedal_rate: float = 0.0) -> None:
+        # written out, not generated: mypyc compiles it (a dataclass's own __init__ runs interpreted)
+        self.throttle = throttle
+        self.brake = brake
+        self.grade = grade
+        self.pedal_rate = pedal_rate
 
 
 class TcuReport(Protocol):

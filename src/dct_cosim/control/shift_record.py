@@ -142,7 +142,7 @@ class ShiftState:
     inertia_last: bool       # the sequence ends with the inertia phase (the on-coming clutch carries it)
 
 
-@dataclass(slots=True)
+@dataclass(init=False, slots=True)
 class ShiftCommands:
     """What a shift phase commands for the next step."""
 
@@ -151,3 +151,12 @@ class ShiftCommands:
     torque_max: float | None = None   # N.m, an engine torque limit it asks for (None: it asks none)
     torque_min: float | None = None   # N.m, an engine torque request (None: it asks none)
     result: str | None = None         # NEXT or DONE once its exit condition holds
+
+    def __init__(self, off_going: float, on_coming: float, torque_max: float | None = None,
+                 torque_min: float | None = None, result: str | None = None) -> None:
+        # written out, not generated: mypyc compiles it (a dataclass's own __init__ runs interpreted)
+        self.off_going = off_going
+        self.on_coming = on_coming
+        self.torque_max = torque_max
+        self.torque_min = torque_min
+        self.result = result

@@ -21,7 +21,7 @@ from dct_cosim.control.shifts import Handover, InertiaPhase, TorquePhase
 from dct_cosim.gearbox import Shaft, other_shaft, shaft_of
 
 
-@dataclass
+@dataclass(init=False)
 class Commands:
     """What the TCU sends to the plant each step."""
 
@@ -32,6 +32,18 @@ class Commands:
     engine_torque_max: float = NO_TORQUE_LIMIT   # torque intervention (spark retard): deliver at most this
     engine_torque_min: float = -NO_TORQUE_LIMIT  # torque request (throttle blip): deliver at least this
     hold_brake: float = 0.0                      # hill hold: wheel brake torque added to the driver's
+
+    def __init__(self, clutch1: float = 0.0, clutch2: float = 0.0, gear_odd: int = 1, gear_even: int = 0,
+                 engine_torque_max: float = NO_TORQUE_LIMIT, engine_torque_min: float = -NO_TORQUE_LIMIT,
+                 hold_brake: float = 0.0) -> None:
+        # written out, not generated: mypyc compiles it (a dataclass's own __init__ runs interpreted)
+        self.clutch1 = clutch1
+        self.clutch2 = clutch2
+        self.gear_odd = gear_odd
+        self.gear_even = gear_even
+        self.engine_torque_max = engine_torque_max
+        self.engine_torque_min = engine_torque_min
+        self.hold_brake = hold_brake
 
 
 class TcuState:

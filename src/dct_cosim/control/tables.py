@@ -17,6 +17,19 @@ def half_cosine(x: float) -> float:
     return 0.5 * (1.0 - math.cos(math.pi * x))
 
 
+def interpolate(xs: list[float], ys: list[float], x: float) -> float:
+    """y(x) on the breakpoints `xs` (increasing strictly) and values `ys`, linear between them and
+    held outside: bisection on Python floats, a calibration table or an 1800-point drive cycle
+    alike, without numpy's per-call overhead."""
+    if x <= xs[0]:
+        return ys[0]
+    if x >= xs[-1]:
+        return ys[-1]
+    i = bisect_right(xs, x)
+    f = (x - xs[i - 1]) / (xs[i] - xs[i - 1])
+    return ys[i - 1] + f * (ys[i] - ys[i - 1])
+
+
 class Table1D:
     """Piecewise-linear table y(x), held constant outside its breakpoints."""
 
@@ -35,16 +48,7 @@ class Table1D:
         return (Table1D, (self._xs, self._ys, self.name))
 
     def __call__(self, x: float) -> float:
-        xs, ys = self._xs, self._ys
-        if x <= xs[0]:
-            return ys[0]
-        if x >= xs[-1]:
-            return ys[-1]
-        # bisection on Python floats: a calibration table or an 1800-point drive cycle alike,
-        # without numpy's per-call overhead
-        i = bisect_right(xs, x)
-        f = (x - xs[i - 1]) / (xs[i] - xs[i - 1])
-        return ys[i - 1] + f * (ys[i] - ys[i - 1])
+        return interpolate(self._xs, self._ys, x)
 
     def sample(self, x: np.ndarray) -> np.ndarray:
         """The table at every point of `x` in one vectorised evaluation: the same numbers, bit for
@@ -71,8 +75,10 @@ class Table2D:
                  name: str = "table") -> None:
         self.rows = [Table1D(knots_2, row, name=name) for row in values]
         self.knots_1 = [float(v) for v in knots_1]
-        if len(self.rows) != len(self.knots_1):
+        if len(self.rows) != len(self.knots_1) or not self.rows:
             raise ValueError(f"{name}: one row of values per knot of the first input")
+        if any(b <= a for a, b in zip(self.knots_1, self.knots_1[1:], strict=False)):
+            raise ValueError(f"{name}: breakpoints must increase strictly")
         self.name = name
 
     @classmethod
@@ -88,7 +94,7 @@ class Table2D:
         return cls(knots_1, knots_2, values, name=prefix)
 
     def __call__(self, u1: float, u2: float) -> float:
-        return Table1D(self.knots_1, [row(u2) for row in self.rows], name=self.name)(u1)
+        return interpolate(self.knots_1, [row(u2) for row in self.rows], u1)
 
     def __reduce__(self) -> tuple[Any, ...]:  # (copies and pickles of the compiled class: copying.py)
         return (Table2D, (self.knots_1, self.rows[0]._xs, [row._ys for row in self.rows], self.name))
