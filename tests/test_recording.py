@@ -44,6 +44,28 @@ def test_rows_read_back_the_same_from_memory_or_from_disk(small_blocks, rows):
         assert np.array_equal(samples.block(start, stop), expected[start:stop])
 
 
+@pytest.mark.parametrize("chunks", [[0], [3], [8], [5, 3, 11], [7, 1, 0, 30, 2], [41]])
+def test_rows_handed_in_bulk_are_the_rows_appended_one_by_one(small_blocks, chunks):
+    # (the master's loop hands its kept rows over in bulk: across blocks and the spill alike)
+    rows = sum(chunks)
+    expected = np.arange(rows * 3, dtype=float).reshape(rows, 3) * 0.5 + 1e-13
+    bulk, start = Samples(3), 0
+    for count in chunks:
+        part = expected[start:start + count]
+        bulk.extend([tuple(row) for row in part] if len(chunks) % 2 else list(part))  # tuples (inputs), arrays
+        start += count
+        assert bulk.rows == start and (not start or np.array_equal(bulk.last(), expected[start - 1]))
+    one_by_one, _ = _filled(0)
+    for row in expected:
+        one_by_one.append(row)
+    bulk.finish(), one_by_one.finish()
+    assert bulk.spilled == one_by_one.spilled == (rows > 20)
+    assert np.array_equal(bulk.array(), expected) and np.array_equal(one_by_one.array(), expected)
+    for ragged in ([(1.0, 2.0), (1.0, 2.0, 3.0, 4.0)], [np.zeros(3), np.zeros(4)]):
+        with pytest.raises(ValueError, match="^rows of 3 numbers expected, got one of [24]$"):
+            Samples(3).extend(ragged)
+
+
 @pytest.mark.parametrize("rows, keep", [(30, 29), (30, 24), (30, 3), (17, 16), (17, 5), (16, 8), (50, 0)])
 def test_truncation_and_the_last_row_hold_across_blocks_and_the_spill(small_blocks, rows, keep):
     samples, expected = _filled(rows)

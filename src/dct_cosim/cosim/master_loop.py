@@ -18,6 +18,7 @@ from dct_cosim.cosim.recording import Samples
 from dct_cosim.plants.plant import PlantError
 
 STALL_SPEED = 300 * 3.141592653589793 / 30  # rad/s: below this the engine has stalled
+KEPT_IN_HAND = 1024  # kept rows gathered before they go to the recording in one copy
 
 
 class Interrupted(Exception):
@@ -57,31 +58,47 @@ class StepLoop:
             m: Measurements) -> None:
         """Take `steps` steps from the start's measurements `m`; the first applies `first_row`."""
         plant, controller, driver, monitor, bar = self.plant, self.controller, self.driver, self.monitor, self.progress
-        inputs, outputs, dt, every, jacobi = self.inputs, self.outputs, self.dt, self.every, self.jacobi
+        dt, every, jacobi = self.dt, self.every, self.jacobi
         report = controller.tcu.view  # what the monitor reads of the TCU
         show = bool(bar.enabled)
-        for k in range(steps):
-            t = k * dt
-            if jacobi:  # the blocks step on one another's outputs of the step before
-                row = commands.row()
-                commands, pedals = controller.step(t, m, pedals), driver.step(t, m.vehicle_speed)
-            else:
-                row = first_row if k == 0 else controller.step(t, m, driver.step(t, m.vehicle_speed)).row()
-            # the plant keeps its own clock (t += dt), as other importers do, so that a replay of
-            # the recorded inputs in another tool reproduces the run to round-off
-            last = plant.step(row, dt)
-            self.last = last
-            if k % every == 0:  # (kept once applied: a step that failed applied nothing)
-                inputs.append(row)
-            if (k + 1) % every == 0:
-                outputs.append(last)
-            m = Measurements(*last.tolist())
-            self.done = k + 1
-            if m.engine_stalled > 0.5 or m.engine_speed < STALL_SPEED:
-                raise PlantError(f"engine stalled at t={t + dt:.3f} s ({m.engine_speed * 30 / 3.141592653589793:.0f} "
-                                 "rpm)")
-            monitor.check(t + dt, report, m)
-            if show:
-                bar.update(k + 1, t + dt)
-            if self.stop_requests:
-                raise Interrupted(self.stop_requests[0])
+        # the kept rows go to the recording in bulk, every KEPT_IN_HAND steps and when the loop ends
+        # however it ends: a numpy row copy per step cost as much as the monitor's checks
+        inputs: list[tuple[float, ...]] = []
+        outputs: list[Any] = []  # the plant's output arrays
+        try:
+            for k in range(steps):
+                t = k * dt
+                if jacobi:  # the blocks step on one another's outputs of the step before
+                    row = commands.row()
+                    commands, pedals = controller.step(t, m, pedals), driver.step(t, m.vehicle_speed)
+                else:
+                    row = first_row if k == 0 else controller.step(t, m, driver.step(t, m.vehicle_speed)).row()
+                # the plant keeps its own clock (t += dt), as other importers do, so that a replay of
+                # the recorded inputs in another tool reproduces the run to round-off
+                last = plant.step(row, dt)
+                self.last = last
+                if k % every == 0:  # (kept once applied: a step that failed applied nothing)
+                    inputs.append(row)
+                if (k + 1) % every == 0:
+                    outputs.append(last)
+                m = Measurements(*last.tolist())
+                self.done = k + 1
+                if len(inputs) == KEPT_IN_HAND:
+                    self._hand_over(inputs, outputs)
+                if m.engine_stalled > 0.5 or m.engine_speed < STALL_SPEED:
+                    raise PlantError(f"engine stalled at t={t + dt:.3f} s "
+                                     f"({m.engine_speed * 30 / 3.141592653589793:.0f} rpm)")
+                monitor.check(t + dt, report, m)
+                if show:
+                    bar.update(k + 1, t + dt)
+                if self.stop_requests:
+                    raise Interrupted(self.stop_requests[0])
+        finally:
+            self._hand_over(inputs, outputs)
+
+    def _hand_over(self, inputs: list[tuple[float, ...]], outputs: list[Any]) -> None:
+        """The rows kept in hand into the recording, and the lists emptied."""
+        self.inputs.extend(inputs)
+        self.outputs.extend(outputs)
+        inputs.clear()
+        outputs.clear()
