@@ -4,13 +4,13 @@ controller can break it, the monitor alone on made-up measurements where no run 
 
 from __future__ import annotations
 
-from types import SimpleNamespace
-
 import pytest
 
 from dct_cosim.contract import Measurements
 from dct_cosim.control.monitor import InvariantViolation, Monitor
-from dct_cosim.control.state import Commands
+from dct_cosim.control.schedule import ShiftSchedule
+from dct_cosim.control.state import Commands, TcuState
+from dct_cosim.control.view import TcuView
 from dct_cosim.cosim import master
 from dct_cosim.cosim.master import make_plant, run
 from dct_cosim.inputs.scenario import load_scenario
@@ -104,10 +104,14 @@ def _state(**values) -> Measurements:
     return Measurements(**m)
 
 
-def _tcu(gear_odd: int = 1, clutch1: float = 0.0, believed: int = 1, shift=None) -> SimpleNamespace:
-    commands = Commands(clutch1=clutch1, gear_odd=gear_odd, gear_even=2)
-    return SimpleNamespace(commands=commands, shift=shift,
-                           believed_gear=lambda shaft: believed if shaft == "odd" else 2)
+def _tcu(gear_odd: int = 1, clutch1: float = 0.0, believed: int = 1) -> TcuView:
+    """What the monitor reads of a TCU: the view of a hand-made state record, in gear `believed`
+    on the odd shaft with 2nd on the even one, its last commands `clutch1` and the odd shaft's
+    selection `gear_odd`; no TCU, no plant."""
+    calibration = load_scenario(SCENARIO_DIR / "launch.toml").calibration
+    state = TcuState(calibration, 0.001, start_gear=believed, start_phase="drive", idle_gear=2)
+    state.commands = Commands(clutch1=clutch1, gear_odd=gear_odd, gear_even=2)
+    return TcuView(calibration, 0.001, "drive", ShiftSchedule(calibration, True, None), state)
 
 
 def test_a_drive_off_in_third_fails_unless_the_scenario_asks_for_it():

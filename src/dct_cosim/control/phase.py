@@ -10,9 +10,12 @@ read-only (mypy checks it).
 
 from __future__ import annotations
 
+from abc import abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING
+
+from mypy_extensions import trait
 
 from dct_cosim.contract import Measurements
 from dct_cosim.control.calibration import Calibration
@@ -44,97 +47,134 @@ class DriverInputs:
         self.pedal_rate = pedal_rate
 
 
-class TcuReport(Protocol):
+@trait
+class TcuReport:
     """What the engine controller and the run-time monitor read of the TCU: the calibration, the
     shift under way, the commands it sent, the gear it drives in and believes each shaft in."""
 
     @property
+    @abstractmethod
     def cal(self) -> Calibration: ...
 
     @property
+    @abstractmethod
     def shift(self) -> ShiftRecord | None: ...
 
     @property
+    @abstractmethod
     def commands(self) -> Commands: ...
 
+    @abstractmethod
     def driving_gear(self) -> int: ...
 
+    @abstractmethod
     def believed_gear(self, shaft: Shaft) -> int: ...
 
 
-class ControllerView(Protocol):
+@trait
+class ControllerView:
     """What a phase may read of the controller."""
 
     @property
+    @abstractmethod
     def cal(self) -> Calibration: ...
 
     @property
+    @abstractmethod
     def step(self) -> float: ...
 
     @property
+    @abstractmethod
     def capacity(self) -> Mapping[Shaft, float]: ...  # N.m, each shaft's clutch as last commanded
 
     @property
+    @abstractmethod
     def schedule(self) -> ShiftSchedule: ...
 
     @property
+    @abstractmethod
     def last_throttle(self) -> float: ...
 
     @property
+    @abstractmethod
     def gear(self) -> int: ...
 
     @property
+    @abstractmethod
     def on_shaft(self) -> Shaft: ...
 
     @property
+    @abstractmethod
     def idle_shaft(self) -> Shaft: ...
 
     @property
+    @abstractmethod
     def mode(self) -> str: ...
 
     @property
+    @abstractmethod
     def demand_falling(self) -> bool: ...
 
     @property
+    @abstractmethod
     def gear_since(self) -> float: ...
 
     @property
+    @abstractmethod
     def preselected(self) -> Mapping[Shaft, int]: ...
 
+    @abstractmethod
     def shaft_speed(self, m: Measurements, shaft: Shaft) -> float: ...
 
+    @abstractmethod
     def slip(self, m: Measurements, shaft: Shaft) -> float: ...
 
+    @abstractmethod
     def clutch_torque(self, m: Measurements, shaft: Shaft) -> float: ...  # N.m the shaft's clutch passes
 
+    @abstractmethod
     def shaft_acceleration(self, m: Measurements, gear: int) -> float: ...
 
+    @abstractmethod
     def stopped(self, m: Measurements) -> bool: ...
 
+    @abstractmethod
     def reference_torque(self, m: Measurements) -> float: ...
 
+    @abstractmethod
     def clamp_capacity(self, m: Measurements) -> float: ...
 
+    @abstractmethod
     def smooth_rate(self, gear: int) -> float: ...
 
+    @abstractmethod
     def declutch_point(self, m: Measurements, gear: int | None = None) -> float: ...
 
+    @abstractmethod
     def drive_off_gear(self, m: Measurements, throttle: float) -> int: ...
 
+    @abstractmethod
     def drive_off_selection(self, m: Measurements, gear: int, needed: bool) -> int | None: ...
 
+    @abstractmethod
     def engage(self, capacity: float, m: Measurements, t: float) -> tuple[float, bool]: ...
 
+    @abstractmethod
     def launch_speed(self, throttle: float, m: Measurements) -> float: ...
 
+    @abstractmethod
     def next_gear_towards(self, gear: int) -> int: ...
 
+    @abstractmethod
     def synchronized(self, m: Measurements, shaft: Shaft, t: float) -> bool: ...
 
+    @abstractmethod
     def preselection(self, shaft: Shaft, gear: int, t: float, for_shift: bool = False) -> int | None: ...
 
+    @abstractmethod
     def released(self, shaft: Shaft) -> float: ...
 
+    @abstractmethod
     def ramped(self, shaft: Shaft, target: float) -> float: ...
 
 

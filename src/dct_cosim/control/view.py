@@ -14,6 +14,7 @@ from collections.abc import Mapping
 from dct_cosim.contract import Measurements
 from dct_cosim.control.calibration import Calibration
 from dct_cosim.control.drive_off import KMH
+from dct_cosim.control.phase import ControllerView, TcuReport
 from dct_cosim.control.schedule import ShiftSchedule
 from dct_cosim.control.shift_record import ShiftRecord
 from dct_cosim.control.state import Commands, TcuState
@@ -22,17 +23,35 @@ from dct_cosim.gearbox import Shaft, shaft_of
 SYNC_BRIDGE = 300 * math.pi / 30  # rad/s a rolling car's synchronizer is given to bridge unasked
 
 
-class TcuView:
+class TcuView(ControllerView, TcuReport):
     """The TCU's state and calibration as the phases, the engine controller and the monitor read
-    them (`phase.ControllerView` and `phase.TcuReport` are the read-only faces mypy holds them to)."""
+    them (`phase.ControllerView` and `phase.TcuReport` are the read-only faces mypy holds them to:
+    traits, whose members a compiled phase reads as directly as the view's own)."""
 
     def __init__(self, calibration: Calibration, step: float, mode: str, schedule: ShiftSchedule,
                  state: TcuState) -> None:
-        self.cal = calibration
-        self.step = step
-        self.mode = mode
-        self.schedule = schedule
+        self._cal = calibration
+        self._step = step
+        self._mode = mode
+        self._schedule = schedule
         self.state = state
+
+    # -- what the view was made with --------------------------------------------------------
+    @property
+    def cal(self) -> Calibration:
+        return self._cal
+
+    @property
+    def step(self) -> float:
+        return self._step
+
+    @property
+    def mode(self) -> str:
+        return self._mode
+
+    @property
+    def schedule(self) -> ShiftSchedule:
+        return self._schedule
 
     # -- the state, read-only ---------------------------------------------------------------
     @property
