@@ -1,8 +1,9 @@
 """The per-step Python compiled with mypyc where a C compiler is there (the controller package, the
-contract's records and the master's step loop): the same source, the same results, a few times faster. Without a
-compiler, or with DCT_COSIM_PURE_PYTHON=1, the package installs as pure Python. The modules
-compiled and their sources' digests go to `src/dct_cosim/compiled.json`: a source edited after
-the build makes the package run pure Python (with a warning) until it is built again.
+contract's records, the master's step loop and the metrics' filters): the same source, the same
+results, a few times faster. Without a compiler, or with DCT_COSIM_PURE_PYTHON=1, the package
+installs as pure Python. The modules compiled and their sources' digests go to
+`src/dct_cosim/compiled.json`: a source edited after the build makes the package run pure Python
+(with a warning) until it is built again.
 
 mypyc type-checks what it compiles with the project's modules and the standard library only: the
 third-party packages are taken as untyped (`follow_imports = skip`), so that the build needs nothing but mypy (a fresh
@@ -28,7 +29,8 @@ ROOT = Path(__file__).resolve().parent
 PACKAGE = ROOT / "src" / "dct_cosim"
 COMPILED = sorted(str(p.relative_to(ROOT / "src")) for p in (PACKAGE / "control").glob("*.py")
                   if p.name != "__init__.py") + [f"dct_cosim/{name}.py"
-                                                 for name in ("contract", "gearbox", "cosim/master_loop")]
+                                                 for name in ("contract", "gearbox", "cosim/master_loop",
+                                                              "analysis/filters")]
 BUNDLED = ("modelica", "fmu/target", "fmu/runtime", "scenarios")  # as dct_cosim.resources.BUNDLED
 LEFT_OUT = shutil.ignore_patterns("__pycache__", "*.pyc", "*_tuned*")  # what .gitignore keeps out of them
 

@@ -118,11 +118,13 @@ def test_the_sample_times_are_the_arrays_they_stand_for():
     from dct_cosim.cosim.recording import SampleTimes
 
     for times in (SampleTimes(1001, 10, 1e-3), SampleTimes(1001, 10, 1e-3, 10.004), SampleTimes(1, 1, 1e-3),
-                  SampleTimes(7, 3, 0.1, 1.9)):
+                  SampleTimes(7, 3, 0.1, 1.9), SampleTimes(30001, 7, 1e-3 / 3, 70.0)):
         array = np.arange(times.regular) * times.every * times.step_s
         if times.last_s is not None:
             array = np.append(array, times.last_s)
         assert np.array_equal(times.array(), array) and len(times) == len(array) and times.last == array[-1]
+        assert [times.at(i) for i in range(len(array))] == array.tolist() == [times.at(i - len(array))
+                                                                               for i in range(len(array))]
         for start, stop in ((0, 1), (3, 5), (0, len(array)), (max(len(array) - 2, 0), len(array) + 5), (4, 4)):
             assert np.array_equal(times.part(start, stop), array[start:stop])
         for t in (-1.0, 0.0, array[len(array) // 2], array[len(array) // 2] + 1e-9, array[-1], array[-1] + 1.0):

@@ -61,9 +61,10 @@ def test_rows_handed_in_bulk_are_the_rows_appended_one_by_one(small_blocks, chun
     bulk.finish(), one_by_one.finish()
     assert bulk.spilled == one_by_one.spilled == (rows > 20)
     assert np.array_equal(bulk.array(), expected) and np.array_equal(one_by_one.array(), expected)
-    for ragged in ([(1.0, 2.0), (1.0, 2.0, 3.0, 4.0)], [np.zeros(3), np.zeros(4)]):
-        with pytest.raises(ValueError, match="^rows of 3 numbers expected, got one of [24]$"):
-            Samples(3).extend(ragged)
+    for wrong in ([(1.0, 2.0)], [(1.0, 2.0, 3.0), (1.0, 2.0)], [np.zeros(3), np.zeros(4)],
+                  [(1.0, 2.0, 3.0), (1.0,), (1.0, 2.0, 3.0)]):
+        with pytest.raises(ValueError, match=r"^rows of 3 numbers expected, got \d+ rows of \d+ numbers in all$"):
+            Samples(3).extend(wrong)
 
 
 @pytest.mark.parametrize("rows, keep", [(30, 29), (30, 24), (30, 3), (17, 16), (17, 5), (16, 8), (50, 0)])

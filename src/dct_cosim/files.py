@@ -8,7 +8,6 @@ The bottom of the house: it imports nothing of dct-cosim's.
 
 from __future__ import annotations
 
-import copy
 import functools
 import json
 import math
@@ -155,9 +154,20 @@ def read_toml_file(path: Path, error: type[ValueError] = ScenarioError) -> dict:
         raise error(f"{path}: line {line}: not UTF-8 text (byte 0x{raw[bad.start]:02x}); save the file as UTF-8") \
             from bad
     try:
-        return copy.deepcopy(_parse_toml(text))
+        return _copy_tree(_parse_toml(text))
     except tomllib.TOMLDecodeError as bad:
         raise error(f"{path}: not valid TOML: {bad}") from bad
+
+
+def _copy_tree(value: Any) -> Any:
+    """A parsed TOML document's copy: its tables and arrays made again, its values (strings,
+    numbers, booleans, dates: all immutable) shared; copy.deepcopy's memo made it 60 % of a sweep
+    point's scenario load."""
+    if isinstance(value, dict):
+        return {key: _copy_tree(item) for key, item in value.items()}
+    if isinstance(value, list):
+        return [_copy_tree(item) for item in value]
+    return value
 
 
 @functools.lru_cache(maxsize=64)

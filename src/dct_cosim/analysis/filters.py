@@ -8,7 +8,6 @@ import math
 import os
 import tempfile
 from collections.abc import Callable, Iterator
-from itertools import accumulate
 
 import numpy as np
 
@@ -27,18 +26,28 @@ def parts(start: int, stop: int) -> Iterator[tuple[int, int]]:
 
 def recursion(x: np.ndarray, alpha: float, initial: float | None) -> np.ndarray:
     """y[k] = y[k-1] + alpha (x[k] - y[k-1]) from y[-1] = `initial` (or y[0] = x[0] without one), on
-    Python floats: a loop over numpy's elements is ten times slower, and scipy.signal's lfilter takes
-    0.7 s to import. FILTER_BLOCK at a time, the last y carried over: the same numbers however cut."""
+    Python floats in a loop mypyc compiles (setup.py): a loop over numpy's elements is ten times
+    slower, and scipy.signal's lfilter takes 0.7 s to import. FILTER_BLOCK at a time, the last y
+    carried over: the same numbers however cut."""
     out = np.empty(len(x))
-    step = lambda y, v: y + alpha * (v - y)  # noqa: E731
     carried = initial
     for start in range(0, len(x), FILTER_BLOCK):
-        part = x[start:start + FILTER_BLOCK].tolist()
-        values = accumulate(part, step) if carried is None else accumulate(part, step, initial=carried)
-        if carried is not None:
-            next(values)  # (the carried-over y itself)
-        out[start:start + len(part)] = np.fromiter(values, dtype=float, count=len(part))
+        part: list[float] = x[start:start + FILTER_BLOCK].tolist()
+        out[start:start + len(part)] = _recurse(part, alpha, carried)
         carried = float(out[start + len(part) - 1])
+    return out
+
+
+def _recurse(part: list[float], alpha: float, carried: float | None) -> list[float]:
+    """The recursion over one part from the y carried over (None: from the part's first value, as it is)."""
+    out = list(part)
+    first = 0
+    if carried is None:
+        carried, first = part[0], 1
+    y: float = carried
+    for k in range(first, len(part)):
+        y = y + alpha * (part[k] - y)
+        out[k] = y
     return out
 
 

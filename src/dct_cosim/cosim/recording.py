@@ -74,16 +74,17 @@ class Samples:
     def extend(self, rows: Sequence[Sequence[float]] | Sequence[np.ndarray]) -> None:
         """Rows in bulk (each `columns` numbers: arrays, or sequences of numbers): as many `append`s,
         in one copy per block (a list of rows is converted at once: arrays by a concatenation, other
-        rows through one iterator, some 2 to 4 times cheaper than a row's assignment each)."""
+        rows through one iterator, some 2 to 4 times cheaper than a row's assignment each; the
+        first and last rows' lengths and the count of numbers are checked, not every row's)."""
         if not len(rows):
             return
-        if any(len(row) != self.columns for row in rows):
-            raise ValueError(f"rows of {self.columns} numbers expected, got one of "
-                             f"{next(len(row) for row in rows if len(row) != self.columns)}")
         if isinstance(rows[0], np.ndarray):
             values = np.concatenate(rows)
         else:
-            values = np.fromiter(chain.from_iterable(rows), np.float64, count=len(rows) * self.columns)
+            values = np.fromiter(chain.from_iterable(rows), np.float64)
+        if len(rows[0]) != self.columns or len(rows[-1]) != self.columns or len(values) != len(rows) * self.columns:
+            raise ValueError(f"rows of {self.columns} numbers expected, got {len(rows)} rows of "
+                             f"{len(values)} numbers in all")
         values = values.reshape(len(rows), self.columns)
         done = 0
         while done < len(values):
@@ -260,7 +261,11 @@ class SampleTimes:
             index += len(self)
         if not 0 <= index < len(self):
             raise IndexError(f"sample {index} of {len(self)}")
-        return float(self.part(index, index + 1)[0])
+        if self.last_s is not None and index == len(self) - 1:
+            return self.last_s
+        # int * int * float as numpy's part() computes it (the ints exact, one rounding), without an
+        # array per call: the events' and shifts' searches call it some 5 000 times a metrics pass
+        return index * self.every * self.step_s
 
     @property
     def last(self) -> float:
