@@ -86,8 +86,12 @@ class Table2D:
         """The table a model's flattened parameters hold (`prefix.knots_1[i]`, `prefix.knots_2[j]`,
         `prefix.values[i,j]`)."""
         def knots(name: str) -> list[float]:
-            found = {int(k[len(name) + 1:-1]): v for k, v in parameters.items() if k.startswith(name + "[")}
-            return [found[i] for i in sorted(found)]
+            # a flattened array's elements are name[1] .. name[n]: looked up, not searched for among
+            # the model's some 1 200 parameters
+            values: list[float] = []
+            while f"{name}[{len(values) + 1}]" in parameters:
+                values.append(parameters[f"{name}[{len(values) + 1}]"])
+            return values
         knots_1, knots_2 = knots(f"{prefix}.knots_1"), knots(f"{prefix}.knots_2")
         values = [[parameters[f"{prefix}.values[{i},{j}]"] for j in range(1, len(knots_2) + 1)]
                   for i in range(1, len(knots_1) + 1)]

@@ -10,6 +10,7 @@ import signal
 import sys
 import threading
 import time as clock
+import weakref
 from collections.abc import Container, Iterator, Mapping, Sequence
 from pathlib import Path
 
@@ -247,6 +248,25 @@ def parameter_starts(plant) -> dict[str, float]:
     return values
 
 
+_PARAMETERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def plant_parameters(plant) -> tuple[Mapping[str, float], tuple[str, ...]]:
+    """The plant's parameter start values (`parameter_starts`) and its parameters' names, sorted:
+    read from its variables once per plant (a sweep's worker runs every point on one plant, and
+    reading some 1 200 variables was a tenth of a point's overhead). Not to be changed."""
+    try:
+        return _PARAMETERS[plant]
+    except (KeyError, TypeError):  # (TypeError: a plant that takes no weak reference)
+        pass
+    names = tuple(sorted(name for name, variable in plant.variables.items()
+                         if getattr(variable, "causality", None) == "parameter"))
+    facts = (parameter_starts(plant), names)
+    with contextlib.suppress(TypeError):
+        _PARAMETERS[plant] = facts
+    return facts
+
+
 def make_plant(fmu_path: Path | str | None = None, tolerance: float | None = None,
                model: str = DEFAULT_MODEL) -> FmuPlant:
     """A Driveline plant with the master's inputs and outputs: the FMU at `fmu_path`, or the
@@ -328,7 +348,7 @@ def run(scenario: Scenario, plant: Plant | None = None, progress: bool | None = 
                              f"{scenario.vehicle.path} has a {gearbox.model} ({gearbox.description})")
         pedals = driver.step(0.0)
         initial = controller.start(pedals)
-        defaults = parameter_starts(plant)
+        defaults = plant_parameters(plant)[0]
         thermal = thermal_start_states({**defaults, **scenario.parameters}, plant.variables)
         begin = {**thermal, **start_states(scenario, defaults, throttle=initial.throttle)}
         last = plant.start(scenario.parameters, start_inputs=dict(zip(INPUTS, initial.row(), strict=True)),
@@ -379,8 +399,7 @@ def run(scenario: Scenario, plant: Plant | None = None, progress: bool | None = 
     if status == "ok" and tcu.refusals:
         status, error = "refused", "; ".join(refusal["reason"] for refusal in tcu.refusals)
     given = scenario.parameters
-    at_defaults = sorted(name for name, variable in plant.variables.items()
-                         if getattr(variable, "causality", None) == "parameter" and name not in given)
+    at_defaults = [name for name in plant_parameters(plant)[1] if name not in given]
     return RunResult(scenario, times, outputs.finish(), inputs.finish(), units, tcu.records(),
                      tcu.state.lock_time_s, status, error, list(tcu.refusals), wall, at_defaults, begin,
                      list(tcu.state.protection.events))
