@@ -197,3 +197,46 @@ def test_the_reference_plant_as_an_fmu_runs_as_it_does_in_process(tmp_path):
     assert list(swapped["units"]) == [in_process.units[name] for name in swapped["names"]]
     for j, name in enumerate(OUTPUTS):
         assert np.array_equal(swapped[name], in_process.outputs[:, j]), name
+
+
+@pytest.mark.fmu  # builds the FMU itself
+def test_the_controller_answers_any_request_of_reals_as_its_variables_do(tmp_path):
+    # libcosim reads all 143 Real variables of the controller at every step: the block answers
+    # from one list of their values, picked by position; each answer is what pythonfmu's getters
+    # of those variables give, in any order and any subset, as the block steps and is re-tuned
+    from pythonfmu import Fmi2Slave
+
+    from dct_cosim.export.slaves import ControllerSlave
+
+    assert main(["export-controller", str(SHORT), "--out", str(tmp_path)]) == 0
+    with zipfile.ZipFile(tmp_path / "Controller.fmu") as archive:
+        archive.extractall(tmp_path / "unzipped")
+    slave = ControllerSlave(instance_name="probe", resources=str(tmp_path / "unzipped" / "resources"))
+    reals = [reference for reference, variable in slave.vars.items() if type(variable).__name__ == "Real"]
+    assert len(reals) > 100
+    scenario = load_scenario(SHORT)
+    measured = run(scenario, progress=False).outputs
+    inputs = [slave.vars[r].name for r in reals if slave.vars[r].causality.name == "input"]
+    by_name = {slave.vars[r].name: r for r in reals}
+    rng = np.random.default_rng(5)
+    requests = [reals, list(reversed(reals)), [by_name["engine_speed"]], [by_name["clutch1_capacity"]]]
+    requests += [list(rng.choice(reals, size=int(rng.integers(2, 40)), replace=False)) for _ in range(6)]
+
+    def answers_agree() -> None:
+        for request in requests:
+            assert slave.get_real(request) == Fmi2Slave.get_real(slave, request)
+
+    slave.set_real([by_name[name] for name in inputs], [0.5] * len(inputs))
+    answers_agree()  # (initialisation: the commands follow the pedal as it comes)
+    tuned = by_name["calibration.power_on_upshift.inertia_phase_design_s"]
+    slave.set_real([tuned], [0.8])  # the block is made again from the calibration as it now is
+    answers_agree()
+    slave.exit_initialization_mode()
+    for k in range(300):
+        values = dict(zip(OUTPUTS, measured[k].tolist(), strict=True)) | {"accelerator_pedal": 0.3}
+        slave.set_real([by_name[name] for name in inputs], [values.get(name, 0.0) for name in inputs])
+        assert slave.do_step(k * scenario.step_s, scenario.step_s)
+        if k % 50 == 0:
+            answers_agree()
+    assert slave.get_real([tuned]) == [0.8]
+    assert len(slave.pickers) == len({tuple(request) for request in requests})

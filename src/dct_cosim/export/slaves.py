@@ -12,7 +12,9 @@ Coupled in a parallel (Jacobi) master, as libcosim couples them, the three FMUs 
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import fields
+from operator import itemgetter
 from pathlib import Path
 from typing import Any
 from xml.etree.ElementTree import Element, SubElement
@@ -31,6 +33,7 @@ from dct_cosim.plants.reference import ReferencePlant
 DRIVELINE_DESCRIPTION = "driveline/modelDescription.xml"  # in the resources: the contract the block was made for
 DRIVER_SIGNALS = tuple(f.name for f in fields(DriverOutputs))  # the driver block's outputs, the controller's inputs
 CONTROLLER_OUTPUTS = tuple(name for name in INPUTS if name != "grade")  # the grade goes from the road to the plant
+PICKERS_KEPT = 64  # the controller's pickers of Real values kept, one per request seen
 
 
 class _BlockSlave(Fmi2Slave):
@@ -139,6 +142,15 @@ class ControllerSlave(_ScenarioSlave):
         self.driver_names = {by_name[name]: name for name in DRIVER_SIGNALS}
         self.real_commands = {by_name[name]: name for name in CONTROLLER_OUTPUTS if name not in INTEGER_INPUTS}
         self.integer_commands = {by_name[name]: name for name in CONTROLLER_OUTPUTS if name in INTEGER_INPUTS}
+        # libcosim reads every Real variable at every step (143 of them, the calibration's
+        # parameters too): each request is answered from one list of all their values, picked
+        # by position (one picker per request seen, `PICKERS_KEPT` at most)
+        self.real_parameters = [key for key, value in self.defaults.items() if not isinstance(value, int)]
+        table = [*OUTPUTS, *DRIVER_SIGNALS, *self.real_commands.values(),
+                 *(f"calibration.{key}" for key in self.real_parameters)]
+        self.real_positions = {by_name[name]: position for position, name in enumerate(table)}
+        self.read_parameters = itemgetter(*self.real_parameters) if self.real_parameters else lambda values: ()
+        self.pickers: dict[tuple[int, ...], Callable[[Sequence[float]], Any]] = {}
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         measured, slots, driver, driver_names = self.measured, self.measured_slots, self.driver, self.driver_names
@@ -164,7 +176,33 @@ class ControllerSlave(_ScenarioSlave):
 
     def get_real(self, vrs: list[int]) -> list[float]:
         values = self._commands(vrs, self.real_commands)
-        return super().get_real(vrs) if values is None else [float(value) for value in values]
+        if values is not None:
+            return [float(value) for value in values]
+        picker = self._picker(vrs)
+        return super().get_real(vrs) if picker is None else list(picker(self._real_values()))
+
+    def _real_values(self) -> list[float]:
+        """Every Real variable's value, in the order of `real_positions`."""
+        commands, driver = self.commands, self.driver
+        return [*self.measured, *(getattr(driver, name) for name in DRIVER_SIGNALS),
+                *(float(getattr(commands, name)) for name in self.real_commands.values()),
+                *self.read_parameters(self.values)]
+
+    def _picker(self, vrs: list[int]) -> Callable[[Sequence[float]], Any] | None:
+        """What picks these references' values out of `_real_values()`, or None where one is not
+        a Real variable of the block or the commands still follow the initialisation."""
+        if self.starting or not vrs:
+            return None
+        key = tuple(vrs)
+        picker = self.pickers.get(key)
+        if picker is None:
+            positions = [self.real_positions.get(reference) for reference in vrs]
+            if None in positions:
+                return None
+            picker = itemgetter(*positions) if len(positions) > 1 else lambda values, at=positions[0]: (values[at],)
+            if len(self.pickers) < PICKERS_KEPT:
+                self.pickers[key] = picker
+        return picker
 
     def get_integer(self, vrs: list[int]) -> list[int]:
         values = self._commands(vrs, self.integer_commands)
