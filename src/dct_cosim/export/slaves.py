@@ -36,6 +36,15 @@ CONTROLLER_OUTPUTS = tuple(name for name in INPUTS if name != "grade")  # the gr
 PICKERS_KEPT = 64  # the controller's pickers of Real values kept, one per request seen
 
 
+def picking(keys: Sequence[Any]) -> Callable[[Any], tuple[Any, ...]]:
+    """What picks the items of these keys out of a sequence or a mapping, as a tuple, whatever
+    their number (`itemgetter` gives one item bare)."""
+    if len(keys) > 1:
+        return itemgetter(*keys)
+    chosen = list(keys)
+    return lambda values: tuple(values[key] for key in chosen)
+
+
 class _BlockSlave(Fmi2Slave):
     """What every block shares: the Driveline's contract it was exported against (its units go
     on the block's variables of the same name), and variables registered by name."""
@@ -149,8 +158,8 @@ class ControllerSlave(_ScenarioSlave):
         table = [*OUTPUTS, *DRIVER_SIGNALS, *self.real_commands.values(),
                  *(f"calibration.{key}" for key in self.real_parameters)]
         self.real_positions = {by_name[name]: position for position, name in enumerate(table)}
-        self.read_parameters = itemgetter(*self.real_parameters) if self.real_parameters else lambda values: ()
-        self.pickers: dict[tuple[int, ...], Callable[[Sequence[float]], Any]] = {}
+        self.read_parameters = picking(self.real_parameters)
+        self.pickers: dict[tuple[int, ...], Callable[[Any], tuple[Any, ...]]] = {}
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         measured, slots, driver, driver_names = self.measured, self.measured_slots, self.driver, self.driver_names
@@ -188,7 +197,7 @@ class ControllerSlave(_ScenarioSlave):
                 *(float(getattr(commands, name)) for name in self.real_commands.values()),
                 *self.read_parameters(self.values)]
 
-    def _picker(self, vrs: list[int]) -> Callable[[Sequence[float]], Any] | None:
+    def _picker(self, vrs: list[int]) -> Callable[[Any], tuple[Any, ...]] | None:
         """What picks these references' values out of `_real_values()`, or None where one is not
         a Real variable of the block or the commands still follow the initialisation."""
         if self.starting or not vrs:
@@ -199,7 +208,7 @@ class ControllerSlave(_ScenarioSlave):
             positions = [self.real_positions.get(reference) for reference in vrs]
             if None in positions:
                 return None
-            picker = itemgetter(*positions) if len(positions) > 1 else lambda values, at=positions[0]: (values[at],)
+            picker = picking(positions)
             if len(self.pickers) < PICKERS_KEPT:
                 self.pickers[key] = picker
         return picker
